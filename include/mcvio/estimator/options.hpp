@@ -1,0 +1,29 @@
+#pragma once
+// Back-end options (the `estimator:` and `initializer:` blocks of the config).
+
+namespace mcvio {
+
+struct EstimatorOptions {
+  int window_size = 10;                 ///< keyframes in the sliding window (plus the newest frame)
+  double keyframe_parallax_px = 10.0;   ///< rotation-compensated mean parallax for a new keyframe
+  int keyframe_min_tracked = 20;        ///< fewer tracked features than this forces a keyframe
+  double cauchy_scale_px = 1.0;         ///< Cauchy loss scale, in pixels at the focal length
+  double pixel_noise_px = 1.5;          ///< reprojection standard deviation (VINS: f/1.5)
+  bool camera_weights = true;           ///< the paper's alpha_i = (N_i / N_max)^2
+  bool estimate_extrinsics = false;
+  bool estimate_time_offset = false;
+  int max_iterations = 8;
+  double max_solver_time_s = 0.04;
+  int num_threads = 1;
+};
+
+struct InitializerOptions {
+  int min_tracked_features = 30;        ///< "stable tracking" for principal-camera selection
+  double min_parallax_px = 20.0;        ///< at the principal camera's focal length
+  double max_gravity_error = 0.5;       ///< |g| must be within this of the configured magnitude [m/s^2]
+  bool allow_static_start = true;       ///< initialise from the accelerometer when at rest
+  double static_max_gyro_std = 0.01;    ///< [rad/s] over the window, for a static start
+  double static_max_accel_std = 0.1;    ///< [m/s^2]
+};
+
+}  // namespace mcvio

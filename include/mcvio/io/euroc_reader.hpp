@@ -1,0 +1,62 @@
+#pragma once
+// EuRoC / ASL dataset folders with N cameras:
+//   mav0/camK/data.csv + data/*.png, mav0/imu0/data.csv, mav0/state_groundtruth_estimate0/data.csv
+// The reader gives one time-ordered stream of IMU samples and multi-camera frames; images are
+// decoded lazily. Cameras are grouped into one frame when their stamps lie within a tolerance.
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mcvio/core/sensor.hpp"
+#include "mcvio/io/config.hpp"
+
+namespace mcvio {
+
+struct EurocReaderOptions {
+  /// Images of different cameras closer in time than this belong to one frame.
+  Duration sync_tolerance = fromMillis(2.0);
+  /// Camera indices to read (into config.cameras); empty = all.
+  std::vector<int> cameras;
+};
+
+class EurocDataset {
+ public:
+  /// Reads the CSV files (not the images). Files listed in a data.csv but absent on disk are
+  /// dropped with a warning naming them; malformed rows, timestamps that do not increase and
+  /// non-numeric fields throw mcvio::Error with file and line.
+  static EurocDataset open(const std::filesystem::path& dir, const Config& config, const EurocReaderOptions& options = {});
+
+  const std::filesystem::path& root() const { return mav0_; }
+  const Config& config() const { return config_; }
+  /// Cameras in this stream (their indices in config().cameras).
+  const std::vector<int>& cameras() const { return cameras_; }
+  const std::vector<ImuSample>& imu() const { return imu_; }
+  const std::vector<MultiCameraFrame>& frames() const { return frames_; }
+  const std::vector<GroundTruthState>& groundTruth() const { return groundtruth_; }
+  bool hasGroundTruth() const { return !groundtruth_.empty(); }
+  /// Images listed per camera and images actually present.
+  std::size_t listedImages(int camera_slot) const { return listed_.at(camera_slot); }
+  const std::vector<std::string>& missingImages() const { return missing_; }
+  const std::vector<std::string>& warnings() const { return warnings_; }
+
+  /// IMU samples and frames merged in time order (at equal stamps the IMU sample comes first,
+  /// so a frame always has the IMU data up to its time).
+  std::vector<SensorEvent> events() const;
+  double durationSeconds() const;
+
+ private:
+  std::filesystem::path mav0_;
+  Config config_;
+  std::vector<int> cameras_;
+  std::vector<ImuSample> imu_;
+  std::vector<MultiCameraFrame> frames_;
+  std::vector<GroundTruthState> groundtruth_;
+  std::vector<std::size_t> listed_;
+  std::vector<std::string> missing_, warnings_;
+};
+
+/// Reads an IMU data.csv (t[ns], w xyz [rad/s], a xyz [m/s^2]); stamps must increase.
+std::vector<ImuSample> readEurocImu(const std::filesystem::path& csv);
+
+}  // namespace mcvio

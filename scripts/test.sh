@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# The whole test suite, from a fresh Debian 12 machine: installs what is missing, builds the
+# release tree and runs every test, then builds an AddressSanitizer + UBSan tree and runs the
+# unit tests again under it. Exit status is non-zero if anything fails.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+start=$(date +%s)
+
+bash scripts/install-deps.sh
+
+echo "== release build"
+bash scripts/build.sh build
+echo "== release tests"
+(cd build && ctest --output-on-failure -j"$(nproc)")
+
+echo "== sanitizer build (ASan + UBSan)"
+bash scripts/build.sh build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMCVIO_SANITIZE=ON -DMCVIO_BUILD_BENCH=OFF -DMCVIO_WITH_CUDA=OFF
+echo "== sanitizer tests"
+(cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  ctest --output-on-failure -j"$(nproc)" -L unit)
+
+echo "== all tests passed in $(( $(date +%s) - start )) s"

@@ -1,0 +1,33 @@
+# One library per module; the `mcvio` command links them all.
+add_library(mcvio_core
+  core/error.cpp
+  core/geometry.cpp
+  core/sensor.cpp)
+target_include_directories(mcvio_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_link_libraries(mcvio_core PUBLIC Eigen3::Eigen Threads::Threads)
+
+add_library(mcvio_camera camera/camera_model.cpp)
+# Ceres only for its header-only Jet type (automatic differentiation of projections).
+target_link_libraries(mcvio_camera PUBLIC mcvio_core Ceres::ceres)
+
+add_library(mcvio_io
+  io/csv.cpp
+  io/yaml_node.cpp
+  io/config.cpp
+  io/calibration_import.cpp
+  io/euroc_reader.cpp
+  io/trajectory_io.cpp
+  io/point_cloud_io.cpp
+  io/image_io.cpp)
+target_link_libraries(mcvio_io
+  PUBLIC mcvio_camera yaml-cpp
+  PRIVATE opencv_imgcodecs opencv_core nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt)
+
+add_executable(mcvio
+  app/main.cpp
+  app/log.cpp
+  app/progress.cpp
+  app/cmd_info.cpp
+  app/cmd_config.cpp)
+target_compile_definitions(mcvio PRIVATE MCVIO_VERSION="${PROJECT_VERSION}")
+target_link_libraries(mcvio PRIVATE mcvio_io CLI11::CLI11 spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)

@@ -1,0 +1,274 @@
+#include "mcvio/io/config.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "mcvio/core/error.hpp"
+#include "mcvio/io/yaml_node.hpp"
+
+namespace mcvio {
+
+CameraModelPtr CameraConfig::makeModel() const {
+  try {
+    return makeCameraModel(model, intrinsics, distortion, width, height);
+  } catch (const Error& e) {
+    throw Error("camera '" + name + "'", e.what());
+  }
+}
+
+void Config::validate() const {
+  const std::string src = source.empty() ? "config" : source;
+  if (cameras.empty()) throw Error(atKey(src, "cameras"), "at least one camera is required");
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    const auto& c = cameras[i];
+    const std::string key = "cameras[" + std::to_string(i) + "]";
+    c.makeModel();
+    if (c.rate_hz < 0) throw Error(atKey(src, key + ".rate_hz"), "rate must not be negative");
+    for (std::size_t j = 0; j < i; ++j)
+      if (cameras[j].name == c.name) throw Error(atKey(src, key + ".name"), "duplicate camera name '" + c.name + "'");
+  }
+  auto positive = [&](double v, const char* k) {
+    if (!(v > 0)) throw Error(atKey(src, std::string("imu.") + k), "must be positive, got " + std::to_string(v));
+  };
+  positive(imu.rate_hz, "rate_hz");
+  positive(imu.gyro_noise_density, "gyroscope_noise_density");
+  positive(imu.gyro_random_walk, "gyroscope_random_walk");
+  positive(imu.accel_noise_density, "accelerometer_noise_density");
+  positive(imu.accel_random_walk, "accelerometer_random_walk");
+  positive(imu.gravity_magnitude, "gravity_magnitude");
+  const auto& f = frontend;
+  auto check = [&](bool ok, const char* k, const std::string& msg) {
+    if (!ok) throw Error(atKey(src, k), msg);
+  };
+  check(f.backend == "cpu" || f.backend == "opencv" || f.backend == "cuda" || f.backend == "auto" ||
+            f.backend == "groundtruth",
+        "frontend.backend", "must be cpu, opencv, cuda, auto or groundtruth, got '" + f.backend + "'");
+  check(f.max_features > 0, "frontend.max_features", "must be positive");
+  check(f.min_distance_px >= 0, "frontend.min_distance_px", "must not be negative");
+  check(f.pyramid_levels >= 0 && f.pyramid_levels <= 8, "frontend.pyramid_levels", "must be in 0..8");
+  check(f.lk_window >= 3 && f.lk_window % 2 == 1, "frontend.lk_window", "must be odd and at least 3");
+  check(f.lk_max_iterations > 0, "frontend.lk_max_iterations", "must be positive");
+  check(f.lk_epsilon_px > 0, "frontend.lk_epsilon_px", "must be positive");
+  check(f.ransac_threshold_px > 0, "frontend.ransac_threshold_px", "must be positive");
+  check(f.harris_block_size >= 3 && f.harris_block_size % 2 == 1, "frontend.harris_block_size", "must be odd and at least 3");
+  check(f.harris_quality > 0 && f.harris_quality < 1, "frontend.harris_quality", "must lie in (0, 1)");
+  check(f.nms_radius_px >= 1, "frontend.nms_radius_px", "must be at least 1");
+  const auto& e = estimator;
+  check(e.window_size >= 4, "estimator.window_size", "must be at least 4");
+  check(e.keyframe_parallax_px > 0, "estimator.keyframe_parallax_px", "must be positive");
+  check(e.cauchy_scale_px > 0, "estimator.cauchy_scale_px", "must be positive");
+  check(e.pixel_noise_px > 0, "estimator.pixel_noise_px", "must be positive");
+  check(e.max_iterations > 0, "estimator.max_iterations", "must be positive");
+  check(e.max_solver_time_s > 0, "estimator.max_solver_time_s", "must be positive");
+  check(e.num_threads > 0, "estimator.num_threads", "must be positive");
+  check(initializer.min_tracked_features > 0, "initializer.min_tracked_features", "must be positive");
+  check(initializer.min_parallax_px > 0, "initializer.min_parallax_px", "must be positive");
+}
+
+namespace {
+
+CameraConfig parseCamera(yaml::Map m, std::size_t index) {
+  CameraConfig c;
+  c.name = m.get<std::string>("name", "cam" + std::to_string(index));
+  const auto model = m.get<std::string>("model");
+  const auto type = parseCameraModelType(model);
+  if (!type)
+    throw Error(m.where("model"), "unknown camera model '" + model +
+                                      "' (known: pinhole-radtan, kannala-brandt, mei, double-sphere, eucm)");
+  c.model = *type;
+  c.intrinsics = m.get<std::vector<double>>("intrinsics");
+  c.distortion = m.get<std::vector<double>>("distortion", {});
+  const auto res = m.get<std::vector<int>>("resolution");
+  if (res.size() != 2) throw Error(m.where("resolution"), "expected [width, height]");
+  c.width = res[0];
+  c.height = res[1];
+  c.rate_hz = m.get<double>("rate_hz", 0.0);
+  c.T_body_cam = m.transform("T_body_cam");
+  c.time_offset_s = m.get<double>("time_offset_s", 0.0);
+  c.mask = m.get<std::string>("mask", "");
+  c.topic = m.get<std::string>("topic", "");
+  c.folder = m.get<std::string>("folder", c.name);
+  m.finish();
+  try {
+    c.makeModel();
+  } catch (const Error& e) {
+    throw Error(m.where("intrinsics"), e.what());
+  }
+  return c;
+}
+
+// Each options block lists its keys once; parsing and writing both walk this list.
+template <class O, class V>
+void frontendFields(O& f, V&& v) {
+  v("backend", f.backend);
+  v("max_features", f.max_features);
+  v("min_distance_px", f.min_distance_px);
+  v("pyramid_levels", f.pyramid_levels);
+  v("lk_window", f.lk_window);
+  v("lk_max_iterations", f.lk_max_iterations);
+  v("lk_epsilon_px", f.lk_epsilon_px);
+  v("fb_threshold_px", f.fb_threshold_px);
+  v("ransac_threshold_px", f.ransac_threshold_px);
+  v("harris_block_size", f.harris_block_size);
+  v("harris_k", f.harris_k);
+  v("harris_quality", f.harris_quality);
+  v("nms_radius_px", f.nms_radius_px);
+  v("gyro_prediction", f.gyro_prediction);
+  v("use_model_mask", f.use_model_mask);
+}
+
+template <class O, class V>
+void estimatorFields(O& e, V&& v) {
+  v("window_size", e.window_size);
+  v("keyframe_parallax_px", e.keyframe_parallax_px);
+  v("keyframe_min_tracked", e.keyframe_min_tracked);
+  v("cauchy_scale_px", e.cauchy_scale_px);
+  v("pixel_noise_px", e.pixel_noise_px);
+  v("camera_weights", e.camera_weights);
+  v("estimate_extrinsics", e.estimate_extrinsics);
+  v("estimate_time_offset", e.estimate_time_offset);
+  v("max_iterations", e.max_iterations);
+  v("max_solver_time_s", e.max_solver_time_s);
+  v("num_threads", e.num_threads);
+}
+
+template <class O, class V>
+void initializerFields(O& i, V&& v) {
+  v("min_tracked_features", i.min_tracked_features);
+  v("min_parallax_px", i.min_parallax_px);
+  v("max_gravity_error", i.max_gravity_error);
+  v("allow_static_start", i.allow_static_start);
+  v("static_max_gyro_std", i.static_max_gyro_std);
+  v("static_max_accel_std", i.static_max_accel_std);
+}
+
+template <class O, class Fields>
+void parseBlock(yaml::Map& root, const char* key, O& options, Fields fields) {
+  if (!root.has(key)) {
+    root.ignore(key);
+    return;
+  }
+  yaml::Map m = root.map(key);
+  fields(options, [&](const char* k, auto& field) { field = m.get(k, field); });
+  m.finish();
+}
+
+template <class O, class Fields>
+void emitBlock(YAML::Emitter& out, const char* key, const O& options, Fields fields) {
+  out << YAML::Key << key << YAML::Value << YAML::BeginMap;
+  fields(options, [&](const char* k, const auto& field) { out << YAML::Key << k << YAML::Value << field; });
+  out << YAML::EndMap;
+}
+
+constexpr auto kFrontendFields = [](auto& o, auto&& v) { frontendFields(o, v); };
+constexpr auto kEstimatorFields = [](auto& o, auto&& v) { estimatorFields(o, v); };
+constexpr auto kInitializerFields = [](auto& o, auto&& v) { initializerFields(o, v); };
+
+}  // namespace
+
+Config parseConfig(const std::string& text, const std::string& source) {
+  const YAML::Node root_node = yaml::loadString(text, source);
+  yaml::Map root(root_node, source, "");
+  Config cfg;
+  cfg.source = source;
+  const YAML::Node cams = root.node("cameras");
+  if (!cams.IsSequence() || cams.size() == 0) throw Error(root.where("cameras"), "expected a non-empty list of cameras");
+  for (std::size_t i = 0; i < cams.size(); ++i)
+    cfg.cameras.push_back(parseCamera(yaml::Map(cams[i], source, "cameras[" + std::to_string(i) + "]"), i));
+
+  yaml::Map imu = root.map("imu");
+  cfg.imu.rate_hz = imu.get<double>("rate_hz");
+  cfg.imu.gyro_noise_density = imu.get<double>("gyroscope_noise_density");
+  cfg.imu.gyro_random_walk = imu.get<double>("gyroscope_random_walk");
+  cfg.imu.accel_noise_density = imu.get<double>("accelerometer_noise_density");
+  cfg.imu.accel_random_walk = imu.get<double>("accelerometer_random_walk");
+  cfg.imu.gravity_magnitude = imu.get("gravity_magnitude", cfg.imu.gravity_magnitude);
+  cfg.imu.topic = imu.get<std::string>("topic", "");
+  imu.finish();
+
+  parseBlock(root, "frontend", cfg.frontend, kFrontendFields);
+  parseBlock(root, "estimator", cfg.estimator, kEstimatorFields);
+  parseBlock(root, "initializer", cfg.initializer, kInitializerFields);
+  root.ignore("mcvio_config_version");
+  root.finish();
+  cfg.validate();
+  return cfg;
+}
+
+Config loadConfig(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path.string(), "cannot open config file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parseConfig(ss.str(), path.string());
+}
+
+namespace {
+
+void emitList(YAML::Emitter& out, const std::vector<double>& v) {
+  out << YAML::Flow << YAML::BeginSeq;
+  for (double x : v) out << x;
+  out << YAML::EndSeq;
+}
+
+}  // namespace
+
+std::string configToYaml(const Config& cfg) {
+  YAML::Emitter out;
+  out.SetDoublePrecision(17);
+  out << YAML::BeginMap;
+  out << YAML::Key << "mcvio_config_version" << YAML::Value << 1;
+  out << YAML::Key << "cameras" << YAML::Value << YAML::BeginSeq;
+  for (const auto& c : cfg.cameras) {
+    out << YAML::BeginMap;
+    out << YAML::Key << "name" << YAML::Value << c.name;
+    out << YAML::Key << "model" << YAML::Value << std::string(cameraModelName(c.model));
+    out << YAML::Key << "intrinsics" << YAML::Value;
+    emitList(out, c.intrinsics);
+    out << YAML::Key << "distortion" << YAML::Value;
+    emitList(out, c.distortion);
+    out << YAML::Key << "resolution" << YAML::Value << YAML::Flow << YAML::BeginSeq << c.width << c.height << YAML::EndSeq;
+    out << YAML::Key << "rate_hz" << YAML::Value << c.rate_hz;
+    out << YAML::Key << "T_body_cam" << YAML::Value << YAML::BeginSeq;
+    const Mat4 T = c.T_body_cam.matrix();
+    for (int r = 0; r < 4; ++r) {
+      out << YAML::Flow << YAML::BeginSeq;
+      for (int k = 0; k < 4; ++k) out << T(r, k);
+      out << YAML::EndSeq;
+    }
+    out << YAML::EndSeq;
+    out << YAML::Key << "time_offset_s" << YAML::Value << c.time_offset_s;
+    if (!c.mask.empty()) out << YAML::Key << "mask" << YAML::Value << c.mask;
+    if (!c.topic.empty()) out << YAML::Key << "topic" << YAML::Value << c.topic;
+    out << YAML::Key << "folder" << YAML::Value << c.folder;
+    out << YAML::EndMap;
+  }
+  out << YAML::EndSeq;
+  const auto& i = cfg.imu;
+  out << YAML::Key << "imu" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "rate_hz" << YAML::Value << i.rate_hz;
+  out << YAML::Key << "gyroscope_noise_density" << YAML::Value << i.gyro_noise_density;
+  out << YAML::Key << "gyroscope_random_walk" << YAML::Value << i.gyro_random_walk;
+  out << YAML::Key << "accelerometer_noise_density" << YAML::Value << i.accel_noise_density;
+  out << YAML::Key << "accelerometer_random_walk" << YAML::Value << i.accel_random_walk;
+  out << YAML::Key << "gravity_magnitude" << YAML::Value << i.gravity_magnitude;
+  if (!i.topic.empty()) out << YAML::Key << "topic" << YAML::Value << i.topic;
+  out << YAML::EndMap;
+  emitBlock(out, "frontend", cfg.frontend, kFrontendFields);
+  emitBlock(out, "estimator", cfg.estimator, kEstimatorFields);
+  emitBlock(out, "initializer", cfg.initializer, kInitializerFields);
+  out << YAML::EndMap;
+  return std::string(out.c_str()) + "\n";
+}
+
+void saveConfig(const Config& config, const std::filesystem::path& path) {
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  std::ofstream out(path);
+  if (!out) throw Error(path.string(), "cannot write config file");
+  out << "# mcvio configuration; keys are documented in docs/config.md\n" << configToYaml(config);
+  if (!out) throw Error(path.string(), "write failed");
+}
+
+}  // namespace mcvio

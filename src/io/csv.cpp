@@ -1,0 +1,83 @@
+#include "mcvio/io/csv.hpp"
+
+#include <charconv>
+#include <cmath>
+
+#include "mcvio/core/error.hpp"
+
+namespace mcvio {
+
+namespace {
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  return s;
+}
+}  // namespace
+
+TableReader::TableReader(const std::filesystem::path& path, Separator sep) : in_(path), file_(path.string()), sep_(sep) {
+  if (!in_) throw Error(file_, std::filesystem::exists(path) ? "cannot open file" : "file not found");
+}
+
+std::string TableReader::where() const { return atLine(file_, line_); }
+
+bool TableReader::next() {
+  while (std::getline(in_, buffer_)) {
+    ++line_;
+    const std::string_view row = trim(buffer_);
+    if (row.empty() || row.front() == '#' || row.front() == '%') continue;
+    fields_.clear();
+    if (sep_ == Separator::Comma) {
+      std::size_t start = 0;
+      while (true) {
+        const std::size_t comma = row.find(',', start);
+        fields_.push_back(trim(row.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
+        if (comma == std::string_view::npos) break;
+        start = comma + 1;
+      }
+      if (fields_.size() > 1 && fields_.back().empty()) fields_.pop_back();
+    } else {
+      std::size_t i = 0;
+      while (i < row.size()) {
+        while (i < row.size() && (row[i] == ' ' || row[i] == '\t' || row[i] == ',')) ++i;
+        const std::size_t start = i;
+        while (i < row.size() && row[i] != ' ' && row[i] != '\t' && row[i] != ',') ++i;
+        if (i > start) fields_.push_back(row.substr(start, i - start));
+      }
+    }
+    return true;
+  }
+  if (in_.bad()) throw Error(where(), "read error");
+  return false;
+}
+
+double TableReader::number(std::size_t i, const char* column) const {
+  const std::string_view f = fields_.at(i);
+  double v = 0;
+  const auto res = std::from_chars(f.data(), f.data() + f.size(), v);
+  if (res.ec != std::errc() || res.ptr != f.data() + f.size())
+    throw Error(where(), std::string("column ") + std::to_string(i + 1) + " (" + column + "): '" + std::string(f) +
+                             "' is not a number");
+  if (!std::isfinite(v))
+    throw Error(where(), std::string("column ") + std::to_string(i + 1) + " (" + column + ") is not finite");
+  return v;
+}
+
+std::int64_t TableReader::integer(std::size_t i, const char* column) const {
+  const std::string_view f = fields_.at(i);
+  std::int64_t v = 0;
+  const auto res = std::from_chars(f.data(), f.data() + f.size(), v);
+  if (res.ec != std::errc() || res.ptr != f.data() + f.size())
+    throw Error(where(), std::string("column ") + std::to_string(i + 1) + " (" + column + "): '" + std::string(f) +
+                             "' is not an integer");
+  return v;
+}
+
+void TableReader::expectFields(std::size_t min, std::size_t max, const char* layout) const {
+  if (fields_.size() < min || fields_.size() > max)
+    throw Error(where(), "expected " + (min == max ? std::to_string(min) : std::to_string(min) + " to " + std::to_string(max)) +
+                             " fields (" + layout + "), found " + std::to_string(fields_.size()) +
+                             (fields_.size() < min ? " (truncated line?)" : ""));
+}
+
+}  // namespace mcvio

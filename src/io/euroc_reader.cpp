@@ -1,0 +1,143 @@
+#include "mcvio/io/euroc_reader.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <set>
+
+#include "mcvio/core/error.hpp"
+#include "mcvio/io/csv.hpp"
+#include "mcvio/io/image_io.hpp"
+#include "mcvio/io/trajectory_io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace mcvio {
+
+std::vector<ImuSample> readEurocImu(const fs::path& csv) {
+  TableReader r(csv, TableReader::Separator::Comma);
+  std::vector<ImuSample> out;
+  while (r.next()) {
+    r.expectFields(7, 7, "t[ns], w xyz, a xyz");
+    ImuSample s;
+    s.t = r.integer(0, "timestamp [ns]");
+    s.gyro = Vec3(r.number(1, "w_x"), r.number(2, "w_y"), r.number(3, "w_z"));
+    s.accel = Vec3(r.number(4, "a_x"), r.number(5, "a_y"), r.number(6, "a_z"));
+    if (!out.empty() && s.t <= out.back().t)
+      throw Error(r.where(), "IMU timestamp " + formatSeconds(s.t) + " s is not after the previous sample's " +
+                                 formatSeconds(out.back().t) + " s");
+    out.push_back(s);
+  }
+  if (out.empty()) throw Error(csv.string(), "no IMU samples");
+  return out;
+}
+
+namespace {
+
+struct ImageEntry {
+  Timestamp t;
+  int slot;  // position in cameras_
+  fs::path path;
+};
+
+}  // namespace
+
+EurocDataset EurocDataset::open(const fs::path& dir, const Config& config, const EurocReaderOptions& options) {
+  EurocDataset ds;
+  ds.mav0_ = fs::exists(dir / "mav0") ? dir / "mav0" : dir;
+  if (!fs::is_directory(ds.mav0_)) throw Error(dir.string(), "dataset folder not found");
+  ds.config_ = config;
+  if (options.cameras.empty()) {
+    for (int i = 0; i < static_cast<int>(config.cameras.size()); ++i) ds.cameras_.push_back(i);
+  } else {
+    for (int c : options.cameras) {
+      if (c < 0 || c >= static_cast<int>(config.cameras.size()))
+        throw Error(config.source, "camera index " + std::to_string(c) + " out of range (config has " +
+                                       std::to_string(config.cameras.size()) + " cameras)");
+      ds.cameras_.push_back(c);
+    }
+  }
+
+  ds.imu_ = readEurocImu(ds.mav0_ / "imu0" / "data.csv");
+
+  std::vector<ImageEntry> entries;
+  for (std::size_t slot = 0; slot < ds.cameras_.size(); ++slot) {
+    const CameraConfig& cam = config.cameras[ds.cameras_[slot]];
+    const fs::path folder = ds.mav0_ / cam.folder;
+    const fs::path csv = folder / "data.csv";
+    // One directory listing instead of a stat per image.
+    std::set<std::string> present;
+    if (fs::is_directory(folder / "data"))
+      for (const auto& e : fs::directory_iterator(folder / "data")) present.insert(e.path().filename().string());
+    TableReader r(csv, TableReader::Separator::Comma);
+    std::size_t listed = 0;
+    std::vector<std::string> missing_here;
+    Timestamp prev = 0;
+    while (r.next()) {
+      r.expectFields(2, 2, "t[ns], filename");
+      const Timestamp t = r.integer(0, "timestamp [ns]");
+      if (listed > 0 && t <= prev)
+        throw Error(r.where(), "image timestamp " + formatSeconds(t) + " s is not after the previous row's " + formatSeconds(prev) + " s");
+      prev = t;
+      ++listed;
+      const std::string name(r.text(1));
+      if (!present.count(name)) {
+        missing_here.push_back(cam.folder + "/data/" + name);
+        continue;
+      }
+      // The camera's clock maps to the IMU's by its time offset (t_imu = t_cam + offset).
+      entries.push_back({t + fromSeconds(cam.time_offset_s), static_cast<int>(slot), folder / "data" / name});
+    }
+    ds.listed_.push_back(listed);
+    if (!missing_here.empty()) {
+      std::string msg = csv.string() + " lists " + std::to_string(missing_here.size()) + " image(s) that do not exist, skipped:";
+      for (const auto& m : missing_here) msg += " " + m;
+      ds.warnings_.push_back(msg);
+      spdlog::warn("{}", msg);
+      ds.missing_.insert(ds.missing_.end(), missing_here.begin(), missing_here.end());
+    }
+  }
+
+  // Group images of different cameras taken within the tolerance into one frame.
+  std::stable_sort(entries.begin(), entries.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+  for (std::size_t i = 0; i < entries.size();) {
+    MultiCameraFrame frame;
+    frame.t = entries[i].t;
+    frame.images.resize(ds.cameras_.size());
+    std::size_t j = i;
+    while (j < entries.size() && entries[j].t - frame.t <= options.sync_tolerance && !frame.images[entries[j].slot]) {
+      const auto& e = entries[j];
+      const std::string src = e.path.string();
+      frame.images[e.slot] = CameraImage{ds.cameras_[e.slot], e.t, LazyImage(src, [p = e.path] { return readImageGray(p); })};
+      ++j;
+    }
+    ds.frames_.push_back(std::move(frame));
+    i = j;
+  }
+
+  const fs::path gt = ds.mav0_ / "state_groundtruth_estimate0" / "data.csv";
+  if (fs::exists(gt)) ds.groundtruth_ = readEurocGroundTruth(gt);
+  return ds;
+}
+
+std::vector<SensorEvent> EurocDataset::events() const {
+  std::vector<SensorEvent> out;
+  out.reserve(imu_.size() + frames_.size());
+  std::size_t i = 0, f = 0;
+  while (i < imu_.size() || f < frames_.size()) {
+    if (f >= frames_.size() || (i < imu_.size() && imu_[i].t <= frames_[f].t)) out.emplace_back(imu_[i++]);
+    else out.emplace_back(frames_[f++]);
+  }
+  return out;
+}
+
+double EurocDataset::durationSeconds() const {
+  Timestamp lo = imu_.front().t, hi = imu_.back().t;
+  if (!frames_.empty()) {
+    lo = std::min(lo, frames_.front().t);
+    hi = std::max(hi, frames_.back().t);
+  }
+  return toSeconds(hi - lo);
+}
+
+}  // namespace mcvio

@@ -1,0 +1,151 @@
+#include "mcvio/io/point_cloud_io.hpp"
+
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "mcvio/core/error.hpp"
+
+namespace fs = std::filesystem;
+
+namespace mcvio {
+
+void writePly(const fs::path& path, const PointCloud& cloud, bool ascii) {
+  if (!cloud.colors.empty() && cloud.colors.size() != cloud.points.size())
+    throw Error(path.string(), "point cloud has " + std::to_string(cloud.colors.size()) + " colours for " +
+                                   std::to_string(cloud.points.size()) + " points");
+  if (path.has_parent_path()) fs::create_directories(path.parent_path());
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw Error(path.string(), "cannot write file");
+  const bool rgb = !cloud.colors.empty();
+  out << "ply\nformat " << (ascii ? "ascii" : "binary_little_endian") << " 1.0\ncomment written by mcvio\n"
+      << "element vertex " << cloud.points.size() << "\nproperty double x\nproperty double y\nproperty double z\n";
+  if (rgb) out << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  out << "end_header\n";
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    const Vec3& p = cloud.points[i];
+    if (ascii) {
+      char buf[128];
+      std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g", p.x(), p.y(), p.z());
+      out << buf;
+      if (rgb) out << ' ' << int(cloud.colors[i][0]) << ' ' << int(cloud.colors[i][1]) << ' ' << int(cloud.colors[i][2]);
+      out << '\n';
+    } else {
+      out.write(reinterpret_cast<const char*>(p.data()), 3 * sizeof(double));
+      if (rgb) out.write(reinterpret_cast<const char*>(cloud.colors[i].data()), 3);
+    }
+  }
+  if (!out) throw Error(path.string(), "write failed");
+}
+
+namespace {
+struct Property {
+  std::string name, type;
+  int size() const {
+    if (type == "char" || type == "uchar" || type == "int8" || type == "uint8") return 1;
+    if (type == "short" || type == "ushort" || type == "int16" || type == "uint16") return 2;
+    if (type == "int" || type == "uint" || type == "float" || type == "int32" || type == "uint32" || type == "float32") return 4;
+    if (type == "double" || type == "float64") return 8;
+    return 0;
+  }
+  double decode(const char* p) const {
+    if (type == "float" || type == "float32") { float v; std::memcpy(&v, p, 4); return v; }
+    if (type == "double" || type == "float64") { double v; std::memcpy(&v, p, 8); return v; }
+    if (type == "uchar" || type == "uint8") return static_cast<unsigned char>(*p);
+    if (type == "char" || type == "int8") return static_cast<signed char>(*p);
+    if (type == "short" || type == "int16") { std::int16_t v; std::memcpy(&v, p, 2); return v; }
+    if (type == "ushort" || type == "uint16") { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
+    if (type == "int" || type == "int32") { std::int32_t v; std::memcpy(&v, p, 4); return v; }
+    std::uint32_t v; std::memcpy(&v, p, 4); return v;
+  }
+};
+}  // namespace
+
+PointCloud readPly(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string src = path.string();
+  if (!in) throw Error(src, fs::exists(path) ? "cannot open file" : "file not found");
+  std::string line;
+  std::size_t lineno = 0;
+  auto header = [&] {
+    if (!std::getline(in, line)) throw Error(atLine(src, lineno), "PLY header ends early");
+    ++lineno;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+  };
+  header();
+  if (line != "ply") throw Error(atLine(src, 1), "not a PLY file (no 'ply' magic)");
+  bool ascii = false, in_vertex = false, seen_vertex = false, seen_format = false;
+  std::size_t vertices = 0;
+  std::vector<Property> props;
+  while (true) {
+    header();
+    std::istringstream is(line);
+    std::string word;
+    is >> word;
+    if (word == "format") {
+      std::string fmt;
+      is >> fmt;
+      if (fmt == "ascii") ascii = true;
+      else if (fmt != "binary_little_endian") throw Error(atLine(src, lineno), "unsupported PLY format '" + fmt + "'");
+      seen_format = true;
+    } else if (word == "element") {
+      std::string name;
+      std::size_t n;
+      is >> name >> n;
+      in_vertex = name == "vertex";
+      if (in_vertex) {
+        vertices = n;
+        seen_vertex = true;
+      } else if (!seen_vertex && n > 0) {
+        // Elements after the vertices are simply not read; before them they would need skipping.
+        throw Error(atLine(src, lineno), "element '" + name + "' before 'vertex' is not supported");
+      }
+    } else if (word == "property" && in_vertex) {
+      Property p;
+      is >> p.type;
+      if (p.type == "list") throw Error(atLine(src, lineno), "list properties in vertices are not supported");
+      is >> p.name;
+      if (p.size() == 0) throw Error(atLine(src, lineno), "unknown property type '" + p.type + "'");
+      props.push_back(p);
+    } else if (word == "end_header") {
+      break;
+    }
+  }
+  if (!seen_format) throw Error(src, "PLY header has no format line");
+  int ix = -1, iy = -1, iz = -1, ir = -1, ig = -1, ib = -1, stride = 0;
+  std::vector<int> offset;
+  for (std::size_t i = 0; i < props.size(); ++i) {
+    offset.push_back(stride);
+    stride += props[i].size();
+    const auto& n = props[i].name;
+    const int k = static_cast<int>(i);
+    if (n == "x") ix = k; else if (n == "y") iy = k; else if (n == "z") iz = k;
+    else if (n == "red") ir = k; else if (n == "green") ig = k; else if (n == "blue") ib = k;
+  }
+  if (ix < 0 || iy < 0 || iz < 0) throw Error(src, "PLY vertices have no x, y, z properties");
+  const bool rgb = ir >= 0 && ig >= 0 && ib >= 0;
+  PointCloud cloud;
+  cloud.points.reserve(vertices);
+  std::vector<double> values(props.size());
+  std::vector<char> buf(static_cast<std::size_t>(stride));
+  for (std::size_t v = 0; v < vertices; ++v) {
+    if (ascii) {
+      if (!std::getline(in, line)) throw Error(src, "file ends at vertex " + std::to_string(v) + " of " + std::to_string(vertices));
+      std::istringstream is(line);
+      for (auto& x : values)
+        if (!(is >> x)) throw Error(atLine(src, lineno + v + 1), "vertex line has too few values");
+    } else {
+      if (!in.read(buf.data(), stride))
+        throw Error(src, "file ends at vertex " + std::to_string(v) + " of " + std::to_string(vertices) + " (truncated)");
+      for (std::size_t i = 0; i < props.size(); ++i) values[i] = props[i].decode(buf.data() + offset[i]);
+    }
+    cloud.points.emplace_back(values[ix], values[iy], values[iz]);
+    if (rgb)
+      cloud.colors.push_back({static_cast<std::uint8_t>(values[ir]), static_cast<std::uint8_t>(values[ig]),
+                              static_cast<std::uint8_t>(values[ib])});
+  }
+  return cloud;
+}
+
+}  // namespace mcvio

@@ -1,0 +1,20 @@
+# One GoogleTest binary per module. Tests that need ../shared/data find it through MCVIO_DATA
+# or the default below, and skip with a message when it is absent.
+function(mcvio_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES} test_main.cpp)
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    MCVIO_DEFAULT_DATA_DIR="${MCVIO_DEFAULT_DATA_DIR}"
+    MCVIO_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    MCVIO_BINARY="$<TARGET_FILE:mcvio>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+endfunction()
+
+mcvio_add_test(test_core SOURCES core/test_geometry.cpp core/test_time_queue.cpp LIBS mcvio_core)
+mcvio_add_test(test_camera SOURCES camera/test_camera_models.cpp LIBS mcvio_camera)
+mcvio_add_test(test_io SOURCES io/test_config.cpp io/test_calibration_import.cpp io/test_euroc_reader.cpp
+  io/test_trajectory_io.cpp LIBS mcvio_io)
+mcvio_add_test(test_app SOURCES app/test_cli.cpp LIBS mcvio_core)
+add_dependencies(test_app mcvio)

@@ -1,0 +1,78 @@
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <memory>
+
+#include "test_support.hpp"
+
+namespace {
+
+struct Result {
+  int status;
+  std::string out;
+};
+
+// Runs the built `mcvio` binary; stdout and stderr together.
+Result run(const std::string& args, bool merge_stderr = true) {
+  const std::string cmd = std::string(MCVIO_BINARY) + " " + args + (merge_stderr ? " 2>&1" : " 2>/dev/null");
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
+  std::string out;
+  std::array<char, 4096> buf;
+  while (std::fgets(buf.data(), buf.size(), pipe.get())) out += buf.data();
+  const int raw = pclose(pipe.release());
+  return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, out};
+}
+
+}  // namespace
+
+TEST(Cli, VersionAndHelp) {
+  const auto v = run("--version");
+  EXPECT_EQ(v.status, 0);
+  EXPECT_NE(v.out.find("mcvio 0."), std::string::npos) << v.out;
+  const auto h = run("--help");
+  EXPECT_EQ(h.status, 0);
+  for (const char* sub : {"info", "config"}) EXPECT_NE(h.out.find(sub), std::string::npos) << sub;
+  EXPECT_NE(run("").status, 0);              // a subcommand is required
+  EXPECT_NE(run("frobnicate").status, 0);    // unknown subcommand
+  EXPECT_NE(run("--log-level loud config check x.yaml").status, 0);
+}
+
+TEST(Cli, InfoOnRealDataset) {
+  MCVIO_REQUIRE_SHARED(dir, "euroc/V1_01_micro");
+  const auto r = run("info --dataset " + dir.string() + " --json", false);
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("\"frames\": 95"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"images_listed\": 99"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"missing_images\""), std::string::npos) << r.out;
+  const auto text = run("info --dataset " + dir.string());
+  EXPECT_EQ(text.status, 0);
+  EXPECT_NE(text.out.find("do not exist"), std::string::npos) << text.out;  // the warning names them
+}
+
+TEST(Cli, ConfigImportThenCheck) {
+  MCVIO_REQUIRE_SHARED(chain, "calib/kalibr/euroc_mav/kalibr_imucam_chain.yaml");
+  MCVIO_REQUIRE_SHARED(imu, "calib/kalibr/euroc_mav/kalibr_imu_chain.yaml");
+  const auto dir = mcvio::test::tempDir("cli_config");
+  const auto out = dir / "mcvio.yaml";
+  const auto r = run("config import " + chain.string() + " --imu " + imu.string() + " --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto c = run("config check " + out.string());
+  EXPECT_EQ(c.status, 0) << c.out;
+  EXPECT_NE(c.out.find("valid, 2 camera(s)"), std::string::npos) << c.out;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Cli, BadConfigExitsNonZeroNamingTheKey) {
+  const auto dir = mcvio::test::tempDir("cli_bad");
+  mcvio::test::writeFile(dir / "bad.yaml",
+                         "cameras:\n  - model: pinhole\n    intrinsics: [1, 1, 1, 1]\n    resolution: [10, 10]\n"
+                         "    T_body_cam: [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n    colour: red\n"
+                         "imu: {rate_hz: 200, gyroscope_noise_density: 1, gyroscope_random_walk: 1,"
+                         " accelerometer_noise_density: 1, accelerometer_random_walk: 1}\n");
+  const auto r = run("config check " + (dir / "bad.yaml").string());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.out.find("cameras[0].colour"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("line 6"), std::string::npos) << r.out;
+  std::filesystem::remove_all(dir);
+}

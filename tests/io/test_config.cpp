@@ -1,0 +1,141 @@
+#include <gtest/gtest.h>
+
+#include "mcvio/core/error.hpp"
+#include "mcvio/io/config.hpp"
+#include "test_support.hpp"
+
+using namespace mcvio;
+
+namespace {
+
+const char* kValid = R"(cameras:
+  - name: front
+    model: pinhole-radtan
+    intrinsics: [458.654, 457.296, 367.215, 248.375]
+    distortion: [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]
+    resolution: [752, 480]
+    rate_hz: 20
+    T_body_cam: [[0, 0, 1, 0.1], [-1, 0, 0, 0], [0, -1, 0, 0], [0, 0, 0, 1]]
+  - name: back
+    model: double-sphere
+    intrinsics: [349.7, 348.7, 365.9, 249.3, -0.24, 0.567]
+    resolution: [752, 480]
+    T_body_cam: [0, 0, -1, -0.1, 1, 0, 0, 0, 0, -1, 0, 0, 0, 0, 0, 1]
+    time_offset_s: 0.004
+imu:
+  rate_hz: 200
+  gyroscope_noise_density: 1.6968e-04
+  gyroscope_random_walk: 1.9393e-05
+  accelerometer_noise_density: 2.0e-3
+  accelerometer_random_walk: 3.0e-3
+frontend:
+  max_features: 120
+estimator:
+  window_size: 8
+)";
+
+std::string errorOf(const std::string& text) {
+  try {
+    parseConfig(text, "test.yaml");
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string replace(std::string s, const std::string& from, const std::string& to) {
+  const auto pos = s.find(from);
+  EXPECT_NE(pos, std::string::npos) << from;
+  return s.replace(pos, from.size(), to);
+}
+
+}  // namespace
+
+TEST(Config, ParsesAllBlocks) {
+  const Config c = parseConfig(kValid, "test.yaml");
+  ASSERT_EQ(c.cameras.size(), 2u);
+  EXPECT_EQ(c.cameras[0].name, "front");
+  EXPECT_EQ(c.cameras[0].folder, "front");
+  EXPECT_EQ(c.cameras[1].model, CameraModelType::DoubleSphere);
+  EXPECT_DOUBLE_EQ(c.cameras[1].time_offset_s, 0.004);
+  EXPECT_LT((c.cameras[0].T_body_cam.p() - Vec3(0.1, 0, 0)).norm(), 1e-15);
+  // The optical axis (z of the camera) points along body x.
+  EXPECT_LT((c.cameras[0].T_body_cam.R() * Vec3::UnitZ() - Vec3::UnitX()).norm(), 1e-12);
+  EXPECT_EQ(c.frontend.max_features, 120);
+  EXPECT_EQ(c.frontend.lk_window, FrontendOptions{}.lk_window);  // default kept
+  EXPECT_EQ(c.estimator.window_size, 8);
+  EXPECT_DOUBLE_EQ(c.imu.gravity_magnitude, 9.81);
+}
+
+TEST(Config, WriteReadRoundTrip) {
+  const Config a = parseConfig(kValid, "test.yaml");
+  const Config b = parseConfig(configToYaml(a), "roundtrip.yaml");
+  ASSERT_EQ(a.cameras.size(), b.cameras.size());
+  for (std::size_t i = 0; i < a.cameras.size(); ++i) {
+    EXPECT_EQ(a.cameras[i].intrinsics, b.cameras[i].intrinsics);
+    EXPECT_EQ(a.cameras[i].distortion, b.cameras[i].distortion);
+    EXPECT_LT((a.cameras[i].T_body_cam.matrix() - b.cameras[i].T_body_cam.matrix()).norm(), 1e-15);
+    EXPECT_EQ(a.cameras[i].time_offset_s, b.cameras[i].time_offset_s);
+  }
+  EXPECT_EQ(a.imu.gyro_noise_density, b.imu.gyro_noise_density);
+  EXPECT_EQ(b.frontend.max_features, 120);
+  EXPECT_EQ(b.estimator.window_size, 8);
+}
+
+TEST(Config, UnknownKeyNamesFileKeyAndLine) {
+  const std::string msg = errorOf(replace(kValid, "    rate_hz: 20", "    rate_hz: 20\n    expsure: 3"));
+  EXPECT_NE(msg.find("test.yaml"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("cameras[0].expsure"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("line 8"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("unknown key"), std::string::npos) << msg;
+  const std::string top = errorOf(std::string(kValid) + "frotnend:\n  max_features: 3\n");
+  EXPECT_NE(top.find("'frotnend'"), std::string::npos) << top;
+  const std::string nested = errorOf(replace(kValid, "  max_features: 120", "  max_feature: 120"));
+  EXPECT_NE(nested.find("frontend.max_feature"), std::string::npos) << nested;
+}
+
+TEST(Config, MissingKeyIsNamed) {
+  const std::string msg = errorOf(replace(kValid, "  gyroscope_noise_density: 1.6968e-04\n", ""));
+  EXPECT_NE(msg.find("imu.gyroscope_noise_density"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("missing"), std::string::npos) << msg;
+  const std::string cam = errorOf(replace(kValid, "    resolution: [752, 480]\n    rate_hz: 20\n", "    rate_hz: 20\n"));
+  EXPECT_NE(cam.find("cameras[0].resolution"), std::string::npos) << cam;
+}
+
+TEST(Config, WrongTypesAndValues) {
+  std::string msg = errorOf(replace(kValid, "max_features: 120", "max_features: many"));
+  EXPECT_NE(msg.find("frontend.max_features"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("expected an integer, got 'many'"), std::string::npos) << msg;
+  msg = errorOf(replace(kValid, "model: double-sphere", "model: fisheye-624"));
+  EXPECT_NE(msg.find("unknown camera model 'fisheye-624'"), std::string::npos) << msg;
+  msg = errorOf(replace(kValid, "[-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]", "[-0.28, 0.07]"));
+  EXPECT_NE(msg.find("cameras[0].intrinsics"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("distortion has 2 values"), std::string::npos) << msg;
+  msg = errorOf(replace(kValid, "[[0, 0, 1, 0.1], [-1, 0, 0, 0]", "[[0, 0, 2, 0.1], [-1, 0, 0, 0]"));
+  EXPECT_NE(msg.find("not a rotation"), std::string::npos) << msg;
+  msg = errorOf(replace(kValid, "accelerometer_random_walk: 3.0e-3", "accelerometer_random_walk: .nan"));
+  EXPECT_NE(msg.find("not finite"), std::string::npos) << msg;
+  msg = errorOf(replace(kValid, "accelerometer_random_walk: 3.0e-3", "accelerometer_random_walk: -3.0e-3"));
+  EXPECT_NE(msg.find("imu.accelerometer_random_walk"), std::string::npos) << msg;
+  msg = errorOf(replace(kValid, "window_size: 8", "window_size: 2"));
+  EXPECT_NE(msg.find("estimator.window_size"), std::string::npos) << msg;
+  msg = errorOf(replace(kValid, "name: back", "name: front"));
+  EXPECT_NE(msg.find("duplicate camera name"), std::string::npos) << msg;
+}
+
+TEST(Config, SyntaxErrorGivesLine) {
+  const std::string msg = errorOf("cameras:\n  - name: [unclosed\nimu: {}\n");
+  EXPECT_NE(msg.find("test.yaml:"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("YAML syntax error"), std::string::npos) << msg;
+  EXPECT_THROW(loadConfig("/nonexistent/mcvio.yaml"), Error);
+}
+
+TEST(Config, SaveAndLoadFile) {
+  const auto dir = test::tempDir("config_file");
+  const Config a = parseConfig(kValid, "test.yaml");
+  saveConfig(a, dir / "sub" / "mcvio.yaml");
+  const Config b = loadConfig(dir / "sub" / "mcvio.yaml");
+  EXPECT_EQ(b.cameras.size(), 2u);
+  EXPECT_EQ(b.source, (dir / "sub" / "mcvio.yaml").string());
+  std::filesystem::remove_all(dir);
+}

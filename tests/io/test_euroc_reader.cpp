@@ -1,0 +1,167 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "mcvio/core/error.hpp"
+#include "mcvio/io/calibration_import.hpp"
+#include "mcvio/io/euroc_reader.hpp"
+#include "mcvio/io/image_io.hpp"
+#include "test_support.hpp"
+
+using namespace mcvio;
+namespace fs = std::filesystem;
+
+namespace {
+
+// A tiny two-camera EuRoC folder written by the test itself.
+struct TinyDataset {
+  fs::path root;
+  explicit TinyDataset(const std::string& name) : root(test::tempDir(name)) {
+    const std::string cam_yaml =
+        "T_BS:\n  cols: 4\n  rows: 4\n  data: [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]\n"
+        "rate_hz: 20\nresolution: [32, 24]\ncamera_model: pinhole\nintrinsics: [30, 30, 16, 12]\n"
+        "distortion_model: radial-tangential\ndistortion_coefficients: [0, 0, 0, 0]\n";
+    test::writeFile(root / "mav0/cam0/sensor.yaml", cam_yaml);
+    test::writeFile(root / "mav0/cam1/sensor.yaml", cam_yaml);
+    test::writeFile(root / "mav0/imu0/sensor.yaml",
+                    "rate_hz: 200\ngyroscope_noise_density: 1e-4\ngyroscope_random_walk: 1e-5\n"
+                    "accelerometer_noise_density: 1e-3\naccelerometer_random_walk: 1e-3\n");
+    std::string imu = "#timestamp [ns],w_x,w_y,w_z,a_x,a_y,a_z\n";
+    for (int i = 0; i <= 40; ++i) imu += std::to_string(1000000000LL + i * 5000000LL) + ",0,0,0,0,0,9.81\n";
+    test::writeFile(root / "mav0/imu0/data.csv", imu);
+    for (int cam = 0; cam < 2; ++cam) {
+      std::string csv = "#timestamp [ns],filename\n";
+      for (int i = 0; i < 4; ++i) {
+        // cam1 runs 0.5 ms behind cam0: still the same frame.
+        const long long t = 1000000000LL + i * 50000000LL + cam * 500000LL;
+        csv += std::to_string(t) + "," + std::to_string(t) + ".png\n";
+        writePng(root / ("mav0/cam" + std::to_string(cam)) / "data" / (std::to_string(t) + ".png"), ImageU8(32, 24, 10 * i));
+      }
+      test::writeFile(root / ("mav0/cam" + std::to_string(cam)) / "data.csv", csv);
+    }
+  }
+  ~TinyDataset() { fs::remove_all(root); }
+  Config config() const { return importEurocDataset(root); }
+  void rewrite(const std::string& rel, const std::string& text) const { test::writeFile(root / rel, text); }
+  std::string errorOpening() const {
+    try {
+      EurocDataset::open(root, config());
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "";
+  }
+};
+
+}  // namespace
+
+TEST(EurocReader, RealV101PairsStereoAndNamesMissingFiles) {
+  MCVIO_REQUIRE_SHARED(dir, "euroc/V1_01_micro");
+  const Config cfg = importEurocDataset(dir);
+  const EurocDataset ds = EurocDataset::open(dir, cfg);
+  ASSERT_EQ(ds.cameras().size(), 2u);
+  EXPECT_EQ(ds.listedImages(0), 95u);
+  EXPECT_EQ(ds.listedImages(1), 99u);
+  ASSERT_EQ(ds.missingImages().size(), 4u);
+  ASSERT_EQ(ds.warnings().size(), 1u);
+  for (const auto& m : ds.missingImages()) {
+    EXPECT_EQ(m.rfind("cam1/data/", 0), 0u) << m;
+    EXPECT_NE(ds.warnings()[0].find(m), std::string::npos) << "warning does not name " << m;
+  }
+  // 95 + 95 images, each frame holding both cameras.
+  ASSERT_EQ(ds.frames().size(), 95u);
+  for (const auto& f : ds.frames()) {
+    ASSERT_EQ(f.count(), 2);
+    EXPECT_EQ(f.images[0]->t, f.images[1]->t);
+  }
+  EXPECT_EQ(ds.imu().size(), 29120u);
+  for (std::size_t i = 1; i < ds.imu().size(); ++i) ASSERT_GT(ds.imu()[i].t, ds.imu()[i - 1].t);
+  EXPECT_NEAR(ds.imu().front().accel.x(), 9.0874956666666655, 1e-12);
+  EXPECT_EQ(ds.groundTruth().size(), 2895u);
+  EXPECT_NEAR(ds.groundTruth().front().T_world_body.p().x(), 0.878895, 1e-12);
+  EXPECT_NEAR(ds.groundTruth().front().bias_accel.z(), 0.0309774, 1e-12);
+  const auto img = ds.frames().front().images[0]->image.get();
+  EXPECT_EQ(img->width, 752);
+  EXPECT_EQ(img->height, 480);
+  // The merged stream is ordered, IMU first at equal stamps.
+  const auto events = ds.events();
+  EXPECT_EQ(events.size(), 29120u + 95u);
+  for (std::size_t i = 1; i < events.size(); ++i) ASSERT_LE(eventTime(events[i - 1]), eventTime(events[i]));
+}
+
+TEST(EurocReader, CameraSubset) {
+  MCVIO_REQUIRE_SHARED(dir, "euroc/V1_01_micro");
+  EurocReaderOptions opt;
+  opt.cameras = {1};
+  const EurocDataset ds = EurocDataset::open(dir, importEurocDataset(dir), opt);
+  EXPECT_EQ(ds.frames().size(), 95u);
+  EXPECT_EQ(ds.frames()[0].images[0]->camera, 1);
+  opt.cameras = {2};
+  EXPECT_THROW(EurocDataset::open(dir, importEurocDataset(dir), opt), Error);
+}
+
+TEST(EurocReader, GroupsCamerasWithinTolerance) {
+  TinyDataset d("euroc_tiny");
+  const EurocDataset ds = EurocDataset::open(d.root, d.config());
+  ASSERT_EQ(ds.frames().size(), 4u);
+  EXPECT_EQ(ds.frames()[1].count(), 2);
+  EXPECT_EQ(ds.frames()[1].images[0]->image.get()->at(3, 3), 10);
+  EurocReaderOptions tight;
+  tight.sync_tolerance = fromMillis(0.1);
+  EXPECT_EQ(EurocDataset::open(d.root, d.config(), tight).frames().size(), 8u);
+}
+
+TEST(EurocReader, TruncatedCsvLine) {
+  TinyDataset d("euroc_trunc");
+  d.rewrite("mav0/imu0/data.csv", "#t,w,w,w,a,a,a\n1000000000,0,0,0,0,0,9.81\n1005000000,0,0\n");
+  const std::string msg = d.errorOpening();
+  EXPECT_NE(msg.find("imu0/data.csv:3"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("truncated"), std::string::npos) << msg;
+}
+
+TEST(EurocReader, TimestampGoingBackwards) {
+  TinyDataset d("euroc_back");
+  d.rewrite("mav0/imu0/data.csv", "#t\n1000000000,0,0,0,0,0,9.81\n1005000000,0,0,0,0,0,9.81\n1004000000,0,0,0,0,0,9.81\n");
+  std::string msg = d.errorOpening();
+  EXPECT_NE(msg.find("imu0/data.csv:4"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("1.004000000"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("not after"), std::string::npos) << msg;
+}
+
+TEST(EurocReader, NonNumericField) {
+  TinyDataset d("euroc_nan");
+  d.rewrite("mav0/imu0/data.csv", "#t\n1000000000,0,0,0,0,zero,9.81\n");
+  std::string msg = d.errorOpening();
+  EXPECT_NE(msg.find("imu0/data.csv:2"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("'zero' is not a number"), std::string::npos) << msg;
+  d.rewrite("mav0/imu0/data.csv", "#t\n1000000000,0,0,0,0,nan,9.81\n");
+  msg = d.errorOpening();
+  EXPECT_NE(msg.find("not finite"), std::string::npos) << msg;
+  d.rewrite("mav0/imu0/data.csv", "#t\n1000000000,0,0,0,0,0,9.81\n");
+  d.rewrite("mav0/cam0/data.csv", "#t,f\n12x4,a.png\n");
+  msg = d.errorOpening();
+  EXPECT_NE(msg.find("cam0/data.csv:2"), std::string::npos) << msg;
+}
+
+TEST(EurocReader, MissingAndTruncatedImages) {
+  TinyDataset d("euroc_missing");
+  fs::remove(d.root / "mav0/cam0/data/1050000000.png");
+  const EurocDataset ds = EurocDataset::open(d.root, d.config());
+  ASSERT_EQ(ds.missingImages().size(), 1u);
+  EXPECT_EQ(ds.missingImages()[0], "cam0/data/1050000000.png");
+  EXPECT_FALSE(ds.frames()[1].images[0].has_value());
+  EXPECT_TRUE(ds.frames()[1].images[1].has_value());
+  // Cut a PNG in half: decoding it is an error naming the file, not a grey image.
+  const fs::path png = d.root / "mav0/cam1/data/1100500000.png";
+  const auto size = fs::file_size(png);
+  fs::resize_file(png, size / 2);
+  const auto& img = ds.frames()[2].images[1]->image;
+  try {
+    img.get();
+    FAIL() << "truncated PNG decoded";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("1100500000.png"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(readImageGray(d.root / "none.png"), Error);
+}

@@ -1,0 +1,48 @@
+#pragma once
+// Helpers shared by the test binaries.
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <unistd.h>
+
+namespace mcvio::test {
+
+/// ../shared/data (or $MCVIO_DATA); empty path if absent.
+inline std::filesystem::path sharedData() {
+  if (const char* env = std::getenv("MCVIO_DATA"); env && *env) return env;
+  std::filesystem::path p(MCVIO_DEFAULT_DATA_DIR);
+  return std::filesystem::exists(p) ? p : std::filesystem::path();
+}
+
+/// Path under the shared data, or "" when absent (callers GTEST_SKIP with the message).
+inline std::filesystem::path sharedFile(const std::string& rel) {
+  const auto root = sharedData();
+  if (root.empty()) return {};
+  const auto p = root / rel;
+  return std::filesystem::exists(p) ? p : std::filesystem::path();
+}
+
+#define MCVIO_REQUIRE_SHARED(var, rel)                                                          \
+  const auto var = ::mcvio::test::sharedFile(rel);                                             \
+  if (var.empty()) GTEST_SKIP() << "shared data '" << (rel)                                     \
+                                << "' not found (set MCVIO_DATA or place ../shared beside the " \
+                                   "checkout); skipping"
+
+inline std::filesystem::path testData(const std::string& rel) { return std::filesystem::path(MCVIO_TEST_DATA_DIR) / rel; }
+
+/// A fresh, empty temporary directory for one test.
+inline std::filesystem::path tempDir(const std::string& name) {
+  auto p = std::filesystem::temp_directory_path() / ("mcvio_test_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(p);
+  std::filesystem::create_directories(p);
+  return p;
+}
+
+inline void writeFile(const std::filesystem::path& p, const std::string& text) {
+  std::filesystem::create_directories(p.parent_path());
+  std::ofstream(p) << text;
+}
+
+}  // namespace mcvio::test
