@@ -1,28 +1,21 @@
 #!/usr/bin/env bash
 # The main job, from a fresh Debian 12 machine: installs what is missing, builds, and runs
-# mcvio on its built-in default. Until the simulator and pipeline land this is the most
-# complete thing that exists: import and check the EuRoC calibration, then read and check a
-# dataset (the real EuRoC V1_01 frames if ../shared/data is present, else a tiny EuRoC
-# folder this script writes itself).
+# mcvio on its built-in default, a simulated two-camera sequence (`euroc-like`):
+#   simulate -> check the dataset -> front-end benchmark (when the front-end is built).
+# Outputs go to $MCVIO_DEMO_OUT (default /tmp/mcvio-demo); MCVIO_DEMO_DURATION sets the
+# length in seconds (default 20).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 bash scripts/build.sh build
 MCVIO=build/src/mcvio
 out=${MCVIO_DEMO_OUT:-/tmp/mcvio-demo}
+duration=${MCVIO_DEMO_DURATION:-20}
+rm -rf "$out/euroc-like"
 mkdir -p "$out"
 
-data=${MCVIO_DATA:-../shared/data}
-if [ -d "$data/euroc/V1_01_micro" ]; then
-  dataset="$data/euroc/V1_01_micro"
-else
-  echo "demo: $data/euroc/V1_01_micro not found; using the test fixture dataset instead"
-  dataset=$(bash scripts/make-tiny-dataset.sh "$out/tiny")
-fi
-
-echo "== mcvio config import $dataset"
-"$MCVIO" config import "$dataset" --out "$out/mcvio.yaml"
-"$MCVIO" config check "$out/mcvio.yaml"
-echo "== mcvio info --dataset $dataset --check-images"
-"$MCVIO" info --dataset "$dataset" --config "$out/mcvio.yaml" --check-images
+echo "== mcvio simulate --scenario euroc-like --duration $duration"
+"$MCVIO" simulate --scenario euroc-like --duration "$duration" --out "$out/euroc-like"
+echo "== mcvio info --dataset $out/euroc-like"
+"$MCVIO" info --dataset "$out/euroc-like"
 echo "demo: outputs in $out"

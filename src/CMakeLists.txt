@@ -23,11 +23,34 @@ target_link_libraries(mcvio_io
   PUBLIC mcvio_camera yaml-cpp
   PRIVATE opencv_imgcodecs opencv_core nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt)
 
+# The built-in scenarios are compiled into the binary so `--scenario NAME` works anywhere.
+file(GLOB MCVIO_SCENARIO_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/share/scenarios/*.yaml)
+set(MCVIO_SCENARIOS_INC ${CMAKE_CURRENT_BINARY_DIR}/generated/builtin_scenarios.inc)
+add_custom_command(OUTPUT ${MCVIO_SCENARIOS_INC}
+  COMMAND ${CMAKE_COMMAND} -DDIR=${PROJECT_SOURCE_DIR}/share/scenarios -DOUT=${MCVIO_SCENARIOS_INC}
+          -P ${PROJECT_SOURCE_DIR}/cmake/EmbedScenarios.cmake
+  DEPENDS ${MCVIO_SCENARIO_FILES} ${PROJECT_SOURCE_DIR}/cmake/EmbedScenarios.cmake
+  COMMENT "Embedding built-in scenarios")
+add_library(mcvio_sim
+  sim/spline.cpp
+  sim/trajectory.cpp
+  sim/imu_synth.cpp
+  sim/texture.cpp
+  sim/scene.cpp
+  sim/renderer.cpp
+  sim/scenario.cpp
+  sim/simulate.cpp
+  ${MCVIO_SCENARIOS_INC})
+target_include_directories(mcvio_sim PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_compile_definitions(mcvio_sim PRIVATE MCVIO_DEFAULT_DATA_DIR="${MCVIO_DEFAULT_DATA_DIR}")
+target_link_libraries(mcvio_sim PUBLIC mcvio_io)
+
 add_executable(mcvio
   app/main.cpp
   app/log.cpp
   app/progress.cpp
   app/cmd_info.cpp
-  app/cmd_config.cpp)
+  app/cmd_config.cpp
+  app/cmd_simulate.cpp)
 target_compile_definitions(mcvio PRIVATE MCVIO_VERSION="${PROJECT_VERSION}")
-target_link_libraries(mcvio PRIVATE mcvio_io CLI11::CLI11 spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(mcvio PRIVATE mcvio_sim mcvio_io CLI11::CLI11 spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)

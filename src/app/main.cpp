@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   mcvio::app::Commands commands;
   mcvio::app::addInfoCommand(app, commands);
   mcvio::app::addConfigCommand(app, commands);
+  mcvio::app::addSimulateCommand(app, commands);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

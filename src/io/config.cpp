@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "mcvio/core/error.hpp"
+#include "mcvio/io/config_parse.hpp"
 #include "mcvio/io/yaml_node.hpp"
 
 namespace mcvio {
@@ -67,9 +68,7 @@ void Config::validate() const {
   check(initializer.min_parallax_px > 0, "initializer.min_parallax_px", "must be positive");
 }
 
-namespace {
-
-CameraConfig parseCamera(yaml::Map m, std::size_t index) {
+CameraConfig parseCameraConfig(yaml::Map m, std::size_t index) {
   CameraConfig c;
   c.name = m.get<std::string>("name", "cam" + std::to_string(index));
   const auto model = m.get<std::string>("model");
@@ -98,6 +97,18 @@ CameraConfig parseCamera(yaml::Map m, std::size_t index) {
   }
   return c;
 }
+
+void parseImuConfig(yaml::Map& imu, ImuConfig& out) {
+  out.rate_hz = imu.get<double>("rate_hz");
+  out.gyro_noise_density = imu.get<double>("gyroscope_noise_density");
+  out.gyro_random_walk = imu.get<double>("gyroscope_random_walk");
+  out.accel_noise_density = imu.get<double>("accelerometer_noise_density");
+  out.accel_random_walk = imu.get<double>("accelerometer_random_walk");
+  out.gravity_magnitude = imu.get("gravity_magnitude", out.gravity_magnitude);
+  out.topic = imu.get<std::string>("topic", "");
+}
+
+namespace {
 
 // Each options block lists its keys once; parsing and writing both walk this list.
 template <class O, class V>
@@ -176,16 +187,10 @@ Config parseConfig(const std::string& text, const std::string& source) {
   const YAML::Node cams = root.node("cameras");
   if (!cams.IsSequence() || cams.size() == 0) throw Error(root.where("cameras"), "expected a non-empty list of cameras");
   for (std::size_t i = 0; i < cams.size(); ++i)
-    cfg.cameras.push_back(parseCamera(yaml::Map(cams[i], source, "cameras[" + std::to_string(i) + "]"), i));
+    cfg.cameras.push_back(parseCameraConfig(yaml::Map(cams[i], source, "cameras[" + std::to_string(i) + "]"), i));
 
   yaml::Map imu = root.map("imu");
-  cfg.imu.rate_hz = imu.get<double>("rate_hz");
-  cfg.imu.gyro_noise_density = imu.get<double>("gyroscope_noise_density");
-  cfg.imu.gyro_random_walk = imu.get<double>("gyroscope_random_walk");
-  cfg.imu.accel_noise_density = imu.get<double>("accelerometer_noise_density");
-  cfg.imu.accel_random_walk = imu.get<double>("accelerometer_random_walk");
-  cfg.imu.gravity_magnitude = imu.get("gravity_magnitude", cfg.imu.gravity_magnitude);
-  cfg.imu.topic = imu.get<std::string>("topic", "");
+  parseImuConfig(imu, cfg.imu);
   imu.finish();
 
   parseBlock(root, "frontend", cfg.frontend, kFrontendFields);

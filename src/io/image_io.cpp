@@ -40,11 +40,33 @@ void writePng(const std::filesystem::path& path, const ImageU8& image) {
   const cv::Mat m(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.pixels.data()));
   bool ok = false;
   try {
-    ok = cv::imwrite(path.string(), m, {cv::IMWRITE_PNG_COMPRESSION, 1});
+    // Huffman-only deflate: camera noise defeats LZ77 matching anyway, and it is several
+    // times faster than level 1 for a few percent more bytes.
+    ok = cv::imwrite(path.string(), m, {cv::IMWRITE_PNG_COMPRESSION, 1, cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY});
   } catch (const cv::Exception& e) {
     throw Error(path.string(), std::string("cannot write image: ") + e.what());
   }
   if (!ok) throw Error(path.string(), "cannot write image");
+}
+
+void writePng16(const std::filesystem::path& path, int width, int height, const std::vector<std::uint16_t>& values) {
+  if (static_cast<std::size_t>(width) * static_cast<std::size_t>(height) != values.size() || values.empty())
+    throw Error(path.string(), "16-bit image size does not match its data");
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  const cv::Mat m(height, width, CV_16UC1, const_cast<std::uint16_t*>(values.data()));
+  if (!cv::imwrite(path.string(), m, {cv::IMWRITE_PNG_COMPRESSION, 1, cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY}))
+    throw Error(path.string(), "cannot write image");
+}
+
+std::vector<std::uint16_t> readPng16(const std::filesystem::path& path, int& width, int& height) {
+  if (!std::filesystem::exists(path)) throw Error(path.string(), "image file not found");
+  const cv::Mat m = cv::imread(path.string(), cv::IMREAD_ANYDEPTH);
+  if (m.empty() || m.type() != CV_16UC1) throw Error(path.string(), "not a 16-bit single-channel PNG");
+  width = m.cols;
+  height = m.rows;
+  std::vector<std::uint16_t> out(static_cast<std::size_t>(width) * height);
+  for (int y = 0; y < height; ++y) std::memcpy(out.data() + static_cast<std::size_t>(y) * width, m.ptr<std::uint16_t>(y), 2u * width);
+  return out;
 }
 
 }  // namespace mcvio

@@ -1,6 +1,8 @@
 #pragma once
 // 8-bit grey image files (PNG and whatever else OpenCV's imgcodecs decodes).
+#include <cstdint>
 #include <filesystem>
+#include <vector>
 
 #include "mcvio/core/image.hpp"
 
@@ -11,5 +13,9 @@ namespace mcvio {
 ImageU8 readImageGray(const std::filesystem::path& path);
 /// Writes a PNG (compression level 1: fast, still lossless).
 void writePng(const std::filesystem::path& path, const ImageU8& image);
+
+/// 16-bit single-channel PNG (the simulator's range images), row-major, width*height values.
+void writePng16(const std::filesystem::path& path, int width, int height, const std::vector<std::uint16_t>& values);
+std::vector<std::uint16_t> readPng16(const std::filesystem::path& path, int& width, int& height);
 
 }  // namespace mcvio

@@ -1,0 +1,12 @@
+# Writes OUT: a C++ array kBuiltinScenarios of {name, text} from the YAML files in DIR.
+file(GLOB files "${DIR}/*.yaml")
+list(SORT files)
+set(body "constexpr BuiltinScenario kBuiltinScenarios[] = {\n")
+foreach(f ${files})
+  get_filename_component(name "${f}" NAME_WE)
+  file(READ "${f}" text)
+  string(APPEND body "  {\"${name}\", R\"mcvio_scenario(${text})mcvio_scenario\"},\n")
+endforeach()
+string(APPEND body "};\n")
+file(WRITE "${OUT}.tmp" "${body}")
+execute_process(COMMAND ${CMAKE_COMMAND} -E copy_if_different "${OUT}.tmp" "${OUT}")
