@@ -34,8 +34,6 @@ endif()
 
 if(MCVIO_BUILD_TESTS)
   enable_testing()
-  find_package(GTest REQUIRED)
-  include(GoogleTest)
 endif()
 
 # Where tests look for ../shared/data when MCVIO_DATA is not set.
@@ -43,10 +41,18 @@ set(MCVIO_DEFAULT_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data")
 
 if(MCVIO_FRONTEND_ONLY)
   message(STATUS "mcvio: MCVIO_FRONTEND_ONLY=ON, building the dependency-free front-end core only")
+  add_subdirectory(src/frontend)
+  if(MCVIO_BUILD_TESTS)
+    add_subdirectory(tests/frontend)
+  endif()
   return()
 endif()
 
 # ---- full build: Debian 12 dependencies ---------------------------------------
+if(MCVIO_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)

@@ -1,4 +1,5 @@
 # One library per module; the `mcvio` command links them all.
+add_subdirectory(frontend)
 add_library(mcvio_core
   core/error.cpp
   core/geometry.cpp

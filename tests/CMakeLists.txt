@@ -19,3 +19,4 @@ mcvio_add_test(test_io SOURCES io/test_config.cpp io/test_calibration_import.cpp
 mcvio_add_test(test_app SOURCES app/test_cli.cpp LIBS mcvio_core)
 add_dependencies(test_app mcvio)
 mcvio_add_test(test_sim SOURCES sim/test_simulator.cpp LIBS mcvio_sim)
+add_subdirectory(frontend)

@@ -1,0 +1,37 @@
+#pragma once
+// Harris corner detection: Sobel gradients, a box-summed structure tensor, the response
+// det - k tr^2, a threshold relative to the frame's strongest response, and non-maximum
+// suppression. Buffers are kept between calls.
+#include <cstdint>
+#include <vector>
+
+#include "mcvio/frontend/image_pyramid.hpp"
+
+namespace mcvio::fe {
+
+struct Corner {
+  float x = 0, y = 0;  ///< pixel coordinates in the image the detector ran on
+  float score = 0;     ///< Harris response
+};
+
+struct HarrisOptions {
+  int block_size = 3;     ///< structure-tensor window (odd)
+  float k = 0.04f;
+  float quality = 0.01f;  ///< threshold = quality * max response
+  int nms_radius = 2;     ///< a corner must be the maximum of its (2r+1)^2 neighbourhood
+  int border = 8;         ///< no corners closer than this to the image edge
+};
+
+class HarrisDetector {
+ public:
+  /// Corners of `image`; `mask` (same size, row-major, may be null) keeps only pixels where
+  /// it is non-zero. Output is in row-major scan order.
+  void detect(const PaddedImage& image, const std::uint8_t* mask, const HarrisOptions& options, std::vector<Corner>& out);
+  /// The response image of the last detect() (width*height, 0 outside the valid area).
+  const std::vector<float>& response() const { return response_; }
+
+ private:
+  std::vector<float> gxx_, gxy_, gyy_, response_, tmp_;
+};
+
+}  // namespace mcvio::fe

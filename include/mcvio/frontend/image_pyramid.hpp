@@ -1,0 +1,38 @@
+#pragma once
+// Gaussian image pyramid (5-tap binomial, 2x decimation as OpenCV's pyrDown) whose level
+// buffers are allocated once and reused frame after frame. Each level keeps a border of
+// `kPyramidBorder` replicated pixels so that window samples near the edge need no checks.
+#include <cstdint>
+#include <vector>
+
+#include "mcvio/core/image.hpp"
+
+namespace mcvio::fe {
+
+constexpr int kPyramidBorder = 16;
+
+/// One level: width x height pixels inside a buffer padded by kPyramidBorder on every side.
+struct PaddedImage {
+  int width = 0, height = 0, stride = 0;
+  std::vector<std::uint8_t> buffer;
+  const std::uint8_t* origin() const { return buffer.data() + kPyramidBorder * stride + kPyramidBorder; }
+  std::uint8_t* origin() { return buffer.data() + kPyramidBorder * stride + kPyramidBorder; }
+  std::uint8_t at(int x, int y) const { return origin()[y * stride + x]; }
+  void resize(int w, int h);
+  /// Replicates the outermost pixels into the border.
+  void fillBorder();
+};
+
+class ImagePyramid {
+ public:
+  /// Builds levels 0..levels from `image` (level 0 is a padded copy).
+  void build(const ImageU8& image, int levels);
+  int levels() const { return static_cast<int>(levels_.size()); }
+  const PaddedImage& level(int i) const { return levels_[static_cast<std::size_t>(i)]; }
+
+ private:
+  std::vector<PaddedImage> levels_;
+  std::vector<int> row_tmp_;
+};
+
+}  // namespace mcvio::fe

@@ -1,0 +1,54 @@
+#pragma once
+// Pyramidal Lucas-Kanade tracking of sparse points (inverse-compositional: the template's
+// gradients and normal matrix are computed once per level, each iteration only resamples the
+// new image). Coordinates are level-0 pixels; level L is the image downsampled 2^L times.
+#include <cstdint>
+#include <vector>
+
+#include "mcvio/frontend/image_pyramid.hpp"
+
+namespace mcvio::fe {
+
+struct Point2f {
+  float x = 0, y = 0;
+};
+
+struct LkOptions {
+  int window = 21;           ///< odd window side [px], the same at every level
+  int max_iterations = 30;   ///< per level
+  float epsilon = 0.01f;     ///< stop when an update is shorter [px at that level]
+  float min_eigen = 2.0f;    ///< smallest eigenvalue of the gradient tensor per pixel at level 0
+                             ///< [grey^2/px^2] (sensor noise of 2 grey levels gives ~2); /4 per level
+  float max_residual = 40.f; ///< mean absolute intensity error above which a track is lost [grey]
+  /// Iterations of an affine refinement of the window at level 0 after the translational
+  /// solution (0 = off). It removes the bias that rotation and scale of the patch put in a
+  /// translation-only estimate (a few tenths of a pixel at 1-2 degrees of in-plane rotation).
+  int affine_iterations = 0;
+};
+
+enum class LkStatus : std::uint8_t { Tracked = 0, LowTexture, LeftImage, Diverged };
+
+class LkTracker {
+ public:
+  /// Tracks `points` of `prev` into `next`. `estimates` holds the initial guesses (level-0
+  /// coordinates; typically the points themselves or a gyro prediction) and receives the
+  /// results. `top_level` <= min(prev.levels(), next.levels()) - 1 is where tracking starts.
+  void track(const ImagePyramid& prev, const ImagePyramid& next, const std::vector<Point2f>& points,
+             std::vector<Point2f>& estimates, std::vector<LkStatus>& status, const LkOptions& options, int top_level,
+             std::vector<float>* residual = nullptr);
+
+  /// Affine refinement at one level: refines `q` and the 2x2 patch deformation `A` (row-major,
+  /// start from identity). Returns false if the normal equations are singular.
+  bool refineAffine(const PaddedImage& prev, const PaddedImage& next, Point2f p, Point2f& q, float A[4], const LkOptions& o);
+
+  /// One point at one level (exposed for tests and the CUDA reference): refines `q` (level
+  /// coordinates) for the template around `p` (level coordinates). Returns the status.
+  LkStatus trackLevel(const PaddedImage& prev, const PaddedImage& next, Point2f p, Point2f& q, const LkOptions& o,
+                      float* residual, int level = 0);
+
+ private:
+  std::vector<float> tmpl_, gx_, gy_;
+  std::vector<double> sd_;
+};
+
+}  // namespace mcvio::fe

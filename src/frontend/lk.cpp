@@ -1,0 +1,205 @@
+#include "mcvio/frontend/lk.hpp"
+
+#include <cmath>
+#include <cstring>
+
+#include "mcvio/frontend/kernels.hpp"
+
+namespace mcvio::fe {
+
+namespace {
+// Whether a window of half-size `half` (plus one pixel for gradients and one for the
+// bilinear neighbour) around (x, y) stays inside the padded buffer.
+bool windowFits(const PaddedImage& img, float x, float y, int half) {
+  const float lo = -static_cast<float>(kPyramidBorder) + half + 2;
+  return x >= lo && y >= lo && x <= img.width - 1 - lo && y <= img.height - 1 - lo;
+}
+}  // namespace
+
+LkStatus LkTracker::trackLevel(const PaddedImage& prev, const PaddedImage& next, Point2f p, Point2f& q, const LkOptions& o,
+                               float* residual, int level) {
+  // Image noise is averaged down 2x per level, its gradient variance 4x: so is the threshold
+  // that tells texture from noise.
+  const float min_eigen = o.min_eigen / static_cast<float>(1 << (2 * level));
+  const int W = o.window, half = W / 2, P = W + 2;
+  if (!windowFits(prev, p.x, p.y, half)) return LkStatus::LeftImage;
+  tmpl_.resize(static_cast<std::size_t>(P) * P);
+  gx_.resize(static_cast<std::size_t>(W) * W);
+  gy_.resize(static_cast<std::size_t>(W) * W);
+  // Template with a one-pixel rim, then central-difference gradients inside it.
+  {
+    const BilinearWeights w = bilinearWeights(p.x - half - 1, p.y - half - 1);
+    for (int j = 0; j < P; ++j)
+      for (int i = 0; i < P; ++i) tmpl_[static_cast<std::size_t>(j) * P + i] = sampleBilinear(prev.origin(), prev.stride, w, i, j);
+  }
+  float a = 0, b = 0, c = 0;
+  for (int j = 0; j < W; ++j) {
+    const float* up = &tmpl_[static_cast<std::size_t>(j) * P + 1];
+    const float* mid = up + P;
+    const float* down = mid + P;
+    float* gx = &gx_[static_cast<std::size_t>(j) * W];
+    float* gy = &gy_[static_cast<std::size_t>(j) * W];
+    for (int i = 0; i < W; ++i) {
+      gx[i] = 0.5f * (mid[i + 1] - mid[i - 1]);
+      gy[i] = 0.5f * (down[i] - up[i]);
+      a += gx[i] * gx[i];
+      b += gx[i] * gy[i];
+      c += gy[i] * gy[i];
+    }
+  }
+  const float n = static_cast<float>(W * W);
+  float mean_abs = 0;
+  for (int it = 0; it < o.max_iterations; ++it) {
+    if (!windowFits(next, q.x, q.y, half)) return LkStatus::LeftImage;
+    const BilinearWeights w = bilinearWeights(q.x - half, q.y - half);
+    float ex = 0, ey = 0, abs_sum = 0;
+    for (int j = 0; j < W; ++j) {
+      const std::uint8_t* r0 = next.origin() + (w.y0 + j) * next.stride + w.x0;
+      const std::uint8_t* r1 = r0 + next.stride;
+      const float* t = &tmpl_[static_cast<std::size_t>(j + 1) * P + 1];
+      const float* gx = &gx_[static_cast<std::size_t>(j) * W];
+      const float* gy = &gy_[static_cast<std::size_t>(j) * W];
+      for (int i = 0; i < W; ++i) {
+        const float v = w.w00 * r0[i] + w.w01 * r0[i + 1] + w.w10 * r1[i] + w.w11 * r1[i + 1];
+        const float e = v - t[i];
+        ex += gx[i] * e;
+        ey += gy[i] * e;
+        abs_sum += std::fabs(e);
+      }
+    }
+    mean_abs = abs_sum / n;
+    float dx, dy;
+    if (!solveLk(a, b, c, ex, ey, n, min_eigen, dx, dy)) return LkStatus::LowTexture;
+    q.x -= dx;
+    q.y -= dy;
+    if (!std::isfinite(q.x) || !std::isfinite(q.y)) return LkStatus::Diverged;
+    if (dx * dx + dy * dy < o.epsilon * o.epsilon) break;
+  }
+  if (residual) *residual = mean_abs;
+  if (!windowFits(next, q.x, q.y, half)) return LkStatus::LeftImage;
+  return LkStatus::Tracked;
+}
+
+namespace {
+// Solves the symmetric positive definite 6x6 system H x = b by Cholesky; false if not SPD.
+bool solve6(double H[6][6], double b[6], double x[6]) {
+  double L[6][6] = {};
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j <= i; ++j) {
+      double s = H[i][j];
+      for (int k = 0; k < j; ++k) s -= L[i][k] * L[j][k];
+      if (i == j) {
+        if (!(s > 1e-9)) return false;
+        L[i][i] = std::sqrt(s);
+      } else {
+        L[i][j] = s / L[j][j];
+      }
+    }
+  double y[6];
+  for (int i = 0; i < 6; ++i) {
+    double s = b[i];
+    for (int k = 0; k < i; ++k) s -= L[i][k] * y[k];
+    y[i] = s / L[i][i];
+  }
+  for (int i = 5; i >= 0; --i) {
+    double s = y[i];
+    for (int k = i + 1; k < 6; ++k) s -= L[k][i] * x[k];
+    x[i] = s / L[i][i];
+  }
+  return true;
+}
+}  // namespace
+
+bool LkTracker::refineAffine(const PaddedImage& prev, const PaddedImage& next, Point2f p, Point2f& q, float A[4],
+                             const LkOptions& o) {
+  // Inverse compositional affine LK: warp x -> q + A x for template offsets x around p.
+  // Parameters (a11-1, a12, a21, a22-1, tx, ty); steepest-descent images from the template.
+  const int W = o.window, half = W / 2, P = W + 2;
+  if (!windowFits(prev, p.x, p.y, half)) return false;
+  tmpl_.resize(static_cast<std::size_t>(P) * P);
+  {
+    const BilinearWeights w = bilinearWeights(p.x - half - 1, p.y - half - 1);
+    for (int j = 0; j < P; ++j)
+      for (int i = 0; i < P; ++i) tmpl_[static_cast<std::size_t>(j) * P + i] = sampleBilinear(prev.origin(), prev.stride, w, i, j);
+  }
+  double H[6][6] = {};
+  sd_.resize(static_cast<std::size_t>(W) * W * 6);
+  for (int j = 0; j < W; ++j)
+    for (int i = 0; i < W; ++i) {
+      const float* mid = &tmpl_[static_cast<std::size_t>(j + 1) * P + i + 1];
+      const double gx = 0.5 * (mid[1] - mid[-1]), gy = 0.5 * (mid[P] - mid[-P]);
+      const double x = i - half, y = j - half;
+      double* sd = &sd_[(static_cast<std::size_t>(j) * W + i) * 6];
+      sd[0] = gx * x, sd[1] = gx * y, sd[2] = gy * x, sd[3] = gy * y, sd[4] = gx, sd[5] = gy;
+      for (int r = 0; r < 6; ++r)
+        for (int c = 0; c <= r; ++c) H[r][c] += sd[r] * sd[c];
+    }
+  for (int r = 0; r < 6; ++r)
+    for (int c = r + 1; c < 6; ++c) H[r][c] = H[c][r];
+  double a11 = A[0], a12 = A[1], a21 = A[2], a22 = A[3], tx = q.x, ty = q.y;
+  for (int it = 0; it < o.affine_iterations; ++it) {
+    double b[6] = {};
+    for (int j = 0; j < W; ++j)
+      for (int i = 0; i < W; ++i) {
+        const double x = i - half, y = j - half;
+        const float u = static_cast<float>(tx + a11 * x + a12 * y), v = static_cast<float>(ty + a21 * x + a22 * y);
+        if (!windowFits(next, u, v, 1)) return false;
+        const BilinearWeights w = bilinearWeights(u, v);
+        const double e = sampleBilinear(next.origin(), next.stride, w, 0, 0) - tmpl_[static_cast<std::size_t>(j + 1) * P + i + 1];
+        const double* sd = &sd_[(static_cast<std::size_t>(j) * W + i) * 6];
+        for (int r = 0; r < 6; ++r) b[r] += sd[r] * e;
+      }
+    double d[6], Hc[6][6];
+    std::memcpy(Hc, H, sizeof H);
+    if (!solve6(Hc, b, d)) return false;
+    // Compose with the inverse of the increment: M <- M * inv(I + D, t_d).
+    const double m11 = 1 + d[0], m12 = d[1], m21 = d[2], m22 = 1 + d[3];
+    const double det = m11 * m22 - m12 * m21;
+    if (std::abs(det) < 1e-6) return false;
+    const double i11 = m22 / det, i12 = -m12 / det, i21 = -m21 / det, i22 = m11 / det;
+    const double itx = -(i11 * d[4] + i12 * d[5]), ity = -(i21 * d[4] + i22 * d[5]);
+    const double n11 = a11 * i11 + a12 * i21, n12 = a11 * i12 + a12 * i22;
+    const double n21 = a21 * i11 + a22 * i21, n22 = a21 * i12 + a22 * i22;
+    tx += a11 * itx + a12 * ity;
+    ty += a21 * itx + a22 * ity;
+    a11 = n11, a12 = n12, a21 = n21, a22 = n22;
+    if (d[4] * d[4] + d[5] * d[5] < o.epsilon * o.epsilon && std::abs(d[0]) + std::abs(d[1]) + std::abs(d[2]) + std::abs(d[3]) < 1e-4)
+      break;
+  }
+  if (!std::isfinite(tx) || !std::isfinite(ty)) return false;
+  q = {static_cast<float>(tx), static_cast<float>(ty)};
+  A[0] = static_cast<float>(a11), A[1] = static_cast<float>(a12), A[2] = static_cast<float>(a21), A[3] = static_cast<float>(a22);
+  return true;
+}
+
+void LkTracker::track(const ImagePyramid& prev, const ImagePyramid& next, const std::vector<Point2f>& points,
+                      std::vector<Point2f>& estimates, std::vector<LkStatus>& status, const LkOptions& o, int top_level,
+                      std::vector<float>* residual) {
+  status.assign(points.size(), LkStatus::Tracked);
+  if (residual) residual->assign(points.size(), 0.f);
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const float top_scale = 1.0f / static_cast<float>(1 << top_level);
+    Point2f q{estimates[k].x * top_scale, estimates[k].y * top_scale};
+    LkStatus s = LkStatus::Tracked;
+    float res = 0;
+    for (int L = top_level; L >= 0; --L) {
+      const float scale = 1.0f / static_cast<float>(1 << L);
+      s = trackLevel(prev.level(L), next.level(L), {points[k].x * scale, points[k].y * scale}, q, o, &res, L);
+      if (s != LkStatus::Tracked) break;
+      if (L > 0) q = {2.0f * q.x, 2.0f * q.y};
+    }
+    if (s == LkStatus::Tracked && o.affine_iterations > 0) {
+      float A[4] = {1, 0, 0, 1};
+      Point2f refined = q;
+      if (refineAffine(prev.level(0), next.level(0), points[k], refined, A, o)) q = refined;
+    }
+    const PaddedImage& base = next.level(0);
+    if (s == LkStatus::Tracked && (q.x < 0 || q.y < 0 || q.x > base.width - 1 || q.y > base.height - 1)) s = LkStatus::LeftImage;
+    if (s == LkStatus::Tracked && res > o.max_residual) s = LkStatus::Diverged;
+    status[k] = s;
+    estimates[k] = q;
+    if (residual) (*residual)[k] = res;
+  }
+}
+
+}  // namespace mcvio::fe

@@ -1,0 +1,7 @@
+# Front-end core tests use a minimal harness (mini_test.hpp), not GoogleTest: they must
+# also build and run in MCVIO_FRONTEND_ONLY builds on machines with only a compiler and nvcc.
+add_executable(test_frontend_core test_frontend_core.cpp)
+target_link_libraries(test_frontend_core PRIVATE mcvio_frontend_core)
+target_include_directories(test_frontend_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+add_test(NAME frontend_core COMMAND test_frontend_core)
+set_tests_properties(frontend_core PROPERTIES LABELS unit)

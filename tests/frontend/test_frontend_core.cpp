@@ -1,0 +1,352 @@
+// Front-end core against straightforward double-precision references, on textures generated
+// here (the GPU machines have no data files).
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "mcvio/frontend/harris.hpp"
+#include "mcvio/frontend/image_pyramid.hpp"
+#include "mcvio/frontend/kernels.hpp"
+#include "mcvio/frontend/lk.hpp"
+#include "mcvio/frontend/quadtree.hpp"
+#include "mini_test.hpp"
+
+using namespace mcvio;
+using namespace mcvio::fe;
+
+namespace {
+
+// A smooth random texture as a continuous function, so shifted/rotated/scaled images can be
+// sampled exactly (no interpolation in the ground truth): sums of random Gaussian blobs and
+// sinusoids with wavelengths of 6-60 px; dense enough that every 21x21 window has texture.
+struct Texture {
+  struct Blob { double x, y, s, a; };
+  struct Wave { double kx, ky, ph, a; };
+  std::vector<Blob> blobs;
+  std::vector<Wave> waves;
+  explicit Texture(unsigned seed, double w = 800, double h = 600) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(0, 1);
+    // Blob sizes log-uniform over 2-40 px: texture at every pyramid level.
+    for (int i = 0; i < 2500; ++i)
+      blobs.push_back({u(rng) * w * 1.4 - 0.2 * w, u(rng) * h * 1.4 - 0.2 * h, 2 * std::pow(20.0, u(rng)), (u(rng) - 0.5) * 120});
+    for (int i = 0; i < 8; ++i) {
+      const double lam = 6 + 54 * u(rng), th = 2 * M_PI * u(rng);
+      waves.push_back({2 * M_PI / lam * std::cos(th), 2 * M_PI / lam * std::sin(th), 2 * M_PI * u(rng), 12 * u(rng)});
+    }
+  }
+  double operator()(double x, double y) const {
+    double v = 128;
+    for (const auto& b : blobs) {
+      const double dx = x - b.x, dy = y - b.y, r2 = dx * dx + dy * dy;
+      if (r2 < 16 * b.s * b.s) v += b.a * std::exp(-r2 / (2 * b.s * b.s)) * (b.s > 10 ? 0.4 : 1.0);
+    }
+    for (const auto& w : waves) v += w.a * std::sin(w.kx * x + w.ky * y + w.ph);
+    return std::clamp(v, 0.0, 255.0);
+  }
+};
+
+// Renders the texture seen through the map (x, y) -> f(x, y), averaged over 2x2 subsamples.
+template <class Map>
+ImageU8 render(const Texture& t, int w, int h, Map map) {
+  ImageU8 img(w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      double s = 0;
+      for (double oy : {-0.25, 0.25})
+        for (double ox : {-0.25, 0.25}) {
+          double u, v;
+          map(x + ox, y + oy, u, v);
+          s += t(u, v);
+        }
+      img.at(x, y) = static_cast<std::uint8_t>(std::lround(s / 4));
+    }
+  return img;
+}
+
+ImageU8 identity(const Texture& t, int w, int h) {
+  return render(t, w, h, [](double x, double y, double& u, double& v) { u = x; v = y; });
+}
+
+PaddedImage padded(const ImageU8& img) {
+  ImagePyramid p;
+  p.build(img, 0);
+  return p.level(0);
+}
+
+// Points to track, chosen as a tracker would: Harris corners spread by the quad-tree, at
+// least `margin` px inside the image.
+std::vector<Point2f> cornersToTrack(const ImageU8& img, std::size_t n, int margin) {
+  HarrisDetector det;
+  HarrisOptions o;
+  o.border = margin;
+  std::vector<Corner> corners;
+  det.detect(padded(img), nullptr, o, corners);
+  std::vector<Point2f> pts;
+  for (auto i : quadTreeSelect(corners, n, img.width, img.height)) pts.push_back({corners[i].x, corners[i].y});
+  return pts;
+}
+
+}  // namespace
+
+TEST_CASE("pyramid: level 1 equals the 5-tap binomial reference, borders replicated") {
+  const Texture t(1);
+  const ImageU8 img = identity(t, 161, 121);
+  ImagePyramid pyr;
+  pyr.build(img, 3);
+  CHECK(pyr.levels() == 4);
+  CHECK(pyr.level(1).width == 81 && pyr.level(1).height == 61);
+  CHECK(pyr.level(3).width == 21);
+  const int k[5] = {1, 4, 6, 4, 1};
+  int worst = 0;
+  for (int y = 0; y < pyr.level(1).height; ++y)
+    for (int x = 0; x < pyr.level(1).width; ++x) {
+      double s = 0;
+      for (int j = 0; j < 5; ++j)
+        for (int i = 0; i < 5; ++i) {
+          const int sx = std::clamp(2 * x + i - 2, 0, img.width - 1), sy = std::clamp(2 * y + j - 2, 0, img.height - 1);
+          s += k[i] * k[j] * img.at(sx, sy);
+        }
+      worst = std::max(worst, std::abs(static_cast<int>(std::lround(s / 256)) - pyr.level(1).at(x, y)));
+    }
+  CHECK_MSG(worst <= 1, "worst " << worst);  // integer rounding: at most one grey level
+  CHECK(pyr.level(0).at(-5, -5) == img.at(0, 0));
+  CHECK(pyr.level(0).at(170, 130) == img.at(160, 120));
+}
+
+TEST_CASE("harris: responses equal a double-precision reference") {
+  const Texture t(2);
+  const ImageU8 img = identity(t, 200, 150);
+  const PaddedImage pimg = padded(img);
+  HarrisDetector det;
+  HarrisOptions o;
+  std::vector<Corner> corners;
+  det.detect(pimg, nullptr, o, corners);
+  CHECK(corners.size() > 20);
+  // Reference: Sobel with replicated borders, 3x3 box sums, det - k tr^2, all in double.
+  auto px = [&](int x, int y) { return static_cast<double>(img.at(std::clamp(x, 0, 199), std::clamp(y, 0, 149))); };
+  double worst = 0;
+  for (int y = o.border; y < 150 - o.border; ++y)
+    for (int x = o.border; x < 200 - o.border; ++x) {
+      double a = 0, b = 0, c = 0;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int u = x + dx, v = y + dy;
+          const double gx = (px(u + 1, v - 1) - px(u - 1, v - 1)) + 2 * (px(u + 1, v) - px(u - 1, v)) + (px(u + 1, v + 1) - px(u - 1, v + 1));
+          const double gy = (px(u - 1, v + 1) - px(u - 1, v - 1)) + 2 * (px(u, v + 1) - px(u, v - 1)) + (px(u + 1, v + 1) - px(u + 1, v - 1));
+          a += gx * gx, b += gx * gy, c += gy * gy;
+        }
+      const double ref = a * c - b * b - 0.04 * (a + c) * (a + c);
+      // Float sums are exact here (integers < 2^24); the response's rounding is a few ulp of
+      // the largest term, (a + c)^2: allow 1e-6 of it.
+      const double err = std::fabs(det.response()[static_cast<std::size_t>(y) * 200 + x] - ref) / std::max(1.0, (a + c) * (a + c));
+      worst = std::max(worst, err);
+    }
+  CHECK_MSG(worst < 1e-6, "worst relative error " << worst);
+  // Every reported corner is a local maximum above the threshold.
+  float max_r = 0;
+  for (float v : det.response()) max_r = std::max(max_r, v);
+  for (const auto& c : corners) CHECK(c.score >= o.quality * max_r);
+}
+
+TEST_CASE("harris: the mask removes corners") {
+  const Texture t(3);
+  const ImageU8 img = identity(t, 160, 120);
+  std::vector<std::uint8_t> mask(160 * 120, 255);
+  for (int y = 0; y < 120; ++y)
+    for (int x = 0; x < 80; ++x) mask[static_cast<std::size_t>(y) * 160 + x] = 0;
+  HarrisDetector det;
+  std::vector<Corner> corners;
+  det.detect(padded(img), mask.data(), HarrisOptions{}, corners);
+  CHECK(!corners.empty());
+  for (const auto& c : corners) CHECK(c.x >= 80);
+}
+
+TEST_CASE("quadtree: best corner per node, spread wider than top-score selection") {
+  // Corners clustered in one corner of the image plus a sparse spread elsewhere.
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<float> u(0, 1);
+  std::vector<Corner> corners;
+  for (int i = 0; i < 400; ++i) corners.push_back({20 + 100 * u(rng), 20 + 80 * u(rng), 100 + 100 * u(rng)});  // rich texture
+  for (int i = 0; i < 120; ++i) corners.push_back({640 * u(rng), 480 * u(rng), 1 + 50 * u(rng)});
+  const std::size_t k = 60;
+  const auto sel = quadTreeSelect(corners, k, 640, 480);
+  CHECK(sel.size() == k);
+  // Top-score selection for comparison.
+  std::vector<std::size_t> top(corners.size());
+  for (std::size_t i = 0; i < top.size(); ++i) top[i] = i;
+  std::sort(top.begin(), top.end(), [&](auto a, auto b) { return corners[a].score > corners[b].score; });
+  top.resize(k);
+  auto occupancy = [&](const std::vector<std::size_t>& idx) {
+    bool cell[8][8] = {};
+    for (auto i : idx) cell[std::min(7, int(corners[i].y / 60))][std::min(7, int(corners[i].x / 80))] = true;
+    int n = 0;
+    for (auto& r : cell) for (bool b : r) n += b;
+    return n / 64.0;
+  };
+  CHECK_MSG(occupancy(sel) > 2 * occupancy(top), occupancy(sel) << " vs " << occupancy(top));
+  // No two selected corners share a leaf: re-running on the selection alone keeps them all.
+  std::vector<Corner> chosen;
+  for (auto i : sel) chosen.push_back(corners[i]);
+  CHECK(quadTreeSelect(chosen, k, 640, 480).size() == k);
+  // With fewer corners than wanted, all are returned, best first.
+  std::vector<Corner> few = {{10, 10, 1}, {600, 400, 5}, {300, 200, 3}};
+  const auto all = quadTreeSelect(few, 10, 640, 480);
+  CHECK(all.size() == 3 && all[0] == 1 && all[1] == 2);
+}
+
+namespace {
+
+// Straightforward double-precision inverse-compositional LK on one level, as the reference.
+bool lkReference(const PaddedImage& I, const PaddedImage& J, double px, double py, double& qx, double& qy, int W) {
+  auto sample = [](const PaddedImage& img, double x, double y) {
+    const double fx = std::floor(x), fy = std::floor(y);
+    const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+    const double ax = x - fx, ay = y - fy;
+    return (1 - ax) * (1 - ay) * img.at(x0, y0) + ax * (1 - ay) * img.at(x0 + 1, y0) + (1 - ax) * ay * img.at(x0, y0 + 1) +
+           ax * ay * img.at(x0 + 1, y0 + 1);
+  };
+  const int h = W / 2;
+  double a = 0, b = 0, c = 0;
+  std::vector<double> T, GX, GY;
+  for (int j = -h; j <= h; ++j)
+    for (int i = -h; i <= h; ++i) {
+      const double gx = 0.5 * (sample(I, px + i + 1, py + j) - sample(I, px + i - 1, py + j));
+      const double gy = 0.5 * (sample(I, px + i, py + j + 1) - sample(I, px + i, py + j - 1));
+      T.push_back(sample(I, px + i, py + j));
+      GX.push_back(gx);
+      GY.push_back(gy);
+      a += gx * gx, b += gx * gy, c += gy * gy;
+    }
+  for (int it = 0; it < 100; ++it) {
+    double ex = 0, ey = 0;
+    std::size_t k = 0;
+    for (int j = -h; j <= h; ++j)
+      for (int i = -h; i <= h; ++i, ++k) {
+        const double e = sample(J, qx + i, qy + j) - T[k];
+        ex += GX[k] * e, ey += GY[k] * e;
+      }
+    const double det = a * c - b * b;
+    const double dx = (c * ex - b * ey) / det, dy = (a * ey - b * ex) / det;
+    qx -= dx, qy -= dy;
+    if (dx * dx + dy * dy < 1e-12) return true;
+  }
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("lk: one level matches the double-precision reference") {
+  const Texture t(5);
+  const ImageU8 a = identity(t, 200, 160);
+  const ImageU8 b = render(t, 200, 160, [](double x, double y, double& u, double& v) { u = x + 1.3; v = y - 0.7; });
+  const PaddedImage pa = padded(a), pb = padded(b);
+  LkTracker lk;
+  LkOptions o;
+  o.window = 15;
+  o.epsilon = 1e-4f;
+  o.max_iterations = 100;
+  double worst = 0;
+  for (int k = 0; k < 40; ++k) {
+    const float px = 30 + 3.7f * k, py = 40 + 2.1f * k;
+    Point2f q{px, py};
+    const auto s = lk.trackLevel(pa, pb, {px, py}, q, o, nullptr);
+    if (s != LkStatus::Tracked) continue;
+    double rx = px, ry = py;
+    lkReference(pa, pb, px, py, rx, ry, 15);
+    worst = std::max(worst, std::hypot(q.x - rx, q.y - ry));
+  }
+  // Same algorithm in float: differences are rounding, far below 0.01 px.
+  CHECK_MSG(worst < 0.01, "worst " << worst);
+}
+
+TEST_CASE("lk: recovers sub-pixel shifts to 0.05 px, and a 30 px shift with the pyramid") {
+  const Texture t(6);
+  const ImageU8 a = identity(t, 320, 240);
+  ImagePyramid pa;
+  pa.build(a, 3);
+  LkTracker lk;
+  LkOptions o;
+  for (const auto& shift : {std::pair{0.25, -0.4}, std::pair{1.5, 0.75}, std::pair{-3.3, 2.2}, std::pair{30.0, -12.0}}) {
+    const ImageU8 b = render(t, 320, 240, [&](double x, double y, double& u, double& v) { u = x - shift.first; v = y - shift.second; });
+    ImagePyramid pb;
+    pb.build(b, 3);
+    const std::vector<Point2f> pts = cornersToTrack(a, 30, 45);
+    std::vector<Point2f> est = pts;
+    std::vector<LkStatus> st;
+    lk.track(pa, pb, pts, est, st, o, 3);
+    int ok = 0;
+    double worst = 0;
+    for (std::size_t k = 0; k < pts.size(); ++k) {
+      if (st[k] != LkStatus::Tracked) continue;
+      ++ok;
+      worst = std::max(worst, std::hypot(est[k].x - (pts[k].x + shift.first), est[k].y - (pts[k].y + shift.second)));
+    }
+    CHECK(pts.size() >= 20);
+    CHECK_MSG(ok + 1 >= static_cast<int>(pts.size()), "shift " << shift.first << "," << shift.second << ": " << ok << " of " << pts.size() << " tracked");
+    CHECK_MSG(worst < 0.05, "shift " << shift.first << "," << shift.second << ": worst " << worst);
+  }
+}
+
+TEST_CASE("lk: small rotations and scalings to 0.05 px (with affine refinement)") {
+  const Texture t(7);
+  const ImageU8 a = identity(t, 320, 240);
+  ImagePyramid pa;
+  pa.build(a, 3);
+  LkTracker lk;
+  LkOptions o;
+  o.affine_iterations = 10;  // the translation-only model is biased by ~0.1-0.2 px here
+  const double cx = 160, cy = 120;
+  for (const auto& [angle_deg, scale] : {std::pair{1.0, 1.0}, std::pair{-2.0, 1.0}, std::pair{0.0, 1.02}, std::pair{1.0, 0.98}}) {
+    const double th = angle_deg * M_PI / 180, c = std::cos(th), s = std::sin(th);
+    // b(x) = a(A^-1 (x - c) + c): a point p of a appears at A (p - c) + c in b.
+    const ImageU8 b = render(t, 320, 240, [&](double x, double y, double& u, double& v) {
+      const double dx = (x - cx) / scale, dy = (y - cy) / scale;
+      u = c * dx + s * dy + cx;
+      v = -s * dx + c * dy + cy;
+    });
+    ImagePyramid pb;
+    pb.build(b, 3);
+    const std::vector<Point2f> pts = cornersToTrack(a, 30, 30);
+    std::vector<Point2f> est = pts;
+    std::vector<LkStatus> st;
+    lk.track(pa, pb, pts, est, st, o, 3);
+    double worst = 0;
+    int ok = 0;
+    for (std::size_t k = 0; k < pts.size(); ++k) {
+      if (st[k] != LkStatus::Tracked) continue;
+      ++ok;
+      const double dx = pts[k].x - cx, dy = pts[k].y - cy;
+      const double ex = scale * (c * dx - s * dy) + cx, ey = scale * (s * dx + c * dy) + cy;
+      worst = std::max(worst, std::hypot(est[k].x - ex, est[k].y - ey));
+    }
+    CHECK(pts.size() >= 20);
+    CHECK_MSG(ok + 1 >= static_cast<int>(pts.size()), angle_deg << " deg x" << scale << ": " << ok << " of " << pts.size() << " tracked");
+    CHECK_MSG(worst < 0.05, angle_deg << " deg x" << scale << ": worst " << worst);
+  }
+}
+
+TEST_CASE("lk: a uniform patch is reported, not tracked") {
+  ImageU8 flat(100, 100, 90);
+  ImagePyramid p;
+  p.build(flat, 2);
+  LkTracker lk;
+  std::vector<Point2f> pts = {{50, 50}}, est = pts;
+  std::vector<LkStatus> st;
+  lk.track(p, p, pts, est, st, LkOptions{}, 2);
+  CHECK(st[0] == LkStatus::LowTexture);
+}
+
+TEST_CASE("kernels: solveLk and bilinear weights") {
+  float dx = 0, dy = 0;
+  CHECK(solveLk(4, 1, 3, 5, 7, 1, 0.1f, dx, dy));
+  CHECK_NEAR(4 * dx + 1 * dy, 5, 1e-5);
+  CHECK_NEAR(1 * dx + 3 * dy, 7, 1e-5);
+  CHECK(!solveLk(1, 1, 1, 1, 1, 1, 0.1f, dx, dy));  // singular
+  const BilinearWeights w = bilinearWeights(-0.25f, 2.5f);
+  CHECK(w.x0 == -1 && w.y0 == 2);
+  CHECK_NEAR(w.w00 + w.w01 + w.w10 + w.w11, 1.0, 1e-6);
+  CHECK_NEAR(w.w01, 0.75 * 0.5, 1e-6);
+}
+
+MINI_TEST_MAIN
