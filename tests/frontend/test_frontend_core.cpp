@@ -22,8 +22,12 @@ namespace {
 struct Texture {
   struct Blob { double x, y, s, a; };
   struct Wave { double kx, ky, ph, a; };
+  static constexpr double kCell = 32;
   std::vector<Blob> blobs;
   std::vector<Wave> waves;
+  std::vector<std::vector<int>> cells;  // blobs whose 4-sigma disc touches each cell
+  int cols = 0, rows = 0;
+  double x0 = 0, y0 = 0;
   explicit Texture(unsigned seed, double w = 800, double h = 600) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> u(0, 1);
@@ -34,10 +38,23 @@ struct Texture {
       const double lam = 6 + 54 * u(rng), th = 2 * M_PI * u(rng);
       waves.push_back({2 * M_PI / lam * std::cos(th), 2 * M_PI / lam * std::sin(th), 2 * M_PI * u(rng), 12 * u(rng)});
     }
+    // Spatial buckets so that evaluating the texture costs a few blobs, not all of them.
+    x0 = -0.2 * w - 200, y0 = -0.2 * h - 200;
+    cols = static_cast<int>((1.4 * w + 400) / kCell) + 1, rows = static_cast<int>((1.4 * h + 400) / kCell) + 1;
+    cells.resize(static_cast<std::size_t>(cols) * rows);
+    for (int i = 0; i < static_cast<int>(blobs.size()); ++i) {
+      const auto& b = blobs[static_cast<std::size_t>(i)];
+      const double r = 4 * b.s;
+      for (int cy = std::max(0, int((b.y - r - y0) / kCell)); cy <= std::min(rows - 1, int((b.y + r - y0) / kCell)); ++cy)
+        for (int cx = std::max(0, int((b.x - r - x0) / kCell)); cx <= std::min(cols - 1, int((b.x + r - x0) / kCell)); ++cx)
+          cells[static_cast<std::size_t>(cy) * cols + cx].push_back(i);
+    }
   }
   double operator()(double x, double y) const {
     double v = 128;
-    for (const auto& b : blobs) {
+    const int cx = std::clamp(int((x - x0) / kCell), 0, cols - 1), cy = std::clamp(int((y - y0) / kCell), 0, rows - 1);
+    for (int i : cells[static_cast<std::size_t>(cy) * cols + cx]) {
+      const auto& b = blobs[static_cast<std::size_t>(i)];
       const double dx = x - b.x, dy = y - b.y, r2 = dx * dx + dy * dy;
       if (r2 < 16 * b.s * b.s) v += b.a * std::exp(-r2 / (2 * b.s * b.s)) * (b.s > 10 ? 0.4 : 1.0);
     }
