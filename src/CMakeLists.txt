@@ -3,7 +3,8 @@ add_subdirectory(frontend)
 add_library(mcvio_core
   core/error.cpp
   core/geometry.cpp
-  core/sensor.cpp)
+  core/sensor.cpp
+  core/thread_pool.cpp)
 target_include_directories(mcvio_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(mcvio_core PUBLIC Eigen3::Eigen Threads::Threads)
 
@@ -52,6 +53,7 @@ add_executable(mcvio
   app/progress.cpp
   app/cmd_info.cpp
   app/cmd_config.cpp
-  app/cmd_simulate.cpp)
+  app/cmd_simulate.cpp
+  app/cmd_bench.cpp)
 target_compile_definitions(mcvio PRIVATE MCVIO_VERSION="${PROJECT_VERSION}")
-target_link_libraries(mcvio PRIVATE mcvio_sim mcvio_io CLI11::CLI11 spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(mcvio PRIVATE mcvio_frontend mcvio_sim mcvio_io CLI11::CLI11 spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)

@@ -2,12 +2,12 @@
 # or the default below, and skip with a message when it is absent.
 function(mcvio_add_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
-  add_executable(${name} ${T_SOURCES} test_main.cpp)
+  add_executable(${name} ${T_SOURCES} ${PROJECT_SOURCE_DIR}/tests/test_main.cpp)
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest)
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(${name} PRIVATE
     MCVIO_DEFAULT_DATA_DIR="${MCVIO_DEFAULT_DATA_DIR}"
-    MCVIO_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    MCVIO_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
     MCVIO_BINARY="$<TARGET_FILE:mcvio>")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endfunction()

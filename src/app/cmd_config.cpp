@@ -14,6 +14,7 @@ namespace {
 
 struct ConfigArgs {
   std::string input, from = "auto", imu, out;
+  bool all_options = false;
 };
 
 std::optional<CalibrationFormat> formatArg(const std::string& from) {
@@ -46,13 +47,14 @@ void addConfigCommand(CLI::App& app, Commands& commands) {
   imp->add_option("--from", args->from, "auto, euroc, kalibr, basalt, vins or mcvio")->capture_default_str();
   imp->add_option("--imu", args->imu, "Kalibr imu YAML (noise densities), for --from kalibr");
   imp->add_option("--out", args->out, "write the mcvio YAML here (default: stdout)");
+  imp->add_flag("--all-options", args->all_options, "also write every option at its default value");
   commands.push_back({imp, [args] {
                         const Config c = importCalibration(args->input, formatArg(args->from),
                                                            args->imu.empty() ? std::nullopt : std::optional<std::filesystem::path>(args->imu));
                         fmt::print(stderr, "imported {} camera(s) from {}\n", c.cameras.size(), args->input);
                         printSummary(c);
-                        if (args->out.empty()) fmt::print("{}", configToYaml(c));
-                        else saveConfig(c, args->out);
+                        if (args->out.empty()) fmt::print("{}", configToYaml(c, args->all_options));
+                        else saveConfig(c, args->out, args->all_options);
                         return 0;
                       }});
 

@@ -17,5 +17,6 @@ using Commands = std::vector<Command>;
 void addInfoCommand(CLI::App& app, Commands& commands);
 void addConfigCommand(CLI::App& app, Commands& commands);
 void addSimulateCommand(CLI::App& app, Commands& commands);
+void addBenchCommand(CLI::App& app, Commands& commands);
 
 }  // namespace mcvio::app

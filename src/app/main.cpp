@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   mcvio::app::addInfoCommand(app, commands);
   mcvio::app::addConfigCommand(app, commands);
   mcvio::app::addSimulateCommand(app, commands);
+  mcvio::app::addBenchCommand(app, commands);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

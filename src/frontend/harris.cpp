@@ -10,23 +10,27 @@ void HarrisDetector::detect(const PaddedImage& img, const std::uint8_t* mask, co
   out.clear();
   const int w = img.width, h = img.height;
   const std::size_t n = static_cast<std::size_t>(w) * h;
-  gxx_.assign(n, 0.f);
-  gxy_.assign(n, 0.f);
-  gyy_.assign(n, 0.f);
-  response_.assign(n, 0.f);
+  // Buffers keep their size between frames; nothing here needs them zeroed except the
+  // response border, cleared below.
+  gxx_.resize(n);
+  gxy_.resize(n);
+  gyy_.resize(n);
+  response_.resize(n);
   tmp_.resize(n);
   // Gradient products; the padded border lets the Sobel stencil run on every pixel.
   for (int y = 0; y < h; ++y) {
+    float* pxx = gxx_.data() + static_cast<std::size_t>(y) * w;
+    float* pxy = gxy_.data() + static_cast<std::size_t>(y) * w;
+    float* pyy = gyy_.data() + static_cast<std::size_t>(y) * w;
     for (int x = 0; x < w; ++x) {
       float gx, gy;
       sobel(img.origin(), img.stride, x, y, gx, gy);
-      const std::size_t i = static_cast<std::size_t>(y) * w + x;
-      gxx_[i] = gx * gx;
-      gxy_[i] = gx * gy;
-      gyy_[i] = gy * gy;
+      pxx[x] = gx * gx;
+      pxy[x] = gx * gy;
+      pyy[x] = gy * gy;
     }
   }
-  // Box sums over block_size x block_size: horizontal then vertical, for each product.
+  // Box sums over block_size x block_size (horizontal, then vertical) for each product.
   const int r = o.block_size / 2;
   auto boxSum = [&](std::vector<float>& a) {
     for (int y = 0; y < h; ++y) {
@@ -51,39 +55,52 @@ void HarrisDetector::detect(const PaddedImage& img, const std::uint8_t* mask, co
   boxSum(gxy_);
   boxSum(gyy_);
   const int b = std::max(o.border, r + 1);
+  std::fill(response_.begin(), response_.end(), 0.f);
   float max_response = 0.f;
-  for (int y = b; y < h - b; ++y)
+  for (int y = b; y < h - b; ++y) {
+    const std::size_t row = static_cast<std::size_t>(y) * w;
     for (int x = b; x < w - b; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y) * w + x;
-      const float v = harrisResponse(gxx_[i], gxy_[i], gyy_[i], o.k);
-      response_[i] = v;
+      const float v = harrisResponse(gxx_[row + x], gxy_[row + x], gyy_[row + x], o.k);
+      response_[row + x] = v;
       max_response = std::max(max_response, v);
     }
+  }
   if (max_response <= 0.f) return;
   const float threshold = o.quality * max_response;
+  // Non-maximum suppression by a separable max filter of radius nms_radius: a corner is a
+  // pixel equal to the maximum of its (2r+1)^2 neighbourhood (gxx_ is reused as scratch).
   const int nr = o.nms_radius;
+  std::vector<float>& rowmax = tmp_;
+  std::vector<float>& dilated = gxx_;
   for (int y = b; y < h - b; ++y) {
-    const float* row = response_.data() + static_cast<std::size_t>(y) * w;
+    const float* rr = response_.data() + static_cast<std::size_t>(y) * w;
+    float* m = rowmax.data() + static_cast<std::size_t>(y) * w;
     for (int x = b; x < w - b; ++x) {
-      const float v = row[x];
-      if (v < threshold) continue;
-      if (mask && !mask[static_cast<std::size_t>(y) * w + x]) continue;
-      bool is_max = true;
-      for (int dy = -nr; dy <= nr && is_max; ++dy) {
-        const int yy = y + dy;
-        if (yy < b || yy >= h - b) continue;
-        const float* rr = response_.data() + static_cast<std::size_t>(yy) * w;
-        for (int dx = -nr; dx <= nr; ++dx) {
-          const int xx = x + dx;
-          if (xx < b || xx >= w - b || (dx == 0 && dy == 0)) continue;
-          // Ties go to the first in scan order, so a plateau yields one corner.
-          if (rr[xx] > v || (rr[xx] == v && (dy < 0 || (dy == 0 && dx < 0)))) {
-            is_max = false;
-            break;
-          }
-        }
-      }
-      if (is_max) out.push_back({static_cast<float>(x), static_cast<float>(y), v});
+      float v = rr[x];
+      for (int k = std::max(b, x - nr); k <= std::min(w - b - 1, x + nr); ++k) v = std::max(v, rr[k]);
+      m[x] = v;
+    }
+  }
+  for (int y = b; y < h - b; ++y) {
+    float* d = dilated.data() + static_cast<std::size_t>(y) * w;
+    const int y0 = std::max(b, y - nr), y1 = std::min(h - b - 1, y + nr);
+    for (int x = b; x < w - b; ++x) d[x] = rowmax[static_cast<std::size_t>(y0) * w + x];
+    for (int yy = y0 + 1; yy <= y1; ++yy) {
+      const float* m = rowmax.data() + static_cast<std::size_t>(yy) * w;
+      for (int x = b; x < w - b; ++x) d[x] = std::max(d[x], m[x]);
+    }
+  }
+  for (int y = b; y < h - b; ++y) {
+    const std::size_t row = static_cast<std::size_t>(y) * w;
+    for (int x = b; x < w - b; ++x) {
+      const float v = response_[row + x];
+      if (v < threshold || v < dilated[row + x]) continue;
+      if (mask && !mask[row + x]) continue;
+      // A plateau would give several maxima; keep the first in scan order.
+      if (!out.empty() && out.back().score == v && out.back().y == static_cast<float>(y) &&
+          x - static_cast<int>(out.back().x) <= nr)
+        continue;
+      out.push_back({static_cast<float>(x), static_cast<float>(y), v});
     }
   }
 }

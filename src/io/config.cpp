@@ -2,7 +2,10 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <fstream>
+#include <string_view>
+#include <type_traits>
 #include <sstream>
 
 #include "mcvio/core/error.hpp"
@@ -56,6 +59,9 @@ void Config::validate() const {
   check(f.harris_block_size >= 3 && f.harris_block_size % 2 == 1, "frontend.harris_block_size", "must be odd and at least 3");
   check(f.harris_quality > 0 && f.harris_quality < 1, "frontend.harris_quality", "must lie in (0, 1)");
   check(f.nms_radius_px >= 1, "frontend.nms_radius_px", "must be at least 1");
+  check(f.detection_level >= 0 && f.detection_level <= f.pyramid_levels, "frontend.detection_level",
+        "must be between 0 and frontend.pyramid_levels");
+  check(f.lk_affine_iterations >= 0, "frontend.lk_affine_iterations", "must not be negative");
   const auto& e = estimator;
   check(e.window_size >= 4, "estimator.window_size", "must be at least 4");
   check(e.keyframe_parallax_px > 0, "estimator.keyframe_parallax_px", "must be positive");
@@ -118,6 +124,7 @@ void frontendFields(O& f, V&& v) {
   v("min_distance_px", f.min_distance_px);
   v("pyramid_levels", f.pyramid_levels);
   v("lk_window", f.lk_window);
+  v("lk_affine_iterations", f.lk_affine_iterations);
   v("lk_max_iterations", f.lk_max_iterations);
   v("lk_epsilon_px", f.lk_epsilon_px);
   v("fb_threshold_px", f.fb_threshold_px);
@@ -126,6 +133,7 @@ void frontendFields(O& f, V&& v) {
   v("harris_k", f.harris_k);
   v("harris_quality", f.harris_quality);
   v("nms_radius_px", f.nms_radius_px);
+  v("detection_level", f.detection_level);
   v("gyro_prediction", f.gyro_prediction);
   v("use_model_mask", f.use_model_mask);
 }
@@ -166,10 +174,26 @@ void parseBlock(yaml::Map& root, const char* key, O& options, Fields fields) {
   m.finish();
 }
 
+// Writes the block's keys; with `all` false only those that differ from the defaults, so a
+// written config does not freeze today's defaults into a dataset.
 template <class O, class Fields>
-void emitBlock(YAML::Emitter& out, const char* key, const O& options, Fields fields) {
+void emitBlock(YAML::Emitter& out, const char* key, const O& options, Fields fields, bool all) {
+  const O defaults{};
+  std::vector<const char*> changed;
+  fields(options, [&](const char* k, const auto& field) {
+    bool differs = true;
+    fields(defaults, [&](const char* dk, const auto& d) {
+      if constexpr (std::is_same_v<std::decay_t<decltype(d)>, std::decay_t<decltype(field)>>)
+        if (std::string_view(dk) == k) differs = !(d == field);
+    });
+    if (all || differs) changed.push_back(k);
+  });
+  if (changed.empty()) return;
   out << YAML::Key << key << YAML::Value << YAML::BeginMap;
-  fields(options, [&](const char* k, const auto& field) { out << YAML::Key << k << YAML::Value << field; });
+  fields(options, [&](const char* k, const auto& field) {
+    if (std::find_if(changed.begin(), changed.end(), [&](const char* c) { return std::string_view(c) == k; }) != changed.end())
+      out << YAML::Key << k << YAML::Value << field;
+  });
   out << YAML::EndMap;
 }
 
@@ -220,7 +244,7 @@ void emitList(YAML::Emitter& out, const std::vector<double>& v) {
 
 }  // namespace
 
-std::string configToYaml(const Config& cfg) {
+std::string configToYaml(const Config& cfg, bool all_options) {
   YAML::Emitter out;
   out.SetDoublePrecision(17);
   out << YAML::BeginMap;
@@ -261,18 +285,18 @@ std::string configToYaml(const Config& cfg) {
   out << YAML::Key << "gravity_magnitude" << YAML::Value << i.gravity_magnitude;
   if (!i.topic.empty()) out << YAML::Key << "topic" << YAML::Value << i.topic;
   out << YAML::EndMap;
-  emitBlock(out, "frontend", cfg.frontend, kFrontendFields);
-  emitBlock(out, "estimator", cfg.estimator, kEstimatorFields);
-  emitBlock(out, "initializer", cfg.initializer, kInitializerFields);
+  emitBlock(out, "frontend", cfg.frontend, kFrontendFields, all_options);
+  emitBlock(out, "estimator", cfg.estimator, kEstimatorFields, all_options);
+  emitBlock(out, "initializer", cfg.initializer, kInitializerFields, all_options);
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
 }
 
-void saveConfig(const Config& config, const std::filesystem::path& path) {
+void saveConfig(const Config& config, const std::filesystem::path& path, bool all_options) {
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
   std::ofstream out(path);
   if (!out) throw Error(path.string(), "cannot write config file");
-  out << "# mcvio configuration; keys are documented in docs/config.md\n" << configToYaml(config);
+  out << "# mcvio configuration; keys are documented in docs/config.md\n" << configToYaml(config, all_options);
   if (!out) throw Error(path.string(), "write failed");
 }
 

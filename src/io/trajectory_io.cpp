@@ -1,5 +1,6 @@
 #include "mcvio/io/trajectory_io.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 
@@ -101,6 +102,15 @@ std::vector<GroundTruthState> readEurocGroundTruth(const fs::path& path) {
     out.push_back(s);
   }
   return out;
+}
+
+std::optional<Pose> poseAt(const std::vector<GroundTruthState>& states, Timestamp t) {
+  if (states.empty() || t < states.front().t || t > states.back().t) return std::nullopt;
+  auto it = std::lower_bound(states.begin(), states.end(), t, [](const GroundTruthState& s, Timestamp x) { return s.t < x; });
+  if (it->t == t || it == states.begin()) return it->T_world_body;
+  const auto& a = *(it - 1);
+  const double f = static_cast<double>(t - a.t) / static_cast<double>(it->t - a.t);
+  return interpolate(a.T_world_body, it->T_world_body, f);
 }
 
 namespace {

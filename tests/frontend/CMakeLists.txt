@@ -5,3 +5,7 @@ target_link_libraries(test_frontend_core PRIVATE mcvio_frontend_core)
 target_include_directories(test_frontend_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 add_test(NAME frontend_core COMMAND test_frontend_core)
 set_tests_properties(frontend_core PROPERTIES LABELS unit)
+
+if(NOT MCVIO_FRONTEND_ONLY)
+  mcvio_add_test(test_frontend SOURCES test_tracker.cpp LIBS mcvio_frontend mcvio_sim)
+endif()

@@ -17,8 +17,9 @@ struct LkOptions {
   int window = 21;           ///< odd window side [px], the same at every level
   int max_iterations = 30;   ///< per level
   float epsilon = 0.01f;     ///< stop when an update is shorter [px at that level]
-  float min_eigen = 2.0f;    ///< smallest eigenvalue of the gradient tensor per pixel at level 0
-                             ///< [grey^2/px^2] (sensor noise of 2 grey levels gives ~2); /4 per level
+  float min_eigen = 1.0f;    ///< smallest eigenvalue of the gradient tensor per pixel at level 0
+                             ///< [grey^2/px^2], /4 per level; 1.0 chosen on the simulated
+                             ///< euroc-like sequence (2.0 lost 40% more tracks, 0.5 tracked worse)
   float max_residual = 40.f; ///< mean absolute intensity error above which a track is lost [grey]
   /// Iterations of an affine refinement of the window at level 0 after the translational
   /// solution (0 = off). It removes the bias that rotation and scale of the patch put in a

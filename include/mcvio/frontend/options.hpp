@@ -1,6 +1,9 @@
 #pragma once
 // Front-end options (the `frontend:` block of the config). Plain data, no dependencies, so
-// the front-end core can include it. Defaults are VINS-Mono's where the paper keeps them.
+// the front-end core can include it. The budget and spacing are VINS-Mono's; the tracking
+// and detection defaults of the cpu backend were chosen by measurement on the simulated
+// euroc-like sequence (docs/benchmarks.md). The opencv baseline keeps VINS-Mono's own
+// settings (21x21 window, 3 levels, Shi-Tomasi quality 0.01) whatever is set here.
 #include <string>
 
 namespace mcvio {
@@ -10,15 +13,17 @@ struct FrontendOptions {
   int max_features = 150;           ///< feature budget per camera
   int min_distance_px = 30;         ///< between a new corner and any existing track
   int pyramid_levels = 3;           ///< LK pyramid levels above the base image
-  int lk_window = 21;               ///< LK window side in pixels (odd)
+  int lk_window = 15;               ///< LK window side in pixels (odd)
+  int lk_affine_iterations = 0;     ///< affine refinement at the finest level (0 = off)
   int lk_max_iterations = 30;
   double lk_epsilon_px = 0.01;      ///< LK stops when an update is shorter than this
   double fb_threshold_px = 1.0;     ///< forward-backward check; <= 0 disables it
   double ransac_threshold_px = 1.0; ///< essential-matrix RANSAC, on bearings at focal length
   int harris_block_size = 3;        ///< structure-tensor window
   double harris_k = 0.04;
-  double harris_quality = 0.01;     ///< response threshold relative to the frame's strongest corner
+  double harris_quality = 1e-4;     ///< response threshold relative to the strongest corner (Harris grows with contrast^4)
   int nms_radius_px = 2;            ///< non-maximum suppression radius
+  int detection_level = 1;          ///< pyramid level Harris runs on (1 = half resolution, 4x cheaper)
   bool gyro_prediction = true;      ///< start LK from the IMU-rotated position
   bool use_model_mask = true;       ///< mask the model's invalid region (fisheye border)
 };

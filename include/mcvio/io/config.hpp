@@ -57,8 +57,9 @@ struct Config {
 Config loadConfig(const std::filesystem::path& path);
 /// Parses mcvio YAML text; `source` names it in error messages.
 Config parseConfig(const std::string& text, const std::string& source);
-/// Writes a config that loadConfig() reads back to the same values.
-void saveConfig(const Config& config, const std::filesystem::path& path);
-std::string configToYaml(const Config& config);
+/// Writes a config that loadConfig() reads back to the same values. Option blocks list only
+/// the keys that differ from the defaults unless `all_options`.
+void saveConfig(const Config& config, const std::filesystem::path& path, bool all_options = false);
+std::string configToYaml(const Config& config, bool all_options = false);
 
 }  // namespace mcvio

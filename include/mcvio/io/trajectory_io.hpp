@@ -29,6 +29,10 @@ Trajectory readTrajectory(const std::filesystem::path& path, std::optional<Traje
 /// The full EuRoC state_groundtruth_estimate0 rows (velocity and biases when present).
 std::vector<GroundTruthState> readEurocGroundTruth(const std::filesystem::path& path);
 
+/// Pose at t, interpolated between the two states around it (slerp and lerp); nullopt
+/// outside the states' time span. States must be sorted by time.
+std::optional<Pose> poseAt(const std::vector<GroundTruthState>& states, Timestamp t);
+
 void writeTum(const std::filesystem::path& path, const Trajectory& trajectory);
 void writeKitti(const std::filesystem::path& path, const Trajectory& trajectory);
 /// EuRoC state_groundtruth_estimate0 layout with header (also what VINS' vio.csv holds first).

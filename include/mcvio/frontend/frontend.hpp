@@ -1,0 +1,57 @@
+#pragma once
+// The multi-camera front-end: one tracker per camera, cameras processed in parallel, each
+// given the rotation its camera made since its previous image (integrated from the gyro).
+#include <deque>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mcvio/core/sensor.hpp"
+#include "mcvio/core/thread_pool.hpp"
+#include "mcvio/frontend/tracker.hpp"
+#include "mcvio/io/config.hpp"
+
+namespace mcvio {
+
+struct FrontendFrame {
+  Timestamp t = 0;
+  std::vector<CameraFeatures> cameras;  ///< one entry per camera present in the frame
+};
+
+class Frontend {
+ public:
+  /// `cameras`: indices into config.cameras (empty = all). `backend` overrides
+  /// config.frontend.backend when not empty; `auto` picks cuda when usable, else cpu.
+  /// `threads` = cameras processed at once (0 = one per camera, at most the core count).
+  Frontend(const Config& config, std::vector<int> cameras, const std::string& backend = "", int threads = 0);
+
+  /// Adds IMU samples (in time order); they give the gyro rotation between images.
+  void addImu(const ImuSample& s);
+  /// The estimator's gyro bias: from now on rotations are bias-corrected and also serve the
+  /// outlier test (before, only the prediction of where features go).
+  void setGyroBias(const Vec3& bias);
+  /// Tracks every camera image of the frame. Decodes the images (not timed).
+  FrontendFrame process(const MultiCameraFrame& frame);
+
+  const std::string& backend() const { return backend_; }
+  const std::vector<int>& cameras() const { return cameras_; }
+
+ private:
+  std::optional<Mat3> cameraRotation(std::size_t slot, Timestamp t) const;
+  Config config_;
+  std::vector<int> cameras_;
+  std::string backend_;
+  std::vector<std::unique_ptr<CameraTracker>> trackers_;
+  std::vector<Timestamp> last_t_;
+  std::deque<ImuSample> imu_;
+  std::optional<Vec3> gyro_bias_;
+  std::unique_ptr<ThreadPool> pool_;
+};
+
+/// Rotation of the body at t1 in the body frame at t0, from gyro samples (piecewise
+/// constant between samples, midpoint of neighbours); nullopt if the samples do not cover
+/// [t0, t1].
+std::optional<Mat3> integrateGyro(const std::deque<ImuSample>& imu, Timestamp t0, Timestamp t1,
+                                  const Vec3& bias = Vec3::Zero());
+
+}  // namespace mcvio

@@ -1,0 +1,55 @@
+#pragma once
+// Quality figures of a front-end run, per camera and overall: features per frame, new
+// features, track lengths, spread (occupancy of an 8x8 grid), and — where the simulator's
+// range images and ground truth exist — the error of every frame-to-frame track against the
+// true correspondence.
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <vector>
+
+#include "mcvio/frontend/tracker.hpp"
+#include "mcvio/io/config.hpp"
+
+namespace mcvio {
+
+struct Summary {
+  double mean = 0, median = 0, p95 = 0;
+  std::size_t count = 0;
+};
+Summary summarize(std::vector<double> values);
+
+/// The simulator's range image (mm along the ray; see docs/simulator.md).
+struct RangeImage {
+  int width = 0, height = 0;
+  std::vector<std::uint16_t> mm;
+  /// Range in metres at a sub-pixel position, or nullopt on a depth edge or missing surface
+  /// (the 3x3 neighbourhood must agree to 5%, else the true correspondence is ambiguous).
+  std::optional<double> at(const Vec2& px) const;
+};
+
+class TrackQuality {
+ public:
+  /// `T_world_cam` of the cameras at each image come from ground truth when given.
+  void addFrame(const CameraFeatures& cf, int width, int height);
+  /// Adds the true-correspondence errors of the tracks continued in `curr` from `prev`, given
+  /// the range image of the previous image and both camera poses.
+  void addTrackErrors(const CameraFeatures& prev, const CameraFeatures& curr, const RangeImage& prev_range,
+                      const Pose& T_world_cam_prev, const Pose& T_world_cam_curr, const CameraModel& model);
+  /// Call at the end: tracks still alive count with their current length.
+  void finish();
+
+  Summary features() const { return summarize(features_); }
+  Summary newFeatures() const { return summarize(new_features_); }
+  Summary trackLength() const { return summarize(track_lengths_); }
+  double gridOccupancy() const { return summarize(occupancy_).mean; }
+  bool hasTrackErrors() const { return !errors_.empty(); }
+  Summary trackError() const { return summarize(errors_); }
+  double outlierRate(double threshold_px = 2.0) const;
+
+ private:
+  std::vector<double> features_, new_features_, track_lengths_, occupancy_, errors_;
+  std::map<std::uint64_t, int> alive_;  // id -> length, of the last frame's features
+};
+
+}  // namespace mcvio

@@ -1,0 +1,224 @@
+// `mcvio bench frontend`: the front-end alone over a dataset, per camera and frame: wall and
+// thread-CPU time, feature counts, track lengths, spread, and (simulated data) track error
+// against the true correspondence. Several backends in one call run over the same data side
+// by side, so their ratios come from one run.
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "commands.hpp"
+#include "mcvio/core/error.hpp"
+#include "mcvio/frontend/frontend.hpp"
+#include "mcvio/frontend/track_quality.hpp"
+#include "mcvio/io/calibration_import.hpp"
+#include "mcvio/io/euroc_reader.hpp"
+#include "mcvio/io/image_io.hpp"
+#include "mcvio/io/trajectory_io.hpp"
+#include "progress.hpp"
+
+namespace mcvio::app {
+
+namespace {
+
+struct BenchArgs {
+  std::string dataset, config, frontend = "cpu,opencv";
+  std::vector<int> cameras;
+  int max_features = 0, frames = 0, warmup = 5;
+  bool json = false;
+};
+
+std::string cpuModel() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  return "unknown";
+}
+
+nlohmann::json summaryJson(const Summary& s, bool mean, bool median, bool p95) {
+  nlohmann::json j;
+  if (mean) j["mean"] = s.mean;
+  if (median) j["median"] = s.median;
+  if (p95) j["p95"] = s.p95;
+  return j;
+}
+
+nlohmann::json runBackend(const BenchArgs& a, const Config& cfg, const EurocDataset& ds, const std::string& backend) {
+  // One thread: the CPU figures are per camera, as the targets are stated.
+  Frontend fe(cfg, ds.cameras(), backend, 1);
+  const auto events = ds.events();
+  std::vector<TrackQuality> quality(ds.cameras().size());
+  std::vector<std::optional<CameraFeatures>> last(ds.cameras().size());
+  std::vector<RangeImage> last_range(ds.cameras().size());
+  std::vector<double> wall, cpu;
+  std::vector<CameraModelPtr> models;
+  for (int c : ds.cameras()) models.push_back(cfg.cameras[static_cast<std::size_t>(c)].makeModel());
+  const bool truth = ds.hasGroundTruth();
+  std::size_t frames = 0, total = a.frames > 0 ? std::min<std::size_t>(a.frames, ds.frames().size()) : ds.frames().size();
+  Progress progress("bench frontend " + backend, total, !a.json);
+  for (const auto& e : events) {
+    if (const auto* imu = std::get_if<ImuSample>(&e)) {
+      fe.addImu(*imu);
+      continue;
+    }
+    if (frames >= total) break;
+    const auto& frame = std::get<MultiCameraFrame>(e);
+    const FrontendFrame out = fe.process(frame);
+    for (const auto& cf : out.cameras) {
+      const std::size_t slot = static_cast<std::size_t>(
+          std::find(ds.cameras().begin(), ds.cameras().end(), cf.camera) - ds.cameras().begin());
+      const CameraConfig& cc = cfg.cameras[static_cast<std::size_t>(cf.camera)];
+      if (frames >= static_cast<std::size_t>(a.warmup)) {
+        wall.push_back(cf.wall_ms);
+        cpu.push_back(cf.cpu_ms);
+      }
+      quality[slot].addFrame(cf, cc.width, cc.height);
+      const std::filesystem::path depth = ds.root() / cc.folder / "depth" / (std::to_string(cf.t) + ".png");
+      RangeImage range;
+      if (truth && std::filesystem::exists(depth)) {
+        range.mm = readPng16(depth, range.width, range.height);
+        const Timestamp t_imu = cf.t;  // stamps are already in the IMU clock (reader applies offsets)
+        if (last[slot] && !last_range[slot].mm.empty()) {
+          const auto Tp = poseAt(ds.groundTruth(), last[slot]->t), Tc = poseAt(ds.groundTruth(), t_imu);
+          if (Tp && Tc)
+            quality[slot].addTrackErrors(*last[slot], cf, last_range[slot], *Tp * cc.T_body_cam, *Tc * cc.T_body_cam,
+                                         *models[slot]);
+        }
+      }
+      last[slot] = cf;
+      last_range[slot] = std::move(range);
+    }
+    for (const auto& im : frame.images)
+      if (im) im->image.release();
+    progress.update(++frames);
+  }
+  progress.finish();
+  for (auto& q : quality) q.finish();
+
+  nlohmann::json j;
+  j["frontend"] = fe.backend();
+  j["cameras"] = ds.cameras();
+  j["frames"] = frames;
+  j["wall_ms"] = summaryJson(summarize(wall), false, true, true);
+  j["cpu_ms"] = summaryJson(summarize(cpu), false, true, true);
+  // Overall figures over all cameras, and per camera.
+  TrackQuality all;
+  std::vector<double> feat, newf, occ;
+  nlohmann::json per = nlohmann::json::array();
+  double err_median = 0, err_p95 = 0, outliers = 0;
+  std::size_t err_count = 0;
+  std::vector<double> lengths;
+  for (std::size_t s = 0; s < quality.size(); ++s) {
+    const auto& q = quality[s];
+    nlohmann::json pc;
+    pc["camera"] = ds.cameras()[s];
+    pc["features"] = {{"mean", q.features().mean}};
+    pc["new_features"] = {{"mean", q.newFeatures().mean}};
+    pc["track_length"] = summaryJson(q.trackLength(), true, true, false);
+    pc["grid_occupancy"] = q.gridOccupancy();
+    if (q.hasTrackErrors()) {
+      pc["track_error_px"] = summaryJson(q.trackError(), false, true, true);
+      pc["outlier_rate"] = q.outlierRate();
+      const auto te = q.trackError();
+      err_median += te.median * te.count;
+      err_p95 += te.p95 * te.count;
+      outliers += q.outlierRate() * te.count;
+      err_count += te.count;
+    }
+    feat.push_back(q.features().mean);
+    newf.push_back(q.newFeatures().mean);
+    occ.push_back(q.gridOccupancy());
+    per.push_back(pc);
+  }
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+  };
+  j["features"] = {{"mean", mean(feat)}};
+  j["new_features"] = {{"mean", mean(newf)}};
+  {
+    std::vector<double> tl_mean, tl_median;
+    for (const auto& q : quality) tl_mean.push_back(q.trackLength().mean), tl_median.push_back(q.trackLength().median);
+    j["track_length"] = {{"mean", mean(tl_mean)}, {"median", mean(tl_median)}};
+  }
+  j["grid_occupancy"] = mean(occ);
+  if (err_count > 0) {
+    // Count-weighted over cameras.
+    j["track_error_px"] = {{"median", err_median / err_count}, {"p95", err_p95 / err_count}};
+    j["outlier_rate"] = outliers / err_count;
+  }
+  j["per_camera"] = per;
+  return j;
+}
+
+int runBenchFrontend(const BenchArgs& a) {
+  Config cfg = configForDataset(a.dataset, a.config.empty() ? std::nullopt : std::optional<std::filesystem::path>(a.config));
+  if (a.max_features > 0) cfg.frontend.max_features = a.max_features;
+  EurocReaderOptions ro;
+  ro.cameras = a.cameras;
+  const EurocDataset ds = EurocDataset::open(a.dataset, cfg, ro);
+  std::vector<std::string> backends;
+  std::stringstream ss(a.frontend);
+  for (std::string b; std::getline(ss, b, ',');) backends.push_back(b);
+  nlohmann::json runs = nlohmann::json::array();
+  const nlohmann::json machine = {{"cpu", cpuModel()},
+                                  {"cores", std::thread::hardware_concurrency()},
+                                  {"threads_per_camera", 1},
+                                  {"warmup_frames_excluded", a.warmup},
+                                  {"malloc", "glibc defaults (no MALLOC_ environment settings applied)"},
+                                  {"clock", "CLOCK_THREAD_CPUTIME_ID for cpu_ms, CLOCK_MONOTONIC for wall_ms"}};
+  for (const auto& b : backends) {
+    auto j = runBackend(a, cfg, ds, b);
+    j["machine"] = machine;
+    runs.push_back(j);
+  }
+  if (a.json) {
+    fmt::print("{}\n", runs.size() == 1 ? runs[0].dump(2) : runs.dump(2));
+    return 0;
+  }
+  fmt::print("front-end benchmark: {} ({} frames, cameras {}), {} / {} cores, one thread per camera\n", a.dataset,
+             runs[0]["frames"].get<std::size_t>(), fmt::join(ds.cameras(), ","), cpuModel(), std::thread::hardware_concurrency());
+  fmt::print("{:<8} {:>12} {:>12} {:>12} {:>12} {:>9} {:>7} {:>10} {:>10} {:>13} {:>8}\n", "backend", "cpu ms med", "cpu ms p95",
+             "wall ms med", "wall ms p95", "features", "new", "track len", "occupancy", "err px med/95", "outliers");
+  for (const auto& r : runs) {
+    const bool err = r.contains("track_error_px");
+    fmt::print("{:<8} {:>12.3f} {:>12.3f} {:>12.3f} {:>12.3f} {:>9.1f} {:>7.1f} {:>10.1f} {:>10.3f} {:>13} {:>8}\n",
+               r["frontend"].get<std::string>(), r["cpu_ms"]["median"].get<double>(), r["cpu_ms"]["p95"].get<double>(),
+               r["wall_ms"]["median"].get<double>(), r["wall_ms"]["p95"].get<double>(), r["features"]["mean"].get<double>(),
+               r["new_features"]["mean"].get<double>(), r["track_length"]["mean"].get<double>(), r["grid_occupancy"].get<double>(),
+               err ? fmt::format("{:.3f}/{:.3f}", r["track_error_px"]["median"].get<double>(), r["track_error_px"]["p95"].get<double>())
+                   : std::string("-"),
+               err ? fmt::format("{:.4f}", r["outlier_rate"].get<double>()) : std::string("-"));
+  }
+  if (runs.size() > 1)
+    for (std::size_t i = 1; i < runs.size(); ++i)
+      fmt::print("cpu time ratio {}/{}: {:.3f}\n", runs[0]["frontend"].get<std::string>(), runs[i]["frontend"].get<std::string>(),
+                 runs[0]["cpu_ms"]["median"].get<double>() / std::max(1e-9, runs[i]["cpu_ms"]["median"].get<double>()));
+  return 0;
+}
+
+}  // namespace
+
+void addBenchCommand(CLI::App& app, Commands& commands) {
+  auto args = std::make_shared<BenchArgs>();
+  CLI::App* bench = app.add_subcommand("bench", "Benchmarks of mcvio's stages on a dataset");
+  bench->require_subcommand(1);
+  CLI::App* fe = bench->add_subcommand("frontend", "The front-end alone: time per frame per camera, tracking quality");
+  fe->add_option("--dataset", args->dataset, "dataset folder")->required();
+  fe->add_option("--config", args->config, "config (default: DATASET/mcvio.yaml or its sensor.yaml files)");
+  fe->add_option("--frontend", args->frontend, "backend(s), comma-separated: cpu, opencv, cuda")->capture_default_str();
+  fe->add_option("--cameras", args->cameras, "camera indices, e.g. 0,1 (default: all)")->delimiter(',');
+  fe->add_option("--max-features", args->max_features, "feature budget per camera (default: the config's)");
+  fe->add_option("--frames", args->frames, "stop after this many frames (default: all)");
+  fe->add_option("--warmup", args->warmup, "frames left out of the timing statistics")->capture_default_str();
+  fe->add_flag("--json", args->json, "print JSON on stdout (one object per backend; an array for several)");
+  commands.push_back({fe, [args] { return runBenchFrontend(*args); }});
+}
+
+}  // namespace mcvio::app

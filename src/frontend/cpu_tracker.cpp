@@ -1,0 +1,212 @@
+// The `cpu` backend: mcvio's own tracker on the dependency-free core (pyramid, LK, Harris,
+// quad-tree); the camera model turns pixels into bearings; RANSAC on bearings rejects outliers.
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+
+#include "mcvio/core/error.hpp"
+#include "mcvio/frontend/harris.hpp"
+#include "mcvio/frontend/image_pyramid.hpp"
+#include "mcvio/frontend/lk.hpp"
+#include "mcvio/frontend/quadtree.hpp"
+#include "mcvio/frontend/ransac.hpp"
+#include "mcvio/frontend/tracker.hpp"
+#include "tracker_common.hpp"
+
+namespace mcvio {
+
+double threadCpuMs() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
+double wallMs() {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
+namespace {
+
+class CpuTracker final : public CameraTracker {
+ public:
+  explicit CpuTracker(TrackerSetup setup) : setup_(std::move(setup)), mask_(frontend_detail::combinedMask(setup_)) {
+    const auto& o = setup_.options;
+    lk_.window = o.lk_window;
+    lk_.max_iterations = o.lk_max_iterations;
+    lk_.epsilon = static_cast<float>(o.lk_epsilon_px);
+    lk_.affine_iterations = o.lk_affine_iterations;
+    harris_.block_size = o.harris_block_size;
+    harris_.k = static_cast<float>(o.harris_k);
+    harris_.quality = static_cast<float>(o.harris_quality);
+    harris_.nms_radius = o.nms_radius_px;
+    // Detection may run on a pyramid level above the base: the mask is decimated to match.
+    const int L = o.detection_level;
+    const int w = setup_.model->width(), h = setup_.model->height();
+    det_w_ = w, det_h_ = h;
+    for (int l = 0; l < L; ++l) det_w_ = (det_w_ + 1) / 2, det_h_ = (det_h_ + 1) / 2;
+    det_mask_.assign(static_cast<std::size_t>(det_w_) * det_h_, 255);
+    if (!mask_.empty()) {
+      const int s = 1 << L;
+      for (int y = 0; y < det_h_; ++y)
+        for (int x = 0; x < det_w_; ++x) {
+          // Usable only if every base pixel it covers is usable.
+          bool ok = true;
+          for (int dy = 0; dy < s && ok; ++dy)
+            for (int dx = 0; dx < s && ok; ++dx) {
+              const int bx = std::min(w - 1, x * s + dx), by = std::min(h - 1, y * s + dy);
+              ok = mask_[static_cast<std::size_t>(by) * w + bx] != 0;
+            }
+          det_mask_[static_cast<std::size_t>(y) * det_w_ + x] = ok ? 255 : 0;
+        }
+    }
+    harris_.border = std::max(4, o.lk_window / 2 >> L);
+  }
+
+  std::string_view backend() const override { return "cpu"; }
+
+  CameraFeatures track(const ImageU8& image, Timestamp t, const std::optional<Mat3>& R_prev_curr,
+                       bool rotation_accurate) override {
+    const double w0 = wallMs(), c0 = threadCpuMs();
+    const auto& o = setup_.options;
+    const CameraModel& cam = *setup_.model;
+    if (image.width != cam.width() || image.height != cam.height())
+      throw Error("camera " + std::to_string(setup_.camera),
+                  "image is " + std::to_string(image.width) + "x" + std::to_string(image.height) + ", calibration says " +
+                      std::to_string(cam.width()) + "x" + std::to_string(cam.height()));
+    curr_.build(image, o.pyramid_levels);
+    CameraFeatures out;
+    out.camera = setup_.camera;
+    out.t = t;
+    const double dt = have_prev_ ? toSeconds(t - prev_t_) : 0.0;
+
+    if (have_prev_ && !features_.empty()) {
+      // 1. Predict (gyro rotation), track forward, then back for the forward-backward check.
+      pts_.clear();
+      est_.clear();
+      for (const auto& f : features_) {
+        pts_.push_back({static_cast<float>(f.pixel.x()), static_cast<float>(f.pixel.y())});
+        Vec2 guess = f.pixel;
+        if (R_prev_curr && o.gyro_prediction)
+          if (auto p = cam.project(R_prev_curr->transpose() * f.bearing); p && cam.inImage(*p)) guess = *p;
+        est_.push_back({static_cast<float>(guess.x()), static_cast<float>(guess.y())});
+      }
+      lk_tracker_.track(prev_, curr_, pts_, est_, status_, lk_, o.pyramid_levels);
+      if (o.fb_threshold_px > 0) {
+        // Backwards the true position is known to within the forward error: start at the
+        // original point and use only the two finest levels.
+        back_ = pts_;
+        lk_tracker_.track(curr_, prev_, est_, back_, back_status_, lk_, std::min(1, o.pyramid_levels));
+        const float thr2 = static_cast<float>(o.fb_threshold_px * o.fb_threshold_px);
+        for (std::size_t i = 0; i < pts_.size(); ++i) {
+          const float dx = back_[i].x - pts_[i].x, dy = back_[i].y - pts_[i].y;
+          if (back_status_[i] != fe::LkStatus::Tracked || dx * dx + dy * dy > thr2) status_[i] = fe::LkStatus::Diverged;
+        }
+      }
+      // 2. Keep tracks inside the image and the mask; bearings; 3. RANSAC on bearings.
+      kept_.clear();
+      prev_b_.clear();
+      curr_b_.clear();
+      for (std::size_t i = 0; i < features_.size(); ++i) {
+        if (status_[i] != fe::LkStatus::Tracked) continue;
+        const Vec2 px(est_[i].x, est_[i].y);
+        if (!frontend_detail::usable(mask_, cam, px)) continue;
+        const auto b = cam.unproject(px);
+        if (!b) continue;
+        Feature f = features_[i];
+        f.velocity = dt > 0 ? Vec2((px - f.pixel) / dt) : Vec2::Zero();
+        f.pixel = px;
+        prev_b_.push_back(f.bearing);
+        f.bearing = *b;
+        curr_b_.push_back(f.bearing);
+        ++f.track_length;
+        kept_.push_back(f);
+      }
+      RansacOptions ro;
+      ro.threshold_rad = o.ransac_threshold_px / cam.focalLength();
+      ro.seed = static_cast<std::uint64_t>(t);
+      const auto inliers = ransacBearings(prev_b_, curr_b_, rotation_accurate ? R_prev_curr : std::nullopt, ro);
+      features_.clear();
+      for (std::size_t i = 0; i < kept_.size(); ++i)
+        if (inliers[i]) features_.push_back(kept_[i]);
+
+      // Longest tracks first; drop tracks crowding a longer one (VINS' min-distance rule).
+      frontend_detail::thinByDistance(features_, o.min_distance_px, cam.width(), cam.height());
+    } else if (!have_prev_) {
+      features_.clear();
+    }
+
+    // 4. Top up with Harris corners spread by the quad-tree. When the last detection could
+    // not fill the budget (the view has no more corners 30 px apart), detect again only
+    // once tracks were lost or a few frames passed: it would find the same corners.
+    const int wanted = o.max_features - static_cast<int>(features_.size());
+    const bool stale = frames_since_detection_ >= 4 || static_cast<int>(features_.size()) + 2 < after_detection_;
+    if (wanted > 0 && (!detection_exhausted_ || stale)) {
+      frames_since_detection_ = 0;
+      const int L = o.detection_level;
+      harris_det_.detect(curr_.level(L), det_mask_.data(), harris_, corners_);
+      const float s = static_cast<float>(1 << L);
+      // Corners far enough from existing tracks and from each other (strongest first, as
+      // goodFeaturesToTrack does), then the quad-tree spreads the ones to keep.
+      frontend_detail::DistanceGrid grid(o.min_distance_px, cam.width(), cam.height());
+      for (const auto& f : features_) grid.add(f.pixel);
+      std::sort(corners_.begin(), corners_.end(), [](const fe::Corner& a, const fe::Corner& b) { return a.score > b.score; });
+      candidates_.clear();
+      for (const auto& c : corners_) {
+        const Vec2 px(c.x * s, c.y * s);  // level-L pixel x sits on base pixel 2^L x
+        if (grid.near(px)) continue;
+        grid.add(px);
+        candidates_.push_back({static_cast<float>(px.x()), static_cast<float>(px.y()), c.score});
+      }
+      for (std::size_t i : fe::quadTreeSelect(candidates_, static_cast<std::size_t>(wanted), cam.width(), cam.height())) {
+        const Vec2 px(candidates_[i].x, candidates_[i].y);
+        const auto b = cam.unproject(px);
+        if (!b) continue;
+        Feature f;
+        f.id = setup_.ids->next();
+        f.pixel = px;
+        f.bearing = *b;
+        features_.push_back(f);
+        ++out.new_features;
+      }
+      after_detection_ = static_cast<int>(features_.size());
+      detection_exhausted_ = after_detection_ < o.max_features;
+    } else {
+      ++frames_since_detection_;
+    }
+    std::swap(prev_, curr_);
+    have_prev_ = true;
+    prev_t_ = t;
+    out.features = features_;
+    out.wall_ms = wallMs() - w0;
+    out.cpu_ms = threadCpuMs() - c0;
+    return out;
+  }
+
+ private:
+  TrackerSetup setup_;
+  std::vector<std::uint8_t> mask_, det_mask_;
+  int det_w_ = 0, det_h_ = 0;
+  fe::LkOptions lk_;
+  fe::HarrisOptions harris_;
+  fe::ImagePyramid prev_, curr_;
+  fe::LkTracker lk_tracker_;
+  fe::HarrisDetector harris_det_;
+  bool have_prev_ = false;
+  Timestamp prev_t_ = 0;
+  bool detection_exhausted_ = false;
+  int frames_since_detection_ = 0, after_detection_ = 0;
+  std::vector<Feature> features_, kept_;
+  // Scratch reused every frame (no allocation in the steady state).
+  std::vector<fe::Point2f> pts_, est_, back_;
+  std::vector<fe::LkStatus> status_, back_status_;
+  std::vector<Vec3> prev_b_, curr_b_;
+  std::vector<fe::Corner> corners_, candidates_;
+};
+
+}  // namespace
+
+std::unique_ptr<CameraTracker> makeCpuTracker(TrackerSetup setup) { return std::make_unique<CpuTracker>(std::move(setup)); }
+
+}  // namespace mcvio

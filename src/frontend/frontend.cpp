@@ -1,0 +1,113 @@
+#include "mcvio/frontend/frontend.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <thread>
+
+#include "mcvio/core/error.hpp"
+#include "mcvio/io/image_io.hpp"
+
+namespace mcvio {
+
+std::optional<Mat3> integrateGyro(const std::deque<ImuSample>& imu, Timestamp t0, Timestamp t1, const Vec3& bias) {
+  if (imu.empty() || t1 < t0 || imu.front().t > t0 || imu.back().t < t1) return std::nullopt;
+  Mat3 R = Mat3::Identity();
+  for (std::size_t i = 0; i + 1 < imu.size(); ++i) {
+    const Timestamp a = std::max(imu[i].t, t0), b = std::min(imu[i + 1].t, t1);
+    if (b <= a) continue;
+    // Mean rate of the interval's two samples (midpoint rule).
+    const Vec3 w = 0.5 * (imu[i].gyro + imu[i + 1].gyro) - bias;
+    R = R * so3::exp(w * toSeconds(b - a));
+  }
+  return R;
+}
+
+Frontend::Frontend(const Config& config, std::vector<int> cameras, const std::string& backend, int threads)
+    : config_(config), cameras_(std::move(cameras)) {
+  if (cameras_.empty())
+    for (int i = 0; i < static_cast<int>(config.cameras.size()); ++i) cameras_.push_back(i);
+  backend_ = backend.empty() ? config.frontend.backend : backend;
+  if (backend_ == "auto") {
+    spdlog::info("frontend: no usable CUDA backend in this build, using the cpu backend");
+    backend_ = "cpu";
+  }
+  if (backend_ == "cuda")
+    throw Error("--frontend cuda", "this build has no CUDA backend (build with CUDA and MCVIO_WITH_CUDA=ON)");
+  auto ids = std::make_shared<FeatureIdSource>();
+  const std::filesystem::path base = std::filesystem::path(config.source).parent_path();
+  for (int c : cameras_) {
+    if (c < 0 || c >= static_cast<int>(config.cameras.size()))
+      throw Error("--cameras", "camera " + std::to_string(c) + " does not exist (the config has " +
+                                   std::to_string(config.cameras.size()) + ")");
+    const CameraConfig& cc = config.cameras[static_cast<std::size_t>(c)];
+    TrackerSetup s;
+    s.camera = c;
+    s.model = cc.makeModel();
+    s.options = config.frontend;
+    s.ids = ids;
+    if (!cc.mask.empty()) {
+      const ImageU8 m = readImageGray(std::filesystem::path(cc.mask).is_relative() ? base / cc.mask : std::filesystem::path(cc.mask));
+      if (m.width != cc.width || m.height != cc.height)
+        throw Error(cc.mask, "mask is " + std::to_string(m.width) + "x" + std::to_string(m.height) + ", camera '" + cc.name +
+                                 "' is " + std::to_string(cc.width) + "x" + std::to_string(cc.height));
+      s.mask = m.pixels;
+    }
+    trackers_.push_back(makeCameraTracker(backend_, std::move(s)));
+  }
+  last_t_.assign(cameras_.size(), 0);
+  const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
+  const std::size_t n = threads > 0 ? static_cast<std::size_t>(threads) : std::min(hw, cameras_.size());
+  pool_ = std::make_unique<ThreadPool>(n);
+}
+
+void Frontend::addImu(const ImuSample& s) {
+  if (!imu_.empty() && s.t <= imu_.back().t)
+    throw Error(atTime("imu", s.t), "IMU sample is not after the previous one (" + formatSeconds(imu_.back().t) + " s)");
+  imu_.push_back(s);
+}
+
+void Frontend::setGyroBias(const Vec3& bias) { gyro_bias_ = bias; }
+
+std::optional<Mat3> Frontend::cameraRotation(std::size_t slot, Timestamp t) const {
+  if (last_t_[slot] == 0) return std::nullopt;
+  const auto R_body = integrateGyro(imu_, last_t_[slot], t, gyro_bias_.value_or(Vec3::Zero()));
+  if (!R_body) return std::nullopt;
+  const Mat3 R_bc = config_.cameras[static_cast<std::size_t>(cameras_[slot])].T_body_cam.R();
+  return R_bc.transpose() * *R_body * R_bc;
+}
+
+FrontendFrame Frontend::process(const MultiCameraFrame& frame) {
+  FrontendFrame out;
+  out.t = frame.t;
+  // The frame's images, decoded before the clocks start.
+  struct Job {
+    std::size_t slot;
+    ImageU8Ptr image;
+    Timestamp t;
+  };
+  std::vector<Job> jobs;
+  for (const auto& im : frame.images) {
+    if (!im) continue;
+    const auto it = std::find(cameras_.begin(), cameras_.end(), im->camera);
+    if (it == cameras_.end()) continue;
+    jobs.push_back({static_cast<std::size_t>(it - cameras_.begin()), im->image.get(), im->t});
+  }
+  std::vector<CameraFeatures> results(jobs.size());
+  pool_->parallelFor(jobs.size(), [&](std::size_t i) {
+    const Job& j = jobs[i];
+    results[i] = trackers_[j.slot]->track(*j.image, j.t, cameraRotation(j.slot, j.t), gyro_bias_.has_value());
+  });
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    last_t_[jobs[i].slot] = jobs[i].t;
+    out.cameras.push_back(std::move(results[i]));
+  }
+  // Keep only the IMU samples some camera still needs.
+  Timestamp oldest = frame.t;
+  for (Timestamp t : last_t_)
+    if (t > 0) oldest = std::min(oldest, t);
+  while (imu_.size() > 2 && imu_[1].t <= oldest) imu_.pop_front();
+  return out;
+}
+
+}  // namespace mcvio

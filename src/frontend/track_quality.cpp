@@ -1,0 +1,94 @@
+#include "mcvio/frontend/track_quality.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+
+namespace mcvio {
+
+Summary summarize(std::vector<double> v) {
+  Summary s;
+  s.count = v.size();
+  if (v.empty()) return s;
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean = sum / static_cast<double>(v.size());
+  auto quantile = [&](double q) {
+    const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(std::floor(q * static_cast<double>(v.size() - 1) + 0.5)));
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+    return v[k];
+  };
+  s.median = quantile(0.5);
+  s.p95 = quantile(0.95);
+  return s;
+}
+
+std::optional<double> RangeImage::at(const Vec2& px) const {
+  const int x = static_cast<int>(std::floor(px.x())), y = static_cast<int>(std::floor(px.y()));
+  if (x < 1 || y < 1 || x + 2 >= width || y + 2 >= height) return std::nullopt;
+  std::uint16_t lo = 65535, hi = 0;
+  for (int dy = -1; dy <= 2; ++dy)
+    for (int dx = -1; dx <= 2; ++dx) {
+      const std::uint16_t v = mm[static_cast<std::size_t>(y + dy) * width + x + dx];
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+  if (lo == 0 || hi > 1.05 * lo) return std::nullopt;
+  const double fx = px.x() - x, fy = px.y() - y;
+  auto r = [&](int xx, int yy) { return static_cast<double>(mm[static_cast<std::size_t>(yy) * width + xx]); };
+  const double v = (1 - fx) * (1 - fy) * r(x, y) + fx * (1 - fy) * r(x + 1, y) + (1 - fx) * fy * r(x, y + 1) + fx * fy * r(x + 1, y + 1);
+  return v * 1e-3;
+}
+
+void TrackQuality::addFrame(const CameraFeatures& cf, int width, int height) {
+  features_.push_back(static_cast<double>(cf.features.size()));
+  new_features_.push_back(cf.new_features);
+  bool cell[8][8] = {};
+  std::map<std::uint64_t, int> now;
+  for (const auto& f : cf.features) {
+    const int cx = std::clamp(static_cast<int>(f.pixel.x() * 8 / width), 0, 7);
+    const int cy = std::clamp(static_cast<int>(f.pixel.y() * 8 / height), 0, 7);
+    cell[cy][cx] = true;
+    now[f.id] = f.track_length;
+  }
+  int n = 0;
+  for (auto& r : cell)
+    for (bool b : r) n += b;
+  occupancy_.push_back(n / 64.0);
+  // Tracks that ended: their last length.
+  for (const auto& [id, len] : alive_)
+    if (!now.count(id)) track_lengths_.push_back(len);
+  alive_ = std::move(now);
+}
+
+void TrackQuality::finish() {
+  for (const auto& [id, len] : alive_) track_lengths_.push_back(len);
+  alive_.clear();
+}
+
+void TrackQuality::addTrackErrors(const CameraFeatures& prev, const CameraFeatures& curr, const RangeImage& range,
+                                  const Pose& T_wc_prev, const Pose& T_wc_curr, const CameraModel& model) {
+  std::unordered_map<std::uint64_t, const Feature*> before;
+  for (const auto& f : prev.features) before[f.id] = &f;
+  const Pose T_curr_prev = T_wc_curr.inverse() * T_wc_prev;
+  for (const auto& f : curr.features) {
+    const auto it = before.find(f.id);
+    if (it == before.end()) continue;
+    const Feature& p = *it->second;
+    const auto r = range.at(p.pixel);
+    if (!r) continue;
+    const auto b = model.unproject(p.pixel);
+    if (!b) continue;
+    const auto truth = model.project(T_curr_prev * (*b * *r));
+    if (!truth || !model.inImage(*truth)) continue;
+    errors_.push_back((f.pixel - *truth).norm());
+  }
+}
+
+double TrackQuality::outlierRate(double threshold_px) const {
+  if (errors_.empty()) return 0.0;
+  const auto n = std::count_if(errors_.begin(), errors_.end(), [&](double e) { return e > threshold_px; });
+  return static_cast<double>(n) / static_cast<double>(errors_.size());
+}
+
+}  // namespace mcvio

@@ -1,0 +1,242 @@
+#include <gtest/gtest.h>
+
+#include <random>
+#include <set>
+
+#include "mcvio/core/error.hpp"
+#include "mcvio/core/thread_pool.hpp"
+#include "mcvio/frontend/frontend.hpp"
+#include "mcvio/frontend/ransac.hpp"
+#include "mcvio/frontend/track_quality.hpp"
+#include "mcvio/io/calibration_import.hpp"
+#include "mcvio/io/euroc_reader.hpp"
+#include "mcvio/io/image_io.hpp"
+#include "mcvio/io/trajectory_io.hpp"
+#include "mcvio/sim/scenario.hpp"
+#include "test_support.hpp"
+
+using namespace mcvio;
+namespace fs = std::filesystem;
+
+namespace {
+
+// Points all around a camera (up to 100 degrees off its axis: a 200-degree fisheye) seen
+// from two poses; a share of the correspondences replaced by random bearings.
+struct TwoViews {
+  std::vector<Vec3> prev, curr;
+  std::vector<bool> outlier;
+  Mat3 R_prev_curr;
+};
+
+TwoViews fisheyeViews(double outlier_share, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  TwoViews v;
+  const Pose T_prev_curr(so3::expQuat(Vec3(0.05, -0.08, 0.1)), Vec3(0.3, -0.1, 0.15));
+  v.R_prev_curr = T_prev_curr.R();
+  const Pose T_curr_prev = T_prev_curr.inverse();
+  while (v.prev.size() < 300) {
+    Vec3 d(u(rng), u(rng), u(rng));
+    if (d.norm() > 1 || d.norm() < 0.1) continue;
+    d.normalize();
+    if (std::acos(d.z()) > 100.0 * M_PI / 180) continue;
+    const Vec3 X = d * (1.0 + 6.0 * (u(rng) + 1) / 2);
+    const Vec3 Xc = T_curr_prev * X;
+    v.prev.push_back(X.normalized());
+    if ((v.prev.size() % 100) < outlier_share * 100) {
+      v.curr.push_back(Vec3(u(rng), u(rng), u(rng)).normalized());
+      v.outlier.push_back(true);
+    } else {
+      // 0.3 px of noise at f = 300 px.
+      v.curr.push_back((Xc.normalized() + Vec3(u(rng), u(rng), u(rng)) * (0.3 / 300)).normalized());
+      v.outlier.push_back(false);
+    }
+  }
+  return v;
+}
+
+}  // namespace
+
+TEST(Ransac, RejectsOutliersOnA200DegreeFisheye) {
+  for (const bool prior : {true, false}) {
+    const TwoViews v = fisheyeViews(0.3, prior ? 1 : 2);
+    RansacOptions o;
+    o.threshold_rad = 1.0 / 300;  // 1 px at f = 300
+    o.max_iterations = prior ? 200 : 2000;
+    const auto inl = ransacBearings(v.prev, v.curr, prior ? std::optional<Mat3>(v.R_prev_curr) : std::nullopt, o);
+    int kept_inliers = 0, inliers = 0, kept_outliers = 0, outliers = 0;
+    for (std::size_t i = 0; i < inl.size(); ++i) {
+      if (v.outlier[i]) {
+        ++outliers;
+        kept_outliers += inl[i];
+      } else {
+        ++inliers;
+        kept_inliers += inl[i];
+      }
+    }
+    // A random bearing lands within 1 px of its epipolar plane with probability ~2/300.
+    EXPECT_LE(kept_outliers, outliers / 20) << "prior " << prior;
+    EXPECT_GE(kept_inliers, inliers * 95 / 100) << "prior " << prior;
+    // Correspondences behind the image plane (beyond 90 degrees) are kept too.
+    int behind = 0;
+    for (std::size_t i = 0; i < inl.size(); ++i) behind += inl[i] && !v.outlier[i] && v.prev[i].z() < 0;
+    EXPECT_GT(behind, 5) << "prior " << prior;
+  }
+}
+
+TEST(Ransac, EpipolarAngleIsZeroForTrueCorrespondences) {
+  const Pose T(so3::expQuat(Vec3(0.1, 0.2, -0.1)), Vec3(0.5, 0.1, -0.2));
+  const Vec3 X(1, -2, 4);
+  const Vec3 a = X.normalized(), b = (T * X).normalized();
+  EXPECT_LT(epipolarAngle(a, b, T.R(), T.p()), 1e-12);
+  EXPECT_GT(epipolarAngle(a, (b + Vec3(0, 0.01, 0)).normalized(), T.R(), T.p()), 1e-3);
+}
+
+TEST(Gyro, IntegrationOfAConstantRate) {
+  std::deque<ImuSample> imu;
+  const Vec3 w(0.2, -0.5, 1.0);
+  for (int i = 0; i <= 100; ++i) imu.push_back({i * 5'000'000LL, w, Vec3::Zero()});
+  const auto R = integrateGyro(imu, 12'000'000, 262'000'000);
+  ASSERT_TRUE(R);
+  EXPECT_LT((so3::log(*R) - w * 0.25).norm(), 1e-12);
+  EXPECT_FALSE(integrateGyro(imu, -1, 10));          // before the first sample
+  EXPECT_FALSE(integrateGyro(imu, 0, 600'000'000));  // after the last
+}
+
+TEST(ThreadPoolTest, RunsEveryIndexOnceAndPropagatesErrors) {
+  ThreadPool pool(3);
+  for (int round = 0; round < 50; ++round) {
+    std::vector<int> hits(17, 0);
+    pool.parallelFor(hits.size(), [&](std::size_t i) { ++hits[i]; });
+    for (int h : hits) ASSERT_EQ(h, 1);
+  }
+  EXPECT_THROW(pool.parallelFor(4, [](std::size_t i) { if (i == 2) throw std::runtime_error("x"); }), std::runtime_error);
+}
+
+TEST(CpuTracker, RealStandingEurocFrames) {
+  // The first 4.7 s of V1_01: the drone stands on the ground. At least 90% of the first
+  // frame's features must survive all 95 frames. The scene is not perfectly still in the
+  // image: the ground truth turns by 0.15 degrees and moves 2 mm over these frames, and both
+  // trackers measure a median displacement of ~1.7 px. So the drift bound is taken from the
+  // independent reference: the cpu backend's median displacement must agree with the
+  // OpenCV (VINS-Mono) tracker's to 0.2 px, and stay below 2.5 px.
+  MCVIO_REQUIRE_SHARED(dir, "euroc/V1_01_micro");
+  const Config cfg = importEurocDataset(dir);
+  EurocReaderOptions ro;
+  ro.cameras = {0};
+  const EurocDataset ds = EurocDataset::open(dir, cfg, ro);
+  ASSERT_EQ(ds.frames().size(), 95u);
+  std::map<std::string, double> median_drift;
+  for (const std::string backend : {"cpu", "opencv"}) {
+    Frontend fe(cfg, {0}, backend, 1);
+    std::map<std::uint64_t, Vec2> first;
+    FrontendFrame last;
+    for (const auto& e : ds.events()) {
+      if (const auto* s = std::get_if<ImuSample>(&e)) {
+        fe.addImu(*s);
+        continue;
+      }
+      last = fe.process(std::get<MultiCameraFrame>(e));
+      if (first.empty())
+        for (const auto& f : last.cameras[0].features) first[f.id] = f.pixel;
+    }
+    // The first frame holds at least 60 corners 30 px apart (opencv fills its 150).
+    ASSERT_GE(first.size(), 60u) << backend;
+    std::vector<double> drift;
+    for (const auto& f : last.cameras[0].features)
+      if (auto it = first.find(f.id); it != first.end()) drift.push_back((f.pixel - it->second).norm());
+    EXPECT_GE(drift.size(), first.size() * 9 / 10) << backend;
+    median_drift[backend] = summarize(drift).median;
+    EXPECT_LT(median_drift[backend], 2.5) << backend;
+  }
+  EXPECT_NEAR(median_drift["cpu"], median_drift["opencv"], 0.2);
+}
+
+TEST(Frontend, SimulatedSequenceTracksWithSubpixelError) {
+  // A short simulated two-camera sequence: the cpu backend's frame-to-frame tracks against
+  // the true correspondences (range images + ground truth). At 752x480 a correct track is
+  // within a few tenths of a pixel; the median must be below 0.3 px and outliers rare.
+  sim::Scenario sc = sim::loadScenario("euroc-like");
+  sc.duration_s = 1.5;
+  sc.scene.texture_size = 512;
+  sc.map_density = 1;
+  const auto dir = test::tempDir("frontend_sim");
+  sim::simulate(sc, dir);
+  const Config cfg = configForDataset(dir, std::nullopt);
+  const EurocDataset ds = EurocDataset::open(dir, cfg);
+  Frontend fe(cfg, {}, "cpu", 2);
+  std::vector<std::optional<CameraFeatures>> last(2);
+  std::vector<RangeImage> last_range(2);
+  TrackQuality q;
+  std::set<std::uint64_t> ids0, ids1;
+  for (const auto& e : ds.events()) {
+    if (const auto* s = std::get_if<ImuSample>(&e)) {
+      fe.addImu(*s);
+      continue;
+    }
+    for (const auto& cf : fe.process(std::get<MultiCameraFrame>(e)).cameras) {
+      const auto& cc = cfg.cameras[static_cast<std::size_t>(cf.camera)];
+      RangeImage r;
+      r.mm = readPng16(dir / "mav0" / cc.folder / "depth" / (std::to_string(cf.t) + ".png"), r.width, r.height);
+      if (last[cf.camera])
+        q.addTrackErrors(*last[cf.camera], cf, last_range[cf.camera], *poseAt(ds.groundTruth(), last[cf.camera]->t) * cc.T_body_cam,
+                         *poseAt(ds.groundTruth(), cf.t) * cc.T_body_cam, *cc.makeModel());
+      for (const auto& f : cf.features) (cf.camera == 0 ? ids0 : ids1).insert(f.id);
+      last[cf.camera] = cf;
+      last_range[cf.camera] = std::move(r);
+      q.addFrame(cf, cc.width, cc.height);
+    }
+  }
+  ASSERT_TRUE(q.hasTrackErrors());
+  EXPECT_GT(q.trackError().count, 500u);
+  EXPECT_LT(q.trackError().median, 0.3);
+  EXPECT_LT(q.outlierRate(), 0.02);
+  EXPECT_GT(q.features().mean, 50);
+  // Feature ids are unique over both cameras.
+  for (auto id : ids0) EXPECT_FALSE(ids1.count(id));
+  fs::remove_all(dir);
+}
+
+TEST(Frontend, FisheyeMaskKeepsFeaturesInsideTheImageCircle) {
+  // A MEI camera whose image circle leaves the corners black: no feature may sit there.
+  sim::Scenario sc = sim::loadScenario("euroc-like");
+  sc.duration_s = 0.5;
+  sc.scene.texture_size = 256;
+  sc.map_density = 1;
+  sc.write_depth = false;
+  sc.cameras.resize(1);
+  sc.cameras[0].model = CameraModelType::Mei;
+  sc.cameras[0].intrinsics = {1.2, 300, 300, 376, 240};
+  sc.cameras[0].distortion = {0, 0, 0, 0};
+  const auto dir = test::tempDir("frontend_mask");
+  sim::simulate(sc, dir);
+  const Config cfg = configForDataset(dir, std::nullopt);
+  const auto model = cfg.cameras[0].makeModel();
+  const auto mask = model->validMask();
+  Frontend fe(cfg, {}, "cpu", 1);
+  const EurocDataset ds = EurocDataset::open(dir, cfg);
+  std::size_t seen = 0;
+  for (const auto& f : ds.frames())
+    for (const auto& cf : fe.process(f).cameras)
+      for (const auto& feat : cf.features) {
+        ++seen;
+        const int x = static_cast<int>(std::lround(feat.pixel.x())), y = static_cast<int>(std::lround(feat.pixel.y()));
+        ASSERT_NE(mask[static_cast<std::size_t>(y) * 752 + x], 0) << feat.pixel.transpose();
+      }
+  EXPECT_GT(seen, 100u);
+  fs::remove_all(dir);
+}
+
+TEST(Frontend, BadInputIsReported) {
+  Config cfg = sim::scenarioConfig(sim::loadScenario("mono"));
+  EXPECT_THROW(Frontend(cfg, {3}, "cpu"), Error);
+  EXPECT_THROW(Frontend(cfg, {}, "vpi"), Error);
+  EXPECT_THROW(Frontend(cfg, {}, "cuda"), Error);  // no CUDA backend in this build: a clear error
+  Frontend fe(cfg, {}, "cpu", 1);
+  MultiCameraFrame frame;
+  frame.t = 1;
+  frame.images.push_back(CameraImage{0, 1, LazyImage::fromImage(ImageU8(100, 100, 3))});
+  EXPECT_THROW(fe.process(frame), Error);  // wrong image size for the calibration
+  fe.addImu({10, Vec3::Zero(), Vec3::Zero()});
+  EXPECT_THROW(fe.addImu({5, Vec3::Zero(), Vec3::Zero()}), Error);
+}
