@@ -47,6 +47,9 @@ target_include_directories(mcvio_sim PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generat
 target_compile_definitions(mcvio_sim PRIVATE MCVIO_DEFAULT_DATA_DIR="${MCVIO_DEFAULT_DATA_DIR}")
 target_link_libraries(mcvio_sim PUBLIC mcvio_io)
 
+add_library(mcvio_eval eval/trajectory_eval.cpp)
+target_link_libraries(mcvio_eval PUBLIC mcvio_io)
+
 add_executable(mcvio
   app/main.cpp
   app/log.cpp
@@ -54,6 +57,7 @@ add_executable(mcvio
   app/cmd_info.cpp
   app/cmd_config.cpp
   app/cmd_simulate.cpp
-  app/cmd_bench.cpp)
+  app/cmd_bench.cpp
+  app/cmd_eval.cpp)
 target_compile_definitions(mcvio PRIVATE MCVIO_VERSION="${PROJECT_VERSION}")
-target_link_libraries(mcvio PRIVATE mcvio_frontend mcvio_sim mcvio_io CLI11::CLI11 spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(mcvio PRIVATE mcvio_eval mcvio_frontend mcvio_sim mcvio_io CLI11::CLI11 spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)

@@ -18,5 +18,6 @@ void addInfoCommand(CLI::App& app, Commands& commands);
 void addConfigCommand(CLI::App& app, Commands& commands);
 void addSimulateCommand(CLI::App& app, Commands& commands);
 void addBenchCommand(CLI::App& app, Commands& commands);
+void addEvalCommand(CLI::App& app, Commands& commands);
 
 }  // namespace mcvio::app

@@ -1,5 +1,6 @@
 #include "mcvio/io/csv.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 
@@ -71,6 +72,31 @@ std::int64_t TableReader::integer(std::size_t i, const char* column) const {
     throw Error(where(), std::string("column ") + std::to_string(i + 1) + " (" + column + "): '" + std::string(f) +
                              "' is not an integer");
   return v;
+}
+
+std::int64_t TableReader::secondsAsNanos(std::size_t i, const char* column) const {
+  const std::string_view f = fields_.at(i);
+  const bool plain = !f.empty() && f.find_first_not_of("0123456789.") == std::string_view::npos &&
+                     std::count(f.begin(), f.end(), '.') <= 1 && f.size() < 30;
+  if (!plain) return static_cast<std::int64_t>(std::llround(number(i, column) * 1e9));  // signs, exponents
+  const std::size_t dot = f.find('.');
+  const std::string_view whole = f.substr(0, dot);
+  std::string frac(dot == std::string_view::npos ? std::string_view() : f.substr(dot + 1));
+  std::int64_t ns = 0;
+  for (char c : whole) ns = ns * 10 + (c - '0');
+  ns *= 1'000'000'000LL;
+  std::int64_t fr = 0;
+  int digits = 0;
+  for (char c : frac) {
+    if (digits == 9) {
+      if (c >= '5') ++fr;  // round the tenth digit
+      break;
+    }
+    fr = fr * 10 + (c - '0');
+    ++digits;
+  }
+  for (; digits < 9; ++digits) fr *= 10;
+  return ns + fr;
 }
 
 void TableReader::expectFields(std::size_t min, std::size_t max, const char* layout) const {

@@ -72,7 +72,7 @@ Trajectory readTrajectory(const fs::path& path, std::optional<TrajectoryFormat> 
     StampedPose sp;
     if (f == TrajectoryFormat::Tum) {
       r.expectFields(8, 8, "t x y z qx qy qz qw");
-      sp.t = fromSeconds(r.number(0, "t"));
+      sp.t = r.secondsAsNanos(0, "t");
       sp.pose = poseFromColumns(r, 1, 7, 4, 5, 6);
     } else {
       r.expectFields(12, 12, "r11 r12 r13 tx r21 r22 r23 ty r31 r32 r33 tz");

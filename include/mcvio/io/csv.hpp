@@ -27,6 +27,9 @@ class TableReader {
   /// Field i as a number; errors name the column and the text.
   double number(std::size_t i, const char* column) const;
   std::int64_t integer(std::size_t i, const char* column) const;
+  /// A time in decimal seconds ("1311868164.363181") as exact nanoseconds: parsing through a
+  /// double would round Unix-epoch stamps to 256 ns.
+  std::int64_t secondsAsNanos(std::size_t i, const char* column) const;
   std::string_view text(std::size_t i) const { return fields_.at(i); }
   /// Throws unless the row has between min and max fields.
   void expectFields(std::size_t min, std::size_t max, const char* layout) const;

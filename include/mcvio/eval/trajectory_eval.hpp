@@ -1,0 +1,70 @@
+#pragma once
+// Trajectory evaluation as the field computes it: association of stamps (evo's nearest
+// neighbour, or the TUM benchmark's greedy unique pairs), SE(3)/Sim(3) Umeyama alignment and
+// the 4-DoF position-and-yaw alignment used for VIO, absolute trajectory error (translation
+// and rotation) and relative pose error over path-length segments as evo defines it.
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "mcvio/io/trajectory_io.hpp"
+
+namespace mcvio::eval {
+
+enum class Alignment { None, SE3, Sim3, PosYaw };
+enum class Association { Evo, Tum, Index };
+
+std::optional<Alignment> parseAlignment(const std::string& s);
+std::string alignmentName(Alignment a);
+
+struct Stats {
+  double rmse = 0, mean = 0, median = 0, std = 0, min = 0, max = 0;
+  std::size_t count = 0;
+};
+/// numpy semantics: population std, median the mean of the two middle values for even n.
+Stats computeStats(std::vector<double> values);
+
+/// Index pairs (gt, est).
+///  Evo:   each stamp of the shorter trajectory to the nearest stamp of the longer one,
+///         kept if |dt| <= max_diff (evo's associate_trajectories; ties go to the first).
+///  Tum:   all pairs with |dt| < max_diff, taken greedily by increasing |dt|, each stamp at
+///         most once (TUM associate.py; repeated stamps collapse to their last row first).
+///  Index: i with i (KITTI).
+std::vector<std::pair<std::size_t, std::size_t>> associate(const Trajectory& gt, const Trajectory& est, Association mode,
+                                                           double max_diff_s);
+
+/// The similarity that maps `src` onto `dst`: dst ~ scale * R * src + t.
+struct Similarity {
+  Pose T;  ///< rotation and translation
+  double scale = 1.0;
+  Vec3 apply(const Vec3& p) const { return scale * (T.R() * p) + T.p(); }
+};
+/// Umeyama (1991) least squares; with_scale = false gives SE(3).
+Similarity umeyama(const std::vector<Vec3>& src, const std::vector<Vec3>& dst, bool with_scale);
+/// Rotation about z (gravity) and translation only, least squares.
+Similarity alignPosYaw(const std::vector<Vec3>& src, const std::vector<Vec3>& dst);
+
+struct AteResult {
+  std::size_t pairs = 0;
+  Alignment alignment = Alignment::SE3;
+  Similarity align;
+  Stats trans;    ///< m
+  Stats rot_deg;  ///< angle of R_gt^T R_est (after alignment), degrees
+};
+
+struct RpeResult {
+  double delta = 0;  ///< segment length [m]
+  std::size_t pairs = 0;
+  Stats trans, rot_deg;
+};
+
+struct EvalResult {
+  AteResult ate;
+  std::vector<RpeResult> rpe;
+};
+
+EvalResult evaluate(const Trajectory& gt, const Trajectory& est, Alignment alignment, Association association,
+                    double max_diff_s, const std::vector<double>& rpe_deltas);
+
+}  // namespace mcvio::eval

@@ -1,0 +1,104 @@
+// `mcvio eval`: ATE and RPE of an estimate against ground truth, as evo and the TUM tool
+// compute them.
+#include <fmt/format.h>
+
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "commands.hpp"
+#include "mcvio/core/error.hpp"
+#include "mcvio/eval/trajectory_eval.hpp"
+
+namespace mcvio::app {
+
+namespace {
+
+struct EvalArgs {
+  std::string gt, est, align = "se3", association = "evo", rpe, gt_format, est_format;
+  double max_diff = -1;
+  bool json = false;
+};
+
+nlohmann::json statsJson(const eval::Stats& s) {
+  return {{"rmse", s.rmse}, {"mean", s.mean}, {"median", s.median}, {"std", s.std}, {"min", s.min}, {"max", s.max}};
+}
+
+std::optional<TrajectoryFormat> formatArg(const std::string& name, const char* option) {
+  if (name.empty()) return std::nullopt;
+  const auto f = parseTrajectoryFormat(name);
+  if (!f) throw Error(option, "unknown format '" + name + "' (tum, euroc, vins, kitti)");
+  return f;
+}
+
+int runEval(const EvalArgs& a) {
+  const auto gf = formatArg(a.gt_format, "--gt-format"), ef = formatArg(a.est_format, "--est-format");
+  const TrajectoryFormat gt_fmt = gf ? *gf : detectTrajectoryFormat(a.gt);
+  const TrajectoryFormat est_fmt = ef ? *ef : detectTrajectoryFormat(a.est);
+  const Trajectory gt = readTrajectory(a.gt, gt_fmt), est = readTrajectory(a.est, est_fmt);
+  const auto alignment = eval::parseAlignment(a.align);
+  if (!alignment) throw Error("--align", "unknown alignment '" + a.align + "' (se3, sim3, posyaw, none)");
+  eval::Association assoc;
+  if (gt_fmt == TrajectoryFormat::Kitti || est_fmt == TrajectoryFormat::Kitti) assoc = eval::Association::Index;
+  else if (a.association == "evo") assoc = eval::Association::Evo;
+  else if (a.association == "tum") assoc = eval::Association::Tum;
+  else throw Error("--association", "unknown association '" + a.association + "' (evo, tum)");
+  const double max_diff = a.max_diff > 0 ? a.max_diff : (assoc == eval::Association::Tum ? 0.02 : 0.01);
+  std::vector<double> deltas;
+  std::stringstream ss(a.rpe);
+  for (std::string d; std::getline(ss, d, ',');) {
+    try {
+      deltas.push_back(std::stod(d));
+    } catch (const std::exception&) {
+      throw Error("--rpe", "'" + d + "' is not a segment length in metres");
+    }
+  }
+  const auto r = eval::evaluate(gt, est, *alignment, assoc, max_diff, deltas);
+  if (a.json) {
+    nlohmann::json j;
+    j["pairs"] = r.ate.pairs;
+    j["alignment"] = eval::alignmentName(r.ate.alignment);
+    j["association"] = assoc == eval::Association::Index ? "index" : a.association;
+    j["scale"] = r.ate.align.scale;
+    j["ate_trans"] = statsJson(r.ate.trans);
+    j["ate_rot_deg"] = statsJson(r.ate.rot_deg);
+    j["rpe"] = nlohmann::json::array();
+    for (const auto& p : r.rpe)
+      j["rpe"].push_back({{"delta", p.delta}, {"pairs", p.pairs}, {"trans", statsJson(p.trans)}, {"rot_deg", statsJson(p.rot_deg)}});
+    fmt::print("{}\n", j.dump(2));
+    return 0;
+  }
+  auto line = [](const char* name, const eval::Stats& s, const char* unit) {
+    fmt::print("{:<12} rmse {:.6f}  mean {:.6f}  median {:.6f}  std {:.6f}  min {:.6f}  max {:.6f} {}\n", name, s.rmse, s.mean,
+               s.median, s.std, s.min, s.max, unit);
+  };
+  fmt::print("pairs {}  alignment {}  scale {:.6f}\n", r.ate.pairs, eval::alignmentName(r.ate.alignment), r.ate.align.scale);
+  line("ATE trans", r.ate.trans, "m");
+  line("ATE rot", r.ate.rot_deg, "deg");
+  for (const auto& p : r.rpe) {
+    fmt::print("RPE over {} m: {} pairs\n", p.delta, p.pairs);
+    line("  trans", p.trans, "m");
+    line("  rot", p.rot_deg, "deg");
+  }
+  return 0;
+}
+
+}  // namespace
+
+void addEvalCommand(CLI::App& app, Commands& commands) {
+  auto a = std::make_shared<EvalArgs>();
+  CLI::App* sub = app.add_subcommand("eval", "ATE and RPE of a trajectory against ground truth (evo / TUM conventions)");
+  sub->add_option("--groundtruth", a->gt, "ground truth: TUM, EuRoC CSV, VINS vio.csv or KITTI")->required();
+  sub->add_option("--estimate", a->est, "estimate, same formats")->required();
+  sub->add_option("--align", a->align, "se3, sim3, posyaw or none")->capture_default_str();
+  sub->add_option("--association", a->association, "evo (nearest within 0.01 s) or tum (greedy unique within 0.02 s)")
+      ->capture_default_str();
+  sub->add_option("--max-diff", a->max_diff, "association tolerance in seconds (default 0.01 evo, 0.02 tum)");
+  sub->add_option("--rpe", a->rpe, "RPE segment lengths in metres, e.g. 10,20,30");
+  sub->add_option("--gt-format", a->gt_format, "override the detected format: tum, euroc, vins, kitti");
+  sub->add_option("--est-format", a->est_format, "override the detected format");
+  sub->add_flag("--json", a->json, "print one JSON object on stdout");
+  commands.push_back({sub, [a] { return runEval(*a); }});
+}
+
+}  // namespace mcvio::app
