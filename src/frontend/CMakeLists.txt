@@ -4,9 +4,23 @@ add_library(mcvio_frontend_core
   image_pyramid.cpp
   harris.cpp
   quadtree.cpp
-  lk.cpp)
+  lk.cpp
+  cpu_engine.cpp)
 target_include_directories(mcvio_frontend_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_compile_features(mcvio_frontend_core PUBLIC cxx_std_17)
+
+# The CUDA engine when a CUDA compiler was found; otherwise a stub that says why not.
+if(MCVIO_HAVE_CUDA)
+  find_package(CUDAToolkit REQUIRED)
+  add_library(mcvio_frontend_cuda cuda/cuda_engine.cu)
+  target_include_directories(mcvio_frontend_cuda PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_link_libraries(mcvio_frontend_cuda PRIVATE CUDA::cudart_static)
+  set_target_properties(mcvio_frontend_cuda PROPERTIES CUDA_SEPARABLE_COMPILATION OFF POSITION_INDEPENDENT_CODE ON)
+  target_compile_options(mcvio_frontend_cuda PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr -lineinfo>)
+  target_link_libraries(mcvio_frontend_core PUBLIC mcvio_frontend_cuda)
+else()
+  target_sources(mcvio_frontend_core PRIVATE cuda_unavailable.cpp)
+endif()
 
 if(MCVIO_FRONTEND_ONLY)
   return()

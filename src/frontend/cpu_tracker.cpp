@@ -1,13 +1,12 @@
-// The `cpu` backend: mcvio's own tracker on the dependency-free core (pyramid, LK, Harris,
-// quad-tree); the camera model turns pixels into bearings; RANSAC on bearings rejects outliers.
+// mcvio's own tracker (the `cpu` and `cuda` backends): the image work runs on a
+// TrackerEngine (CPU or CUDA), the decisions here — prediction, masks, RANSAC on bearings,
+// spacing, the quad-tree, ids — are the same for both.
 #include <algorithm>
 #include <cmath>
 #include <ctime>
 
 #include "mcvio/core/error.hpp"
-#include "mcvio/frontend/harris.hpp"
-#include "mcvio/frontend/image_pyramid.hpp"
-#include "mcvio/frontend/lk.hpp"
+#include "mcvio/frontend/engine.hpp"
 #include "mcvio/frontend/quadtree.hpp"
 #include "mcvio/frontend/ransac.hpp"
 #include "mcvio/frontend/tracker.hpp"
@@ -29,9 +28,11 @@ double wallMs() {
 
 namespace {
 
-class CpuTracker final : public CameraTracker {
+class EngineTracker final : public CameraTracker {
  public:
-  explicit CpuTracker(TrackerSetup setup) : setup_(std::move(setup)), mask_(frontend_detail::combinedMask(setup_)) {
+  EngineTracker(TrackerSetup setup, std::unique_ptr<fe::TrackerEngine> engine)
+      : setup_(std::move(setup)), mask_(frontend_detail::combinedMask(setup_)), engine_(std::move(engine)),
+        backend_(engine_->name()) {
     const auto& o = setup_.options;
     lk_.window = o.lk_window;
     lk_.max_iterations = o.lk_max_iterations;
@@ -64,7 +65,7 @@ class CpuTracker final : public CameraTracker {
     harris_.border = std::max(4, o.lk_window / 2 >> L);
   }
 
-  std::string_view backend() const override { return "cpu"; }
+  std::string_view backend() const override { return backend_; }
 
   CameraFeatures track(const ImageU8& image, Timestamp t, const std::optional<Mat3>& R_prev_curr,
                        bool rotation_accurate) override {
@@ -75,7 +76,7 @@ class CpuTracker final : public CameraTracker {
       throw Error("camera " + std::to_string(setup_.camera),
                   "image is " + std::to_string(image.width) + "x" + std::to_string(image.height) + ", calibration says " +
                       std::to_string(cam.width()) + "x" + std::to_string(cam.height()));
-    curr_.build(image, o.pyramid_levels);
+    engine_->pushImage(image, o.pyramid_levels);
     CameraFeatures out;
     out.camera = setup_.camera;
     out.t = t;
@@ -92,18 +93,7 @@ class CpuTracker final : public CameraTracker {
           if (auto p = cam.project(R_prev_curr->transpose() * f.bearing); p && cam.inImage(*p)) guess = *p;
         est_.push_back({static_cast<float>(guess.x()), static_cast<float>(guess.y())});
       }
-      lk_tracker_.track(prev_, curr_, pts_, est_, status_, lk_, o.pyramid_levels);
-      if (o.fb_threshold_px > 0) {
-        // Backwards the true position is known to within the forward error: start at the
-        // original point and use only the two finest levels.
-        back_ = pts_;
-        lk_tracker_.track(curr_, prev_, est_, back_, back_status_, lk_, std::min(1, o.pyramid_levels));
-        const float thr2 = static_cast<float>(o.fb_threshold_px * o.fb_threshold_px);
-        for (std::size_t i = 0; i < pts_.size(); ++i) {
-          const float dx = back_[i].x - pts_[i].x, dy = back_[i].y - pts_[i].y;
-          if (back_status_[i] != fe::LkStatus::Tracked || dx * dx + dy * dy > thr2) status_[i] = fe::LkStatus::Diverged;
-        }
-      }
+      engine_->track(pts_, est_, status_, lk_, o.pyramid_levels, static_cast<float>(o.fb_threshold_px));
       // 2. Keep tracks inside the image and the mask; bearings; 3. RANSAC on bearings.
       kept_.clear();
       prev_b_.clear();
@@ -145,7 +135,7 @@ class CpuTracker final : public CameraTracker {
     if (wanted > 0 && (!detection_exhausted_ || stale)) {
       frames_since_detection_ = 0;
       const int L = o.detection_level;
-      harris_det_.detect(curr_.level(L), det_mask_.data(), harris_, corners_);
+      engine_->detect(L, det_mask_.data(), harris_, corners_);
       const float s = static_cast<float>(1 << L);
       // Corners far enough from existing tracks and from each other (strongest first, as
       // goodFeaturesToTrack does), then the quad-tree spreads the ones to keep.
@@ -175,7 +165,6 @@ class CpuTracker final : public CameraTracker {
     } else {
       ++frames_since_detection_;
     }
-    std::swap(prev_, curr_);
     have_prev_ = true;
     prev_t_ = t;
     out.features = features_;
@@ -188,25 +177,26 @@ class CpuTracker final : public CameraTracker {
   TrackerSetup setup_;
   std::vector<std::uint8_t> mask_, det_mask_;
   int det_w_ = 0, det_h_ = 0;
+  std::unique_ptr<fe::TrackerEngine> engine_;
+  std::string backend_;
   fe::LkOptions lk_;
   fe::HarrisOptions harris_;
-  fe::ImagePyramid prev_, curr_;
-  fe::LkTracker lk_tracker_;
-  fe::HarrisDetector harris_det_;
   bool have_prev_ = false;
   Timestamp prev_t_ = 0;
   bool detection_exhausted_ = false;
   int frames_since_detection_ = 0, after_detection_ = 0;
   std::vector<Feature> features_, kept_;
   // Scratch reused every frame (no allocation in the steady state).
-  std::vector<fe::Point2f> pts_, est_, back_;
-  std::vector<fe::LkStatus> status_, back_status_;
+  std::vector<fe::Point2f> pts_, est_;
+  std::vector<fe::LkStatus> status_;
   std::vector<Vec3> prev_b_, curr_b_;
   std::vector<fe::Corner> corners_, candidates_;
 };
 
 }  // namespace
 
-std::unique_ptr<CameraTracker> makeCpuTracker(TrackerSetup setup) { return std::make_unique<CpuTracker>(std::move(setup)); }
+std::unique_ptr<CameraTracker> makeEngineTracker(TrackerSetup setup, std::unique_ptr<fe::TrackerEngine> engine) {
+  return std::make_unique<EngineTracker>(std::move(setup), std::move(engine));
+}
 
 }  // namespace mcvio

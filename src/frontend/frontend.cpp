@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "mcvio/core/error.hpp"
+#include "mcvio/frontend/engine.hpp"
 #include "mcvio/io/image_io.hpp"
 
 namespace mcvio {
@@ -29,11 +30,14 @@ Frontend::Frontend(const Config& config, std::vector<int> cameras, const std::st
     for (int i = 0; i < static_cast<int>(config.cameras.size()); ++i) cameras_.push_back(i);
   backend_ = backend.empty() ? config.frontend.backend : backend;
   if (backend_ == "auto") {
-    spdlog::info("frontend: no usable CUDA backend in this build, using the cpu backend");
-    backend_ = "cpu";
+    std::string why;
+    if (fe::cudaEngineAvailable(&why)) {
+      backend_ = "cuda";
+    } else {
+      spdlog::info("frontend: cuda backend unavailable ({}); using the cpu backend", why);
+      backend_ = "cpu";
+    }
   }
-  if (backend_ == "cuda")
-    throw Error("--frontend cuda", "this build has no CUDA backend (build with CUDA and MCVIO_WITH_CUDA=ON)");
   auto ids = std::make_shared<FeatureIdSource>();
   const std::filesystem::path base = std::filesystem::path(config.source).parent_path();
   for (int c : cameras_) {

@@ -1,17 +1,23 @@
 #include "tracker_common.hpp"
 
 #include "mcvio/core/error.hpp"
+#include "mcvio/frontend/engine.hpp"
 
 namespace mcvio {
 
-std::unique_ptr<CameraTracker> makeCpuTracker(TrackerSetup setup);
+std::unique_ptr<CameraTracker> makeEngineTracker(TrackerSetup setup, std::unique_ptr<fe::TrackerEngine> engine);
 std::unique_ptr<CameraTracker> makeOpencvTracker(TrackerSetup setup);
 
 std::unique_ptr<CameraTracker> makeCameraTracker(const std::string& backend, TrackerSetup setup) {
   if (!setup.model) throw Error("frontend", "tracker needs a camera model");
   if (!setup.ids) setup.ids = std::make_shared<FeatureIdSource>();
-  if (backend == "cpu") return makeCpuTracker(std::move(setup));
+  if (backend == "cpu") return makeEngineTracker(std::move(setup), fe::makeCpuEngine());
   if (backend == "opencv") return makeOpencvTracker(std::move(setup));
+  if (backend == "cuda") {
+    std::string why;
+    if (!fe::cudaEngineAvailable(&why)) throw Error("--frontend cuda", why);
+    return makeEngineTracker(std::move(setup), fe::makeCudaEngine());
+  }
   throw Error("frontend", "unknown front-end backend '" + backend + "' (cpu, opencv, cuda)");
 }
 

@@ -9,3 +9,12 @@ set_tests_properties(frontend_core PROPERTIES LABELS unit)
 if(NOT MCVIO_FRONTEND_ONLY)
   mcvio_add_test(test_frontend SOURCES test_tracker.cpp LIBS mcvio_frontend mcvio_sim)
 endif()
+
+# GPU tests (skip with a message where no device is usable).
+if(MCVIO_HAVE_CUDA)
+  add_executable(test_cuda_engine test_cuda_engine.cpp)
+  target_link_libraries(test_cuda_engine PRIVATE mcvio_frontend_core)
+  target_include_directories(test_cuda_engine PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  add_test(NAME cuda_engine COMMAND test_cuda_engine)
+  set_tests_properties(cuda_engine PROPERTIES LABELS "unit;gpu")
+endif()

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <string>
 
+#include "mcvio/frontend/engine.hpp"
 #include "mcvio/frontend/harris.hpp"
 #include "mcvio/frontend/image_pyramid.hpp"
 #include "mcvio/frontend/kernels.hpp"
@@ -364,6 +366,38 @@ TEST_CASE("kernels: solveLk and bilinear weights") {
   CHECK(w.x0 == -1 && w.y0 == 2);
   CHECK_NEAR(w.w00 + w.w01 + w.w10 + w.w11, 1.0, 1e-6);
   CHECK_NEAR(w.w01, 0.75 * 0.5, 1e-6);
+  const BilinearWeights whole = bilinearWeights(-1.0f, 3.0f);  // whole negative coordinates floor to themselves
+  CHECK(whole.x0 == -1 && whole.y0 == 3);
+  CHECK_NEAR(whole.w00, 1.0, 1e-7);
+}
+
+TEST_CASE("engine: the cpu engine tracks and detects like its parts") {
+  const Texture t(9);
+  const ImageU8 a = identity(t, 320, 240);
+  const ImageU8 b = render(t, 320, 240, [](double x, double y, double& u, double& v) { u = x - 2.25; v = y + 1.5; });
+  auto engine = makeCpuEngine();
+  CHECK(std::string(engine->name()) == "cpu");
+  engine->pushImage(a, 3);
+  engine->pushImage(b, 3);
+  const std::vector<Point2f> pts = cornersToTrack(a, 30, 40);
+  std::vector<Point2f> est = pts;
+  std::vector<LkStatus> st;
+  engine->track(pts, est, st, LkOptions{}, 3, 1.0f);
+  int ok = 0;
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    if (st[k] != LkStatus::Tracked) continue;
+    ++ok;
+    CHECK_NEAR(est[k].x, pts[k].x + 2.25, 0.05);
+    CHECK_NEAR(est[k].y, pts[k].y - 1.5, 0.05);
+  }
+  CHECK(ok + 1 >= static_cast<int>(pts.size()));
+  std::vector<Corner> corners;
+  engine->detect(1, nullptr, HarrisOptions{}, corners);
+  CHECK(!corners.empty());
+  std::string why;
+#if !defined(MCVIO_EXPECT_CUDA)
+  if (!cudaEngineAvailable(&why)) CHECK(!why.empty());  // the reason is reported
+#endif
 }
 
 MINI_TEST_MAIN

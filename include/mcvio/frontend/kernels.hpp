@@ -2,6 +2,7 @@
 // Per-pixel and per-feature arithmetic of the front-end, written once for the CPU path and
 // the CUDA kernels (`MCVIO_HD` = __host__ __device__ under nvcc). Plain C++17: no Eigen, no
 // OpenCV, no standard containers, so that nvcc and any host compiler accept it.
+#include <cmath>
 #include <cstdint>
 
 #if defined(__CUDACC__)
@@ -38,11 +39,11 @@ struct BilinearWeights {
 };
 
 MCVIO_HD BilinearWeights bilinearWeights(float x, float y) {
-  const float fx = x - static_cast<float>(static_cast<int>(x >= 0 ? x : x - 1));
-  const float fy = y - static_cast<float>(static_cast<int>(y >= 0 ? y : y - 1));
+  const float flx = floorf(x), fly = floorf(y);
+  const float fx = x - flx, fy = y - fly;
   BilinearWeights w;
-  w.x0 = static_cast<int>(x >= 0 ? x : x - 1);
-  w.y0 = static_cast<int>(y >= 0 ? y : y - 1);
+  w.x0 = static_cast<int>(flx);
+  w.y0 = static_cast<int>(fly);
   w.w00 = (1 - fx) * (1 - fy);
   w.w01 = fx * (1 - fy);
   w.w10 = (1 - fx) * fy;
@@ -64,11 +65,7 @@ MCVIO_HD bool solveLk(float a, float b, float c, float ex, float ey, float n_pix
   const float half_tr = 0.5f * (a + c);
   const float disc = 0.25f * (a - c) * (a - c) + b * b;
   float root = disc > 0 ? disc : 0.0f;
-#if defined(__CUDACC__)
   root = sqrtf(root);
-#else
-  root = __builtin_sqrtf(root);
-#endif
   const float min_eigen = (half_tr - root) / n_pixels;
   if (!(min_eigen >= min_eig) || det == 0.0f) return false;
   const float inv = 1.0f / det;

@@ -1,0 +1,105 @@
+// Front-end engine benchmark on generated images, dependency-free (it runs on the GPU
+// machines, which have only a compiler and the CUDA toolkit): for 1, 2 and 4 cameras at
+// 752x480 and 1280x1024, per frame set — pyramid, LK of 150 points with the
+// forward-backward check, Harris + NMS at level 1 — it measures the latency from handing
+// over the images to having the feature lists on the host (median, p95) and the host CPU
+// time (process CPU clock) per frame set, for the cpu engine and, when a device is usable,
+// the cuda engine. Cameras run in their own threads (one CUDA stream each).
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "../tests/frontend/synthetic_images.hpp"
+#include "mcvio/frontend/engine.hpp"
+#include "mcvio/frontend/quadtree.hpp"
+
+using namespace mcvio;
+using namespace mcvio::fe;
+
+namespace {
+
+double cpuSeconds() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+double quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5))];
+}
+
+struct Result {
+  double median_ms, p95_ms, cpu_ms;
+};
+
+Result run(const std::string& kind, int cams, int w, int h, int frames) {
+  // A few distinct images per camera, shifted a little each frame.
+  std::vector<std::vector<ImageU8>> images(static_cast<std::size_t>(cams));
+  for (int c = 0; c < cams; ++c)
+    for (int f = 0; f < 4; ++f)
+      images[static_cast<std::size_t>(c)].push_back(test_images::textured(w, h, 10 + c, 1.5 * f, -0.75 * f));
+  std::vector<std::unique_ptr<TrackerEngine>> engines;
+  for (int c = 0; c < cams; ++c) engines.push_back(kind == "cuda" ? makeCudaEngine() : makeCpuEngine());
+  std::vector<std::vector<Point2f>> pts(static_cast<std::size_t>(cams));
+  for (int c = 0; c < cams; ++c) {
+    auto& e = *engines[static_cast<std::size_t>(c)];
+    e.pushImage(images[static_cast<std::size_t>(c)][0], 3);
+    std::vector<Corner> corners;
+    e.detect(0, nullptr, HarrisOptions{}, corners);
+    for (auto i : quadTreeSelect(corners, 150, w, h)) pts[static_cast<std::size_t>(c)].push_back({corners[i].x, corners[i].y});
+  }
+  LkOptions lk;
+  lk.window = 15;
+  std::vector<double> latency;
+  double cpu_total = 0;
+  for (int f = 0; f < frames + 5; ++f) {
+    auto work = [&](int c) {
+      auto& e = *engines[static_cast<std::size_t>(c)];
+      e.pushImage(images[static_cast<std::size_t>(c)][static_cast<std::size_t>((f + 1) % 4)], 3);
+      std::vector<Point2f> est = pts[static_cast<std::size_t>(c)];
+      std::vector<LkStatus> st;
+      e.track(pts[static_cast<std::size_t>(c)], est, st, lk, 3, 1.0f);
+      std::vector<Corner> corners;
+      HarrisOptions ho;
+      ho.quality = 1e-4f;
+      e.detect(1, nullptr, ho, corners);
+    };
+    const double c0 = cpuSeconds();
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<std::thread> threads;
+    for (int c = 1; c < cams; ++c) threads.emplace_back(work, c);
+    work(0);
+    for (auto& t : threads) t.join();
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (f >= 5) {  // warm-up frames excluded
+      latency.push_back(ms);
+      cpu_total += (cpuSeconds() - c0) * 1e3;
+    }
+  }
+  return {quantile(latency, 0.5), quantile(latency, 0.95), cpu_total / frames};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int frames = argc > 1 ? std::atoi(argv[1]) : 100;
+  std::string why;
+  const bool gpu = cudaEngineAvailable(&why);
+  if (!gpu) std::printf("cuda engine unavailable: %s (cpu engine only)\n", why.c_str());
+  std::printf("engine benchmark: %d frame sets per case after 5 warm-up sets; 150 points, LK 15x15 x 4 levels + FB, Harris at level 1\n", frames);
+  std::printf("%-6s %-10s %5s %14s %12s %16s\n", "engine", "resolution", "cams", "latency med ms", "p95 ms", "host cpu ms/set");
+  for (const auto& res : {std::pair{752, 480}, std::pair{1280, 1024}})
+    for (int cams : {1, 2, 4})
+      for (const std::string kind : {"cpu", "cuda"}) {
+        if (kind == "cuda" && !gpu) continue;
+        const Result r = run(kind, cams, res.first, res.second, frames);
+        std::printf("%-6s %4dx%-5d %5d %14.3f %12.3f %16.3f\n", kind.c_str(), res.first, res.second, cams, r.median_ms, r.p95_ms,
+                    r.cpu_ms);
+      }
+  return 0;
+}

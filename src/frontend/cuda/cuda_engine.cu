@@ -1,0 +1,408 @@
+// The CUDA engine: image pyramid, Harris response + non-maximum suppression + compaction,
+// and pyramidal LK with the forward-backward check, all on one stream per engine (one per
+// camera, so cameras overlap). The previous pyramid stays on the device; images go up from
+// pinned memory; only point lists and corner lists come back. The per-pixel and per-point
+// arithmetic is the CPU path's (kernels.hpp), so both compute the same numbers.
+#include <cuda_runtime.h>
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "mcvio/frontend/engine.hpp"
+#include "mcvio/frontend/image_pyramid.hpp"
+#include "mcvio/frontend/kernels.hpp"
+
+namespace mcvio::fe {
+
+namespace {
+
+void check(cudaError_t e, const char* what) {
+  if (e != cudaSuccess) throw std::runtime_error(std::string("CUDA: ") + what + ": " + cudaGetErrorString(e));
+}
+
+constexpr int kB = kPyramidBorder;
+constexpr int kMaxWindow = 31;
+constexpr int kWarpsPerBlock = 2;
+constexpr int kMaxCorners = 1 << 15;
+
+// A padded device image with the same layout as PaddedImage (border kB, replicated).
+struct DeviceLevel {
+  int width = 0, height = 0, stride = 0;
+  std::uint8_t* data = nullptr;  // buffer start (border included)
+  __host__ __device__ std::uint8_t* origin() { return data + kB * stride + kB; }
+};
+
+__global__ void fillBorderKernel(DeviceLevel l) {
+  const int x = blockIdx.x * blockDim.x + threadIdx.x - kB;
+  const int y = blockIdx.y * blockDim.y + threadIdx.y - kB;
+  if (x >= l.width + kB || y >= l.height + kB) return;
+  if (x >= 0 && y >= 0 && x < l.width && y < l.height) return;
+  const int cx = min(max(x, 0), l.width - 1), cy = min(max(y, 0), l.height - 1);
+  l.origin()[y * l.stride + x] = l.origin()[cy * l.stride + cx];
+}
+
+// 5x5 binomial decimation; integer arithmetic identical to the CPU path (bit-exact).
+__global__ void pyrDownKernel(DeviceLevel src, DeviceLevel dst) {
+  const int x = blockIdx.x * blockDim.x + threadIdx.x, y = blockIdx.y * blockDim.y + threadIdx.y;
+  if (x >= dst.width || y >= dst.height) return;
+  const std::uint8_t* s = src.origin();
+  int rows[5];
+  for (int k = 0; k < 5; ++k) {
+    const int sy = min(2 * y + k - 2, src.height + 1);
+    const std::uint8_t* r = s + sy * src.stride + 2 * x - 2;
+    rows[k] = binomial5(r[0], r[1], r[2], r[3], r[4]);  // horizontal first: same integer sum
+  }
+  dst.origin()[y * dst.stride + x] = static_cast<std::uint8_t>((binomial5(rows[0], rows[1], rows[2], rows[3], rows[4]) + 128) >> 8);
+}
+
+__global__ void harrisKernel(DeviceLevel img, int r, float k, int border, float* response, unsigned* max_bits) {
+  const int x = blockIdx.x * blockDim.x + threadIdx.x, y = blockIdx.y * blockDim.y + threadIdx.y;
+  if (x >= img.width || y >= img.height) return;
+  float v = 0.f;
+  if (x >= border && y >= border && x < img.width - border && y < img.height - border) {
+    float a = 0, b = 0, c = 0;
+    for (int dy = -r; dy <= r; ++dy)
+      for (int dx = -r; dx <= r; ++dx) {
+        float gx, gy;
+        sobel(img.origin(), img.stride, x + dx, y + dy, gx, gy);
+        a += gx * gx, b += gx * gy, c += gy * gy;
+      }
+    v = harrisResponse(a, b, c, k);
+    if (v > 0) atomicMax(max_bits, __float_as_uint(v));  // non-negative floats order as integers
+  }
+  response[y * img.width + x] = v;
+}
+
+__global__ void nmsKernel(const float* response, int w, int h, int border, int nr, float quality, const unsigned* max_bits,
+                          const std::uint8_t* mask, Corner* out, unsigned* count) {
+  const int x = blockIdx.x * blockDim.x + threadIdx.x, y = blockIdx.y * blockDim.y + threadIdx.y;
+  if (x < border || y < border || x >= w - border || y >= h - border) return;
+  const float v = response[y * w + x];
+  const float threshold = quality * __uint_as_float(*max_bits);
+  if (!(v > 0) || v < threshold) return;
+  if (mask && !mask[y * w + x]) return;
+  for (int yy = max(border, y - nr); yy <= min(h - border - 1, y + nr); ++yy)
+    for (int xx = max(border, x - nr); xx <= min(w - border - 1, x + nr); ++xx) {
+      const float u = response[yy * w + xx];
+      // Ties go to the first in scan order, as on the CPU.
+      if (u > v || (u == v && yy == y && xx < x)) return;
+    }
+  const unsigned i = atomicAdd(count, 1u);
+  if (i < kMaxCorners) out[i] = Corner{static_cast<float>(x), static_cast<float>(y), v};
+}
+
+struct LkParams {
+  int window, max_iterations;
+  float epsilon, min_eigen, max_residual;
+};
+
+__device__ float warpSum(float v) {
+  for (int o = 16; o > 0; o >>= 1) v += __shfl_xor_sync(0xffffffffu, v, o);
+  return v;
+}
+
+__device__ bool fits(const DeviceLevel& l, float x, float y, int half) {
+  const float lo = -static_cast<float>(kB) + half + 2;
+  return x >= lo && y >= lo && x <= l.width - 1 - lo && y <= l.height - 1 - lo;
+}
+
+// One warp per point, one launch per level. `est` is in this level's coordinates on entry
+// and is left in the next finer level's (or level-0) coordinates.
+__global__ void lkLevelKernel(DeviceLevel prev, DeviceLevel next, const Point2f* points, Point2f* est, LkStatus* status,
+                              float* residual, int n, int level, LkParams p) {
+  extern __shared__ float shm[];
+  const int warp = threadIdx.x / 32, lane = threadIdx.x % 32;
+  const int i = blockIdx.x * kWarpsPerBlock + warp;
+  if (i >= n || status[i] != LkStatus::Tracked) return;
+  const int W = p.window, half = W / 2, NW = W * W;
+  float* T = shm + warp * 3 * kMaxWindow * kMaxWindow;
+  float* GX = T + kMaxWindow * kMaxWindow;
+  float* GY = GX + kMaxWindow * kMaxWindow;
+  const float scale = 1.0f / static_cast<float>(1 << level);
+  const float px = points[i].x * scale, py = points[i].y * scale;
+  Point2f q = est[i];
+  if (!fits(prev, px, py, half)) {
+    if (lane == 0) status[i] = LkStatus::LeftImage;
+    return;
+  }
+  // Template and gradients (central differences of the same bilinear samples as the CPU).
+  const BilinearWeights wt = bilinearWeights(px - half - 1, py - half - 1);
+  float a = 0, b = 0, c = 0;
+  for (int k = lane; k < NW; k += 32) {
+    const int ii = k % W, jj = k / W;
+    const float t = sampleBilinear(prev.origin(), prev.stride, wt, ii + 1, jj + 1);
+    const float gx = 0.5f * (sampleBilinear(prev.origin(), prev.stride, wt, ii + 2, jj + 1) -
+                             sampleBilinear(prev.origin(), prev.stride, wt, ii, jj + 1));
+    const float gy = 0.5f * (sampleBilinear(prev.origin(), prev.stride, wt, ii + 1, jj + 2) -
+                             sampleBilinear(prev.origin(), prev.stride, wt, ii + 1, jj));
+    T[k] = t;
+    GX[k] = gx;
+    GY[k] = gy;
+    a += gx * gx, b += gx * gy, c += gy * gy;
+  }
+  a = warpSum(a), b = warpSum(b), c = warpSum(c);
+  __syncwarp();
+  const float min_eigen = p.min_eigen / static_cast<float>(1 << (2 * level));
+  LkStatus s = LkStatus::Tracked;
+  float mean_abs = 0;
+  for (int it = 0; it < p.max_iterations; ++it) {
+    if (!fits(next, q.x, q.y, half)) {
+      s = LkStatus::LeftImage;
+      break;
+    }
+    const BilinearWeights w = bilinearWeights(q.x - half, q.y - half);
+    float ex = 0, ey = 0, ab = 0;
+    for (int k = lane; k < NW; k += 32) {
+      const float e = sampleBilinear(next.origin(), next.stride, w, k % W, k / W) - T[k];
+      ex += GX[k] * e, ey += GY[k] * e, ab += fabsf(e);
+    }
+    ex = warpSum(ex), ey = warpSum(ey), ab = warpSum(ab);
+    mean_abs = ab / static_cast<float>(NW);
+    float dx, dy;
+    if (!solveLk(a, b, c, ex, ey, static_cast<float>(NW), min_eigen, dx, dy)) {
+      s = LkStatus::LowTexture;
+      break;
+    }
+    q.x -= dx, q.y -= dy;
+    if (!isfinite(q.x) || !isfinite(q.y)) {
+      s = LkStatus::Diverged;
+      break;
+    }
+    if (dx * dx + dy * dy < p.epsilon * p.epsilon) break;
+  }
+  if (s == LkStatus::Tracked && !fits(next, q.x, q.y, half)) s = LkStatus::LeftImage;
+  if (lane == 0) {
+    status[i] = s;
+    if (level > 0) q = Point2f{2.0f * q.x, 2.0f * q.y};
+    est[i] = q;
+    residual[i] = mean_abs;
+  }
+}
+
+// Final checks at level 0 (inside the image, residual) and the forward-backward test.
+__global__ void finishKernel(const Point2f* points, const Point2f* est, const Point2f* back, LkStatus* status,
+                             const LkStatus* back_status, const float* residual, int n, int width, int height,
+                             float max_residual, float fb2) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= n || status[i] != LkStatus::Tracked) return;
+  const Point2f q = est[i];
+  if (q.x < 0 || q.y < 0 || q.x > width - 1 || q.y > height - 1) {
+    status[i] = LkStatus::LeftImage;
+    return;
+  }
+  if (residual[i] > max_residual) {
+    status[i] = LkStatus::Diverged;
+    return;
+  }
+  if (fb2 > 0) {
+    const float dx = back[i].x - points[i].x, dy = back[i].y - points[i].y;
+    if (back_status[i] != LkStatus::Tracked || dx * dx + dy * dy > fb2) status[i] = LkStatus::Diverged;
+  }
+}
+
+template <typename T>
+struct DeviceBuffer {
+  T* ptr = nullptr;
+  std::size_t size = 0;
+  void reserve(std::size_t n) {
+    if (n <= size) return;
+    if (ptr) cudaFree(ptr);
+    check(cudaMalloc(&ptr, n * sizeof(T)), "cudaMalloc");
+    size = n;
+  }
+  ~DeviceBuffer() {
+    if (ptr) cudaFree(ptr);
+  }
+};
+
+template <typename T>
+struct PinnedBuffer {
+  T* ptr = nullptr;
+  std::size_t size = 0;
+  void reserve(std::size_t n) {
+    if (n <= size) return;
+    if (ptr) cudaFreeHost(ptr);
+    check(cudaMallocHost(&ptr, n * sizeof(T)), "cudaMallocHost");
+    size = n;
+  }
+  ~PinnedBuffer() {
+    if (ptr) cudaFreeHost(ptr);
+  }
+};
+
+dim3 grid2d(int w, int h, dim3 block) { return dim3((w + block.x - 1) / block.x, (h + block.y - 1) / block.y); }
+
+class CudaEngine final : public TrackerEngine {
+ public:
+  CudaEngine() {
+    // Wait for the GPU by blocking on the driver, not by spinning a CPU core.
+    cudaSetDeviceFlags(cudaDeviceScheduleBlockingSync);
+    check(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking), "cudaStreamCreate");
+  }
+  ~CudaEngine() override {
+    for (auto* pyr : {&pyr_[0], &pyr_[1]})
+      for (auto& l : *pyr)
+        if (l.data) cudaFree(l.data);
+    cudaStreamDestroy(stream_);
+  }
+  const char* name() const override { return "cuda"; }
+
+  void pushImage(const ImageU8& image, int levels) override {
+    cur_ ^= 1;
+    auto& pyr = pyr_[cur_];
+    pyr.resize(static_cast<std::size_t>(levels) + 1);
+    int w = image.width, h = image.height;
+    for (int l = 0; l <= levels; ++l) {
+      DeviceLevel& d = pyr[static_cast<std::size_t>(l)];
+      if (d.width != w || d.height != h) {
+        if (d.data) cudaFree(d.data);
+        d.width = w, d.height = h, d.stride = w + 2 * kB;
+        check(cudaMalloc(&d.data, static_cast<std::size_t>(d.stride) * (h + 2 * kB)), "cudaMalloc level");
+      }
+      w = (w + 1) / 2, h = (h + 1) / 2;
+    }
+    staging_.reserve(image.pixels.size());
+    std::memcpy(staging_.ptr, image.pixels.data(), image.pixels.size());
+    DeviceLevel& base = pyr[0];
+    check(cudaMemcpy2DAsync(base.origin(), static_cast<std::size_t>(base.stride), staging_.ptr, static_cast<std::size_t>(image.width),
+                            static_cast<std::size_t>(image.width), static_cast<std::size_t>(image.height), cudaMemcpyHostToDevice, stream_),
+          "upload");
+    const dim3 block(32, 8);
+    for (int l = 0; l <= levels; ++l) {
+      DeviceLevel& d = pyr[static_cast<std::size_t>(l)];
+      if (l > 0) pyrDownKernel<<<grid2d(d.width, d.height, block), block, 0, stream_>>>(pyr[static_cast<std::size_t>(l - 1)], d);
+      fillBorderKernel<<<grid2d(d.width + 2 * kB, d.height + 2 * kB, block), block, 0, stream_>>>(d);
+    }
+    check(cudaGetLastError(), "pyramid kernels");
+  }
+
+  void track(const std::vector<Point2f>& points, std::vector<Point2f>& estimates, std::vector<LkStatus>& status,
+             const LkOptions& o, int levels, float fb_threshold) override {
+    const int n = static_cast<int>(points.size());
+    status.assign(points.size(), LkStatus::Tracked);
+    if (n == 0) return;
+    if (o.window > kMaxWindow) throw std::runtime_error("CUDA engine: LK window larger than 31");
+    const auto& prev = pyr_[cur_ ^ 1];
+    const auto& curr = pyr_[cur_];
+    const int top = std::min(levels, static_cast<int>(std::min(prev.size(), curr.size())) - 1);
+    // Host side: initial estimates at the top level, back estimates at level 1.
+    host_pts_.reserve(3 * points.size());
+    Point2f* hp = host_pts_.ptr;
+    const float s_top = 1.0f / static_cast<float>(1 << top);
+    const int back_top = std::min(1, top);
+    const float s_back = 1.0f / static_cast<float>(1 << back_top);
+    for (int i = 0; i < n; ++i) {
+      hp[i] = points[static_cast<std::size_t>(i)];
+      hp[n + i] = {estimates[static_cast<std::size_t>(i)].x * s_top, estimates[static_cast<std::size_t>(i)].y * s_top};
+      hp[2 * n + i] = {points[static_cast<std::size_t>(i)].x * s_back, points[static_cast<std::size_t>(i)].y * s_back};
+    }
+    pts_.reserve(3 * points.size());
+    st_.reserve(2 * points.size());
+    res_.reserve(2 * points.size());
+    check(cudaMemcpyAsync(pts_.ptr, hp, 3 * points.size() * sizeof(Point2f), cudaMemcpyHostToDevice, stream_), "upload points");
+    check(cudaMemsetAsync(st_.ptr, 0, 2 * points.size() * sizeof(LkStatus), stream_), "status");  // 0 = Tracked
+    const LkParams p{o.window, o.max_iterations, o.epsilon, o.min_eigen, o.max_residual};
+    const int blocks = (n + kWarpsPerBlock - 1) / kWarpsPerBlock;
+    const std::size_t shm = kWarpsPerBlock * 3 * kMaxWindow * kMaxWindow * sizeof(float);
+    Point2f* d_pts = pts_.ptr;
+    Point2f* d_est = pts_.ptr + n;
+    Point2f* d_back = pts_.ptr + 2 * n;
+    for (int l = top; l >= 0; --l)
+      lkLevelKernel<<<blocks, 32 * kWarpsPerBlock, shm, stream_>>>(prev[static_cast<std::size_t>(l)], curr[static_cast<std::size_t>(l)],
+                                                                   d_pts, d_est, st_.ptr, res_.ptr, n, l, p);
+    if (fb_threshold > 0)
+      for (int l = back_top; l >= 0; --l)
+        lkLevelKernel<<<blocks, 32 * kWarpsPerBlock, shm, stream_>>>(curr[static_cast<std::size_t>(l)], prev[static_cast<std::size_t>(l)],
+                                                                     d_est, d_back, st_.ptr + n, res_.ptr + n, n, l, p);
+    finishKernel<<<(n + 127) / 128, 128, 0, stream_>>>(d_pts, d_est, d_back, st_.ptr, st_.ptr + n, res_.ptr, n, curr[0].width,
+                                                      curr[0].height, o.max_residual,
+                                                      fb_threshold > 0 ? fb_threshold * fb_threshold : 0.f);
+    check(cudaGetLastError(), "LK kernels");
+    host_status_.reserve(points.size());
+    check(cudaMemcpyAsync(hp + n, d_est, points.size() * sizeof(Point2f), cudaMemcpyDeviceToHost, stream_), "download");
+    check(cudaMemcpyAsync(host_status_.ptr, st_.ptr, points.size() * sizeof(LkStatus), cudaMemcpyDeviceToHost, stream_), "download");
+    check(cudaStreamSynchronize(stream_), "LK");
+    for (int i = 0; i < n; ++i) {
+      estimates[static_cast<std::size_t>(i)] = hp[n + i];
+      status[static_cast<std::size_t>(i)] = host_status_.ptr[i];
+    }
+  }
+
+  void detect(int level, const std::uint8_t* mask, const HarrisOptions& o, std::vector<Corner>& out) override {
+    const DeviceLevel& img = pyr_[cur_][static_cast<std::size_t>(level)];
+    const std::size_t n = static_cast<std::size_t>(img.width) * img.height;
+    response_.reserve(n);
+    counters_.reserve(2);
+    corners_.reserve(kMaxCorners);
+    check(cudaMemsetAsync(counters_.ptr, 0, 2 * sizeof(unsigned), stream_), "counters");
+    const std::uint8_t* d_mask = nullptr;
+    if (mask) {
+      mask_.reserve(n);
+      if (mask != last_mask_) {  // the tracker's mask does not change between frames
+        check(cudaMemcpyAsync(mask_.ptr, mask, n, cudaMemcpyHostToDevice, stream_), "mask");
+        last_mask_ = mask;
+      }
+      d_mask = mask_.ptr;
+    }
+    const int b = std::max(o.border, o.block_size / 2 + 1);
+    const dim3 block(32, 8);
+    harrisKernel<<<grid2d(img.width, img.height, block), block, 0, stream_>>>(img, o.block_size / 2, o.k, b, response_.ptr, counters_.ptr);
+    nmsKernel<<<grid2d(img.width, img.height, block), block, 0, stream_>>>(response_.ptr, img.width, img.height, b, o.nms_radius,
+                                                                           o.quality, counters_.ptr, d_mask, corners_.ptr,
+                                                                           counters_.ptr + 1);
+    check(cudaGetLastError(), "Harris kernels");
+    host_count_.reserve(2);
+    check(cudaMemcpyAsync(host_count_.ptr, counters_.ptr, 2 * sizeof(unsigned), cudaMemcpyDeviceToHost, stream_), "count");
+    check(cudaStreamSynchronize(stream_), "Harris");
+    const unsigned count = std::min<unsigned>(host_count_.ptr[1], kMaxCorners);
+    host_corners_.reserve(kMaxCorners);
+    if (count > 0) {
+      check(cudaMemcpyAsync(host_corners_.ptr, corners_.ptr, count * sizeof(Corner), cudaMemcpyDeviceToHost, stream_), "corners");
+      check(cudaStreamSynchronize(stream_), "corners");
+    }
+    out.assign(host_corners_.ptr, host_corners_.ptr + count);
+    // Atomic compaction scrambles the order: restore the CPU's scan order.
+    std::sort(out.begin(), out.end(), [](const Corner& p, const Corner& q) { return p.y != q.y ? p.y < q.y : p.x < q.x; });
+  }
+
+ private:
+  cudaStream_t stream_{};
+  std::vector<DeviceLevel> pyr_[2];
+  int cur_ = 0;
+  PinnedBuffer<std::uint8_t> staging_;
+  PinnedBuffer<Point2f> host_pts_;
+  PinnedBuffer<LkStatus> host_status_;
+  PinnedBuffer<unsigned> host_count_;
+  PinnedBuffer<Corner> host_corners_;
+  DeviceBuffer<Point2f> pts_;
+  DeviceBuffer<LkStatus> st_;
+  DeviceBuffer<float> res_, response_;
+  DeviceBuffer<unsigned> counters_;
+  DeviceBuffer<Corner> corners_;
+  DeviceBuffer<std::uint8_t> mask_;
+  const std::uint8_t* last_mask_ = nullptr;
+};
+
+}  // namespace
+
+bool cudaEngineAvailable(std::string* reason) {
+  int n = 0;
+  const cudaError_t e = cudaGetDeviceCount(&n);
+  if (e != cudaSuccess || n == 0) {
+    if (reason) *reason = e != cudaSuccess ? std::string("no usable CUDA device (") + cudaGetErrorString(e) + ")" : "no CUDA device";
+    return false;
+  }
+  return true;
+}
+
+std::unique_ptr<TrackerEngine> makeCudaEngine() {
+  std::string why;
+  if (!cudaEngineAvailable(&why)) throw std::runtime_error(why);
+  return std::make_unique<CudaEngine>();
+}
+
+}  // namespace mcvio::fe
