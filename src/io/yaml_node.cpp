@@ -28,6 +28,7 @@ const char* typeName() {
   else if constexpr (std::is_same_v<T, std::string>) return "a string";
   else if constexpr (std::is_same_v<T, std::vector<double>>) return "a list of numbers";
   else if constexpr (std::is_same_v<T, std::vector<int>>) return "a list of integers";
+  else if constexpr (std::is_same_v<T, std::vector<std::string>>) return "a list of strings";
   else return "a value of another type";
 }
 
@@ -59,7 +60,8 @@ YAML::Node loadFile(const std::filesystem::path& path) {
 template <typename T>
 T as(const YAML::Node& node, const std::string& where) {
   auto fail = [&] { throw Error(where, std::string("expected ") + typeName<T>() + ", got " + shown(node)); };
-  if constexpr (std::is_same_v<T, std::vector<double>> || std::is_same_v<T, std::vector<int>>) {
+  if constexpr (std::is_same_v<T, std::vector<double>> || std::is_same_v<T, std::vector<int>> ||
+                std::is_same_v<T, std::vector<std::string>>) {
     if (!node.IsSequence()) fail();
     T out;
     for (const auto& item : node) out.push_back(as<typename T::value_type>(item, where));
@@ -85,6 +87,7 @@ template bool as<bool>(const YAML::Node&, const std::string&);
 template std::string as<std::string>(const YAML::Node&, const std::string&);
 template std::vector<double> as<std::vector<double>>(const YAML::Node&, const std::string&);
 template std::vector<int> as<std::vector<int>>(const YAML::Node&, const std::string&);
+template std::vector<std::string> as<std::vector<std::string>>(const YAML::Node&, const std::string&);
 
 std::vector<double> matrixValues(const YAML::Node& node, int rows, int cols, const std::string& where) {
   std::vector<double> v;
@@ -160,6 +163,7 @@ MCVIO_MAP_GET(bool)
 MCVIO_MAP_GET(std::string)
 MCVIO_MAP_GET(std::vector<double>)
 MCVIO_MAP_GET(std::vector<int>)
+MCVIO_MAP_GET(std::vector<std::string>)
 #undef MCVIO_MAP_GET
 
 Map Map::map(const std::string& key) { return Map(node(key), file_, keyPath(key)); }

@@ -8,6 +8,7 @@
 
 #include "mcvio/core/error.hpp"
 #include "mcvio/io/config_parse.hpp"
+#include "mcvio/io/image_io.hpp"
 #include "mcvio/io/yaml_node.hpp"
 
 namespace fs = std::filesystem;
@@ -88,6 +89,14 @@ Scenario parseScenario(const std::string& text, const std::string& source, const
     sc.scene.textureless_fraction = m.get("textureless_fraction", sc.scene.textureless_fraction);
     sc.scene.texture_size = m.get("texture_size", sc.scene.texture_size);
     sc.scene.texel_m = m.get("texel_m", sc.scene.texel_m);
+    for (const auto& f : m.get<std::vector<std::string>>("texture_files", {})) {
+      const fs::path p = resolveDataPath(f, base_dir);
+      try {
+        sc.scene.texture_images.push_back(readImageGray(p));
+      } catch (const Error& e) {
+        throw Error(m.where("texture_files"), e.what());
+      }
+    }
     m.finish();
     const std::vector<std::string> known = {"room", "corridor", "room-corridor", "hall", "yard"};
     if (std::find(known.begin(), known.end(), sc.scene.type) == known.end())

@@ -202,6 +202,10 @@ struct Builder {
                                                          s.texel_m * (i == 3 ? 2.0 : 1.0)));
       textured.push_back(scene.addMaterial({t, 0.8f + 0.05f * static_cast<float>(i % 4), 0.6f}));
     }
+    for (const auto& img : s.texture_images) {
+      const int t = scene.addTexture(Texture::fromImage(img, s.texture_size, s.texel_m));
+      textured.push_back(scene.addMaterial({t, 0.9f, 0.6f}));
+    }
     uniform_wall = scene.addMaterial({-1, 1.0f, 0.72f});
     uniform_floor = scene.addMaterial({-1, 1.0f, 0.45f});
   }

@@ -158,6 +158,35 @@ void addPosters(std::vector<float>& img, int n, int count, std::mt19937_64& rng)
 
 }  // namespace
 
+Texture Texture::fromImage(const ImageU8& image, int size, double texel_m) {
+  if (image.empty()) throw Error("texture", "empty texture image");
+  const int side = std::min(image.width, image.height);
+  const int x0 = (image.width - side) / 2, y0 = (image.height - side) / 2;
+  // Box pre-filter when shrinking by more than 2x, so the resampling does not alias.
+  const int box = std::max(1, side / size / 2);
+  ImageU8 out(size, size);
+  const double scale = static_cast<double>(side) / size;
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      const double sx = x0 + (x + 0.5) * scale - 0.5, sy = y0 + (y + 0.5) * scale - 0.5;
+      double acc = 0;
+      int n = 0;
+      for (int dy = -box + 1; dy < box; ++dy)
+        for (int dx = -box + 1; dx < box; ++dx) {
+          const double px = std::clamp(sx + dx, 0.0, image.width - 1.0), py = std::clamp(sy + dy, 0.0, image.height - 1.0);
+          const int ix = std::min(static_cast<int>(px), image.width - 2 < 0 ? 0 : image.width - 2);
+          const int iy = std::min(static_cast<int>(py), image.height - 2 < 0 ? 0 : image.height - 2);
+          const double fx = px - ix, fy = py - iy;
+          const int ix1 = std::min(ix + 1, image.width - 1), iy1 = std::min(iy + 1, image.height - 1);
+          acc += (1 - fx) * (1 - fy) * image.at(ix, iy) + fx * (1 - fy) * image.at(ix1, iy) + (1 - fx) * fy * image.at(ix, iy1) +
+                 fx * fy * image.at(ix1, iy1);
+          ++n;
+        }
+      out.at(x, y) = static_cast<std::uint8_t>(std::lround(acc / n));
+    }
+  return Texture(std::move(out), texel_m);
+}
+
 Texture Texture::procedural(TextureStyle style, std::uint64_t seed, int size, double texel_m) {
   std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ULL + 17);
   const int n = size;

@@ -314,6 +314,34 @@ TEST(Simulator, RealImuScenarioUsesTheRealSamples) {
   fs::remove_all(dir);
 }
 
+TEST(Simulator, TexturesFromImageFiles) {
+  // A picture with one dark square becomes a texture: it is cropped to a square, resampled,
+  // and the dark square survives where it was (top-left quarter).
+  const auto dir = test::tempDir("sim_texfile");
+  ImageU8 pic(300, 200, 220);
+  for (int y = 20; y < 80; ++y)
+    for (int x = 70; x < 130; ++x) pic.at(x, y) = 20;  // in the centred 200x200 crop: x 20..80
+  writePng(dir / "poster.png", pic);
+  const Texture t = Texture::fromImage(pic, 64, 0.01);
+  EXPECT_EQ(t.size(), 64);
+  EXPECT_LT(t.level(0).at(16, 16), 40);   // inside the square (crop x 50/200*64 = 16)
+  EXPECT_GT(t.level(0).at(48, 48), 200);  // outside
+  std::string text = *builtinScenarioText("mono");
+  text.replace(text.find("  boxes: 8"), 10, "  boxes: 8\n  texture_files: [poster.png]");
+  const Scenario sc = parseScenario(text, (dir / "s.yaml").string(), dir);
+  EXPECT_EQ(sc.scene.texture_images.size(), 1u);
+  std::string bad = *builtinScenarioText("mono");
+  bad.replace(bad.find("  boxes: 8"), 10, "  boxes: 8\n  texture_files: [missing.png]");
+  try {
+    parseScenario(bad, "s.yaml", dir);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("texture_files"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("missing.png"), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir);
+}
+
 TEST(Simulator, BadScenarioFilesAreNamed) {
   const std::string good = *builtinScenarioText("mono");
   auto errorOf = [](const std::string& text) {

@@ -45,6 +45,7 @@ struct SceneSpec {
   double textureless_fraction = 0.0;  ///< share of wall segments that are uniform (corridor: its left wall)
   int texture_size = 1024;
   double texel_m = 0.004;
+  std::vector<ImageU8> texture_images;  ///< pictures used as textures besides the procedural ones
   std::uint64_t seed = 1;
 };
 

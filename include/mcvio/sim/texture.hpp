@@ -21,6 +21,10 @@ class Texture {
   /// patterns, depending on the style.
   static Texture procedural(TextureStyle style, std::uint64_t seed, int size, double texel_m);
 
+  /// A texture from a picture: its largest centred square, resampled (bilinear, box-filtered
+  /// first when shrinking) to size x size texels.
+  static Texture fromImage(const ImageU8& image, int size, double texel_m);
+
   /// Brightness in [0, 1] at surface coordinates (metres), filtered to `footprint_m`.
   float sample(double u_m, double v_m, double footprint_m) const;
 
