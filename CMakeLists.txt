@@ -65,6 +65,7 @@ find_package(spdlog REQUIRED)
 find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(PNG REQUIRED)
 find_package(Threads REQUIRED)
 include(McvioRos)
 

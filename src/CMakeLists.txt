@@ -23,7 +23,7 @@ add_library(mcvio_io
   io/image_io.cpp)
 target_link_libraries(mcvio_io
   PUBLIC mcvio_camera yaml-cpp
-  PRIVATE opencv_imgcodecs opencv_core nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt)
+  PRIVATE opencv_imgcodecs opencv_core PNG::PNG nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt)
 
 # The built-in scenarios are compiled into the binary so `--scenario NAME` works anywhere.
 file(GLOB MCVIO_SCENARIO_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/share/scenarios/*.yaml)

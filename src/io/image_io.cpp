@@ -3,6 +3,11 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <png.h>
+#include <zlib.h>
+
+#include <csetjmp>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -34,28 +39,58 @@ ImageU8 readImageGray(const std::filesystem::path& path) {
   return img;
 }
 
+namespace {
+
+// PNG writing through libpng directly, for two settings OpenCV does not expose: one fixed
+// row filter (libpng's adaptive choice tries all five on every row, a third of the encoding
+// time) and the deflate strategy. Lossless either way.
+void writePngRaw(const std::filesystem::path& path, int width, int height, int bit_depth, const std::uint8_t* rows,
+                 std::size_t row_bytes, int strategy) {
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  std::FILE* f = std::fopen(path.string().c_str(), "wb");
+  if (!f) throw Error(path.string(), "cannot write image");
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  if (!png || !info) {
+    png_destroy_write_struct(&png, &info);
+    std::fclose(f);
+    throw Error(path.string(), "cannot start the PNG encoder");
+  }
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    std::fclose(f);
+    throw Error(path.string(), "PNG encoding failed (disk full?)");
+  }
+  png_init_io(png, f);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), bit_depth, PNG_COLOR_TYPE_GRAY,
+               PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB);
+  png_set_compression_level(png, 1);
+  png_set_compression_strategy(png, strategy);
+  png_write_info(png, info);
+  if (bit_depth == 16) png_set_swap(png);  // PNG stores big-endian samples
+  for (int y = 0; y < height; ++y) png_write_row(png, const_cast<std::uint8_t*>(rows + static_cast<std::size_t>(y) * row_bytes));
+  png_write_end(png, nullptr);
+  png_destroy_write_struct(&png, &info);
+  if (std::fclose(f) != 0) throw Error(path.string(), "write failed");
+}
+
+}  // namespace
+
 void writePng(const std::filesystem::path& path, const ImageU8& image) {
   if (image.empty()) throw Error(path.string(), "refusing to write an empty image");
-  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
-  const cv::Mat m(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.pixels.data()));
-  bool ok = false;
-  try {
-    // Huffman-only deflate: camera noise defeats LZ77 matching anyway, and it is several
-    // times faster than level 1 for a few percent more bytes.
-    ok = cv::imwrite(path.string(), m, {cv::IMWRITE_PNG_COMPRESSION, 1, cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY});
-  } catch (const cv::Exception& e) {
-    throw Error(path.string(), std::string("cannot write image: ") + e.what());
-  }
-  if (!ok) throw Error(path.string(), "cannot write image");
+  // Huffman-only deflate: camera noise defeats LZ77 matching anyway, and it is several times
+  // faster than the default for a few percent more bytes.
+  writePngRaw(path, image.width, image.height, 8, image.pixels.data(), static_cast<std::size_t>(image.width), Z_HUFFMAN_ONLY);
 }
 
 void writePng16(const std::filesystem::path& path, int width, int height, const std::vector<std::uint16_t>& values) {
   if (static_cast<std::size_t>(width) * static_cast<std::size_t>(height) != values.size() || values.empty())
     throw Error(path.string(), "16-bit image size does not match its data");
-  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
-  const cv::Mat m(height, width, CV_16UC1, const_cast<std::uint16_t*>(values.data()));
-  if (!cv::imwrite(path.string(), m, {cv::IMWRITE_PNG_COMPRESSION, 1, cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY}))
-    throw Error(path.string(), "cannot write image");
+  // Range images are smooth: after the row filter the residuals come in runs, which RLE codes
+  // quickly and compactly.
+  writePngRaw(path, width, height, 16, reinterpret_cast<const std::uint8_t*>(values.data()), 2u * static_cast<std::size_t>(width),
+              Z_RLE);
 }
 
 std::vector<std::uint16_t> readPng16(const std::filesystem::path& path, int& width, int& height) {

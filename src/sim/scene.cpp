@@ -31,6 +31,9 @@ void Scene::addQuad(const Vec3& origin, const Vec3& u, const Vec3& v, int materi
   q.normal = q.u_dir.cross(q.v_dir).normalized();
   q.material = material;
   q.tex_offset = tex_offset;
+  // One soft directional light so that faces of a box differ in brightness.
+  static const Vec3 light = Vec3(0.3, 0.5, 0.8).normalized();
+  q.lambert = static_cast<float>(0.6 + 0.4 * std::abs(q.normal.dot(light)));
   quads_.push_back(q);
 }
 
@@ -157,11 +160,8 @@ Vec3 Scene::point(const Hit& h) const {
 float Scene::shade(const Hit& h, double footprint_m) const {
   const Quad& q = quads_[h.quad];
   const Material& m = materials_[q.material];
-  // One soft directional light so that faces of a box differ in brightness.
-  static const Vec3 light = Vec3(0.3, 0.5, 0.8).normalized();
-  const float lambert = static_cast<float>(0.6 + 0.4 * std::abs(q.normal.dot(light)));
-  if (m.texture < 0) return m.uniform * lambert;
-  return m.albedo * lambert *
+  if (m.texture < 0) return m.uniform * q.lambert;
+  return m.albedo * q.lambert *
          textures_[m.texture].sample(h.u + q.tex_offset.x(), h.v + q.tex_offset.y(), footprint_m);
 }
 

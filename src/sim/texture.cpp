@@ -69,10 +69,10 @@ float Texture::sample(double u_m, double v_m, double footprint_m) const {
   const int l0 = static_cast<int>(l);
   const float f = l - static_cast<float>(l0);
   // Wrap in double before going to float, so far-away coordinates keep their precision.
-  const double period = static_cast<double>(size_);
+  const double period = static_cast<double>(size_), inv_period = 1.0 / period;
   double x = u_m * inv_texel_, y = v_m * inv_texel_;
-  x -= std::floor(x / period) * period;
-  y -= std::floor(y / period) * period;
+  x -= std::floor(x * inv_period) * period;
+  y -= std::floor(y * inv_period) * period;
   const float xf = static_cast<float>(x), yf = static_cast<float>(y);
   const float s0 = bilinear(l0, xf / static_cast<float>(1 << l0), yf / static_cast<float>(1 << l0));
   if (f < 1e-3f || l0 >= max_level) return s0;

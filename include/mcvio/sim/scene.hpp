@@ -27,6 +27,7 @@ struct Quad {
   Vec3 normal;          ///< u_dir x v_dir
   int material;
   Vec2 tex_offset;      ///< texture coordinates of the origin [m], so repeated textures differ
+  float lambert;        ///< brightness factor of the light on this face
 };
 
 struct Hit {
