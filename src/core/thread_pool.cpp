@@ -15,6 +15,24 @@ ThreadPool::~ThreadPool() {
   for (auto& w : workers_) w.join();
 }
 
+void ThreadPool::drain(std::unique_lock<std::mutex>& lock) {
+  // Takes indices until none are left; the task runs without the lock.
+  while (next_ < n_) {
+    const std::size_t i = next_++;
+    ++running_;
+    lock.unlock();
+    try {
+      (*task_)(i);
+    } catch (...) {
+      lock.lock();
+      if (!error_) error_ = std::current_exception();
+      lock.unlock();
+    }
+    lock.lock();
+    --running_;
+  }
+}
+
 void ThreadPool::workerLoop() {
   std::uint64_t seen = 0;
   std::unique_lock lock(mutex_);
@@ -22,20 +40,7 @@ void ThreadPool::workerLoop() {
     start_.wait(lock, [&] { return stop_ || generation_ != seen; });
     if (stop_) return;
     seen = generation_;
-    while (next_ < n_) {
-      const std::size_t i = next_++;
-      ++running_;
-      lock.unlock();
-      try {
-        (*task_)(i);
-      } catch (...) {
-        lock.lock();
-        if (!error_) error_ = std::current_exception();
-        lock.unlock();
-      }
-      lock.lock();
-      --running_;
-    }
+    drain(lock);
     done_.notify_all();
   }
 }
@@ -53,20 +58,7 @@ void ThreadPool::parallelFor(std::size_t n, const std::function<void(std::size_t
   error_ = nullptr;
   ++generation_;
   start_.notify_all();
-  while (next_ < n_) {
-    const std::size_t i = next_++;
-    ++running_;
-    lock.unlock();
-    try {
-      task(i);
-    } catch (...) {
-      lock.lock();
-      if (!error_) error_ = std::current_exception();
-      lock.unlock();
-    }
-    lock.lock();
-    --running_;
-  }
+  drain(lock);
   done_.wait(lock, [&] { return running_ == 0 && next_ >= n_; });
   task_ = nullptr;
   if (error_) std::rethrow_exception(error_);

@@ -120,13 +120,18 @@ std::vector<std::pair<std::size_t, std::size_t>> associate(const Trajectory& gt,
   return out;
 }
 
+namespace {
+Vec3 centroid(const std::vector<Vec3>& v) {
+  Vec3 m = Vec3::Zero();
+  for (const auto& p : v) m += p;
+  return m / static_cast<double>(v.size());
+}
+}  // namespace
+
 Similarity umeyama(const std::vector<Vec3>& src, const std::vector<Vec3>& dst, bool with_scale) {
   if (src.size() != dst.size() || src.size() < 3) throw Error("alignment", "needs at least 3 associated pairs");
   const double n = static_cast<double>(src.size());
-  Vec3 ms = Vec3::Zero(), md = Vec3::Zero();
-  for (std::size_t i = 0; i < src.size(); ++i) ms += src[i], md += dst[i];
-  ms /= n;
-  md /= n;
+  const Vec3 ms = centroid(src), md = centroid(dst);
   Mat3 C = Mat3::Zero();
   double var_s = 0;
   for (std::size_t i = 0; i < src.size(); ++i) {
@@ -147,11 +152,7 @@ Similarity umeyama(const std::vector<Vec3>& src, const std::vector<Vec3>& dst, b
 
 Similarity alignPosYaw(const std::vector<Vec3>& src, const std::vector<Vec3>& dst) {
   if (src.size() != dst.size() || src.size() < 2) throw Error("alignment", "needs at least 2 associated pairs");
-  const double n = static_cast<double>(src.size());
-  Vec3 ms = Vec3::Zero(), md = Vec3::Zero();
-  for (std::size_t i = 0; i < src.size(); ++i) ms += src[i], md += dst[i];
-  ms /= n;
-  md /= n;
+  const Vec3 ms = centroid(src), md = centroid(dst);
   double a = 0, b = 0;  // yaw maximising sum of (R_z src_c) . dst_c
   for (std::size_t i = 0; i < src.size(); ++i) {
     const Vec3 s = src[i] - ms, d = dst[i] - md;

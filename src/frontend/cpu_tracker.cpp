@@ -69,7 +69,7 @@ class EngineTracker final : public CameraTracker {
 
   CameraFeatures track(const ImageU8& image, Timestamp t, const std::optional<Mat3>& R_prev_curr,
                        bool rotation_accurate) override {
-    const double w0 = wallMs(), c0 = threadCpuMs();
+    const frontend_detail::TrackTimer timer;
     const auto& o = setup_.options;
     const CameraModel& cam = *setup_.model;
     if (image.width != cam.width() || image.height != cam.height())
@@ -149,17 +149,8 @@ class EngineTracker final : public CameraTracker {
         grid.add(px);
         candidates_.push_back({static_cast<float>(px.x()), static_cast<float>(px.y()), c.score});
       }
-      for (std::size_t i : fe::quadTreeSelect(candidates_, static_cast<std::size_t>(wanted), cam.width(), cam.height())) {
-        const Vec2 px(candidates_[i].x, candidates_[i].y);
-        const auto b = cam.unproject(px);
-        if (!b) continue;
-        Feature f;
-        f.id = setup_.ids->next();
-        f.pixel = px;
-        f.bearing = *b;
-        features_.push_back(f);
-        ++out.new_features;
-      }
+      for (std::size_t i : fe::quadTreeSelect(candidates_, static_cast<std::size_t>(wanted), cam.width(), cam.height()))
+        frontend_detail::addNewFeature(features_, out, *setup_.ids, cam, Vec2(candidates_[i].x, candidates_[i].y));
       after_detection_ = static_cast<int>(features_.size());
       detection_exhausted_ = after_detection_ < o.max_features;
     } else {
@@ -168,8 +159,7 @@ class EngineTracker final : public CameraTracker {
     have_prev_ = true;
     prev_t_ = t;
     out.features = features_;
-    out.wall_ms = wallMs() - w0;
-    out.cpu_ms = threadCpuMs() - c0;
+    timer.stamp(out);
     return out;
   }
 

@@ -26,7 +26,7 @@ class OpencvTracker final : public CameraTracker {
   std::string_view backend() const override { return "opencv"; }
 
   CameraFeatures track(const ImageU8& image, Timestamp t, const std::optional<Mat3>&, bool) override {
-    const double w0 = wallMs(), c0 = threadCpuMs();
+    const frontend_detail::TrackTimer timer;
     const auto& o = setup_.options;
     const CameraModel& cam = *setup_.model;
     if (image.width != cam.width() || image.height != cam.height())
@@ -87,24 +87,13 @@ class OpencvTracker final : public CameraTracker {
       std::vector<cv::Point2f> corners;
       // VINS-Mono: Shi-Tomasi corners, quality level 0.01 of the strongest.
       cv::goodFeaturesToTrack(cur, corners, wanted, 0.01, o.min_distance_px, mask);
-      for (const auto& c : corners) {
-        const Vec2 px(c.x, c.y);
-        const auto b = cam.unproject(px);
-        if (!b) continue;
-        Feature f;
-        f.id = setup_.ids->next();
-        f.pixel = px;
-        f.bearing = *b;
-        features_.push_back(f);
-        ++out.new_features;
-      }
+      for (const auto& c : corners) frontend_detail::addNewFeature(features_, out, *setup_.ids, cam, Vec2(c.x, c.y));
     }
     cur.copyTo(prev_);
     have_prev_ = true;
     prev_t_ = t;
     out.features = features_;
-    out.wall_ms = wallMs() - w0;
-    out.cpu_ms = threadCpuMs() - c0;
+    timer.stamp(out);
     return out;
   }
 

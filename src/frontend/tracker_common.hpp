@@ -20,6 +20,29 @@ inline bool usable(const std::vector<std::uint8_t>& mask, const CameraModel& cam
   return mask[static_cast<std::size_t>(y) * cam.width() + x] != 0;
 }
 
+/// Wall and thread-CPU time since construction, written into a tracker's output.
+struct TrackTimer {
+  double wall0 = wallMs(), cpu0 = threadCpuMs();
+  void stamp(CameraFeatures& out) const {
+    out.wall_ms = wallMs() - wall0;
+    out.cpu_ms = threadCpuMs() - cpu0;
+  }
+};
+
+/// A new feature at `px` with a fresh id, if the camera model has a ray there.
+inline bool addNewFeature(std::vector<Feature>& features, CameraFeatures& out, FeatureIdSource& ids, const CameraModel& cam,
+                          const Vec2& px) {
+  const auto b = cam.unproject(px);
+  if (!b) return false;
+  Feature f;
+  f.id = ids.next();
+  f.pixel = px;
+  f.bearing = *b;
+  features.push_back(f);
+  ++out.new_features;
+  return true;
+}
+
 /// Points bucketed in cells of the minimum distance, to ask "is any point closer than d?".
 class DistanceGrid {
  public:

@@ -27,6 +27,7 @@ class ThreadPool {
 
  private:
   void workerLoop();
+  void drain(std::unique_lock<std::mutex>& lock);
   std::vector<std::thread> workers_;
   std::mutex mutex_;
   std::condition_variable start_, done_;
