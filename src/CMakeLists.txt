@@ -47,6 +47,9 @@ target_include_directories(mcvio_sim PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generat
 target_compile_definitions(mcvio_sim PRIVATE MCVIO_DEFAULT_DATA_DIR="${MCVIO_DEFAULT_DATA_DIR}")
 target_link_libraries(mcvio_sim PUBLIC mcvio_io)
 
+add_library(mcvio_imu imu/preintegration.cpp)
+target_link_libraries(mcvio_imu PUBLIC mcvio_io)
+
 add_library(mcvio_eval eval/trajectory_eval.cpp)
 target_link_libraries(mcvio_eval PUBLIC mcvio_io)
 

@@ -1,0 +1,126 @@
+#include "mcvio/imu/preintegration.hpp"
+
+#include "mcvio/core/error.hpp"
+
+namespace mcvio {
+
+namespace {
+constexpr int P = 0, R = 3, V = 6, BA = 9, BG = 12;
+}
+
+Preintegration::Preintegration(const ImuSample& first, const Vec3& ba, const Vec3& bg, const ImuConfig& noise)
+    : noise_(noise), gravity_(0, 0, -noise.gravity_magnitude), ba_(ba), bg_(bg) {
+  samples_.push_back(first);
+}
+
+void Preintegration::add(const ImuSample& s) {
+  if (s.t <= samples_.back().t)
+    throw Error(atTime("imu", s.t), "sample is not after the previous one (" + formatSeconds(samples_.back().t) + " s)");
+  step(samples_.back(), s);
+  samples_.push_back(s);
+}
+
+void Preintegration::repropagate(const Vec3& ba, const Vec3& bg) {
+  ba_ = ba;
+  bg_ = bg;
+  sum_dt_ = 0;
+  dp_.setZero();
+  dv_.setZero();
+  dq_.setIdentity();
+  jacobian_.setIdentity();
+  covariance_.setZero();
+  for (std::size_t i = 1; i < samples_.size(); ++i) step(samples_[i - 1], samples_[i]);
+}
+
+void Preintegration::step(const ImuSample& s0, const ImuSample& s1) {
+  const double dt = toSeconds(s1.t - s0.t);
+  const Vec3 a0 = s0.accel - ba_, a1 = s1.accel - ba_;
+  const Vec3 w = 0.5 * (s0.gyro + s1.gyro) - bg_;
+  const Mat3 R0 = dq_.toRotationMatrix();
+  const Quat q1 = (dq_ * so3::expQuat(w * dt)).normalized();
+  const Mat3 R1 = q1.toRotationMatrix();
+  const Vec3 acc = 0.5 * (R0 * a0 + R1 * a1);  // midpoint, in the interval's first body frame
+
+  // Error-state transition F and noise input G of this step (midpoint), linearised here.
+  const Mat3 I = Mat3::Identity();
+  const Mat3 A0x = skew(a0), A1x = skew(a1);
+  const Mat3 Rw = so3::exp(-w * dt);  // d(theta_1)/d(theta_0): the step's rotation, transposed
+  const double dt2 = dt * dt;
+  Mat15 F = Mat15::Identity();
+  F.block<3, 3>(P, R) = -0.25 * R0 * A0x * dt2 - 0.25 * R1 * A1x * Rw * dt2;
+  F.block<3, 3>(P, V) = I * dt;
+  F.block<3, 3>(P, BA) = -0.25 * (R0 + R1) * dt2;
+  F.block<3, 3>(P, BG) = 0.25 * R1 * A1x * dt2 * dt;
+  F.block<3, 3>(R, R) = Rw;
+  F.block<3, 3>(R, BG) = -so3::rightJacobian(w * dt) * dt;
+  F.block<3, 3>(V, R) = -0.5 * R0 * A0x * dt - 0.5 * R1 * A1x * Rw * dt;
+  F.block<3, 3>(V, BA) = -0.5 * (R0 + R1) * dt;
+  F.block<3, 3>(V, BG) = 0.5 * R1 * A1x * dt2;
+  // Noise inputs [n_a0, n_g0, n_a1, n_g1, w_ba, w_bg].
+  Eigen::Matrix<double, 15, 18> G = Eigen::Matrix<double, 15, 18>::Zero();
+  G.block<3, 3>(P, 0) = 0.25 * R0 * dt2;
+  G.block<3, 3>(P, 3) = -0.125 * R1 * A1x * dt2 * dt;
+  G.block<3, 3>(P, 6) = 0.25 * R1 * dt2;
+  G.block<3, 3>(P, 9) = G.block<3, 3>(P, 3);
+  G.block<3, 3>(R, 3) = 0.5 * I * dt;
+  G.block<3, 3>(R, 9) = 0.5 * I * dt;
+  G.block<3, 3>(V, 0) = 0.5 * R0 * dt;
+  G.block<3, 3>(V, 3) = -0.25 * R1 * A1x * dt2;
+  G.block<3, 3>(V, 6) = 0.5 * R1 * dt;
+  G.block<3, 3>(V, 9) = G.block<3, 3>(V, 3);
+  G.block<3, 3>(BA, 12) = I;
+  G.block<3, 3>(BG, 15) = I;
+  // Each of the two samples of a step enters at half weight; giving each the variance
+  // 2 sigma^2 / dt makes the step's mean measurement carry sigma^2 / dt, so that the
+  // integrated noise grows as sigma^2 T, as continuous white noise does (per-sample
+  // sigma^2 / dt would halve it: the midpoint steps share samples). Checked by Monte Carlo.
+  Eigen::Matrix<double, 18, 1> q;
+  const double na = 2.0 * noise_.accel_noise_density * noise_.accel_noise_density / dt;
+  const double ng = 2.0 * noise_.gyro_noise_density * noise_.gyro_noise_density / dt;
+  const double wa = noise_.accel_random_walk * noise_.accel_random_walk * dt;
+  const double wg = noise_.gyro_random_walk * noise_.gyro_random_walk * dt;
+  q << na, na, na, ng, ng, ng, na, na, na, ng, ng, ng, wa, wa, wa, wg, wg, wg;
+
+  dp_ += dv_ * dt + 0.5 * acc * dt2;
+  dv_ += acc * dt;
+  dq_ = q1;
+  sum_dt_ += dt;
+  jacobian_ = F * jacobian_;
+  covariance_ = F * covariance_ * F.transpose() + G * q.asDiagonal() * G.transpose();
+}
+
+void Preintegration::corrected(const Vec3& ba, const Vec3& bg, Vec3& dp, Quat& dq, Vec3& dv) const {
+  const Vec3 dba = ba - ba_, dbg = bg - bg_;
+  dp = dp_ + jacobian_.block<3, 3>(P, BA) * dba + jacobian_.block<3, 3>(P, BG) * dbg;
+  dv = dv_ + jacobian_.block<3, 3>(V, BA) * dba + jacobian_.block<3, 3>(V, BG) * dbg;
+  dq = (dq_ * so3::expQuat(jacobian_.block<3, 3>(R, BG) * dbg)).normalized();
+}
+
+bool Preintegration::needsRepropagation(const Vec3& ba, const Vec3& bg) const {
+  return (ba - ba_).norm() > 0.1 || (bg - bg_).norm() > 0.01;
+}
+
+Vec15 Preintegration::residual(const Vec3& Pi, const Quat& Qi, const Vec3& Vi, const Vec3& Bai, const Vec3& Bgi,
+                               const Vec3& Pj, const Quat& Qj, const Vec3& Vj, const Vec3& Baj, const Vec3& Bgj) const {
+  Vec3 dp, dv;
+  Quat dq;
+  corrected(Bai, Bgi, dp, dq, dv);
+  const double T = sum_dt_;
+  const Quat Qi_inv = Qi.conjugate();
+  Vec15 r;
+  r.segment<3>(P) = Qi_inv * (Pj - Pi - Vi * T - 0.5 * gravity_ * T * T) - dp;
+  r.segment<3>(R) = so3::log(dq.conjugate() * (Qi_inv * Qj));
+  r.segment<3>(V) = Qi_inv * (Vj - Vi - gravity_ * T) - dv;
+  r.segment<3>(BA) = Baj - Bai;
+  r.segment<3>(BG) = Bgj - Bgi;
+  return r;
+}
+
+void Preintegration::predict(const Vec3& Pi, const Quat& Qi, const Vec3& Vi, Vec3& Pj, Quat& Qj, Vec3& Vj) const {
+  const double T = sum_dt_;
+  Pj = Pi + Vi * T + 0.5 * gravity_ * T * T + Qi * dp_;
+  Vj = Vi + gravity_ * T + Qi * dv_;
+  Qj = (Qi * dq_).normalized();
+}
+
+}  // namespace mcvio

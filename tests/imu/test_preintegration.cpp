@@ -1,0 +1,156 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "mcvio/core/error.hpp"
+#include "mcvio/imu/preintegration.hpp"
+#include "mcvio/sim/imu_synth.hpp"
+#include "mcvio/sim/trajectory.hpp"
+
+using namespace mcvio;
+
+namespace {
+
+ImuConfig euroc() {
+  ImuConfig c;
+  c.gyro_noise_density = 1.6968e-04;
+  c.gyro_random_walk = 1.9393e-05;
+  c.accel_noise_density = 2.0e-3;
+  c.accel_random_walk = 3.0e-3;
+  return c;
+}
+
+struct Motion {
+  sim::PoseSpline traj;
+  std::vector<ImuSample> imu;
+  std::vector<GroundTruthState> truth;
+};
+
+Motion motion(double rate, const Vec3& ba, const Vec3& bg) {
+  sim::TrajectorySpec spec;
+  spec.type = "figure-eight";
+  spec.size = Vec3(2.5, 1.6, 0.3);
+  spec.speed = 1.5;
+  Motion m;
+  m.traj = sim::makeTrajectory(spec, 0, 4.0);
+  sim::ImuSynthOptions o;
+  o.noise = false;
+  o.rate_hz = rate;
+  o.initial_accel_bias = ba;
+  o.initial_gyro_bias = bg;
+  auto r = sim::synthesizeImu(m.traj, fromSeconds(1.0), fromSeconds(1.5), euroc(), o);
+  m.imu = r.samples;
+  m.truth = r.truth;
+  return m;
+}
+
+Preintegration integrate(const std::vector<ImuSample>& imu, const Vec3& ba, const Vec3& bg) {
+  Preintegration p(imu.front(), ba, bg, euroc());
+  for (std::size_t i = 1; i < imu.size(); ++i) p.add(imu[i]);
+  return p;
+}
+
+}  // namespace
+
+TEST(Preintegration, ResidualOfTheTrueStatesIsSmall) {
+  // Noise-free IMU from a smooth flight; the midpoint rule's error over 0.5 s at 200 Hz is
+  // O(dt^2) of the jerk: well under a millimetre and a milliradian.
+  const Vec3 ba(0.05, -0.03, 0.02), bg(0.004, -0.002, 0.003);
+  const Motion m = motion(200, ba, bg);
+  const Preintegration p = integrate(m.imu, ba, bg);
+  EXPECT_NEAR(p.dt(), 0.5, 1e-9);
+  const auto& i = m.truth.front();
+  const auto& j = m.truth.back();
+  const Vec15 r = p.residual(i.T_world_body.p(), i.T_world_body.q(), i.v_world, ba, bg, j.T_world_body.p(), j.T_world_body.q(),
+                             j.v_world, ba, bg);
+  EXPECT_LT(r.segment<3>(0).norm(), 1e-3) << r.transpose();
+  EXPECT_LT(r.segment<3>(3).norm(), 1e-4) << r.transpose();
+  EXPECT_LT(r.segment<3>(6).norm(), 2e-3) << r.transpose();
+  // A finer rate converges: the error shrinks ~4x per halving of dt.
+  const Motion fine = motion(1000, ba, bg);
+  const Vec15 rf = integrate(fine.imu, ba, bg)
+                       .residual(i.T_world_body.p(), i.T_world_body.q(), i.v_world, ba, bg, j.T_world_body.p(),
+                                 j.T_world_body.q(), j.v_world, ba, bg);
+  EXPECT_LT(rf.segment<3>(0).norm(), r.segment<3>(0).norm() / 5 + 1e-9);
+  // predict() is the inverse view of the same numbers.
+  Vec3 Pj, Vj;
+  Quat Qj;
+  p.predict(i.T_world_body.p(), i.T_world_body.q(), i.v_world, Pj, Qj, Vj);
+  EXPECT_LT((Pj - j.T_world_body.p()).norm(), 1e-3);
+}
+
+TEST(Preintegration, BiasJacobiansMatchFiniteDifferences) {
+  const Motion m = motion(200, Vec3::Zero(), Vec3::Zero());
+  const Vec3 ba(0.02, 0.01, -0.03), bg(0.001, 0.002, -0.001);
+  const Preintegration p = integrate(m.imu, ba, bg);
+  const double h = 1e-5;
+  for (int k = 0; k < 6; ++k) {
+    Vec3 dba = Vec3::Zero(), dbg = Vec3::Zero();
+    (k < 3 ? dba : dbg)[k % 3] = h;
+    const Preintegration plus = integrate(m.imu, ba + dba, bg + dbg), minus = integrate(m.imu, ba - dba, bg - dbg);
+    const Vec3 num_p = (plus.deltaP() - minus.deltaP()) / (2 * h);
+    const Vec3 num_v = (plus.deltaV() - minus.deltaV()) / (2 * h);
+    const Vec3 num_q = so3::log(minus.deltaQ().conjugate() * plus.deltaQ()) / (2 * h);
+    const int col = k < 3 ? 9 + k : 12 + (k - 3);
+    // The analytic Jacobian is the product of per-step linearisations: it differs from the
+    // true derivative by second-order terms, ~1e-4 relative over 100 steps.
+    const auto& J = p.jacobian();
+    EXPECT_LT((J.block<3, 1>(0, col) - num_p).norm(), 2e-3 * std::max(1.0, num_p.norm())) << "column " << col;
+    EXPECT_LT((J.block<3, 1>(6, col) - num_v).norm(), 2e-3 * std::max(1.0, num_v.norm())) << "column " << col;
+    EXPECT_LT((J.block<3, 1>(3, col) - num_q).norm(), 2e-3 * std::max(1.0, num_q.norm())) << "column " << col;
+  }
+  // First-order correction against repropagation for a small bias change.
+  const Vec3 dbg(0.002, -0.001, 0.0015), dba(0.03, -0.02, 0.01);
+  Vec3 cp, cv;
+  Quat cq;
+  p.corrected(ba + dba, bg + dbg, cp, cq, cv);
+  Preintegration re = p;
+  re.repropagate(ba + dba, bg + dbg);
+  EXPECT_LT((cp - re.deltaP()).norm(), 1e-5);
+  EXPECT_LT((cv - re.deltaV()).norm(), 1e-4);
+  EXPECT_LT(quat::angularDistance(cq, re.deltaQ()), 1e-6);
+  EXPECT_FALSE(p.needsRepropagation(ba + dba, bg + dbg));
+  EXPECT_TRUE(p.needsRepropagation(ba, bg + Vec3(0.02, 0, 0)));
+}
+
+TEST(Preintegration, CovarianceMatchesMonteCarlo) {
+  // 1500 runs of the same 0.5 s motion with independent sensor noise: the sample covariance
+  // of (dp, dtheta, dv) matches the propagated one. The relative standard error of a sample
+  // variance from 1500 draws is sqrt(2/1500) = 3.7%; the diagonal must agree to 15%.
+  const Motion m = motion(200, Vec3::Zero(), Vec3::Zero());
+  const ImuConfig cfg = euroc();
+  const Preintegration clean = integrate(m.imu, Vec3::Zero(), Vec3::Zero());
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n01(0, 1);
+  const double dt = 1.0 / 200;
+  const int runs = 1500;
+  Eigen::Matrix<double, 9, 9> S = Eigen::Matrix<double, 9, 9>::Zero();
+  for (int r = 0; r < runs; ++r) {
+    std::vector<ImuSample> noisy = m.imu;
+    Vec3 wa = Vec3::Zero(), wg = Vec3::Zero();  // bias random walks
+    for (auto& s : noisy) {
+      s.accel += cfg.accel_noise_density / std::sqrt(dt) * Vec3(n01(rng), n01(rng), n01(rng)) + wa;
+      s.gyro += cfg.gyro_noise_density / std::sqrt(dt) * Vec3(n01(rng), n01(rng), n01(rng)) + wg;
+      wa += cfg.accel_random_walk * std::sqrt(dt) * Vec3(n01(rng), n01(rng), n01(rng));
+      wg += cfg.gyro_random_walk * std::sqrt(dt) * Vec3(n01(rng), n01(rng), n01(rng));
+    }
+    const Preintegration p = integrate(noisy, Vec3::Zero(), Vec3::Zero());
+    Eigen::Matrix<double, 9, 1> e;
+    e << p.deltaP() - clean.deltaP(), so3::log(clean.deltaQ().conjugate() * p.deltaQ()), p.deltaV() - clean.deltaV();
+    S += e * e.transpose();
+  }
+  S /= runs;
+  const Mat15& C = clean.covariance();
+  for (int k = 0; k < 9; ++k) EXPECT_NEAR(S(k, k) / C(k, k), 1.0, 0.15) << "state " << k << ": " << S(k, k) << " vs " << C(k, k);
+  EXPECT_GT(C(9, 9), 0.0);
+}
+
+TEST(Preintegration, RejectsSamplesOutOfOrder) {
+  Preintegration p({10, Vec3::Zero(), Vec3(0, 0, 9.81)}, Vec3::Zero(), Vec3::Zero(), euroc());
+  p.add({20, Vec3::Zero(), Vec3(0, 0, 9.81)});
+  EXPECT_THROW(p.add({20, Vec3::Zero(), Vec3(0, 0, 9.81)}), Error);
+  // At rest the residual of a resting state is zero: gravity is handled.
+  const Vec15 r = p.residual(Vec3::Zero(), Quat::Identity(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(),
+                             Quat::Identity(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero());
+  EXPECT_LT(r.norm(), 1e-12);
+}
