@@ -50,6 +50,9 @@ target_link_libraries(mcvio_sim PUBLIC mcvio_io)
 add_library(mcvio_imu imu/preintegration.cpp)
 target_link_libraries(mcvio_imu PUBLIC mcvio_io)
 
+add_library(mcvio_estimator estimator/factors.cpp)
+target_link_libraries(mcvio_estimator PUBLIC mcvio_imu Ceres::ceres)
+
 add_library(mcvio_eval eval/trajectory_eval.cpp)
 target_link_libraries(mcvio_eval PUBLIC mcvio_io)
 

@@ -39,6 +39,7 @@ class Preintegration {
   const Mat15& covariance() const { return covariance_; }
   const Vec3& biasAccel() const { return ba_; }
   const Vec3& biasGyro() const { return bg_; }
+  double gravityMagnitude() const { return noise_.gravity_magnitude; }
 
   /// First-order bias correction of the deltas for other bias estimates.
   void corrected(const Vec3& ba, const Vec3& bg, Vec3& dp, Quat& dq, Vec3& dv) const;

@@ -1,0 +1,133 @@
+#include <gtest/gtest.h>
+
+#include <ceres/gradient_checker.h>
+
+#include <random>
+
+#include "mcvio/estimator/factors.hpp"
+#include "mcvio/sim/imu_synth.hpp"
+#include "mcvio/sim/trajectory.hpp"
+
+using namespace mcvio;
+
+namespace {
+
+std::mt19937 rng(11);
+double u() { return std::uniform_real_distribution<double>(-1, 1)(rng); }
+Vec3 rv(double s) { return s * Vec3(u(), u(), u()); }
+
+std::array<double, 7> poseBlock(const Pose& T) {
+  return {T.p().x(), T.p().y(), T.p().z(), T.q().x(), T.q().y(), T.q().z(), T.q().w()};
+}
+
+// Compares a cost function's Jacobians on the manifolds (tangent space) with numeric
+// differentiation (Ceres' GradientChecker, Ridders' method). Entries are compared against
+// 1e-5 of the block's largest entry: exact zeros come out as 1e-15 rounding on both sides,
+// where a purely relative test is meaningless.
+void expectJacobiansMatch(const ceres::CostFunction& cost, const std::vector<const ceres::Manifold*>& manifolds,
+                          const std::vector<double*>& params) {
+  ceres::NumericDiffOptions nd;
+  nd.ridders_relative_initial_step_size = 1e-3;
+  ceres::GradientChecker checker(&cost, &manifolds, nd);
+  ceres::GradientChecker::ProbeResults res;
+  checker.Probe(params.data(), 1.0, &res);
+  ASSERT_EQ(res.local_jacobians.size(), params.size());
+  for (std::size_t b = 0; b < params.size(); ++b) {
+    const auto& J = res.local_jacobians[b];
+    const auto& N = res.local_numeric_jacobians[b];
+    const double scale = std::max(1e-6, J.cwiseAbs().maxCoeff());
+    EXPECT_LT((J - N).cwiseAbs().maxCoeff(), 1e-5 * scale) << "block " << b << "\nanalytic\n" << J << "\nnumeric\n" << N;
+  }
+}
+
+ImuConfig imuConfig() {
+  ImuConfig c;
+  c.gyro_noise_density = 1.7e-4;
+  c.gyro_random_walk = 2e-5;
+  c.accel_noise_density = 2e-3;
+  c.accel_random_walk = 3e-3;
+  return c;
+}
+
+}  // namespace
+
+TEST(ImuFactor, MatchesThePreintegrationResidualAndNumericJacobians) {
+  sim::TrajectorySpec spec;
+  spec.type = "handheld";
+  spec.size = Vec3(3, 2, 0.1);
+  const auto traj = sim::makeTrajectory(spec, 0, 3.0);
+  sim::ImuSynthOptions o;
+  o.noise = false;
+  o.initial_accel_bias = Vec3(0.03, -0.02, 0.05);
+  o.initial_gyro_bias = Vec3(0.002, 0.001, -0.003);
+  const auto imu = sim::synthesizeImu(traj, fromSeconds(1.0), fromSeconds(1.1), imuConfig(), o);
+  Preintegration pre(imu.samples.front(), Vec3::Zero(), Vec3::Zero(), imuConfig());
+  for (std::size_t i = 1; i < imu.samples.size(); ++i) pre.add(imu.samples[i]);
+  std::unique_ptr<ceres::CostFunction> cost(ImuFactor::create(pre));
+  std::unique_ptr<ceres::Manifold> pm(makePoseManifold());
+  for (int trial = 0; trial < 10; ++trial) {
+    // Random states around the truth.
+    const auto& si = imu.truth.front();
+    const auto& sj = imu.truth.back();
+    const Pose Ti(si.T_world_body.q() * so3::expQuat(rv(0.05)), si.T_world_body.p() + rv(0.1));
+    const Pose Tj(sj.T_world_body.q() * so3::expQuat(rv(0.05)), sj.T_world_body.p() + rv(0.1));
+    auto pi = poseBlock(Ti), pj = poseBlock(Tj);
+    std::array<double, 9> sbi, sbj;
+    const Vec3 vi = si.v_world + rv(0.1), vj = sj.v_world + rv(0.1), bai = rv(0.05), bgi = rv(0.005), baj = rv(0.05), bgj = rv(0.005);
+    for (int k = 0; k < 3; ++k) sbi[k] = vi[k], sbi[3 + k] = bai[k], sbi[6 + k] = bgi[k], sbj[k] = vj[k], sbj[3 + k] = baj[k], sbj[6 + k] = bgj[k];
+    std::vector<double*> params = {pi.data(), sbi.data(), pj.data(), sbj.data()};
+    double r[15];
+    ASSERT_TRUE(cost->Evaluate(params.data(), r, nullptr));
+    // The same residual as the (independent, double) preintegration code, whitened.
+    const Vec15 ref = pre.residual(Ti.p(), Ti.q(), vi, bai, bgi, Tj.p(), Tj.q(), vj, baj, bgj);
+    Mat15 cov = pre.covariance();
+    for (int k = 0; k < 15; ++k) cov(k, k) = std::max(cov(k, k), 1e-12);
+    const Mat15 L = Eigen::LLT<Mat15>(cov.inverse()).matrixL().transpose();
+    EXPECT_LT((Eigen::Map<Vec15>(r) - L * ref).norm(), 1e-6 * std::max(1.0, (L * ref).norm()));
+    expectJacobiansMatch(*cost, {pm.get(), nullptr, pm.get(), nullptr}, params);
+  }
+  // At the true states the whitened residual is small (noise-free data: integration error only).
+  const auto& si = imu.truth.front();
+  const auto& sj = imu.truth.back();
+  auto pi = poseBlock(si.T_world_body), pj = poseBlock(sj.T_world_body);
+  std::array<double, 9> sbi{}, sbj{};
+  for (int k = 0; k < 3; ++k) {
+    sbi[k] = si.v_world[k], sbj[k] = sj.v_world[k];
+    sbi[3 + k] = sbj[3 + k] = o.initial_accel_bias[k];
+    sbi[6 + k] = sbj[6 + k] = o.initial_gyro_bias[k];
+  }
+  std::vector<double*> params = {pi.data(), sbi.data(), pj.data(), sbj.data()};
+  double r[15];
+  cost->Evaluate(params.data(), r, nullptr);
+  // In units of the noise: far below 1 sigma.
+  EXPECT_LT(Eigen::Map<Vec15>(r).segment<9>(0).norm(), 0.5);
+}
+
+TEST(BearingFactor, ZeroAtTheTruthAndNumericJacobiansOnAFisheyeRig) {
+  std::unique_ptr<ceres::Manifold> pm(makePoseManifold());
+  for (int trial = 0; trial < 20; ++trial) {
+    const Pose Th(so3::expQuat(rv(1.0)), rv(2.0)), Tt(so3::expQuat(rv(1.0)), rv(2.0)), Tbc(so3::expQuat(rv(2.0)), rv(0.1));
+    // A point anywhere around the host camera, also behind it (fisheye beyond 180 degrees).
+    const Vec3 x_ch = rv(1.0).normalized() * (1.0 + 4.0 * std::abs(u()));
+    const Vec3 x_w = Th * (Tbc * x_ch);
+    const Vec3 x_ct = (Tt * Tbc).inverse() * x_w;
+    auto ph = poseBlock(Th), pt = poseBlock(Tt), pe = poseBlock(Tbc);
+    double inv_depth = 1.0 / x_ch.norm();
+    std::unique_ptr<ceres::CostFunction> cost(BearingFactor::create(x_ch.normalized(), x_ct.normalized(), 460.0 / 1.5));
+    std::vector<double*> params = {ph.data(), pt.data(), pe.data(), &inv_depth};
+    double r[2];
+    ASSERT_TRUE(cost->Evaluate(params.data(), r, nullptr));
+    EXPECT_LT(std::hypot(r[0], r[1]), 1e-9);
+    // Away from the truth as well.
+    inv_depth *= 1.3;
+    expectJacobiansMatch(*cost, {pm.get(), pm.get(), pm.get(), nullptr}, params);
+    ASSERT_TRUE(cost->Evaluate(params.data(), r, nullptr));
+    EXPECT_GT(std::hypot(r[0], r[1]), 1e-6);
+  }
+  // The tangent basis is orthonormal and orthogonal to the bearing, for any direction.
+  for (const Vec3& b : {Vec3(0, 0, 1), Vec3(0, 0, -1), Vec3(1, 0, 0), rv(1).normalized()}) {
+    const auto B = BearingFactor::tangentBasis(b);
+    EXPECT_LT((B.transpose() * B - Eigen::Matrix2d::Identity()).norm(), 1e-12);
+    EXPECT_LT((B.transpose() * b).norm(), 1e-12);
+  }
+}
