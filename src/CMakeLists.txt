@@ -50,7 +50,7 @@ target_link_libraries(mcvio_sim PUBLIC mcvio_io)
 add_library(mcvio_imu imu/preintegration.cpp)
 target_link_libraries(mcvio_imu PUBLIC mcvio_io)
 
-add_library(mcvio_estimator estimator/factors.cpp)
+add_library(mcvio_estimator estimator/factors.cpp estimator/marginalization.cpp)
 target_link_libraries(mcvio_estimator PUBLIC mcvio_imu Ceres::ceres)
 
 add_library(mcvio_eval eval/trajectory_eval.cpp)
