@@ -53,7 +53,7 @@ target_link_libraries(mcvio_imu PUBLIC mcvio_io)
 add_library(mcvio_estimator estimator/factors.cpp estimator/marginalization.cpp)
 target_link_libraries(mcvio_estimator PUBLIC mcvio_imu Ceres::ceres)
 
-add_library(mcvio_eval eval/trajectory_eval.cpp)
+add_library(mcvio_eval eval/trajectory_eval.cpp eval/cloud_eval.cpp)
 target_link_libraries(mcvio_eval PUBLIC mcvio_io)
 
 add_executable(mcvio

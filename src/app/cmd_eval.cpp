@@ -8,7 +8,9 @@
 
 #include "commands.hpp"
 #include "mcvio/core/error.hpp"
+#include "mcvio/eval/cloud_eval.hpp"
 #include "mcvio/eval/trajectory_eval.hpp"
+#include "mcvio/io/point_cloud_io.hpp"
 
 namespace mcvio::app {
 
@@ -83,7 +85,53 @@ int runEval(const EvalArgs& a) {
   return 0;
 }
 
+struct CloudArgs {
+  std::string map, cloud, gt, est, align = "se3";
+  double max_dist = 0.1;
+  bool icp = false, json = false;
+};
+
+int runEvalCloud(const CloudArgs& a) {
+  const PointCloud map = readPly(a.map), cloud = readPly(a.cloud);
+  eval::Similarity initial;
+  if (!a.gt.empty() || !a.est.empty()) {
+    if (a.gt.empty() || a.est.empty()) throw Error("eval-cloud", "--groundtruth and --estimate go together");
+    const auto alignment = eval::parseAlignment(a.align);
+    if (!alignment) throw Error("--align", "unknown alignment '" + a.align + "' (se3, sim3, posyaw, none)");
+    initial = eval::evaluate(readTrajectory(a.gt), readTrajectory(a.est), *alignment, eval::Association::Evo, 0.01, {}).ate.align;
+  }
+  const auto r = eval::evaluateCloud(map, cloud, initial, a.max_dist, a.icp);
+  if (a.json) {
+    nlohmann::json j = {{"points", r.points},         {"registered", r.registered},
+                        {"registered_share", r.points ? double(r.registered) / r.points : 0.0},
+                        {"distance", statsJson(r.distance)}, {"scale", r.transform.scale},
+                        {"icp_iterations", r.icp_iterations}, {"point_to_plane", map.normals.size() == map.points.size()}};
+    fmt::print("{}\n", j.dump(2));
+    return 0;
+  }
+  fmt::print("{} of {} points registered within {} m ({}), ICP iterations {}\n", r.registered, r.points, a.max_dist,
+             map.normals.size() == map.points.size() ? "distance to the map surface" : "distance to the nearest map point",
+             r.icp_iterations);
+  fmt::print("distance     rmse {:.6f}  mean {:.6f}  median {:.6f}  std {:.6f}  min {:.6f}  max {:.6f} m\n", r.distance.rmse,
+             r.distance.mean, r.distance.median, r.distance.std, r.distance.min, r.distance.max);
+  return 0;
+}
+
 }  // namespace
+
+void addEvalCloudCommand(CLI::App& app, Commands& commands) {
+  auto a = std::make_shared<CloudArgs>();
+  CLI::App* sub = app.add_subcommand("eval-cloud", "Accuracy of an estimated point cloud against a ground-truth map (PLY)");
+  sub->add_option("--map", a->map, "ground-truth map PLY (with normals: point-to-surface distances)")->required();
+  sub->add_option("--cloud", a->cloud, "estimated landmarks PLY")->required();
+  sub->add_option("--max-dist", a->max_dist, "registration distance [m]")->capture_default_str();
+  sub->add_option("--groundtruth", a->gt, "ground-truth trajectory: aligns the cloud with the trajectory alignment");
+  sub->add_option("--estimate", a->est, "estimated trajectory (with --groundtruth)");
+  sub->add_option("--align", a->align, "trajectory alignment: se3, sim3, posyaw, none")->capture_default_str();
+  sub->add_flag("--icp", a->icp, "refine the alignment with ICP");
+  sub->add_flag("--json", a->json, "print one JSON object on stdout");
+  commands.push_back({sub, [a] { return runEvalCloud(*a); }});
+}
 
 void addEvalCommand(CLI::App& app, Commands& commands) {
   auto a = std::make_shared<EvalArgs>();

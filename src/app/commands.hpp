@@ -19,5 +19,6 @@ void addConfigCommand(CLI::App& app, Commands& commands);
 void addSimulateCommand(CLI::App& app, Commands& commands);
 void addBenchCommand(CLI::App& app, Commands& commands);
 void addEvalCommand(CLI::App& app, Commands& commands);
+void addEvalCloudCommand(CLI::App& app, Commands& commands);
 
 }  // namespace mcvio::app

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   mcvio::app::addSimulateCommand(app, commands);
   mcvio::app::addBenchCommand(app, commands);
   mcvio::app::addEvalCommand(app, commands);
+  mcvio::app::addEvalCloudCommand(app, commands);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

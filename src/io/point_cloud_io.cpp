@@ -19,8 +19,13 @@ void writePly(const fs::path& path, const PointCloud& cloud, bool ascii) {
   std::ofstream out(path, std::ios::binary);
   if (!out) throw Error(path.string(), "cannot write file");
   const bool rgb = !cloud.colors.empty();
+  const bool nrm = !cloud.normals.empty();
+  if (nrm && cloud.normals.size() != cloud.points.size())
+    throw Error(path.string(), "point cloud has " + std::to_string(cloud.normals.size()) + " normals for " +
+                                   std::to_string(cloud.points.size()) + " points");
   out << "ply\nformat " << (ascii ? "ascii" : "binary_little_endian") << " 1.0\ncomment written by mcvio\n"
       << "element vertex " << cloud.points.size() << "\nproperty double x\nproperty double y\nproperty double z\n";
+  if (nrm) out << "property double nx\nproperty double ny\nproperty double nz\n";
   if (rgb) out << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
   out << "end_header\n";
   for (std::size_t i = 0; i < cloud.points.size(); ++i) {
@@ -29,10 +34,15 @@ void writePly(const fs::path& path, const PointCloud& cloud, bool ascii) {
       char buf[128];
       std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g", p.x(), p.y(), p.z());
       out << buf;
+      if (nrm) {
+        std::snprintf(buf, sizeof buf, " %.9g %.9g %.9g", cloud.normals[i].x(), cloud.normals[i].y(), cloud.normals[i].z());
+        out << buf;
+      }
       if (rgb) out << ' ' << int(cloud.colors[i][0]) << ' ' << int(cloud.colors[i][1]) << ' ' << int(cloud.colors[i][2]);
       out << '\n';
     } else {
       out.write(reinterpret_cast<const char*>(p.data()), 3 * sizeof(double));
+      if (nrm) out.write(reinterpret_cast<const char*>(cloud.normals[i].data()), 3 * sizeof(double));
       if (rgb) out.write(reinterpret_cast<const char*>(cloud.colors[i].data()), 3);
     }
   }
@@ -113,7 +123,7 @@ PointCloud readPly(const fs::path& path) {
     }
   }
   if (!seen_format) throw Error(src, "PLY header has no format line");
-  int ix = -1, iy = -1, iz = -1, ir = -1, ig = -1, ib = -1, stride = 0;
+  int ix = -1, iy = -1, iz = -1, ir = -1, ig = -1, ib = -1, inx = -1, iny = -1, inz = -1, stride = 0;
   std::vector<int> offset;
   for (std::size_t i = 0; i < props.size(); ++i) {
     offset.push_back(stride);
@@ -121,10 +131,12 @@ PointCloud readPly(const fs::path& path) {
     const auto& n = props[i].name;
     const int k = static_cast<int>(i);
     if (n == "x") ix = k; else if (n == "y") iy = k; else if (n == "z") iz = k;
+    else if (n == "nx") inx = k; else if (n == "ny") iny = k; else if (n == "nz") inz = k;
     else if (n == "red") ir = k; else if (n == "green") ig = k; else if (n == "blue") ib = k;
   }
   if (ix < 0 || iy < 0 || iz < 0) throw Error(src, "PLY vertices have no x, y, z properties");
   const bool rgb = ir >= 0 && ig >= 0 && ib >= 0;
+  const bool nrm = inx >= 0 && iny >= 0 && inz >= 0;
   PointCloud cloud;
   cloud.points.reserve(vertices);
   std::vector<double> values(props.size());
@@ -141,6 +153,7 @@ PointCloud readPly(const fs::path& path) {
       for (std::size_t i = 0; i < props.size(); ++i) values[i] = props[i].decode(buf.data() + offset[i]);
     }
     cloud.points.emplace_back(values[ix], values[iy], values[iz]);
+    if (nrm) cloud.normals.emplace_back(values[inx], values[iny], values[inz]);
     if (rgb)
       cloud.colors.push_back({static_cast<std::uint8_t>(values[ir]), static_cast<std::uint8_t>(values[ig]),
                               static_cast<std::uint8_t>(values[ib])});

@@ -176,6 +176,7 @@ PointCloud Scene::samplePoints(double density, std::uint64_t seed) const {
     for (std::size_t k = 0; k < n; ++k) {
       Hit h{0, static_cast<int>(qi), u01(rng) * q.u_len, u01(rng) * q.v_len};
       cloud.points.push_back(point(h));
+      cloud.normals.push_back(q.normal);
       const auto g = static_cast<std::uint8_t>(std::clamp(255.f * shade(h, 0.0), 0.f, 255.f));
       cloud.colors.push_back({g, g, g});
     }

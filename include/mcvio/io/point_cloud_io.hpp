@@ -1,5 +1,6 @@
 #pragma once
-// PLY point clouds (ASCII and binary little-endian), x y z with optional red green blue.
+// PLY point clouds (ASCII and binary little-endian), x y z with optional nx ny nz normals and
+// red green blue.
 #include <array>
 #include <cstdint>
 #include <filesystem>
@@ -12,6 +13,7 @@ namespace mcvio {
 struct PointCloud {
   std::vector<Vec3> points;
   std::vector<std::array<std::uint8_t, 3>> colors;  ///< empty or one per point
+  std::vector<Vec3> normals;                        ///< empty or one unit normal per point (nx ny nz)
 };
 
 /// Writes binary little-endian by default (compact, fast); `ascii` for people and diff tools.
