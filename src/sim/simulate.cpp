@@ -10,6 +10,8 @@
 #include <mutex>
 #include <thread>
 
+#include <yaml-cpp/yaml.h>
+
 #include "mcvio/core/error.hpp"
 #include "mcvio/io/euroc_reader.hpp"
 #include "mcvio/io/image_io.hpp"
@@ -102,6 +104,18 @@ void realBiases(const std::vector<GroundTruthState>& gt, Timestamp t, Vec3& bg, 
   ba = (1 - f) * a.bias_accel + f * b.bias_accel;
 }
 
+// The scenario file with the values actually simulated (command-line overrides of the
+// duration, seed and range-image output applied), so the dataset can be reproduced from it.
+std::string scenarioAsUsed(const Scenario& sc) {
+  YAML::Node root = YAML::Load(sc.text);
+  root["duration_s"] = sc.duration_s;
+  root["seed"] = static_cast<long long>(sc.seed);
+  root["output"]["depth"] = sc.write_depth;
+  YAML::Emitter out;
+  out << root;
+  return "# scenario '" + sc.name + "' as simulated by mcvio\n" + std::string(out.c_str()) + "\n";
+}
+
 struct RenderJob {
   int camera;
   Timestamp t;
@@ -161,7 +175,7 @@ SimulateSummary simulate(const Scenario& sc, const fs::path& out, const Simulate
   writePly(out / "map.ply", map);
   summary.map_points = map.points.size();
   saveConfig(scenarioConfig(sc), out / "mcvio.yaml");
-  writeText(out / "scenario.yaml", sc.text);
+  writeText(out / "scenario.yaml", scenarioAsUsed(sc));
 
   // 3. Images: one job per camera frame, spread over worker threads; every job's noise is
   // seeded from (seed, camera, frame) so the output does not depend on the thread count.

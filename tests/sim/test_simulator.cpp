@@ -255,6 +255,11 @@ TEST(Simulator, DatasetReadsBackThroughTheEurocReader) {
   // Inside a closed room every pixel hits a surface 0.1 - 15 m away.
   for (auto d : depth) ASSERT_TRUE(d > 100 && d < 15000) << d;
   EXPECT_GT(readPly(dir / "map.ply").points.size(), 100u);
+  // scenario.yaml is the scenario as simulated: read back, it gives the same settings.
+  const Scenario again = loadScenario((dir / "scenario.yaml").string());
+  EXPECT_EQ(again.duration_s, sc.duration_s);
+  EXPECT_EQ(again.seed, sc.seed);
+  EXPECT_EQ(again.cameras.size(), sc.cameras.size());
   fs::remove_all(dir);
 }
 
