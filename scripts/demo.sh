@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job, from a fresh Debian 12 machine: installs what is missing, builds, and runs
 # mcvio on its built-in default, a simulated two-camera sequence (`euroc-like`):
-#   simulate -> check the dataset -> front-end benchmark (when the front-end is built).
+#   simulate -> check the dataset -> front-end benchmark (cpu beside the VINS-Mono baseline).
 # Outputs go to $MCVIO_DEMO_OUT (default /tmp/mcvio-demo); MCVIO_DEMO_DURATION sets the
 # length in seconds (default 20).
 set -euo pipefail
@@ -18,4 +18,6 @@ echo "== mcvio simulate --scenario euroc-like --duration $duration"
 "$MCVIO" simulate --scenario euroc-like --duration "$duration" --out "$out/euroc-like"
 echo "== mcvio info --dataset $out/euroc-like"
 "$MCVIO" info --dataset "$out/euroc-like"
+echo "== mcvio bench frontend --dataset $out/euroc-like (cpu beside the opencv baseline)"
+"$MCVIO" bench frontend --dataset "$out/euroc-like"
 echo "demo: outputs in $out"
