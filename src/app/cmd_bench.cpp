@@ -50,7 +50,7 @@ nlohmann::json summaryJson(const Summary& s, bool mean, bool median, bool p95) {
 
 nlohmann::json runBackend(const BenchArgs& a, const Config& cfg, const EurocDataset& ds, const std::string& backend) {
   // One thread: the CPU figures are per camera, as the targets are stated.
-  Frontend fe(cfg, ds.cameras(), backend, 1);
+  Frontend fe(cfg, ds.cameras(), backend, 1, a.dataset);
   const auto events = ds.events();
   std::vector<TrackQuality> quality(ds.cameras().size());
   std::vector<std::optional<CameraFeatures>> last(ds.cameras().size());
@@ -212,7 +212,8 @@ void addBenchCommand(CLI::App& app, Commands& commands) {
   CLI::App* fe = bench->add_subcommand("frontend", "The front-end alone: time per frame per camera, tracking quality");
   fe->add_option("--dataset", args->dataset, "dataset folder")->required();
   fe->add_option("--config", args->config, "config (default: DATASET/mcvio.yaml or its sensor.yaml files)");
-  fe->add_option("--frontend", args->frontend, "backend(s), comma-separated: cpu, opencv, cuda")->capture_default_str();
+  fe->add_option("--frontend", args->frontend, "backend(s), comma-separated: cpu, opencv, cuda, groundtruth (simulated data)")
+      ->capture_default_str();
   fe->add_option("--cameras", args->cameras, "camera indices, e.g. 0,1 (default: all)")->delimiter(',');
   fe->add_option("--max-features", args->max_features, "feature budget per camera (default: the config's)");
   fe->add_option("--frames", args->frames, "stop after this many frames (default: all)");

@@ -34,7 +34,8 @@ add_library(mcvio_frontend
   opencv_tracker.cpp
   ransac.cpp
   frontend.cpp
-  track_quality.cpp)
+  track_quality.cpp
+  groundtruth_tracker.cpp)
 target_link_libraries(mcvio_frontend
   PUBLIC mcvio_frontend_core mcvio_io
   PRIVATE opencv_core opencv_imgproc opencv_video opencv_calib3d spdlog::spdlog)

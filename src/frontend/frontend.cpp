@@ -8,6 +8,8 @@
 #include "mcvio/core/error.hpp"
 #include "mcvio/frontend/engine.hpp"
 #include "mcvio/io/image_io.hpp"
+#include "mcvio/io/point_cloud_io.hpp"
+#include "mcvio/io/trajectory_io.hpp"
 
 namespace mcvio {
 
@@ -24,7 +26,13 @@ std::optional<Mat3> integrateGyro(const std::deque<ImuSample>& imu, Timestamp t0
   return R;
 }
 
-Frontend::Frontend(const Config& config, std::vector<int> cameras, const std::string& backend, int threads)
+std::unique_ptr<CameraTracker> makeGroundTruthTracker(TrackerSetup setup, const std::filesystem::path& depth_dir,
+                                                      std::shared_ptr<const PointCloud> map,
+                                                      std::shared_ptr<const std::vector<GroundTruthState>> truth,
+                                                      const Pose& T_body_cam);
+
+Frontend::Frontend(const Config& config, std::vector<int> cameras, const std::string& backend, int threads,
+                   const std::filesystem::path& dataset)
     : config_(config), cameras_(std::move(cameras)) {
   if (cameras_.empty())
     for (int i = 0; i < static_cast<int>(config.cameras.size()); ++i) cameras_.push_back(i);
@@ -39,6 +47,20 @@ Frontend::Frontend(const Config& config, std::vector<int> cameras, const std::st
     }
   }
   auto ids = std::make_shared<FeatureIdSource>();
+  // The groundtruth backend reads the simulator's map and ground truth once for all cameras.
+  std::shared_ptr<const PointCloud> map;
+  std::shared_ptr<const std::vector<GroundTruthState>> truth;
+  std::filesystem::path mav0;
+  if (backend_ == "groundtruth") {
+    if (dataset.empty()) throw Error("--frontend groundtruth", "needs the simulated dataset folder");
+    mav0 = std::filesystem::exists(dataset / "mav0") ? dataset / "mav0" : dataset;
+    const auto map_file = mav0.parent_path() / "map.ply";
+    const auto gt_file = mav0 / "state_groundtruth_estimate0" / "data.csv";
+    if (!std::filesystem::exists(map_file) || !std::filesystem::exists(gt_file))
+      throw Error(dataset.string(), "the groundtruth front-end needs a simulated dataset (map.ply and ground truth)");
+    map = std::make_shared<const PointCloud>(readPly(map_file));
+    truth = std::make_shared<const std::vector<GroundTruthState>>(readEurocGroundTruth(gt_file));
+  }
   const std::filesystem::path base = std::filesystem::path(config.source).parent_path();
   for (int c : cameras_) {
     if (c < 0 || c >= static_cast<int>(config.cameras.size()))
@@ -57,7 +79,10 @@ Frontend::Frontend(const Config& config, std::vector<int> cameras, const std::st
                                  "' is " + std::to_string(cc.width) + "x" + std::to_string(cc.height));
       s.mask = m.pixels;
     }
-    trackers_.push_back(makeCameraTracker(backend_, std::move(s)));
+    if (backend_ == "groundtruth")
+      trackers_.push_back(makeGroundTruthTracker(std::move(s), mav0 / cc.folder / "depth", map, truth, cc.T_body_cam));
+    else
+      trackers_.push_back(makeCameraTracker(backend_, std::move(s)));
   }
   last_t_.assign(cameras_.size(), 0);
   const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());

@@ -61,6 +61,7 @@ void Config::validate() const {
   check(f.nms_radius_px >= 1, "frontend.nms_radius_px", "must be at least 1");
   check(f.detection_level >= 0 && f.detection_level <= f.pyramid_levels, "frontend.detection_level",
         "must be between 0 and frontend.pyramid_levels");
+  check(f.groundtruth_noise_px >= 0, "frontend.groundtruth_noise_px", "must not be negative");
   check(f.lk_affine_iterations >= 0, "frontend.lk_affine_iterations", "must not be negative");
   const auto& e = estimator;
   check(e.window_size >= 4, "estimator.window_size", "must be at least 4");
@@ -136,6 +137,7 @@ void frontendFields(O& f, V&& v) {
   v("detection_level", f.detection_level);
   v("gyro_prediction", f.gyro_prediction);
   v("use_model_mask", f.use_model_mask);
+  v("groundtruth_noise_px", f.groundtruth_noise_px);
 }
 
 template <class O, class V>

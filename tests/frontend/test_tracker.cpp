@@ -227,6 +227,52 @@ TEST(Frontend, FisheyeMaskKeepsFeaturesInsideTheImageCircle) {
   fs::remove_all(dir);
 }
 
+TEST(Frontend, GroundTruthBackendGivesTheTrueTracksWithItsNoise) {
+  sim::Scenario sc = sim::loadScenario("euroc-like");
+  sc.duration_s = 0.6;
+  sc.scene.texture_size = 128;
+  sc.map_density = 300;
+  const auto dir = test::tempDir("frontend_gt");
+  sim::simulate(sc, dir);
+  Config cfg = configForDataset(dir, std::nullopt);
+  const EurocDataset ds = EurocDataset::open(dir, cfg);
+  for (const double sigma : {0.0, 0.5}) {
+    cfg.frontend.groundtruth_noise_px = sigma;
+    Frontend fe(cfg, {}, "groundtruth", 1, dir);
+    std::vector<std::optional<CameraFeatures>> last(2);
+    std::vector<RangeImage> last_range(2);
+    TrackQuality q;
+    for (const auto& f : ds.frames()) {
+      for (const auto& cf : fe.process(f).cameras) {
+        const auto& cc = cfg.cameras[static_cast<std::size_t>(cf.camera)];
+        RangeImage r;
+        r.mm = readPng16(dir / "mav0" / cc.folder / "depth" / (std::to_string(cf.t) + ".png"), r.width, r.height);
+        if (last[cf.camera])
+          q.addTrackErrors(*last[cf.camera], cf, last_range[cf.camera],
+                           *poseAt(ds.groundTruth(), last[cf.camera]->t) * cc.T_body_cam, *poseAt(ds.groundTruth(), cf.t) * cc.T_body_cam,
+                           *cc.makeModel());
+        last[cf.camera] = cf;
+        last_range[cf.camera] = std::move(r);
+        q.addFrame(cf, cc.width, cc.height);
+      }
+    }
+    ASSERT_GT(q.trackError().count, 1000u) << sigma;
+    if (sigma == 0.0) {
+      // Exact tracks, up to the range image's 1 mm rounding and interpolation.
+      EXPECT_LT(q.trackError().p95, 0.05);
+    } else {
+      // Both ends carry independent noise: the 2D difference is Rayleigh with scale
+      // sigma*sqrt(2), median 1.177 * 0.707 = 0.83 px, p95 2.448 * 0.707 = 1.73 px.
+      EXPECT_NEAR(q.trackError().median, 0.83, 0.1);
+      EXPECT_NEAR(q.trackError().p95, 1.73, 0.2);
+    }
+    EXPECT_GT(q.features().mean, 100);
+    EXPECT_GT(q.trackLength().mean, 3);
+  }
+  EXPECT_THROW(Frontend(cfg, {}, "groundtruth", 1), Error);  // needs the dataset
+  fs::remove_all(dir);
+}
+
 TEST(Frontend, BadInputIsReported) {
   Config cfg = sim::scenarioConfig(sim::loadScenario("mono"));
   EXPECT_THROW(Frontend(cfg, {3}, "cpu"), Error);

@@ -2,6 +2,7 @@
 // The multi-camera front-end: one tracker per camera, cameras processed in parallel, each
 // given the rotation its camera made since its previous image (integrated from the gyro).
 #include <deque>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -23,7 +24,9 @@ class Frontend {
   /// `cameras`: indices into config.cameras (empty = all). `backend` overrides
   /// config.frontend.backend when not empty; `auto` picks cuda when usable, else cpu.
   /// `threads` = cameras processed at once (0 = one per camera, at most the core count).
-  Frontend(const Config& config, std::vector<int> cameras, const std::string& backend = "", int threads = 0);
+  /// `dataset` is needed by the `groundtruth` backend (a simulated dataset folder).
+  Frontend(const Config& config, std::vector<int> cameras, const std::string& backend = "", int threads = 0,
+           const std::filesystem::path& dataset = {});
 
   /// Adds IMU samples (in time order); they give the gyro rotation between images.
   void addImu(const ImuSample& s);

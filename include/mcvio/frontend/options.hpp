@@ -26,6 +26,7 @@ struct FrontendOptions {
   int detection_level = 1;          ///< pyramid level Harris runs on (1 = half resolution, 4x cheaper)
   bool gyro_prediction = true;      ///< start LK from the IMU-rotated position
   bool use_model_mask = true;       ///< mask the model's invalid region (fisheye border)
+  double groundtruth_noise_px = 0.5; ///< groundtruth backend: pixel noise added to the true projections
 };
 
 }  // namespace mcvio
