@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <fstream>
-#include <regex>
 
 #include "mcvio/core/error.hpp"
 #include "mcvio/io/yaml_node.hpp"
@@ -38,14 +37,20 @@ namespace {
 
 fs::path mav0Of(const fs::path& dir) { return fs::exists(dir / "mav0") ? dir / "mav0" : dir; }
 
+// K of a name "camK" (K a number), else -1.
+int camIndex(const std::string& name) {
+  if (name.size() < 4 || name.compare(0, 3, "cam") != 0 || name.size() > 12) return -1;
+  for (std::size_t i = 3; i < name.size(); ++i)
+    if (name[i] < '0' || name[i] > '9') return -1;
+  return std::stoi(name.substr(3));
+}
+
 // Camera folders camK/ (K a number) in index order.
 std::vector<std::pair<int, fs::path>> cameraFolders(const fs::path& mav0) {
   std::vector<std::pair<int, fs::path>> out;
-  const std::regex re("cam([0-9]+)");
   for (const auto& e : fs::directory_iterator(mav0)) {
-    std::smatch m;
-    const std::string name = e.path().filename().string();
-    if (e.is_directory() && std::regex_match(name, m, re)) out.emplace_back(std::stoi(m[1]), e.path());
+    const int k = camIndex(e.path().filename().string());
+    if (e.is_directory() && k >= 0) out.emplace_back(k, e.path());
   }
   std::sort(out.begin(), out.end());
   return out;
@@ -54,11 +59,9 @@ std::vector<std::pair<int, fs::path>> cameraFolders(const fs::path& mav0) {
 // camK keys of a Kalibr camchain, in index order.
 std::vector<std::string> camKeys(const YAML::Node& root) {
   std::vector<std::pair<int, std::string>> keys;
-  const std::regex re("cam([0-9]+)");
   for (const auto& kv : root) {
-    std::smatch m;
     const std::string k = kv.first.Scalar();
-    if (std::regex_match(k, m, re)) keys.emplace_back(std::stoi(m[1]), k);
+    if (const int i = camIndex(k); i >= 0) keys.emplace_back(i, k);
   }
   std::sort(keys.begin(), keys.end());
   std::vector<std::string> out;

@@ -2,7 +2,6 @@
 
 #include <fstream>
 #include <random>
-#include <regex>
 #include <sstream>
 
 #include "mcvio/camera/models.hpp"
@@ -49,9 +48,12 @@ std::vector<double> headerNumbers(const Vectors& v, const std::string& key) {
     } else {
       rest = rest.substr(0, rest.find(','));
     }
+    // Numbers separated by spaces, commas or brackets.
+    for (char& ch : rest)
+      if (ch == ',' || ch == '[' || ch == ']') ch = ' ';
     std::vector<double> out;
-    const std::regex num(R"([-+]?[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)");
-    for (std::sregex_iterator it(rest.begin(), rest.end(), num), end; it != end; ++it) out.push_back(std::stod(it->str()));
+    std::istringstream is(rest);
+    for (double x; is >> x;) out.push_back(x);
     return out;
   }
   ADD_FAILURE() << "header key '" << key << "' not found";
