@@ -1,6 +1,5 @@
 #include <gtest/gtest.h>
 
-#include <ceres/gradient_checker.h>
 
 #include <random>
 
@@ -20,23 +19,52 @@ std::array<double, 7> poseBlock(const Pose& T) {
   return {T.p().x(), T.p().y(), T.p().z(), T.q().x(), T.q().y(), T.q().z(), T.q().w()};
 }
 
-// Compares a cost function's Jacobians on the manifolds (tangent space) with numeric
-// differentiation (Ceres' GradientChecker, Ridders' method). Entries are compared against
-// 1e-5 of the block's largest entry: exact zeros come out as 1e-15 rounding on both sides,
-// where a purely relative test is meaningless.
+// Compares a cost function's Jacobians on the manifolds (tangent space: the ambient
+// Jacobian times the manifold's PlusJacobian) with central differences along each tangent
+// direction, x [+] (+-h e_i), h = 1e-6. Entries are compared against 1e-5 of the block's
+// largest entry: exact zeros come out as rounding on both sides, where a purely relative
+// test is meaningless. (Written here rather than with ceres::GradientChecker, whose results
+// hold Eigen matrices allocated inside the Ceres library: freeing them from a sanitizer
+// build, where Eigen uses its own aligned allocator, is not allowed.)
 void expectJacobiansMatch(const ceres::CostFunction& cost, const std::vector<const ceres::Manifold*>& manifolds,
                           const std::vector<double*>& params) {
-  ceres::NumericDiffOptions nd;
-  nd.ridders_relative_initial_step_size = 1e-3;
-  ceres::GradientChecker checker(&cost, &manifolds, nd);
-  ceres::GradientChecker::ProbeResults res;
-  checker.Probe(params.data(), 1.0, &res);
-  ASSERT_EQ(res.local_jacobians.size(), params.size());
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const int nr = cost.num_residuals();
+  const auto& sizes = cost.parameter_block_sizes();
+  std::vector<RowMajor> ambient;
+  std::vector<double*> jptr;
+  for (int size : sizes) {
+    ambient.emplace_back(nr, size);
+    jptr.push_back(ambient.back().data());
+  }
+  Eigen::VectorXd r0(nr);
+  ASSERT_TRUE(cost.Evaluate(params.data(), r0.data(), jptr.data()));
+  const double h = 1e-6;
   for (std::size_t b = 0; b < params.size(); ++b) {
-    const auto& J = res.local_jacobians[b];
-    const auto& N = res.local_numeric_jacobians[b];
-    const double scale = std::max(1e-6, J.cwiseAbs().maxCoeff());
-    EXPECT_LT((J - N).cwiseAbs().maxCoeff(), 1e-5 * scale) << "block " << b << "\nanalytic\n" << J << "\nnumeric\n" << N;
+    const ceres::Manifold* m = manifolds[b];
+    const int ambient_size = sizes[b], tangent = m ? m->TangentSize() : ambient_size;
+    RowMajor plus_j = RowMajor::Identity(ambient_size, tangent);
+    if (m) m->PlusJacobian(params[b], plus_j.data());
+    const Eigen::MatrixXd analytic = ambient[b] * plus_j;
+    Eigen::MatrixXd numeric(nr, tangent);
+    const std::vector<double> x0(params[b], params[b] + ambient_size);
+    for (int i = 0; i < tangent; ++i) {
+      Eigen::VectorXd rp(nr), rm(nr), delta = Eigen::VectorXd::Zero(tangent);
+      std::vector<double> xp(x0.size()), xm(x0.size());
+      delta[i] = h;
+      if (m) m->Plus(x0.data(), delta.data(), xp.data()); else for (int k = 0; k < ambient_size; ++k) xp[k] = x0[k] + delta[k];
+      delta[i] = -h;
+      if (m) m->Plus(x0.data(), delta.data(), xm.data()); else for (int k = 0; k < ambient_size; ++k) xm[k] = x0[k] + delta[k];
+      std::copy(xp.begin(), xp.end(), params[b]);
+      cost.Evaluate(params.data(), rp.data(), nullptr);
+      std::copy(xm.begin(), xm.end(), params[b]);
+      cost.Evaluate(params.data(), rm.data(), nullptr);
+      std::copy(x0.begin(), x0.end(), params[b]);
+      numeric.col(i) = (rp - rm) / (2 * h);
+    }
+    const double scale = std::max(1e-6, analytic.cwiseAbs().maxCoeff());
+    EXPECT_LT((analytic - numeric).cwiseAbs().maxCoeff(), 1e-5 * scale) << "block " << b << "\nanalytic\n" << analytic
+                                                                          << "\nnumeric\n" << numeric;
   }
 }
 
