@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <functional>
+#include <map>
 #include <random>
 #include <set>
 
@@ -53,6 +55,35 @@ TwoViews fisheyeViews(double outlier_share, unsigned seed) {
     }
   }
   return v;
+}
+
+// Runs a front-end over a simulated dataset (IMU included) and measures every frame-to-frame
+// track against the true correspondence (range images + ground truth); `each` sees every
+// camera's output.
+TrackQuality measureTracks(Frontend& fe, const EurocDataset& ds, const Config& cfg, const fs::path& dir,
+                           const std::function<void(const CameraFeatures&)>& each = {}) {
+  std::map<int, CameraFeatures> last;
+  std::map<int, RangeImage> last_range;
+  TrackQuality q;
+  for (const auto& e : ds.events()) {
+    if (const auto* s = std::get_if<ImuSample>(&e)) {
+      fe.addImu(*s);
+      continue;
+    }
+    for (const auto& cf : fe.process(std::get<MultiCameraFrame>(e)).cameras) {
+      const auto& cc = cfg.cameras[static_cast<std::size_t>(cf.camera)];
+      RangeImage r;
+      r.mm = readPng16(dir / "mav0" / cc.folder / "depth" / (std::to_string(cf.t) + ".png"), r.width, r.height);
+      if (last.count(cf.camera))
+        q.addTrackErrors(last[cf.camera], cf, last_range[cf.camera], *poseAt(ds.groundTruth(), last[cf.camera].t) * cc.T_body_cam,
+                         *poseAt(ds.groundTruth(), cf.t) * cc.T_body_cam, *cc.makeModel());
+      q.addFrame(cf, cc.width, cc.height);
+      if (each) each(cf);
+      last[cf.camera] = cf;
+      last_range[cf.camera] = std::move(r);
+    }
+  }
+  return q;
 }
 
 }  // namespace
@@ -165,28 +196,10 @@ TEST(Frontend, SimulatedSequenceTracksWithSubpixelError) {
   const Config cfg = configForDataset(dir, std::nullopt);
   const EurocDataset ds = EurocDataset::open(dir, cfg);
   Frontend fe(cfg, {}, "cpu", 2);
-  std::vector<std::optional<CameraFeatures>> last(2);
-  std::vector<RangeImage> last_range(2);
-  TrackQuality q;
   std::set<std::uint64_t> ids0, ids1;
-  for (const auto& e : ds.events()) {
-    if (const auto* s = std::get_if<ImuSample>(&e)) {
-      fe.addImu(*s);
-      continue;
-    }
-    for (const auto& cf : fe.process(std::get<MultiCameraFrame>(e)).cameras) {
-      const auto& cc = cfg.cameras[static_cast<std::size_t>(cf.camera)];
-      RangeImage r;
-      r.mm = readPng16(dir / "mav0" / cc.folder / "depth" / (std::to_string(cf.t) + ".png"), r.width, r.height);
-      if (last[cf.camera])
-        q.addTrackErrors(*last[cf.camera], cf, last_range[cf.camera], *poseAt(ds.groundTruth(), last[cf.camera]->t) * cc.T_body_cam,
-                         *poseAt(ds.groundTruth(), cf.t) * cc.T_body_cam, *cc.makeModel());
-      for (const auto& f : cf.features) (cf.camera == 0 ? ids0 : ids1).insert(f.id);
-      last[cf.camera] = cf;
-      last_range[cf.camera] = std::move(r);
-      q.addFrame(cf, cc.width, cc.height);
-    }
-  }
+  const TrackQuality q = measureTracks(fe, ds, cfg, dir, [&](const CameraFeatures& cf) {
+    for (const auto& f : cf.features) (cf.camera == 0 ? ids0 : ids1).insert(f.id);
+  });
   ASSERT_TRUE(q.hasTrackErrors());
   EXPECT_GT(q.trackError().count, 500u);
   EXPECT_LT(q.trackError().median, 0.3);
@@ -239,23 +252,7 @@ TEST(Frontend, GroundTruthBackendGivesTheTrueTracksWithItsNoise) {
   for (const double sigma : {0.0, 0.5}) {
     cfg.frontend.groundtruth_noise_px = sigma;
     Frontend fe(cfg, {}, "groundtruth", 1, dir);
-    std::vector<std::optional<CameraFeatures>> last(2);
-    std::vector<RangeImage> last_range(2);
-    TrackQuality q;
-    for (const auto& f : ds.frames()) {
-      for (const auto& cf : fe.process(f).cameras) {
-        const auto& cc = cfg.cameras[static_cast<std::size_t>(cf.camera)];
-        RangeImage r;
-        r.mm = readPng16(dir / "mav0" / cc.folder / "depth" / (std::to_string(cf.t) + ".png"), r.width, r.height);
-        if (last[cf.camera])
-          q.addTrackErrors(*last[cf.camera], cf, last_range[cf.camera],
-                           *poseAt(ds.groundTruth(), last[cf.camera]->t) * cc.T_body_cam, *poseAt(ds.groundTruth(), cf.t) * cc.T_body_cam,
-                           *cc.makeModel());
-        last[cf.camera] = cf;
-        last_range[cf.camera] = std::move(r);
-        q.addFrame(cf, cc.width, cc.height);
-      }
-    }
+    const TrackQuality q = measureTracks(fe, ds, cfg, dir);
     ASSERT_GT(q.trackError().count, 1000u) << sigma;
     if (sigma == 0.0) {
       // Exact tracks, up to the range image's 1 mm rounding and interpolation.
