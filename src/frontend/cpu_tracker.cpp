@@ -45,13 +45,13 @@ class EngineTracker final : public CameraTracker {
     // Detection may run on a pyramid level above the base: the mask is decimated to match.
     const int L = o.detection_level;
     const int w = setup_.model->width(), h = setup_.model->height();
-    det_w_ = w, det_h_ = h;
-    for (int l = 0; l < L; ++l) det_w_ = (det_w_ + 1) / 2, det_h_ = (det_h_ + 1) / 2;
-    det_mask_.assign(static_cast<std::size_t>(det_w_) * det_h_, 255);
+    int det_w = w, det_h = h;
+    for (int l = 0; l < L; ++l) det_w = (det_w + 1) / 2, det_h = (det_h + 1) / 2;
+    det_mask_.assign(static_cast<std::size_t>(det_w) * det_h, 255);
     if (!mask_.empty()) {
       const int s = 1 << L;
-      for (int y = 0; y < det_h_; ++y)
-        for (int x = 0; x < det_w_; ++x) {
+      for (int y = 0; y < det_h; ++y)
+        for (int x = 0; x < det_w; ++x) {
           // Usable only if every base pixel it covers is usable.
           bool ok = true;
           for (int dy = 0; dy < s && ok; ++dy)
@@ -59,7 +59,7 @@ class EngineTracker final : public CameraTracker {
               const int bx = std::min(w - 1, x * s + dx), by = std::min(h - 1, y * s + dy);
               ok = mask_[static_cast<std::size_t>(by) * w + bx] != 0;
             }
-          det_mask_[static_cast<std::size_t>(y) * det_w_ + x] = ok ? 255 : 0;
+          det_mask_[static_cast<std::size_t>(y) * det_w + x] = ok ? 255 : 0;
         }
     }
     harris_.border = std::max(4, o.lk_window / 2 >> L);
@@ -104,14 +104,9 @@ class EngineTracker final : public CameraTracker {
         if (!frontend_detail::usable(mask_, cam, px)) continue;
         const auto b = cam.unproject(px);
         if (!b) continue;
-        Feature f = features_[i];
-        f.velocity = dt > 0 ? Vec2((px - f.pixel) / dt) : Vec2::Zero();
-        f.pixel = px;
-        prev_b_.push_back(f.bearing);
-        f.bearing = *b;
-        curr_b_.push_back(f.bearing);
-        ++f.track_length;
-        kept_.push_back(f);
+        prev_b_.push_back(features_[i].bearing);
+        curr_b_.push_back(*b);
+        kept_.push_back(frontend_detail::advanced(features_[i], px, *b, dt));
       }
       RansacOptions ro;
       ro.threshold_rad = o.ransac_threshold_px / cam.focalLength();
@@ -166,7 +161,6 @@ class EngineTracker final : public CameraTracker {
  private:
   TrackerSetup setup_;
   std::vector<std::uint8_t> mask_, det_mask_;
-  int det_w_ = 0, det_h_ = 0;
   std::unique_ptr<fe::TrackerEngine> engine_;
   std::string backend_;
   fe::LkOptions lk_;

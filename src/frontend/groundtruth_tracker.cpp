@@ -54,21 +54,15 @@ class GroundTruthTracker final : public CameraTracker {
     }
     const double dt = have_prev_ ? toSeconds(t - prev_t_) : 0.0;
     std::vector<Feature> next;
-    std::unordered_map<std::size_t, std::uint64_t> next_ids;
     for (const auto& f : features_) {
       const std::size_t idx = point_of_.at(f.id);
       const auto it = visible.find(idx);
       if (it == visible.end()) continue;
-      Feature g = f;
       const Vec2 px = it->second + Vec2(noise(rng_), noise(rng_));
       if (!cam.inImage(px, 1.0)) continue;
       const auto b = cam.unproject(px);
       if (!b) continue;
-      g.velocity = dt > 0 ? Vec2((px - f.pixel) / dt) : Vec2::Zero();
-      g.pixel = px;
-      g.bearing = *b;
-      ++g.track_length;
-      next.push_back(g);
+      next.push_back(frontend_detail::advanced(f, px, *b, dt));
     }
     frontend_detail::thinByDistance(next, o.min_distance_px, cam.width(), cam.height());
     features_ = next;

@@ -45,22 +45,19 @@ class OpencvTracker final : public CameraTracker {
       cv::calcOpticalFlowPyrLK(prev_, cur, p0, p1, status, err, cv::Size(21, 21), 3);  // VINS-Mono
       std::vector<Feature> tracked;
       std::vector<cv::Point2f> u0, u1;
+      // VINS: undistorted points on a virtual pinhole of focal 460 px centred in the image.
+      auto virtualPinhole = [&](const Vec3& b) {
+        return cv::Point2f(static_cast<float>(460.0 * b.x() / b.z() + cam.width() / 2.0),
+                           static_cast<float>(460.0 * b.y() / b.z() + cam.height() / 2.0));
+      };
       for (std::size_t i = 0; i < features_.size(); ++i) {
         const Vec2 px(p1[i].x, p1[i].y);
         if (!status[i] || !cam.inImage(px, 1.0)) continue;
         const auto b = cam.unproject(px);
         if (!b || b->z() <= 1e-3 || features_[i].bearing.z() <= 1e-3) continue;  // the F test needs a pinhole view
-        Feature f = features_[i];
-        f.velocity = dt > 0 ? Vec2((px - f.pixel) / dt) : Vec2::Zero();
-        // VINS: undistorted points on a virtual pinhole of focal 460 px centred in the image.
-        u0.emplace_back(static_cast<float>(460.0 * f.bearing.x() / f.bearing.z() + cam.width() / 2.0),
-                        static_cast<float>(460.0 * f.bearing.y() / f.bearing.z() + cam.height() / 2.0));
-        u1.emplace_back(static_cast<float>(460.0 * b->x() / b->z() + cam.width() / 2.0),
-                        static_cast<float>(460.0 * b->y() / b->z() + cam.height() / 2.0));
-        f.pixel = px;
-        f.bearing = *b;
-        ++f.track_length;
-        tracked.push_back(f);
+        u0.push_back(virtualPinhole(features_[i].bearing));
+        u1.push_back(virtualPinhole(*b));
+        tracked.push_back(frontend_detail::advanced(features_[i], px, *b, dt));
       }
       if (u0.size() >= 8) {
         std::vector<uchar> inl;

@@ -29,6 +29,16 @@ struct TrackTimer {
   }
 };
 
+/// A tracked feature's step to its new pixel and bearing: velocity over `dt` (0 at the first
+/// frame), one more frame of track.
+inline Feature advanced(Feature f, const Vec2& px, const Vec3& bearing, double dt) {
+  f.velocity = dt > 0 ? Vec2((px - f.pixel) / dt) : Vec2::Zero();
+  f.pixel = px;
+  f.bearing = bearing;
+  ++f.track_length;
+  return f;
+}
+
 /// A new feature at `px` with a fresh id, if the camera model has a ray there.
 inline bool addNewFeature(std::vector<Feature>& features, CameraFeatures& out, FeatureIdSource& ids, const CameraModel& cam,
                           const Vec2& px) {
