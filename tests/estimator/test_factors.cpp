@@ -68,6 +68,15 @@ void expectJacobiansMatch(const ceres::CostFunction& cost, const std::vector<con
   }
 }
 
+// The factor's templated residual, for automatic differentiation.
+struct TemplatedBearing {
+  const BearingFactor* f;
+  template <typename T>
+  bool operator()(const T* a, const T* b, const T* c, const T* d, const T* e, T* r) const {
+    return (*f)(a, b, c, d, e, r);
+  }
+};
+
 ImuConfig imuConfig() {
   ImuConfig c;
   c.gyro_noise_density = 1.7e-4;
@@ -131,7 +140,7 @@ TEST(ImuFactor, MatchesThePreintegrationResidualAndNumericJacobians) {
   EXPECT_LT(Eigen::Map<Vec15>(r).segment<9>(0).norm(), 0.5);
 }
 
-TEST(BearingFactor, ZeroAtTheTruthAndNumericJacobiansOnAFisheyeRig) {
+TEST(BearingFactor, ZeroAtTheTruthAnalyticJacobiansMatchAutodiffAndNumericOnAFisheyeRig) {
   std::unique_ptr<ceres::Manifold> pm(makePoseManifold());
   for (int trial = 0; trial < 20; ++trial) {
     const Pose Th(so3::expQuat(rv(1.0)), rv(2.0)), Tt(so3::expQuat(rv(1.0)), rv(2.0)), Tbc(so3::expQuat(rv(2.0)), rv(0.1));
@@ -140,16 +149,28 @@ TEST(BearingFactor, ZeroAtTheTruthAndNumericJacobiansOnAFisheyeRig) {
     const Vec3 x_w = Th * (Tbc * x_ch);
     const Vec3 x_ct = (Tt * Tbc).inverse() * x_w;
     auto ph = poseBlock(Th), pt = poseBlock(Tt), pe = poseBlock(Tbc);
-    double inv_depth = 1.0 / x_ch.norm();
-    std::unique_ptr<ceres::CostFunction> cost(BearingFactor::create(x_ch.normalized(), x_ct.normalized(), 460.0 / 1.5));
-    std::vector<double*> params = {ph.data(), pt.data(), pe.data(), &inv_depth};
+    double inv_depth = 1.0 / x_ch.norm(), td = 0.0;
+    // Bearing velocities tangent to the bearings, as they come from tracking.
+    const Vec3 bh = x_ch.normalized(), bt = x_ct.normalized();
+    BearingTiming ht{0.003 * u(), (rv(0.5) - rv(0.5).dot(bh) * bh)}, tt{0.003 * u(), (rv(0.5) - rv(0.5).dot(bt) * bt)};
+    // At td = 0 with dt0 = 0 the timing terms vanish: exact truth.
+    const BearingFactor exact(bh, bt, 460.0 / 1.5);
+    std::vector<double*> params = {ph.data(), pt.data(), pe.data(), &inv_depth, &td};
     double r[2];
-    ASSERT_TRUE(cost->Evaluate(params.data(), r, nullptr));
+    ASSERT_TRUE(exact.Evaluate(params.data(), r, nullptr));
     EXPECT_LT(std::hypot(r[0], r[1]), 1e-9);
-    // Away from the truth as well.
+    // Away from the truth, with time offsets: analytic = numeric, and = autodiff.
     inv_depth *= 1.3;
-    expectJacobiansMatch(*cost, {pm.get(), pm.get(), pm.get(), nullptr}, params);
-    ASSERT_TRUE(cost->Evaluate(params.data(), r, nullptr));
+    td = 0.002 * u();
+    const BearingFactor timed(bh, bt, 460.0 / 1.5, ht, tt);
+    expectJacobiansMatch(timed, {pm.get(), pm.get(), pm.get(), nullptr, nullptr}, params);
+    ceres::AutoDiffCostFunction<TemplatedBearing, 2, 7, 7, 7, 1, 1> autodiff(new TemplatedBearing{&timed});
+    expectJacobiansMatch(autodiff, {pm.get(), pm.get(), pm.get(), nullptr, nullptr}, params);
+    double ra[2];
+    ASSERT_TRUE(timed.Evaluate(params.data(), r, nullptr));
+    ASSERT_TRUE(autodiff.Evaluate(params.data(), ra, nullptr));
+    EXPECT_NEAR(r[0], ra[0], 1e-12);
+    EXPECT_NEAR(r[1], ra[1], 1e-12);
     EXPECT_GT(std::hypot(r[0], r[1]), 1e-6);
   }
   // The tangent basis is orthonormal and orthogonal to the bearing, for any direction.
@@ -158,4 +179,28 @@ TEST(BearingFactor, ZeroAtTheTruthAndNumericJacobiansOnAFisheyeRig) {
     EXPECT_LT((B.transpose() * B - Eigen::Matrix2d::Identity()).norm(), 1e-12);
     EXPECT_LT((B.transpose() * b).norm(), 1e-12);
   }
+}
+
+TEST(StatePriorFactor, ZeroAtThePriorAndNumericJacobians) {
+  std::unique_ptr<ceres::Manifold> pm(makePoseManifold());
+  const Pose T(so3::expQuat(rv(1.0)), rv(2.0));
+  const Vec3 v = rv(1), ba = rv(0.1), bg = rv(0.01);
+  Vec15 sigmas;
+  sigmas << 0.01, 0.01, 0.01, 0.001, 0.001, 0.001, 0.1, 0.1, 0.1, 0.2, 0.2, 0.2, 0.02, 0.02, 0.02;
+  std::unique_ptr<ceres::CostFunction> cost(StatePriorFactor::create(T, v, ba, bg, sigmas));
+  auto p = poseBlock(T);
+  std::array<double, 9> sb;
+  for (int k = 0; k < 3; ++k) sb[k] = v[k], sb[3 + k] = ba[k], sb[6 + k] = bg[k];
+  std::vector<double*> params = {p.data(), sb.data()};
+  double r[15];
+  ASSERT_TRUE(cost->Evaluate(params.data(), r, nullptr));
+  EXPECT_LT(Eigen::Map<Vec15>(r).norm(), 1e-12);
+  // A known offset: 1 sigma in x position and 2 sigmas about z.
+  const Pose T2(T.q() * so3::expQuat(Vec3(0, 0, 0.002)), T.p() + Vec3(0.01, 0, 0));
+  auto p2 = poseBlock(T2);
+  params[0] = p2.data();
+  ASSERT_TRUE(cost->Evaluate(params.data(), r, nullptr));
+  EXPECT_NEAR(r[0], 1.0, 1e-9);
+  EXPECT_NEAR(r[5], 2.0, 1e-6);
+  expectJacobiansMatch(*cost, {pm.get(), nullptr}, params);
 }

@@ -32,25 +32,56 @@ class ImuFactor {
   Mat15 sqrt_info_;
 };
 
+/// Time-offset data of one bearing observation: the image was taken at state time + dt0 +
+/// td (td: the camera's time-offset block), and the bearing moves at `velocity` [1/s]; the
+/// bearing at the state's time is b - (dt0 + td) * velocity (VINS-Fusion's model on the sphere).
+struct BearingTiming {
+  double dt0 = 0.0;
+  Vec3 velocity = Vec3::Zero();
+};
+
 /// Visual factor between the host frame (where the feature's inverse depth lives) and a
 /// target frame of the same camera: the predicted bearing's difference from the observed
 /// one, on the tangent plane of the observed bearing (so any field of view works),
 /// scaled by `sqrt_weight` = focal / pixel sigma * sqrt(camera weight alpha).
-class BearingFactor {
+/// Parameter blocks: pose_host (7), pose_target (7), extrinsic (7), inverse depth (1),
+/// time offset (1). Jacobians are analytic (the window's hot loop); `evaluate` is the same
+/// residual as a template for the automatic-differentiation reference in the tests.
+class BearingFactor final : public ceres::SizedCostFunction<2, 7, 7, 7, 1, 1> {
  public:
-  BearingFactor(const Vec3& bearing_host, const Vec3& bearing_target, double sqrt_weight);
-  static ceres::CostFunction* create(const Vec3& bearing_host, const Vec3& bearing_target, double sqrt_weight);
+  BearingFactor(const Vec3& bearing_host, const Vec3& bearing_target, double sqrt_weight,
+                const BearingTiming& host_timing = {}, const BearingTiming& target_timing = {});
+
+  bool Evaluate(double const* const* params, double* residuals, double** jacobians) const override;
 
   template <typename T>
-  bool operator()(const T* pose_host, const T* pose_target, const T* extrinsic, const T* inv_depth, T* residual) const;
+  bool operator()(const T* pose_host, const T* pose_target, const T* extrinsic, const T* inv_depth, const T* td,
+                  T* residual) const;
 
   /// Two unit vectors spanning the tangent plane of `b`.
   static Eigen::Matrix<double, 3, 2> tangentBasis(const Vec3& b);
 
  private:
   Vec3 host_, target_;
+  BearingTiming host_timing_, target_timing_;
   Eigen::Matrix<double, 3, 2> basis_;
   double weight_;
+};
+
+/// Prior on one frame's pose, velocity and biases (the gauge and the biases of a
+/// ground-truth or static initialisation): residual sqrt_info * [dp, dtheta, dv, dba, dbg].
+class StatePriorFactor {
+ public:
+  StatePriorFactor(const Pose& pose, const Vec3& v, const Vec3& ba, const Vec3& bg, const Vec15& sigmas);
+  static ceres::CostFunction* create(const Pose& pose, const Vec3& v, const Vec3& ba, const Vec3& bg,
+                                     const Vec15& sigmas);
+  template <typename T>
+  bool operator()(const T* pose, const T* sb, T* residual) const;
+
+ private:
+  Vec3 p_, v_, ba_, bg_;
+  Quat q_;
+  Vec15 inv_sigma_;
 };
 
 }  // namespace mcvio
