@@ -50,11 +50,19 @@ target_link_libraries(mcvio_sim PUBLIC mcvio_io)
 add_library(mcvio_imu imu/preintegration.cpp)
 target_link_libraries(mcvio_imu PUBLIC mcvio_io)
 
-add_library(mcvio_estimator estimator/factors.cpp estimator/marginalization.cpp)
-target_link_libraries(mcvio_estimator PUBLIC mcvio_imu Ceres::ceres)
+add_library(mcvio_estimator
+  estimator/factors.cpp
+  estimator/marginalization.cpp
+  estimator/feature_manager.cpp
+  estimator/estimator.cpp)
+target_link_libraries(mcvio_estimator PUBLIC mcvio_imu mcvio_frontend Ceres::ceres PRIVATE spdlog::spdlog fmt::fmt)
 
 add_library(mcvio_eval eval/trajectory_eval.cpp eval/cloud_eval.cpp)
 target_link_libraries(mcvio_eval PUBLIC mcvio_io)
+
+add_library(mcvio_pipeline pipeline/pipeline.cpp)
+target_link_libraries(mcvio_pipeline PUBLIC mcvio_estimator mcvio_frontend mcvio_eval
+  PRIVATE spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
 
 add_executable(mcvio
   app/main.cpp
@@ -64,6 +72,7 @@ add_executable(mcvio
   app/cmd_config.cpp
   app/cmd_simulate.cpp
   app/cmd_bench.cpp
-  app/cmd_eval.cpp)
+  app/cmd_eval.cpp
+  app/cmd_run.cpp)
 target_compile_definitions(mcvio PRIVATE MCVIO_VERSION="${PROJECT_VERSION}")
-target_link_libraries(mcvio PRIVATE mcvio_eval mcvio_frontend mcvio_sim mcvio_io CLI11::CLI11 spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(mcvio PRIVATE mcvio_pipeline mcvio_eval mcvio_frontend mcvio_sim mcvio_io CLI11::CLI11 spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)

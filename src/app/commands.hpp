@@ -20,5 +20,6 @@ void addSimulateCommand(CLI::App& app, Commands& commands);
 void addBenchCommand(CLI::App& app, Commands& commands);
 void addEvalCommand(CLI::App& app, Commands& commands);
 void addEvalCloudCommand(CLI::App& app, Commands& commands);
+void addRunCommand(CLI::App& app, Commands& commands);
 
 }  // namespace mcvio::app

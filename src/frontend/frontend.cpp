@@ -120,7 +120,13 @@ FrontendFrame Frontend::process(const MultiCameraFrame& frame) {
     if (!im) continue;
     const auto it = std::find(cameras_.begin(), cameras_.end(), im->camera);
     if (it == cameras_.end()) continue;
-    jobs.push_back({static_cast<std::size_t>(it - cameras_.begin()), im->image.get(), im->t});
+    // A camera image that cannot be decoded (truncated file) is skipped with its name; the
+    // other cameras of the frame still count.
+    try {
+      jobs.push_back({static_cast<std::size_t>(it - cameras_.begin()), im->image.get(), im->t});
+    } catch (const Error& e) {
+      spdlog::warn("{}; image skipped", e.what());
+    }
   }
   std::vector<CameraFeatures> results(jobs.size());
   pool_->parallelFor(jobs.size(), [&](std::size_t i) {

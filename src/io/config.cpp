@@ -71,6 +71,17 @@ void Config::validate() const {
   check(e.max_iterations > 0, "estimator.max_iterations", "must be positive");
   check(e.max_solver_time_s > 0, "estimator.max_solver_time_s", "must be positive");
   check(e.num_threads > 0, "estimator.num_threads", "must be positive");
+  check(e.min_depth_m > 0 && e.max_depth_m > e.min_depth_m, "estimator.max_depth_m",
+        "needs 0 < estimator.min_depth_m < estimator.max_depth_m");
+  check(e.min_triangulation_parallax_px >= 0, "estimator.min_triangulation_parallax_px", "must not be negative");
+  check(e.outlier_threshold_px > 0, "estimator.outlier_threshold_px", "must be positive");
+  check(e.max_accel_bias > 0, "estimator.max_accel_bias", "must be positive");
+  check(e.max_gyro_bias > 0, "estimator.max_gyro_bias", "must be positive");
+  check(e.max_position_jump_m > 0, "estimator.max_position_jump_m", "must be positive");
+  check(e.max_rotation_jump_deg > 0, "estimator.max_rotation_jump_deg", "must be positive");
+  check(e.min_tracked_landmarks >= 0, "estimator.min_tracked_landmarks", "must not be negative");
+  check(e.max_blind_time_s > 0, "estimator.max_blind_time_s", "must be positive");
+  check(e.max_imu_gap_s > 0, "estimator.max_imu_gap_s", "must be positive");
   check(initializer.min_tracked_features > 0, "initializer.min_tracked_features", "must be positive");
   check(initializer.min_parallax_px > 0, "initializer.min_parallax_px", "must be positive");
 }
@@ -153,6 +164,17 @@ void estimatorFields(O& e, V&& v) {
   v("max_iterations", e.max_iterations);
   v("max_solver_time_s", e.max_solver_time_s);
   v("num_threads", e.num_threads);
+  v("min_depth_m", e.min_depth_m);
+  v("max_depth_m", e.max_depth_m);
+  v("min_triangulation_parallax_px", e.min_triangulation_parallax_px);
+  v("outlier_threshold_px", e.outlier_threshold_px);
+  v("max_accel_bias", e.max_accel_bias);
+  v("max_gyro_bias", e.max_gyro_bias);
+  v("max_position_jump_m", e.max_position_jump_m);
+  v("max_rotation_jump_deg", e.max_rotation_jump_deg);
+  v("min_tracked_landmarks", e.min_tracked_landmarks);
+  v("max_blind_time_s", e.max_blind_time_s);
+  v("max_imu_gap_s", e.max_imu_gap_s);
 }
 
 template <class O, class V>

@@ -15,6 +15,19 @@ struct EstimatorOptions {
   int max_iterations = 8;
   double max_solver_time_s = 0.04;
   int num_threads = 1;
+  // Landmarks.
+  double min_depth_m = 0.1;             ///< triangulated points closer than this are rejected
+  double max_depth_m = 100.0;
+  double min_triangulation_parallax_px = 2.0;  ///< ray angle at the focal length
+  double outlier_threshold_px = 3.0;    ///< reprojection error that removes a landmark
+  // Failure detection (a failure resets the estimator, which then re-initialises).
+  double max_accel_bias = 2.5;          ///< |b_a| [m/s^2]
+  double max_gyro_bias = 1.0;           ///< |b_g| [rad/s]
+  double max_position_jump_m = 1.0;     ///< correction of the newest position beyond its IMU prediction
+  double max_rotation_jump_deg = 20.0;  ///< same, rotation
+  int min_tracked_landmarks = 10;       ///< per camera; fewer in every camera counts as blind
+  double max_blind_time_s = 3.0;        ///< IMU-only time (all cameras blind) before a reset
+  double max_imu_gap_s = 0.05;          ///< a longer gap between IMU samples resets
 };
 
 struct InitializerOptions {

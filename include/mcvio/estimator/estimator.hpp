@@ -1,0 +1,106 @@
+#pragma once
+// The tightly coupled multi-camera sliding-window estimator (the paper's eq. 5): the states of
+// up to `window_size` keyframes plus the newest frame, the inverse depths of the landmarks of
+// all cameras, IMU factors between consecutive frames, bearing factors weighted per camera
+// (alpha_i = (N_i / N_max)^2) under a Cauchy loss, and a prior from marginalization.
+//
+// Per frame: preintegrate the IMU since the previous frame and predict; add the features;
+// decide whether the frame is a keyframe (rotation-compensated parallax against the last
+// keyframe, or too few tracks); drop the previous newest frame if it was not a keyframe
+// (its IMU interval merges into the new one's, its observations go); triangulate; optimise;
+// remove outliers; check for failure; when the window holds more than window_size keyframes,
+// marginalize the oldest into the prior. Only keyframes' factors enter a prior, so the
+// newest (possibly non-key) frame can always be dropped without touching it.
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mcvio/core/geometry.hpp"
+#include "mcvio/core/sensor.hpp"
+#include "mcvio/frontend/frontend.hpp"
+#include "mcvio/imu/preintegration.hpp"
+#include "mcvio/io/config.hpp"
+
+namespace mcvio {
+
+/// The body state: pose in the world (gravity along -z), velocity, IMU biases.
+struct NavState {
+  Timestamp t = 0;
+  Pose T_world_body;
+  Vec3 v_world = Vec3::Zero();
+  Vec3 bias_accel = Vec3::Zero();
+  Vec3 bias_gyro = Vec3::Zero();
+};
+
+/// A starting state and how sure it is: standard deviations of [p, theta, v, b_a, b_g].
+struct Initialization {
+  NavState state;
+  Vec15 sigmas = Vec15::Constant(1e-3);
+  std::string source;  ///< "groundtruth", "static", "visual-inertial", ... for the log
+};
+
+/// Asked for a starting state at a frame's time while the estimator is not initialised.
+using InitSource = std::function<std::optional<Initialization>(Timestamp t, const FrontendFrame& frame)>;
+
+struct EstimatorFrameResult {
+  Timestamp t = 0;                ///< the frame's state time (IMU clock)
+  bool initialized = false;       ///< `state` is an estimate
+  bool just_initialized = false;  ///< initialised at this frame
+  std::string init_source;
+  NavState state;
+  bool keyframe = false;
+  std::vector<int> tracked;       ///< per camera slot: landmarks with depth seen in this frame
+  int landmarks = 0;              ///< with depth, in the window
+  int iterations = 0;
+  double solve_wall_ms = 0, solve_cpu_ms = 0;  ///< the optimisation alone
+  double wall_ms = 0, cpu_ms = 0;              ///< all of addFrame (marginalization included)
+  bool optimized = false;
+  std::string failure;            ///< non-empty: a failure was detected here and the estimator reset
+};
+
+struct MapPoint {
+  std::uint64_t id = 0;
+  int camera = 0;
+  int observations = 0;
+  Vec3 p_world = Vec3::Zero();
+};
+
+class Estimator {
+ public:
+  /// `cameras`: config camera indices the front-end delivers (their order = camera slots).
+  Estimator(const Config& config, std::vector<int> cameras);
+  ~Estimator();
+  Estimator(const Estimator&) = delete;
+  Estimator& operator=(const Estimator&) = delete;
+
+  void setInitSource(InitSource source);
+  /// Adds an IMU sample (time order; out-of-order or duplicate samples are dropped with a
+  /// warning). Returns the IMU-rate state propagated from the newest estimate.
+  std::optional<NavState> addImu(const ImuSample& s);
+  /// Processes a frame's features. Needs the IMU up to the frame's time (held otherwise).
+  EstimatorFrameResult addFrame(const FrontendFrame& frame);
+
+  bool initialized() const;
+  /// The newest estimate's gyro bias (for the front-end's rotation prediction).
+  std::optional<Vec3> gyroBias() const;
+  /// Keyframe states that left the window since the last call (their final estimates).
+  std::vector<NavState> takeFinalizedKeyframes();
+  /// Keyframe states still in the window.
+  std::vector<NavState> windowKeyframes() const;
+  /// Landmarks whose host left the window since the last call (final estimates, seen at
+  /// least three times).
+  std::vector<MapPoint> takeFinalizedPoints();
+  std::vector<MapPoint> windowPoints() const;
+  int resets() const;
+  /// Per-camera time offset corrections [s] and extrinsics (estimated when enabled).
+  std::vector<double> timeOffsets() const;
+  std::vector<Pose> extrinsics() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mcvio

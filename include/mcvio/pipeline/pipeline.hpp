@@ -1,0 +1,69 @@
+#pragma once
+// `mcvio run`: the dataset's sensor stream through the front-end and the estimator, each in
+// its own thread, joined by bounded queues. Offline (default) nothing is dropped and the run
+// goes as fast as the slowest stage; real-time replays at sensor rate and drops frames when
+// the stages fall behind, reporting each drop. Outputs are written as they are produced, so
+// a run stopped by an error keeps everything estimated until then.
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mcvio/estimator/estimator.hpp"
+#include "mcvio/frontend/track_quality.hpp"
+#include "mcvio/io/config.hpp"
+
+namespace mcvio {
+
+/// A fault injected into the stream (tests, robustness benchmarks): a camera's images
+/// missing or black over a time span, or the IMU missing over a span. Times in seconds from
+/// the start of the sequence.
+struct StreamFault {
+  enum class Kind { DropCamera, BlackCamera, ImuGap } kind = Kind::DropCamera;
+  int camera = 0;  ///< config camera index (camera faults)
+  double from_s = 0, to_s = 0;
+};
+/// Parses "drop:CAM:FROM:TO", "black:CAM:FROM:TO" or "imu-gap:FROM:TO" (CAM: index or name).
+StreamFault parseStreamFault(const std::string& text, const Config& config);
+
+struct PipelineOptions {
+  std::filesystem::path dataset;
+  std::filesystem::path config;     ///< empty: the dataset's own (see configForDataset)
+  std::filesystem::path out;        ///< output folder; empty = no files
+  std::string frontend;             ///< empty = config's frontend.backend
+  std::vector<int> cameras;         ///< config indices; empty = all
+  bool realtime = false;
+  std::string init = "auto";        ///< auto | groundtruth
+  double start_s = 0, duration_s = 0;  ///< part of the sequence (0 = to the end)
+  int frontend_threads = 0;         ///< cameras tracked at once (0 = one per camera)
+  std::vector<StreamFault> faults;
+  std::function<void(std::size_t done, std::size_t total)> progress;
+};
+
+struct RunSummary {
+  std::string frontend;
+  std::vector<std::string> cameras;
+  std::size_t frames = 0, estimated_frames = 0, keyframes = 0, optimizations = 0, dropped_frames = 0;
+  std::optional<double> initialized_at_s;  ///< seconds from the start of the data used
+  std::vector<std::string> failures;       ///< "t=...: reason"
+  double duration_s = 0, wall_s = 0, realtime_factor = 0;
+  Summary frontend_cpu_ms_per_frame, frontend_wall_ms_per_frame;
+  std::vector<Summary> frontend_cpu_ms_per_camera;
+  Summary backend_ms_per_optimization, backend_cpu_ms_per_optimization, backend_ms_per_frame;
+  Summary latency_ms;                      ///< image arrival to pose out
+  std::optional<double> ate_rmse_m;        ///< posyaw alignment, when ground truth exists
+  std::size_t ate_pairs = 0;
+  std::size_t map_points = 0;
+  std::string json() const;
+};
+
+/// Runs the pipeline; writes outputs to options.out if set. Throws mcvio::Error on bad input
+/// (after writing what was estimated).
+RunSummary runPipeline(const PipelineOptions& options);
+
+/// Ground-truth state at t (pose and velocity interpolated, biases from the nearest sample),
+/// or nullopt outside the ground truth or across a gap of more than 50 ms.
+std::optional<NavState> groundTruthAt(const std::vector<GroundTruthState>& gt, Timestamp t);
+
+}  // namespace mcvio

@@ -1,0 +1,92 @@
+// `mcvio run`: the whole system over a dataset, with its outputs and a summary.
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <memory>
+
+#include "commands.hpp"
+#include "mcvio/core/error.hpp"
+#include "mcvio/io/calibration_import.hpp"
+#include "mcvio/pipeline/pipeline.hpp"
+#include "progress.hpp"
+
+namespace mcvio::app {
+
+namespace {
+
+struct RunArgs {
+  std::string dataset, config, out, frontend, init = "auto";
+  std::vector<int> cameras;
+  std::vector<std::string> faults;
+  double start = 0, duration = 0;
+  bool realtime = false, json = false, quiet = false;
+};
+
+std::string ms(const Summary& s) { return fmt::format("median {:.2f} ms, p95 {:.2f} ms", s.median, s.p95); }
+
+int runRun(const RunArgs& a) {
+  PipelineOptions o;
+  o.dataset = a.dataset;
+  o.config = a.config;
+  o.out = a.out;
+  o.frontend = a.frontend;
+  o.cameras = a.cameras;
+  o.realtime = a.realtime;
+  o.init = a.init;
+  o.start_s = a.start;
+  o.duration_s = a.duration;
+  if (!a.faults.empty()) {
+    const Config cfg = configForDataset(a.dataset, a.config.empty() ? std::nullopt : std::optional<std::filesystem::path>(a.config));
+    for (const auto& f : a.faults) o.faults.push_back(parseStreamFault(f, cfg));
+  }
+  std::unique_ptr<Progress> bar;
+  if (!a.json && !a.quiet)
+    o.progress = [&](std::size_t done, std::size_t total) {
+      if (!bar) bar = std::make_unique<Progress>(a.realtime ? "run (real time)" : "run", total);
+      bar->update(done);
+    };
+  const RunSummary s = runPipeline(o);
+  if (bar) bar->finish();
+  if (a.json) {
+    fmt::print("{}\n", s.json());
+    return 0;
+  }
+  fmt::print("frames {} (estimated {}), keyframes {}, map points {}\n", s.frames, s.estimated_frames, s.keyframes,
+             s.map_points);
+  fmt::print("initialised at {}\n", s.initialized_at_s ? fmt::format("{:.2f} s", *s.initialized_at_s) : "never");
+  fmt::print("failures/resets {}{}\n", s.failures.size(), s.failures.empty() ? "" : ": " + fmt::format("{}", fmt::join(s.failures, "; ")));
+  fmt::print("dropped frames {}\n", s.dropped_frames);
+  for (std::size_t c = 0; c < s.cameras.size(); ++c)
+    fmt::print("front-end {} CPU per frame: {}\n", s.cameras[c], ms(s.frontend_cpu_ms_per_camera[c]));
+  fmt::print("front-end ({}) CPU per frame, all cameras: {}\n", s.frontend, ms(s.frontend_cpu_ms_per_frame));
+  fmt::print("back-end per optimisation: {} (CPU {})\n", ms(s.backend_ms_per_optimization),
+             ms(s.backend_cpu_ms_per_optimization));
+  fmt::print("latency image -> pose: {}\n", ms(s.latency_ms));
+  fmt::print("real-time factor {:.1f} ({:.1f} s of data in {:.1f} s)\n", s.realtime_factor, s.duration_s, s.wall_s);
+  if (s.ate_rmse_m) fmt::print("ATE RMSE {:.4f} m (posyaw alignment, {} poses)\n", *s.ate_rmse_m, s.ate_pairs);
+  if (!a.out.empty()) fmt::print("outputs in {}\n", a.out);
+  return 0;
+}
+
+}  // namespace
+
+void addRunCommand(CLI::App& app, Commands& commands) {
+  auto args = std::make_shared<RunArgs>();
+  CLI::App* sub = app.add_subcommand("run", "Run the visual-inertial odometry over a dataset (EuRoC/ASL folder)");
+  sub->add_option("--dataset", args->dataset, "dataset folder")->required();
+  sub->add_option("--config", args->config, "mcvio config (default: DATASET/mcvio.yaml, else the EuRoC sensor.yaml files)");
+  sub->add_option("--frontend", args->frontend, "cpu, opencv, cuda, auto or groundtruth (default: the config's)");
+  sub->add_option("--cameras", args->cameras, "camera indices, e.g. 0,1 (default: all)")->delimiter(',');
+  sub->add_option("--out", args->out, "output folder (trajectories, points, timing, summary)");
+  sub->add_flag("--realtime", args->realtime, "replay at sensor rate; drop frames when behind");
+  sub->add_option("--init", args->init, "auto or groundtruth")->capture_default_str();
+  sub->add_option("--start", args->start, "start this many seconds into the sequence");
+  sub->add_option("--duration", args->duration, "run this many seconds (default: to the end)");
+  sub->add_option("--fault", args->faults,
+                  "inject a fault: drop:CAM:FROM:TO, black:CAM:FROM:TO or imu-gap:FROM:TO (seconds from the start)");
+  sub->add_flag("--json", args->json, "print the summary as JSON on stdout");
+  sub->add_flag("--quiet", args->quiet, "no progress display");
+  commands.push_back({sub, [args] { return runRun(*args); }});
+}
+
+}  // namespace mcvio::app

@@ -1,0 +1,668 @@
+#include "mcvio/estimator/estimator.hpp"
+
+#include <ceres/ceres.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <deque>
+
+#include "mcvio/estimator/factors.hpp"
+#include "mcvio/estimator/feature_manager.hpp"
+#include "mcvio/estimator/marginalization.hpp"
+
+namespace mcvio {
+
+namespace {
+
+using PoseBlock = std::array<double, 7>;  // p, q (x y z w)
+using SpeedBiasBlock = std::array<double, 9>;
+
+PoseBlock toBlock(const Pose& T) {
+  return {T.p().x(), T.p().y(), T.p().z(), T.q().x(), T.q().y(), T.q().z(), T.q().w()};
+}
+Pose fromBlock(const PoseBlock& b) {
+  return Pose(Quat(b[6], b[3], b[4], b[5]).normalized(), Vec3(b[0], b[1], b[2]));
+}
+
+ImuSample interpolate(const ImuSample& a, const ImuSample& b, Timestamp t) {
+  if (b.t == a.t) return {t, b.gyro, b.accel};
+  const double s = static_cast<double>(t - a.t) / static_cast<double>(b.t - a.t);
+  return {t, a.gyro + s * (b.gyro - a.gyro), a.accel + s * (b.accel - a.accel)};
+}
+
+struct Frame {
+  std::uint64_t id = 0;
+  Timestamp t = 0;
+  bool keyframe = false;
+  PoseBlock pose{};
+  SpeedBiasBlock sb{};
+  std::unique_ptr<Preintegration> pre;  ///< from the previous window frame to this one
+  Pose predicted;                       ///< the IMU prediction before optimisation
+  std::vector<int> features;            ///< features per camera slot in this frame
+  Vec3 v() const { return {sb[0], sb[1], sb[2]}; }
+  Vec3 ba() const { return {sb[3], sb[4], sb[5]}; }
+  Vec3 bg() const { return {sb[6], sb[7], sb[8]}; }
+  NavState state() const { return {t, fromBlock(pose), v(), ba(), bg()}; }
+};
+
+void setState(Frame& f, const NavState& s) {
+  f.pose = toBlock(s.T_world_body);
+  for (int k = 0; k < 3; ++k) {
+    f.sb[k] = s.v_world[k];
+    f.sb[3 + k] = s.bias_accel[k];
+    f.sb[6 + k] = s.bias_gyro[k];
+  }
+}
+
+double cpuMs() { return threadCpuMs(); }
+
+}  // namespace
+
+struct Estimator::Impl {
+  Config config;
+  EstimatorOptions opt;
+  std::vector<int> cameras;         // config indices per slot
+  std::vector<double> focal;        // per slot
+  std::vector<double> time_offset;  // configured t_imu - t_cam per slot [s]
+  std::vector<PoseBlock> ext;       // T_body_cam per slot (estimated when enabled)
+  std::vector<double> td;           // time offset corrections per slot
+  std::unique_ptr<ceres::Manifold> pose_manifold{makePoseManifold()};
+  std::unique_ptr<ceres::LossFunction> loss;
+
+  InitSource init_source;
+  bool initialized = false;
+  std::deque<std::unique_ptr<Frame>> window;
+  std::uint64_t next_frame_id = 1;
+  FeatureManager features;
+  std::deque<ImuSample> imu;
+  Timestamp last_frame_t = std::numeric_limits<Timestamp>::min();
+  int dropped_imu = 0, dropped_frames = 0, resets = 0;
+
+  // The marginalization prior and the blocks it is over.
+  std::unique_ptr<ceres::CostFunction> prior;
+  std::vector<double*> prior_blocks;
+  // The initial state prior, while its frame is in the window.
+  std::unique_ptr<ceres::CostFunction> state_prior;
+  std::uint64_t state_prior_frame = 0;
+
+  std::optional<Timestamp> blind_since;
+  std::vector<NavState> finalized_keyframes;
+  std::vector<MapPoint> finalized_points;
+
+  // IMU-rate propagation from the newest estimate.
+  std::optional<NavState> prop;
+  std::optional<ImuSample> prop_last;
+
+  Impl(const Config& c, std::vector<int> cams) : config(c), opt(c.estimator), cameras(std::move(cams)) {
+    if (cameras.empty())
+      for (std::size_t i = 0; i < config.cameras.size(); ++i) cameras.push_back(static_cast<int>(i));
+    for (int ci : cameras) {
+      const CameraConfig& cc = config.cameras.at(static_cast<std::size_t>(ci));
+      focal.push_back(cc.makeModel()->focalLength());
+      time_offset.push_back(cc.time_offset_s);
+      ext.push_back(toBlock(cc.T_body_cam));
+      td.push_back(0.0);
+    }
+    // Residuals are in units of the pixel noise; the Cauchy scale is given in pixels.
+    loss = std::make_unique<ceres::CauchyLoss>(opt.cauchy_scale_px / opt.pixel_noise_px);
+  }
+
+  int slotOf(int camera) const {
+    for (std::size_t s = 0; s < cameras.size(); ++s)
+      if (cameras[s] == camera) return static_cast<int>(s);
+    return -1;
+  }
+
+  Frame* frameById(std::uint64_t id) {
+    for (auto& f : window)
+      if (f->id == id) return f.get();
+    return nullptr;
+  }
+
+  CameraPoseFn cameraPose() {
+    return [this](std::uint64_t frame, int slot) {
+      const Frame* f = frameById(frame);
+      return fromBlock(f->pose) * fromBlock(ext[static_cast<std::size_t>(slot)]);
+    };
+  }
+
+  // ---- IMU ------------------------------------------------------------------------------
+  // Samples covering [t0, t1], with interpolated end points (the last one held if the IMU
+  // does not reach t1 yet). Also reports the largest gap between samples.
+  std::vector<ImuSample> imuBetween(Timestamp t0, Timestamp t1, double* max_gap_s) const {
+    std::vector<ImuSample> out;
+    *max_gap_s = 0;
+    if (imu.empty()) return out;
+    std::size_t i = 0;
+    while (i + 1 < imu.size() && imu[i + 1].t <= t0) ++i;
+    out.push_back(imu[i].t <= t0 && i + 1 < imu.size() ? interpolate(imu[i], imu[i + 1], t0)
+                                                        : ImuSample{t0, imu[i].gyro, imu[i].accel});
+    for (std::size_t k = i; k < imu.size(); ++k) {
+      if (imu[k].t <= t0) continue;
+      if (imu[k].t >= t1) {
+        out.push_back(k > 0 ? interpolate(imu[k - 1], imu[k], t1) : ImuSample{t1, imu[k].gyro, imu[k].accel});
+        break;
+      }
+      out.push_back(imu[k]);
+    }
+    if (out.back().t < t1) out.push_back({t1, out.back().gyro, out.back().accel});
+    // Gaps between the raw samples that span the interval (an interpolated end point
+    // would hide them).
+    for (std::size_t k = 1; k < imu.size(); ++k)
+      if (imu[k].t > t0 && imu[k - 1].t < t1) *max_gap_s = std::max(*max_gap_s, toSeconds(imu[k].t - imu[k - 1].t));
+    if (imu.back().t < t1) *max_gap_s = std::max(*max_gap_s, toSeconds(t1 - imu.back().t));
+    return out;
+  }
+
+  std::unique_ptr<Preintegration> preintegrate(const std::vector<ImuSample>& s, const Vec3& ba, const Vec3& bg) const {
+    auto pre = std::make_unique<Preintegration>(s.front(), ba, bg, config.imu);
+    for (std::size_t k = 1; k < s.size(); ++k) pre->add(s[k]);
+    return pre;
+  }
+
+  void pruneImu() {
+    // Keep what the newest frame's next interval and the propagation need.
+    const Timestamp keep = window.empty() ? last_frame_t : window.back()->t;
+    while (imu.size() > 2 && imu[1].t <= keep) imu.pop_front();
+  }
+
+  static void propagateStep(NavState& s, const ImuSample& a, const ImuSample& b, double g) {
+    const double dt = toSeconds(b.t - a.t);
+    if (dt <= 0) return;
+    const Vec3 gw(0, 0, -g);
+    const Vec3 w = 0.5 * (a.gyro + b.gyro) - s.bias_gyro;
+    const Quat q0 = s.T_world_body.q();
+    const Quat q1 = (q0 * so3::expQuat(w * dt)).normalized();
+    const Vec3 acc = 0.5 * (q0 * (a.accel - s.bias_accel) + q1 * (b.accel - s.bias_accel)) + gw;
+    const Vec3 p = s.T_world_body.p() + s.v_world * dt + 0.5 * acc * dt * dt;
+    s.v_world += acc * dt;
+    s.T_world_body = Pose(q1, p);
+    s.t = b.t;
+  }
+
+  void resetPropagation() {
+    prop.reset();
+    prop_last.reset();
+    if (!initialized || window.empty()) return;
+    prop = window.back()->state();
+    double gap;
+    const auto s = imuBetween(prop->t, prop->t, &gap);
+    if (s.empty()) return;
+    prop_last = s.front();
+    for (const auto& x : imu)
+      if (x.t > prop->t) {
+        propagateStep(*prop, *prop_last, x, config.imu.gravity_magnitude);
+        prop_last = x;
+      }
+  }
+
+  // ---- window management ---------------------------------------------------------------
+  void reset(const std::string& reason, Timestamp t) {
+    if (!reason.empty()) spdlog::warn("estimator reset at t={}: {}", formatSeconds(t), reason);
+    for (const auto& f : window)
+      if (f->keyframe) finalized_keyframes.push_back(f->state());
+    window.clear();
+    features.clear();
+    prior.reset();
+    prior_blocks.clear();
+    state_prior.reset();
+    blind_since.reset();
+    initialized = false;
+    prop.reset();
+    prop_last.reset();
+    ++resets;
+  }
+
+  double parallaxPx(const Frame& key, const Frame& cur) {
+    const Pose Tk = fromBlock(key.pose), Tc = fromBlock(cur.pose);
+    double sum = 0;
+    int n = 0;
+    for (const auto& [id, l] : features.landmarks()) {
+      const Observation* ok = nullptr;
+      const Observation* oc = nullptr;
+      for (const auto& o : l.obs) {
+        if (o.frame == key.id) ok = &o;
+        if (o.frame == cur.id) oc = &o;
+      }
+      if (!ok || !oc) continue;
+      const Quat q_bc = fromBlock(ext[static_cast<std::size_t>(l.camera)]).q();
+      // The current bearing rotated into the key camera's orientation: only translation
+      // leaves parallax.
+      const Vec3 b = (Tk.q() * q_bc).conjugate() * ((Tc.q() * q_bc) * oc->bearing);
+      sum += focal[static_cast<std::size_t>(l.camera)] * (b - ok->bearing).norm();
+      ++n;
+    }
+    return n > 0 ? sum / n : 0.0;
+  }
+
+  int trackedFrom(const Frame& f) const {
+    int n = 0;
+    for (const auto& [id, l] : features.landmarks())
+      if (l.obs.size() >= 2 && l.obs.back().frame == f.id) ++n;
+    return n;
+  }
+
+  // Drops the second-newest frame (not a keyframe): its IMU interval merges into the newest.
+  void dropSecondNewest() {
+    Frame& prev = *window[window.size() - 2];
+    Frame& cur = *window.back();
+    std::vector<ImuSample> s = prev.pre->samples();
+    const auto& more = cur.pre->samples();
+    s.insert(s.end(), more.begin() + 1, more.end());
+    const Frame& before = *window[window.size() - 3];
+    cur.pre = preintegrate(s, before.ba(), before.bg());
+    features.removeFrame(prev.id, cameraPose());
+    window.erase(window.end() - 2);
+  }
+
+  // ---- optimisation --------------------------------------------------------------------
+  std::vector<double> cameraWeights() const {
+    std::vector<int> n(cameras.size(), 0);
+    for (const auto& [id, l] : features.landmarks())
+      if (l.has_depth && l.obs.size() >= 2) ++n[static_cast<std::size_t>(l.camera)];
+    const int n_max = *std::max_element(n.begin(), n.end());
+    std::vector<double> alpha(cameras.size(), 1.0);
+    if (opt.camera_weights && n_max > 0)
+      for (std::size_t c = 0; c < n.size(); ++c) alpha[c] = std::pow(static_cast<double>(n[c]) / n_max, 2.0);
+    return alpha;
+  }
+
+  BearingTiming timing(const Observation& o, const Frame& f, int slot) const {
+    (void)slot;
+    return {toSeconds(o.t_image - f.t), o.velocity};
+  }
+
+  std::unique_ptr<ceres::CostFunction> bearingFactor(const Landmark& l, std::size_t k, double sqrt_w) {
+    const Observation& h = l.obs.front();
+    const Observation& o = l.obs[k];
+    return std::make_unique<BearingFactor>(h.bearing, o.bearing, sqrt_w, timing(h, *frameById(h.frame), l.camera),
+                                           timing(o, *frameById(o.frame), l.camera));
+  }
+
+  double sqrtWeight(int slot, const std::vector<double>& alpha) const {
+    return focal[static_cast<std::size_t>(slot)] / opt.pixel_noise_px * std::sqrt(alpha[static_cast<std::size_t>(slot)]);
+  }
+
+  struct SolveStats {
+    int iterations = 0;
+    double wall_ms = 0, cpu_ms = 0;
+  };
+
+  SolveStats optimize() {
+    SolveStats st;
+    const double w0 = wallMs(), c0 = cpuMs();
+    ceres::Problem::Options po;
+    po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    po.enable_fast_removal = false;
+    ceres::Problem problem(po);
+    std::vector<std::unique_ptr<ceres::CostFunction>> costs;
+    auto* ordering = new ceres::ParameterBlockOrdering;
+    for (auto& f : window) {
+      problem.AddParameterBlock(f->pose.data(), 7, pose_manifold.get());
+      problem.AddParameterBlock(f->sb.data(), 9);
+      ordering->AddElementToGroup(f->pose.data(), 1);
+      ordering->AddElementToGroup(f->sb.data(), 1);
+    }
+    for (std::size_t c = 0; c < cameras.size(); ++c) {
+      problem.AddParameterBlock(ext[c].data(), 7, pose_manifold.get());
+      problem.AddParameterBlock(&td[c], 1);
+      ordering->AddElementToGroup(ext[c].data(), 1);
+      ordering->AddElementToGroup(&td[c], 1);
+      if (!opt.estimate_extrinsics) problem.SetParameterBlockConstant(ext[c].data());
+      if (!opt.estimate_time_offset) problem.SetParameterBlockConstant(&td[c]);
+    }
+    if (prior) problem.AddResidualBlock(prior.get(), nullptr, prior_blocks);
+    if (state_prior && window.front()->id == state_prior_frame)
+      problem.AddResidualBlock(state_prior.get(), nullptr, window.front()->pose.data(), window.front()->sb.data());
+    for (std::size_t k = 1; k < window.size(); ++k) {
+      Frame& a = *window[k - 1];
+      Frame& b = *window[k];
+      costs.push_back(std::unique_ptr<ceres::CostFunction>(ImuFactor::create(*b.pre)));
+      problem.AddResidualBlock(costs.back().get(), nullptr, a.pose.data(), a.sb.data(), b.pose.data(), b.sb.data());
+    }
+    const auto alpha = cameraWeights();
+    for (auto& [id, l] : features.landmarks()) {
+      if (!l.has_depth || l.obs.size() < 2) continue;
+      const double w = sqrtWeight(l.camera, alpha);
+      if (w <= 0) continue;
+      Frame* host = frameById(l.obs.front().frame);
+      const auto slot = static_cast<std::size_t>(l.camera);
+      for (std::size_t k = 1; k < l.obs.size(); ++k) {
+        Frame* target = frameById(l.obs[k].frame);
+        costs.push_back(bearingFactor(l, k, w));
+        problem.AddResidualBlock(costs.back().get(), loss.get(), host->pose.data(), target->pose.data(), ext[slot].data(),
+                                 &l.inv_depth, &td[slot]);
+      }
+      ordering->AddElementToGroup(&l.inv_depth, 0);
+    }
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_SCHUR;
+    so.linear_solver_ordering.reset(ordering);
+    so.trust_region_strategy_type = ceres::DOGLEG;
+    so.max_num_iterations = opt.max_iterations;
+    so.max_solver_time_in_seconds = opt.max_solver_time_s;
+    so.num_threads = opt.num_threads;
+    so.minimizer_progress_to_stdout = false;
+    so.logging_type = ceres::SILENT;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    st.iterations = static_cast<int>(summary.iterations.size());
+    st.wall_ms = wallMs() - w0;
+    st.cpu_ms = cpuMs() - c0;
+    return st;
+  }
+
+  // Removes landmarks behind or too close to their host, and those whose reprojection
+  // error somewhere exceeds the threshold.
+  void removeOutliers() {
+    const auto pose = cameraPose();
+    const double min_inv = 1.0 / opt.max_depth_m, max_inv = 1.0 / opt.min_depth_m;
+    for (auto it = features.landmarks().begin(); it != features.landmarks().end();) {
+      Landmark& l = it->second;
+      bool bad = false;
+      if (l.has_depth) {
+        if (!(l.inv_depth > min_inv && l.inv_depth < max_inv)) {
+          bad = true;
+        } else {
+          const Vec3 X = features.worldPoint(l, pose);
+          const double f = focal[static_cast<std::size_t>(l.camera)];
+          for (std::size_t k = 1; k < l.obs.size() && !bad; ++k) {
+            const Vec3 x = (pose(l.obs[k].frame, l.camera).inverse() * X).normalized();
+            if (f * (x - l.obs[k].bearing).norm() > opt.outlier_threshold_px) bad = true;
+          }
+        }
+      }
+      it = bad ? features.landmarks().erase(it) : std::next(it);
+    }
+  }
+
+  void repropagateIfNeeded() {
+    for (std::size_t k = 1; k < window.size(); ++k) {
+      const Frame& a = *window[k - 1];
+      Frame& b = *window[k];
+      if (b.pre->needsRepropagation(a.ba(), a.bg())) b.pre->repropagate(a.ba(), a.bg());
+    }
+  }
+
+  // ---- marginalization -----------------------------------------------------------------
+  void marginalizeOldest() {
+    Frame& old = *window.front();
+    Frame& next = *window[1];
+    Marginalizer m;
+    for (auto& f : window) m.setManifold(f->pose.data(), 7, pose_manifold.get());
+    for (auto& e : ext) m.setManifold(e.data(), 7, pose_manifold.get());
+    std::vector<std::unique_ptr<ceres::CostFunction>> costs;
+    if (prior) m.addResidual(prior.get(), nullptr, prior_blocks);
+    if (state_prior && old.id == state_prior_frame) m.addResidual(state_prior.get(), nullptr, {old.pose.data(), old.sb.data()});
+    costs.push_back(std::unique_ptr<ceres::CostFunction>(ImuFactor::create(*next.pre)));
+    m.addResidual(costs.back().get(), nullptr, {old.pose.data(), old.sb.data(), next.pose.data(), next.sb.data()});
+    std::set<double*> drop = {old.pose.data(), old.sb.data()};
+    const auto alpha = cameraWeights();
+    for (auto& [id, l] : features.landmarks()) {
+      if (!l.has_depth || l.obs.size() < 2 || l.obs.front().frame != old.id) continue;
+      const double w = sqrtWeight(l.camera, alpha);
+      if (w <= 0) continue;
+      const auto slot = static_cast<std::size_t>(l.camera);
+      for (std::size_t k = 1; k < l.obs.size(); ++k) {
+        Frame* target = frameById(l.obs[k].frame);
+        if (!target->keyframe) continue;  // only keyframes enter the prior
+        costs.push_back(bearingFactor(l, k, w));
+        m.addResidual(costs.back().get(), loss.get(),
+                      {old.pose.data(), target->pose.data(), ext[slot].data(), &l.inv_depth, &td[slot]});
+      }
+      drop.insert(&l.inv_depth);
+    }
+    m.marginalize(drop);
+    prior.reset(m.makePriorFactor());
+    prior_blocks = m.keptBlocks();
+    if (state_prior && old.id == state_prior_frame) state_prior.reset();
+    // The final estimates of what leaves.
+    finalized_keyframes.push_back(old.state());
+    const auto pose = cameraPose();
+    for (const auto& [id, l] : features.landmarks())
+      if (l.has_depth && l.obs.front().frame == old.id && l.obs.size() >= 3)
+        finalized_points.push_back({l.id, l.camera, static_cast<int>(l.obs.size()), features.worldPoint(l, pose)});
+    features.removeFrame(old.id, pose);
+    window.pop_front();
+  }
+
+  // ---- failure detection ---------------------------------------------------------------
+  std::string detectFailure(const Frame& f, const std::vector<int>& tracked, double max_gap) {
+    if (max_gap > opt.max_imu_gap_s)
+      return fmt::format("IMU gap of {:.3f} s before this frame (more than estimator.max_imu_gap_s = {})", max_gap,
+                         opt.max_imu_gap_s);
+    if (f.ba().norm() > opt.max_accel_bias)
+      return fmt::format("accelerometer bias {:.2f} m/s^2 beyond estimator.max_accel_bias", f.ba().norm());
+    if (f.bg().norm() > opt.max_gyro_bias)
+      return fmt::format("gyroscope bias {:.3f} rad/s beyond estimator.max_gyro_bias", f.bg().norm());
+    const Pose T = fromBlock(f.pose);
+    const double dp = (T.p() - f.predicted.p()).norm();
+    if (dp > opt.max_position_jump_m)
+      return fmt::format("position jumped {:.2f} m from the IMU prediction (estimator.max_position_jump_m)", dp);
+    const double dr = quat::angularDistance(T.q(), f.predicted.q()) * 180.0 / M_PI;
+    if (dr > opt.max_rotation_jump_deg)
+      return fmt::format("rotation jumped {:.1f} deg from the IMU prediction (estimator.max_rotation_jump_deg)", dr);
+    const bool blind = std::all_of(tracked.begin(), tracked.end(), [&](int n) { return n < opt.min_tracked_landmarks; });
+    if (!blind) {
+      blind_since.reset();
+    } else if (!blind_since) {
+      blind_since = f.t;
+    } else if (toSeconds(f.t - *blind_since) > opt.max_blind_time_s) {
+      return fmt::format("fewer than {} tracked landmarks in every camera for {:.1f} s (estimator.max_blind_time_s)",
+                         opt.min_tracked_landmarks, toSeconds(f.t - *blind_since));
+    }
+    return {};
+  }
+
+  // ---- per frame -----------------------------------------------------------------------
+  Timestamp stateTime(const FrontendFrame& frame) const {
+    Timestamp t = std::numeric_limits<Timestamp>::max();
+    for (const auto& cf : frame.cameras) {
+      const int slot = slotOf(cf.camera);
+      if (slot >= 0) t = std::min(t, cf.t + fromSeconds(time_offset[static_cast<std::size_t>(slot)]));
+    }
+    return t == std::numeric_limits<Timestamp>::max() ? frame.t : t;
+  }
+
+  void addObservations(Frame& f, const FrontendFrame& frame) {
+    f.features.assign(cameras.size(), 0);
+    for (const auto& cf : frame.cameras) {
+      const int slot = slotOf(cf.camera);
+      if (slot < 0) continue;
+      const Timestamp t_img = cf.t + fromSeconds(time_offset[static_cast<std::size_t>(slot)]);
+      for (const auto& ft : cf.features) {
+        if (!ft.bearing.allFinite() || ft.bearing.norm() < 0.5) continue;
+        features.add(f.id, slot, ft.id, ft.bearing, ft.pixel, t_img);
+      }
+      f.features[static_cast<std::size_t>(slot)] = static_cast<int>(cf.features.size());
+    }
+  }
+
+  std::vector<int> trackedPerCamera(const Frame& f) const {
+    std::vector<int> n(cameras.size(), 0);
+    for (const auto& [id, l] : features.landmarks())
+      if (l.has_depth && l.obs.size() >= 2 && l.obs.back().frame == f.id) ++n[static_cast<std::size_t>(l.camera)];
+    return n;
+  }
+
+  EstimatorFrameResult addFrame(const FrontendFrame& frame) {
+    const double w0 = wallMs(), c0 = cpuMs();
+    EstimatorFrameResult res;
+    const Timestamp t = stateTime(frame);
+    res.t = t;
+    res.tracked.assign(cameras.size(), 0);
+    if (t <= last_frame_t) {
+      ++dropped_frames;
+      spdlog::warn("estimator: frame at t={} is not after the previous one (t={}); dropped", formatSeconds(t),
+                   formatSeconds(last_frame_t));
+      return res;
+    }
+    if (imu.empty() || imu.front().t > t) {
+      last_frame_t = t;
+      return res;  // no IMU before this frame yet
+    }
+    if (!initialized) {
+      last_frame_t = t;
+      // Not inside an IMU gap: the first interval would fail at once.
+      if (toSeconds(t - imu.back().t) > opt.max_imu_gap_s) return res;
+      std::optional<Initialization> init = init_source ? init_source(t, frame) : std::nullopt;
+      if (!init) return res;
+      auto f = std::make_unique<Frame>();
+      f->id = next_frame_id++;
+      f->t = t;
+      f->keyframe = true;
+      setState(*f, init->state);
+      f->predicted = init->state.T_world_body;
+      state_prior.reset(StatePriorFactor::create(init->state.T_world_body, init->state.v_world,
+                                                 init->state.bias_accel, init->state.bias_gyro, init->sigmas));
+      state_prior_frame = f->id;
+      addObservations(*f, frame);
+      window.push_back(std::move(f));
+      initialized = true;
+      res.initialized = res.just_initialized = true;
+      res.init_source = init->source;
+      res.state = window.back()->state();
+      res.keyframe = true;
+      spdlog::info("estimator initialised at t={} ({})", formatSeconds(t), init->source);
+      resetPropagation();
+      pruneImu();
+      res.wall_ms = wallMs() - w0;
+      res.cpu_ms = cpuMs() - c0;
+      return res;
+    }
+    // Preintegrate and predict.
+    const Frame& last = *window.back();
+    double max_gap = 0;
+    const auto samples = imuBetween(last.t, t, &max_gap);
+    auto f = std::make_unique<Frame>();
+    f->id = next_frame_id++;
+    f->t = t;
+    f->pre = preintegrate(samples, last.ba(), last.bg());
+    Vec3 p, v;
+    Quat q;
+    const Pose Tl = fromBlock(last.pose);
+    f->pre->predict(Tl.p(), Tl.q(), last.v(), p, q, v);
+    f->predicted = Pose(q, p);
+    setState(*f, {t, f->predicted, v, last.ba(), last.bg()});
+    last_frame_t = t;
+    addObservations(*f, frame);
+    window.push_back(std::move(f));
+    Frame& cur = *window.back();
+
+    // Keyframe: enough rotation-compensated parallax against the last keyframe, or too few
+    // tracks to rely on.
+    const Frame* last_key = nullptr;
+    for (auto it = window.rbegin() + 1; it != window.rend(); ++it)
+      if ((*it)->keyframe) {
+        last_key = it->get();
+        break;
+      }
+    const int tracked = trackedFrom(cur);
+    cur.keyframe = !last_key || tracked < opt.keyframe_min_tracked || parallaxPx(*last_key, cur) >= opt.keyframe_parallax_px;
+    if (window.size() >= 3 && !window[window.size() - 2]->keyframe) dropSecondNewest();
+
+    FeatureManager::Limits lim;
+    lim.min_depth = opt.min_depth_m;
+    lim.max_depth = opt.max_depth_m;
+    const double f_max = *std::max_element(focal.begin(), focal.end());
+    lim.min_parallax_rad = opt.min_triangulation_parallax_px / f_max;
+    lim.max_ray_error_rad = opt.outlier_threshold_px / f_max;
+    features.triangulate(cameraPose(), lim);
+
+    const SolveStats st = optimize();
+    res.optimized = true;
+    res.iterations = st.iterations;
+    res.solve_wall_ms = st.wall_ms;
+    res.solve_cpu_ms = st.cpu_ms;
+    removeOutliers();
+    repropagateIfNeeded();
+
+    Frame& newest = *window.back();
+    res.tracked = trackedPerCamera(newest);
+    const std::string failure = detectFailure(newest, res.tracked, max_gap);
+    if (!failure.empty()) {
+      res.failure = failure;
+      res.state = newest.state();
+      reset(failure, t);
+      res.wall_ms = wallMs() - w0;
+      res.cpu_ms = cpuMs() - c0;
+      return res;
+    }
+    res.initialized = true;
+    res.keyframe = newest.keyframe;
+    res.state = newest.state();
+    int kf = 0;
+    for (const auto& w : window) kf += w->keyframe;
+    if (newest.keyframe && kf > opt.window_size) marginalizeOldest();
+    for (const auto& [id, l] : features.landmarks()) res.landmarks += l.has_depth;
+    resetPropagation();
+    pruneImu();
+    res.wall_ms = wallMs() - w0;
+    res.cpu_ms = cpuMs() - c0;
+    return res;
+  }
+
+  std::optional<NavState> addImu(const ImuSample& s) {
+    if (!imu.empty() && s.t <= imu.back().t) {
+      if (++dropped_imu <= 5 || dropped_imu % 1000 == 0)
+        spdlog::warn("estimator: IMU sample at t={} is not after the previous one (t={}); dropped ({} so far)",
+                     formatSeconds(s.t), formatSeconds(imu.back().t), dropped_imu);
+      return std::nullopt;
+    }
+    if (!s.gyro.allFinite() || !s.accel.allFinite()) {
+      spdlog::warn("estimator: non-finite IMU sample at t={}; dropped", formatSeconds(s.t));
+      return std::nullopt;
+    }
+    imu.push_back(s);
+    if (!initialized) {
+      // Keep a bounded history for the next initialisation attempt.
+      while (imu.size() > 2 && toSeconds(imu.back().t - imu.front().t) > 30.0) imu.pop_front();
+    }
+    if (!prop || !prop_last || s.t <= prop->t) return std::nullopt;
+    propagateStep(*prop, *prop_last, s, config.imu.gravity_magnitude);
+    prop_last = s;
+    return prop;
+  }
+};
+
+Estimator::Estimator(const Config& config, std::vector<int> cameras)
+    : impl_(std::make_unique<Impl>(config, std::move(cameras))) {}
+Estimator::~Estimator() = default;
+void Estimator::setInitSource(InitSource source) { impl_->init_source = std::move(source); }
+std::optional<NavState> Estimator::addImu(const ImuSample& s) { return impl_->addImu(s); }
+EstimatorFrameResult Estimator::addFrame(const FrontendFrame& frame) { return impl_->addFrame(frame); }
+bool Estimator::initialized() const { return impl_->initialized; }
+std::optional<Vec3> Estimator::gyroBias() const {
+  if (!impl_->initialized || impl_->window.empty()) return std::nullopt;
+  return impl_->window.back()->bg();
+}
+std::vector<NavState> Estimator::takeFinalizedKeyframes() { return std::exchange(impl_->finalized_keyframes, {}); }
+std::vector<NavState> Estimator::windowKeyframes() const {
+  std::vector<NavState> out;
+  for (const auto& f : impl_->window)
+    if (f->keyframe) out.push_back(f->state());
+  return out;
+}
+std::vector<MapPoint> Estimator::takeFinalizedPoints() { return std::exchange(impl_->finalized_points, {}); }
+std::vector<MapPoint> Estimator::windowPoints() const {
+  std::vector<MapPoint> out;
+  if (!impl_->initialized) return out;
+  const auto pose = impl_->cameraPose();
+  for (const auto& [id, l] : impl_->features.landmarks())
+    if (l.has_depth && l.obs.size() >= 3)
+      out.push_back({l.id, l.camera, static_cast<int>(l.obs.size()), impl_->features.worldPoint(l, pose)});
+  return out;
+}
+int Estimator::resets() const { return impl_->resets; }
+std::vector<double> Estimator::timeOffsets() const { return impl_->td; }
+std::vector<Pose> Estimator::extrinsics() const {
+  std::vector<Pose> out;
+  for (const auto& e : impl_->ext) out.push_back(fromBlock(e));
+  return out;
+}
+
+}  // namespace mcvio

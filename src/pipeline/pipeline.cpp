@@ -1,0 +1,462 @@
+#include "mcvio/pipeline/pipeline.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <exception>
+#include <nlohmann/json.hpp>
+#include <thread>
+#include <variant>
+
+#include "mcvio/core/bounded_queue.hpp"
+#include "mcvio/core/error.hpp"
+#include "mcvio/eval/trajectory_eval.hpp"
+#include "mcvio/frontend/frontend.hpp"
+#include "mcvio/io/calibration_import.hpp"
+#include "mcvio/io/euroc_reader.hpp"
+#include "mcvio/io/point_cloud_io.hpp"
+#include "mcvio/io/trajectory_io.hpp"
+
+namespace mcvio {
+
+namespace fs = std::filesystem;
+
+StreamFault parseStreamFault(const std::string& text, const Config& config) {
+  std::vector<std::string> parts;
+  std::size_t start = 0;
+  for (std::size_t i = 0; i <= text.size(); ++i)
+    if (i == text.size() || text[i] == ':') {
+      parts.push_back(text.substr(start, i - start));
+      start = i + 1;
+    }
+  auto number = [&](const std::string& s) {
+    try {
+      std::size_t used = 0;
+      const double v = std::stod(s, &used);
+      if (used == s.size()) return v;
+    } catch (const std::exception&) {
+    }
+    throw Error("--fault " + text, "'" + s + "' is not a number of seconds");
+  };
+  StreamFault f;
+  if (parts.size() == 3 && parts[0] == "imu-gap") {
+    f.kind = StreamFault::Kind::ImuGap;
+    f.from_s = number(parts[1]);
+    f.to_s = number(parts[2]);
+  } else if (parts.size() == 4 && (parts[0] == "drop" || parts[0] == "black")) {
+    f.kind = parts[0] == "drop" ? StreamFault::Kind::DropCamera : StreamFault::Kind::BlackCamera;
+    f.camera = -1;
+    for (std::size_t c = 0; c < config.cameras.size(); ++c)
+      if (config.cameras[c].name == parts[1] || std::to_string(c) == parts[1]) f.camera = static_cast<int>(c);
+    if (f.camera < 0) throw Error("--fault " + text, "no camera '" + parts[1] + "' in the config");
+    f.from_s = number(parts[2]);
+    f.to_s = number(parts[3]);
+  } else {
+    throw Error("--fault " + text, "expected drop:CAM:FROM:TO, black:CAM:FROM:TO or imu-gap:FROM:TO");
+  }
+  if (!(f.to_s > f.from_s)) throw Error("--fault " + text, "the span must end after it starts");
+  return f;
+}
+
+std::optional<NavState> groundTruthAt(const std::vector<GroundTruthState>& gt, Timestamp t) {
+  if (gt.empty() || t < gt.front().t || t > gt.back().t) return std::nullopt;
+  auto it = std::lower_bound(gt.begin(), gt.end(), t, [](const GroundTruthState& s, Timestamp x) { return s.t < x; });
+  NavState s;
+  s.t = t;
+  if (it->t == t || it == gt.begin()) {
+    s.T_world_body = it->T_world_body;
+    s.v_world = it->v_world;
+  } else {
+    const auto& a = *(it - 1);
+    if (toSeconds(it->t - a.t) > 0.05) return std::nullopt;
+    const double f = static_cast<double>(t - a.t) / static_cast<double>(it->t - a.t);
+    s.T_world_body = interpolate(a.T_world_body, it->T_world_body, f);
+    s.v_world = a.v_world + f * (it->v_world - a.v_world);
+  }
+  s.bias_accel = it->bias_accel;
+  s.bias_gyro = it->bias_gyro;
+  return s;
+}
+
+std::string RunSummary::json() const {
+  auto stat = [](const Summary& s) { return nlohmann::json{{"median", s.median}, {"p95", s.p95}, {"mean", s.mean}}; };
+  nlohmann::json j;
+  j["frontend"] = frontend;
+  j["cameras"] = cameras;
+  j["frames"] = frames;
+  j["estimated_frames"] = estimated_frames;
+  j["keyframes"] = keyframes;
+  j["optimizations"] = optimizations;
+  j["initialized_at_s"] = initialized_at_s ? nlohmann::json(*initialized_at_s) : nlohmann::json(nullptr);
+  j["dropped_frames"] = dropped_frames;
+  j["failures"] = failures;
+  j["duration_s"] = duration_s;
+  j["wall_s"] = wall_s;
+  j["realtime_factor"] = realtime_factor;
+  j["frontend_cpu_ms_per_frame"] = stat(frontend_cpu_ms_per_frame);
+  j["frontend_wall_ms_per_frame"] = stat(frontend_wall_ms_per_frame);
+  nlohmann::json per_cam = nlohmann::json::array();
+  for (std::size_t c = 0; c < frontend_cpu_ms_per_camera.size(); ++c)
+    per_cam.push_back({{"camera", cameras[c]}, {"cpu_ms", stat(frontend_cpu_ms_per_camera[c])}});
+  j["frontend_per_camera"] = per_cam;
+  j["backend_ms_per_optimization"] = stat(backend_ms_per_optimization);
+  j["backend_cpu_ms_per_optimization"] = stat(backend_cpu_ms_per_optimization);
+  j["backend_ms_per_frame"] = stat(backend_ms_per_frame);
+  j["latency_ms"] = stat(latency_ms);
+  if (ate_rmse_m) {
+    j["ate_rmse_m"] = *ate_rmse_m;
+    j["ate_pairs"] = ate_pairs;
+    j["ate_alignment"] = "posyaw";
+  }
+  j["map_points"] = map_points;
+  return j.dump(2);
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// A line-buffered text output that is flushed as it goes (kept if the run stops early).
+class StreamFile {
+ public:
+  StreamFile() = default;
+  explicit StreamFile(const fs::path& path) : path_(path), f_(std::fopen(path.string().c_str(), "w")) {
+    if (!f_) throw Error(path.string(), "cannot write file");
+  }
+  StreamFile(const StreamFile&) = delete;
+  StreamFile& operator=(const StreamFile&) = delete;
+  ~StreamFile() {
+    if (f_) std::fclose(f_);
+  }
+  template <typename... A>
+  void line(fmt::format_string<A...> f, A&&... a) {
+    if (!f_) return;
+    const std::string s = fmt::format(f, std::forward<A>(a)...);
+    std::fputs(s.c_str(), f_);
+    std::fputc('\n', f_);
+    std::fflush(f_);
+  }
+
+ private:
+  fs::path path_;
+  std::FILE* f_ = nullptr;
+};
+
+std::string tumLine(const NavState& s) {
+  const Quat& q = s.T_world_body.q();
+  const Vec3& p = s.T_world_body.p();
+  return fmt::format("{} {:.6f} {:.6f} {:.6f} {:.9f} {:.9f} {:.9f} {:.9f}", formatSeconds(s.t), p.x(), p.y(), p.z(), q.x(),
+                     q.y(), q.z(), q.w());
+}
+
+struct FrameMsg {
+  FrontendFrame features;
+  Clock::time_point arrival;
+  double frontend_wall_ms = 0, frontend_cpu_ms = 0;
+};
+using BackendItem = std::variant<ImuSample, FrameMsg>;
+struct SourceItem {
+  SensorEvent event;
+  Clock::time_point arrival;
+};
+
+bool inSpan(Timestamp t, Timestamp t0, const StreamFault& f) {
+  const double s = toSeconds(t - t0);
+  return s >= f.from_s && s < f.to_s;
+}
+
+}  // namespace
+
+RunSummary runPipeline(const PipelineOptions& o) {
+  const Config cfg = configForDataset(o.dataset, o.config.empty() ? std::nullopt : std::optional<fs::path>(o.config));
+  EurocReaderOptions ro;
+  ro.cameras = o.cameras;
+  const EurocDataset ds = EurocDataset::open(o.dataset, cfg, ro);
+  for (const auto& w : ds.warnings()) spdlog::warn("{}", w);
+  const std::vector<int> cams = ds.cameras();
+
+  RunSummary summary;
+  for (int c : cams) summary.cameras.push_back(cfg.cameras[static_cast<std::size_t>(c)].name);
+
+  // The part of the sequence to run, with the faults applied.
+  std::vector<SensorEvent> events = ds.events();
+  if (events.empty()) throw Error(o.dataset.string(), "no sensor data");
+  const Timestamp t_first = eventTime(events.front());
+  const Timestamp t_begin = t_first + fromSeconds(o.start_s);
+  const Timestamp t_end = o.duration_s > 0 ? t_begin + fromSeconds(o.duration_s) : std::numeric_limits<Timestamp>::max();
+  std::vector<SensorEvent> stream;
+  std::size_t total_frames = 0;
+  for (auto& e : events) {
+    const Timestamp t = eventTime(e);
+    if (t < t_begin || t > t_end) continue;
+    if (auto* imu = std::get_if<ImuSample>(&e)) {
+      bool gap = false;
+      for (const auto& f : o.faults) gap |= f.kind == StreamFault::Kind::ImuGap && inSpan(t, t_first, f);
+      if (!gap) stream.push_back(*imu);
+      continue;
+    }
+    auto& frame = std::get<MultiCameraFrame>(e);
+    for (auto& im : frame.images) {
+      if (!im) continue;
+      for (const auto& f : o.faults) {
+        if (f.camera != im->camera || !inSpan(im->t, t_first, f)) continue;
+        if (f.kind == StreamFault::Kind::DropCamera) {
+          im.reset();
+          break;
+        }
+        if (f.kind == StreamFault::Kind::BlackCamera) {
+          const auto& cc = cfg.cameras[static_cast<std::size_t>(im->camera)];
+          im->image = LazyImage::fromImage(ImageU8(cc.width, cc.height, 0), "black (injected fault)");
+        }
+      }
+    }
+    if (frame.count() == 0) continue;
+    stream.push_back(std::move(frame));
+    ++total_frames;
+  }
+  if (total_frames == 0) throw Error(o.dataset.string(), "no camera frames in the selected part of the sequence");
+
+  Frontend frontend(cfg, cams, o.frontend, o.frontend_threads, o.dataset);
+  summary.frontend = frontend.backend();
+  Estimator estimator(cfg, cams);
+  const bool has_gt = ds.hasGroundTruth();
+  std::string init = o.init;
+  if (init == "auto") {
+    if (!has_gt)
+      throw Error(o.dataset.string(),
+                  "no initializer is available without ground truth yet; this dataset has no "
+                  "state_groundtruth_estimate0 (use a dataset with ground truth and --init groundtruth)");
+    init = "groundtruth";
+  }
+  if (init == "groundtruth") {
+    if (!has_gt) throw Error(o.dataset.string(), "--init groundtruth needs mav0/state_groundtruth_estimate0/data.csv");
+    const auto& gt = ds.groundTruth();
+    estimator.setInitSource([&gt](Timestamp t, const FrontendFrame&) -> std::optional<Initialization> {
+      const auto s = groundTruthAt(gt, t);
+      if (!s) return std::nullopt;
+      Initialization start;
+      start.state = *s;
+      start.source = "groundtruth";
+      start.sigmas << 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 0.02, 0.02, 0.02, 0.05, 0.05, 0.05, 3e-3, 3e-3, 3e-3;
+      return start;
+    });
+  } else {
+    throw Error("--init " + o.init, "unknown initialisation; expected auto or groundtruth");
+  }
+
+  // Outputs, written as they come.
+  std::unique_ptr<StreamFile> traj, traj_imu, vio, timing;
+  if (!o.out.empty()) {
+    fs::create_directories(o.out);
+    traj = std::make_unique<StreamFile>(o.out / "trajectory.tum");
+    traj_imu = std::make_unique<StreamFile>(o.out / "trajectory_imu.tum");
+    vio = std::make_unique<StreamFile>(o.out / "vio.csv");
+    timing = std::make_unique<StreamFile>(o.out / "timing.csv");
+    traj->line("# timestamp[s] tx ty tz qx qy qz qw  (body in the world, every frame)");
+    traj_imu->line("# timestamp[s] tx ty tz qx qy qz qw  (IMU-rate propagation from the newest estimate)");
+    vio->line("#timestamp[ns],p_x,p_y,p_z,q_w,q_x,q_y,q_z,v_x,v_y,v_z");
+    std::string head = "t_s,frontend_wall_ms,frontend_cpu_ms";
+    for (const auto& n : summary.cameras) head += ",cpu_ms_" + n + ",features_" + n + ",tracked_" + n;
+    head += ",backend_wall_ms,backend_cpu_ms,solve_wall_ms,solve_cpu_ms,iterations,keyframe,landmarks,latency_ms";
+    timing->line("{}", head);
+  }
+
+  // Source -> front-end -> back-end, bounded queues. In real time at most two frames are in
+  // flight; a newer one is dropped (and reported) rather than queued.
+  BoundedQueue<SourceItem> source_q(o.realtime ? 4096 : 512);
+  BoundedQueue<BackendItem> backend_q(o.realtime ? 4096 : 512);
+  std::atomic<int> in_flight{0};
+  std::atomic<std::size_t> dropped{0};
+  std::atomic<bool> stop{false};
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  std::mutex bias_mutex;
+  std::optional<Vec3> shared_bias;
+  auto fail = [&](std::exception_ptr e) {
+    std::lock_guard lock(error_mutex);
+    if (!error) error = e;
+    stop = true;
+    source_q.close();
+    backend_q.close();
+  };
+
+  const auto wall_start = Clock::now();
+  std::thread source([&] {
+    try {
+      const Timestamp t0 = eventTime(stream.front());
+      for (auto& e : stream) {
+        if (stop) break;
+        if (o.realtime) std::this_thread::sleep_until(wall_start + std::chrono::nanoseconds(eventTime(e) - t0));
+        const bool is_frame = std::holds_alternative<MultiCameraFrame>(e);
+        if (is_frame && o.realtime && in_flight.load() >= 2) {
+          ++dropped;
+          spdlog::warn("real time: frame at t={} dropped (the pipeline is {} frames behind)", formatSeconds(eventTime(e)),
+                       in_flight.load());
+          continue;
+        }
+        if (is_frame) ++in_flight;
+        if (!source_q.push({std::move(e), Clock::now()})) break;
+      }
+    } catch (...) {
+      fail(std::current_exception());
+    }
+    source_q.close();
+  });
+
+  std::thread front([&] {
+    try {
+      std::optional<SourceItem> pending;  // a frame waits for the IMU to reach its time
+      auto processFrame = [&](SourceItem& item) {
+        {
+          std::lock_guard lock(bias_mutex);
+          if (shared_bias) frontend.setGyroBias(*shared_bias);
+        }
+        const double w0 = wallMs(), c0 = threadCpuMs();
+        FrameMsg msg;
+        msg.features = frontend.process(std::get<MultiCameraFrame>(item.event));
+        msg.frontend_wall_ms = wallMs() - w0;
+        msg.frontend_cpu_ms = 0;
+        for (const auto& cf : msg.features.cameras) msg.frontend_cpu_ms += cf.cpu_ms;
+        (void)c0;
+        msg.arrival = item.arrival;
+        return backend_q.push(std::move(msg));
+      };
+      while (auto item = source_q.pop()) {
+        if (auto* imu = std::get_if<ImuSample>(&item->event)) {
+          frontend.addImu(*imu);
+          if (!backend_q.push(*imu)) break;
+          if (pending && imu->t >= std::get<MultiCameraFrame>(pending->event).t) {
+            if (!processFrame(*pending)) break;
+            pending.reset();
+          }
+          continue;
+        }
+        if (pending && !processFrame(*pending)) break;
+        pending = std::move(*item);
+      }
+      if (pending) processFrame(*pending);
+    } catch (...) {
+      fail(std::current_exception());
+    }
+    backend_q.close();
+  });
+
+  // The back-end runs here.
+  std::vector<double> fe_cpu, fe_wall, be_opt, be_opt_cpu, be_frame, latency;
+  std::vector<std::vector<double>> fe_cam(cams.size());
+  Trajectory estimate;
+  std::size_t done = 0;
+  try {
+    while (auto item = backend_q.pop()) {
+      if (auto* imu = std::get_if<ImuSample>(&*item)) {
+        if (const auto s = estimator.addImu(*imu); s && traj_imu) traj_imu->line("{}", tumLine(*s));
+        continue;
+      }
+      FrameMsg& msg = std::get<FrameMsg>(*item);
+      const EstimatorFrameResult r = estimator.addFrame(msg.features);
+      --in_flight;
+      const double lat = std::chrono::duration<double, std::milli>(Clock::now() - msg.arrival).count();
+      ++summary.frames;
+      if (const auto bg = estimator.gyroBias()) {
+        std::lock_guard lock(bias_mutex);
+        shared_bias = bg;
+      }
+      fe_cpu.push_back(msg.frontend_cpu_ms);
+      fe_wall.push_back(msg.frontend_wall_ms);
+      be_frame.push_back(r.wall_ms);
+      latency.push_back(lat);
+      std::vector<int> nfeat(cams.size(), 0);
+      std::vector<double> cam_cpu(cams.size(), 0);
+      for (const auto& cf : msg.features.cameras) {
+        const auto slot = static_cast<std::size_t>(std::find(cams.begin(), cams.end(), cf.camera) - cams.begin());
+        nfeat[slot] = static_cast<int>(cf.features.size());
+        cam_cpu[slot] = cf.cpu_ms;
+        fe_cam[slot].push_back(cf.cpu_ms);
+      }
+      if (r.optimized) {
+        ++summary.optimizations;
+        be_opt.push_back(r.solve_wall_ms);
+        be_opt_cpu.push_back(r.solve_cpu_ms);
+      }
+      if (r.just_initialized && !summary.initialized_at_s) summary.initialized_at_s = toSeconds(r.t - t_begin);
+      if (!r.failure.empty()) summary.failures.push_back(fmt::format("t={}: {}", formatSeconds(r.t), r.failure));
+      if (r.initialized) {
+        ++summary.estimated_frames;
+        estimate.push_back({r.state.t, r.state.T_world_body});
+        if (traj) {
+          traj->line("{}", tumLine(r.state));
+          const Quat& q = r.state.T_world_body.q();
+          const Vec3& p = r.state.T_world_body.p();
+          const Vec3& v = r.state.v_world;
+          vio->line("{},{:.6f},{:.6f},{:.6f},{:.9f},{:.9f},{:.9f},{:.9f},{:.6f},{:.6f},{:.6f}", r.state.t, p.x(), p.y(),
+                    p.z(), q.w(), q.x(), q.y(), q.z(), v.x(), v.y(), v.z());
+        }
+      }
+      if (timing) {
+        std::string row = fmt::format("{},{:.3f},{:.3f}", formatSeconds(r.t), msg.frontend_wall_ms, msg.frontend_cpu_ms);
+        for (std::size_t c = 0; c < cams.size(); ++c)
+          row += fmt::format(",{:.3f},{},{}", cam_cpu[c], nfeat[c], c < r.tracked.size() ? r.tracked[c] : 0);
+        row += fmt::format(",{:.3f},{:.3f},{:.3f},{:.3f},{},{},{},{:.3f}", r.wall_ms, r.cpu_ms, r.solve_wall_ms,
+                           r.solve_cpu_ms, r.iterations, r.keyframe ? 1 : 0, r.landmarks, lat);
+        timing->line("{}", row);
+      }
+      if (o.progress) o.progress(++done, total_frames);
+    }
+  } catch (...) {
+    fail(std::current_exception());
+  }
+  stop = true;
+  source_q.close();
+  backend_q.close();
+  source.join();
+  front.join();
+  summary.wall_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
+
+  // Summary and the end-of-run outputs (also after an error: what was estimated stays).
+  summary.dropped_frames = dropped.load();
+  const Timestamp t_last = eventTime(stream.back());
+  summary.duration_s = toSeconds(t_last - eventTime(stream.front()));
+  summary.realtime_factor = summary.wall_s > 0 ? summary.duration_s / summary.wall_s : 0;
+  summary.frontend_cpu_ms_per_frame = summarize(fe_cpu);
+  summary.frontend_wall_ms_per_frame = summarize(fe_wall);
+  for (auto& v : fe_cam) summary.frontend_cpu_ms_per_camera.push_back(summarize(v));
+  summary.backend_ms_per_optimization = summarize(be_opt);
+  summary.backend_cpu_ms_per_optimization = summarize(be_opt_cpu);
+  summary.backend_ms_per_frame = summarize(be_frame);
+  summary.latency_ms = summarize(latency);
+  std::vector<NavState> keyframes = estimator.takeFinalizedKeyframes();
+  for (const auto& k : estimator.windowKeyframes()) keyframes.push_back(k);
+  std::sort(keyframes.begin(), keyframes.end(), [](const NavState& a, const NavState& b) { return a.t < b.t; });
+  summary.keyframes = keyframes.size();
+  std::vector<MapPoint> points = estimator.takeFinalizedPoints();
+  for (const auto& p : estimator.windowPoints()) points.push_back(p);
+  summary.map_points = points.size();
+  if (has_gt && estimate.size() >= 3) {
+    Trajectory gt;
+    for (const auto& s : ds.groundTruth()) gt.push_back({s.t, s.T_world_body});
+    try {
+      const auto ev = eval::evaluate(gt, estimate, eval::Alignment::PosYaw, eval::Association::Evo, 0.01, {});
+      summary.ate_rmse_m = ev.ate.trans.rmse;
+      summary.ate_pairs = ev.ate.pairs;
+    } catch (const Error& e) {
+      spdlog::warn("ATE not computed: {}", e.what());
+    }
+  }
+  if (!o.out.empty()) {
+    StreamFile kf(o.out / "keyframes.tum");
+    kf.line("# timestamp[s] tx ty tz qx qy qz qw  (keyframes, final estimates)");
+    for (const auto& k : keyframes) kf.line("{}", tumLine(k));
+    PointCloud cloud;
+    for (const auto& p : points) cloud.points.push_back(p.p_world);
+    writePly(o.out / "points.ply", cloud);
+    StreamFile js(o.out / "summary.json");
+    js.line("{}", summary.json());
+  }
+  if (error) std::rethrow_exception(error);
+  return summary;
+}
+
+}  // namespace mcvio

@@ -1,0 +1,134 @@
+#pragma once
+// Feature tracks without rendering, for back-end tests: a built-in scenario's trajectory,
+// cameras and IMU; landmarks on the walls, floor and ceiling of a room around the path (a
+// convex room: nothing occludes); each camera keeps up to `max_features` tracks like a
+// tracker (a track ends when its point leaves the image, or at random with
+// `track_loss` per frame, and a new id starts when a point is picked up again), with
+// Gaussian pixel noise.
+#include <functional>
+#include <map>
+#include <random>
+
+#include "mcvio/frontend/frontend.hpp"
+#include "mcvio/sim/imu_synth.hpp"
+#include "mcvio/sim/scenario.hpp"
+#include "mcvio/sim/trajectory.hpp"
+
+namespace mcvio::test {
+
+struct SyntheticVio {
+  Config config;
+  std::vector<ImuSample> imu;
+  std::vector<GroundTruthState> truth;  ///< at the IMU samples
+  std::vector<FrontendFrame> frames;
+  std::vector<Vec3> points;
+};
+
+struct SyntheticVioOptions {
+  std::string scenario = "euroc-like";
+  double duration_s = 20.0;
+  double pixel_noise = 0.5;
+  int max_features = 150;
+  double track_loss = 0.02;
+  double time_offset_s = 0.0;  ///< images taken this much after their stamps (IMU clock)
+  std::uint64_t seed = 3;
+  /// Whether camera c delivers an image at t seconds from the start (default: always).
+  std::function<bool(int camera, double t)> camera_on;
+};
+
+inline SyntheticVio makeSyntheticVio(const SyntheticVioOptions& o) {
+  SyntheticVio out;
+  sim::Scenario sc = sim::loadScenario(o.scenario);
+  out.config = sim::scenarioConfig(sc);
+  const Timestamp t0 = fromSeconds(1000.0);
+  const auto traj = sim::makeTrajectory(sc.trajectory, t0, o.duration_s + 1.0, sc.base_dir);
+  sim::ImuSynthOptions io = sc.imu_synth;
+  io.seed = o.seed;
+  const auto imu = sim::synthesizeImu(traj, t0, t0 + fromSeconds(o.duration_s + 0.5), out.config.imu, io);
+  out.imu = imu.samples;
+  out.truth = imu.truth;
+
+  // The room: the trajectory's bounding box grown by 2.5 m, floor at z = 0.
+  Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
+  for (const auto& s : imu.truth) {
+    lo = lo.cwiseMin(s.T_world_body.p());
+    hi = hi.cwiseMax(s.T_world_body.p());
+  }
+  lo -= Vec3(2.5, 2.5, 0);
+  hi += Vec3(2.5, 2.5, 0);
+  lo.z() = 0.0;
+  hi.z() = std::max(hi.z() + 1.5, 3.0);
+  std::mt19937 rng(static_cast<unsigned>(o.seed));
+  std::uniform_real_distribution<double> uni(0, 1);
+  const Vec3 ext = hi - lo;
+  const double areas[3] = {ext.y() * ext.z(), ext.x() * ext.z(), ext.x() * ext.y()};
+  const double total = 2 * (areas[0] + areas[1] + areas[2]);
+  const int n_points = static_cast<int>(total * 25);  // 25 points per square metre
+  for (int i = 0; i < n_points; ++i) {
+    double r = uni(rng) * total / 2;
+    int axis = r < areas[0] ? 0 : r < areas[0] + areas[1] ? 1 : 2;
+    Vec3 p(lo.x() + uni(rng) * ext.x(), lo.y() + uni(rng) * ext.y(), lo.z() + uni(rng) * ext.z());
+    p[axis] = uni(rng) < 0.5 ? lo[axis] : hi[axis];
+    out.points.push_back(p);
+  }
+
+  std::vector<CameraModelPtr> models;
+  for (const auto& c : out.config.cameras) models.push_back(c.makeModel());
+  std::normal_distribution<double> noise(0, o.pixel_noise);
+  std::uint64_t next_id = 1;
+  std::vector<std::map<int, std::uint64_t>> tracks(models.size());  // point -> feature id
+  std::vector<std::map<int, Vec2>> last_px(models.size());
+  const double rate = out.config.cameras.front().rate_hz > 0 ? out.config.cameras.front().rate_hz : 20.0;
+  for (int k = 0;; ++k) {
+    const double ts = k / rate;
+    if (ts > o.duration_s) break;
+    const Timestamp t = t0 + fromSeconds(ts);
+    FrontendFrame frame;
+    frame.t = t;
+    for (std::size_t c = 0; c < models.size(); ++c) {
+      if (o.camera_on && !o.camera_on(static_cast<int>(c), ts)) {
+        tracks[c].clear();
+        continue;
+      }
+      const Pose T_wc = traj.pose(t + fromSeconds(o.time_offset_s)) * out.config.cameras[c].T_body_cam;
+      const Pose T_cw = T_wc.inverse();
+      std::map<int, Vec2> visible;
+      for (std::size_t i = 0; i < out.points.size(); ++i) {
+        const Vec3 x = T_cw * out.points[i];
+        if (x.z() < 0.2 || x.norm() > 15.0) continue;
+        const auto px = models[c]->project(x);
+        if (px && models[c]->inImage(*px, 8.0)) visible[static_cast<int>(i)] = *px;
+      }
+      // Continue tracks, end lost ones, then fill up to the budget in random order.
+      std::map<int, std::uint64_t> kept;
+      for (const auto& [pid, id] : tracks[c])
+        if (visible.count(pid) && uni(rng) > o.track_loss) kept[pid] = id;
+      std::vector<int> candidates;
+      for (const auto& [pid, px] : visible)
+        if (!kept.count(pid)) candidates.push_back(pid);
+      std::shuffle(candidates.begin(), candidates.end(), rng);
+      for (int pid : candidates) {
+        if (static_cast<int>(kept.size()) >= o.max_features) break;
+        kept[pid] = next_id++;
+      }
+      tracks[c] = kept;
+      CameraFeatures cf;
+      cf.camera = static_cast<int>(c);
+      cf.t = t;
+      for (const auto& [pid, id] : kept) {
+        Feature f;
+        f.id = id;
+        f.pixel = visible[pid] + Vec2(noise(rng), noise(rng));
+        const auto b = models[c]->unproject(f.pixel);
+        if (!b) continue;
+        f.bearing = *b;
+        cf.features.push_back(f);
+      }
+      frame.cameras.push_back(std::move(cf));
+    }
+    out.frames.push_back(std::move(frame));
+  }
+  return out;
+}
+
+}  // namespace mcvio::test

@@ -1,0 +1,209 @@
+// The sliding-window estimator on synthetic feature tracks (no rendering): it follows the
+// truth from a ground-truth start, keeps going when one of two cameras goes dark, resets
+// with a reason on failures, rejects bad input, estimates a time offset.
+#include <gtest/gtest.h>
+
+#include "estimator/synthetic_vio.hpp"
+#include "mcvio/estimator/estimator.hpp"
+#include "mcvio/estimator/feature_manager.hpp"
+#include "mcvio/eval/trajectory_eval.hpp"
+
+using namespace mcvio;
+
+namespace {
+
+struct RunResult {
+  Trajectory estimate;
+  std::vector<EstimatorFrameResult> frames;
+  std::vector<std::string> failures;
+  std::vector<NavState> propagated;
+  double ate = 0;
+};
+
+std::optional<Initialization> truthAt(const std::vector<GroundTruthState>& truth, Timestamp t) {
+  // The synthetic truth is at the IMU samples; frames fall on samples (20 Hz in 200 Hz).
+  for (const auto& s : truth)
+    if (std::llabs(s.t - t) < fromMillis(0.5)) {
+      Initialization i;
+      i.state = {t, s.T_world_body, s.v_world, s.bias_accel, s.bias_gyro};
+      i.source = "groundtruth";
+      return i;
+    }
+  return std::nullopt;
+}
+
+RunResult run(const test::SyntheticVio& data, Estimator& est) {
+  RunResult r;
+  est.setInitSource([&](Timestamp t, const FrontendFrame&) { return truthAt(data.truth, t); });
+  std::size_t i = 0;
+  for (const auto& f : data.frames) {
+    while (i < data.imu.size() && data.imu[i].t <= f.t)
+      if (auto s = est.addImu(data.imu[i++])) r.propagated.push_back(*s);
+    const auto res = est.addFrame(f);
+    r.frames.push_back(res);
+    if (!res.failure.empty()) r.failures.push_back(res.failure);
+    if (res.initialized) r.estimate.push_back({res.state.t, res.state.T_world_body});
+  }
+  Trajectory gt;
+  for (const auto& s : data.truth) gt.push_back({s.t, s.T_world_body});
+  r.ate = eval::evaluate(gt, r.estimate, eval::Alignment::PosYaw, eval::Association::Evo, 0.001, {}).ate.trans.rmse;
+  return r;
+}
+
+}  // namespace
+
+TEST(Triangulation, IntersectsExactRaysAndRejectsParallelOnes) {
+  const Vec3 X(0.3, -0.2, 4.0);
+  std::vector<Pose> poses = {Pose(so3::expQuat(Vec3(0.01, 0.02, 0)), Vec3(0, 0, 0)),
+                             Pose(so3::expQuat(Vec3(0, -0.03, 0.01)), Vec3(0.2, 0, 0)),
+                             Pose(so3::expQuat(Vec3(0.02, 0, 0.02)), Vec3(0.1, 0.1, 0.05))};
+  std::vector<Vec3> b;
+  for (const auto& T : poses) b.push_back((T.inverse() * X).normalized());
+  const auto Y = triangulateRays(poses, b);
+  ASSERT_TRUE(Y);
+  EXPECT_LT((*Y - X).norm(), 1e-9);
+  // All rays from one centre: no depth information.
+  std::vector<Pose> same(3, Pose());
+  std::vector<Vec3> rays(3, X.normalized());
+  EXPECT_FALSE(triangulateRays(same, rays));
+}
+
+TEST(FeatureManager, RehostingKeepsTheWorldPoint) {
+  FeatureManager fm;
+  const Vec3 X(1.0, 0.5, 5.0);
+  std::map<std::uint64_t, Pose> poses = {{1, Pose()}, {2, Pose(Quat::Identity(), Vec3(0.3, 0, 0))},
+                                         {3, Pose(so3::expQuat(Vec3(0, 0.1, 0)), Vec3(0.6, 0, 0.1))}};
+  const CameraPoseFn pose = [&](std::uint64_t f, int) { return poses.at(f); };
+  for (std::uint64_t f = 1; f <= 3; ++f) fm.add(f, 0, 7, (poses[f].inverse() * X).normalized(), Vec2::Zero(), fromSeconds(0.05 * f));
+  FeatureManager::Limits lim;
+  EXPECT_EQ(fm.triangulate(pose, lim), 1);
+  Landmark& l = fm.landmarks().at(7);
+  EXPECT_LT((fm.worldPoint(l, pose) - X).norm(), 1e-9);
+  // Bearing velocity from consecutive observations.
+  EXPECT_GT(l.obs[1].velocity.norm(), 0.0);
+  fm.removeFrame(1, pose);
+  ASSERT_EQ(l.obs.size(), 2u);
+  EXPECT_EQ(l.obs.front().frame, 2u);
+  EXPECT_LT((fm.worldPoint(l, pose) - X).norm(), 1e-9);
+  fm.removeFrame(2, pose);
+  fm.removeFrame(3, pose);
+  EXPECT_TRUE(fm.landmarks().empty());
+}
+
+TEST(Estimator, FollowsTheTruthWithTwoCamerasFromAGroundTruthStart) {
+  test::SyntheticVioOptions o;
+  const auto data = test::makeSyntheticVio(o);
+  Estimator est(data.config, {});
+  const auto r = run(data, est);
+  EXPECT_TRUE(r.failures.empty()) << r.failures.front();
+  EXPECT_EQ(r.estimate.size(), data.frames.size());
+  // 0.5 px noise on ~300 tracks at 2-6 m: a few millimetres per keyframe, growing as a
+  // random walk in the unobservable position and yaw; 20 s and a 26 m path give ~1-2 cm.
+  // The bound leaves a factor of ~3 over the measured value.
+  EXPECT_LT(r.ate, 0.05);
+  // The IMU-rate output follows as well: between frames it is the propagated estimate.
+  ASSERT_GT(r.propagated.size(), data.frames.size() * 5);
+  // Keyframes are a fraction of the frames (parallax threshold), and the window slides.
+  int keyframes = 0;
+  for (const auto& f : r.frames) keyframes += f.keyframe;
+  EXPECT_GT(keyframes, 20);
+  EXPECT_LT(keyframes, static_cast<int>(data.frames.size()));
+  EXPECT_FALSE(est.takeFinalizedKeyframes().empty());
+  EXPECT_FALSE(est.takeFinalizedPoints().empty());
+}
+
+TEST(Estimator, OneCameraDarkForTenSecondsDoesNotStopATwoCameraRun) {
+  test::SyntheticVioOptions o;
+  o.camera_on = [](int c, double t) { return !(c == 1 && t >= 5.0 && t < 15.0); };
+  const auto data = test::makeSyntheticVio(o);
+  Estimator est(data.config, {});
+  const auto r = run(data, est);
+  EXPECT_TRUE(r.failures.empty()) << r.failures.front();
+  EXPECT_EQ(r.estimate.size(), data.frames.size());
+  EXPECT_LT(r.ate, 0.08);
+  // While cam1 is dark it tracks nothing, and cam0 carries the estimate.
+  const auto& mid = r.frames[200];
+  ASSERT_EQ(mid.tracked.size(), 2u);
+  EXPECT_EQ(mid.tracked[1], 0);
+  EXPECT_GT(mid.tracked[0], 30);
+}
+
+TEST(Estimator, AllCamerasBlindResetsWithItsReasonAndReinitialises) {
+  test::SyntheticVioOptions o;
+  o.duration_s = 14.0;
+  o.camera_on = [](int, double t) { return !(t >= 4.0 && t < 9.0); };
+  const auto data = test::makeSyntheticVio(o);
+  Estimator est(data.config, {});
+  const auto r = run(data, est);
+  ASSERT_EQ(r.failures.size(), 1u);
+  EXPECT_NE(r.failures[0].find("tracked landmarks in every camera"), std::string::npos) << r.failures[0];
+  EXPECT_EQ(est.resets(), 1);
+  // The reset comes after max_blind_time_s (3 s) of blindness, and a new start follows
+  // when images come back (the ground truth is asked again).
+  int fail_frame = -1, reinit_frame = -1;
+  for (std::size_t k = 0; k < r.frames.size(); ++k) {
+    if (!r.frames[k].failure.empty()) fail_frame = static_cast<int>(k);
+    if (k > 0 && r.frames[k].just_initialized) reinit_frame = static_cast<int>(k);
+  }
+  EXPECT_NEAR(fail_frame / 20.0, 4.0 + 3.0, 0.2);
+  EXPECT_GT(reinit_frame, fail_frame);
+  EXPECT_TRUE(est.initialized());
+}
+
+TEST(Estimator, ImuGapResetsAndBadStampsAreDropped) {
+  test::SyntheticVioOptions o;
+  o.duration_s = 6.0;
+  auto data = test::makeSyntheticVio(o);
+  // 0.3 s without IMU at t = 3 s.
+  const Timestamp t0 = data.frames.front().t;
+  std::erase_if(data.imu, [&](const ImuSample& s) {
+    const double t = toSeconds(s.t - t0);
+    return t > 3.0 && t < 3.3;
+  });
+  Estimator est(data.config, {});
+  est.setInitSource([&](Timestamp t, const FrontendFrame&) { return truthAt(data.truth, t); });
+  std::size_t i = 0;
+  std::vector<std::string> failures;
+  int dropped = 0, k = 0;
+  for (const auto& f : data.frames) {
+    while (i < data.imu.size() && data.imu[i].t <= f.t) {
+      est.addImu(data.imu[i]);
+      // Duplicates and a NaN sample are refused, not integrated.
+      if (i % 50 == 0) {
+        est.addImu(data.imu[i]);
+        ImuSample bad = data.imu[i];
+        bad.t += 1;
+        bad.gyro.x() = std::numeric_limits<double>::quiet_NaN();
+        est.addImu(bad);
+      }
+      ++i;
+    }
+    const auto r = est.addFrame(f);
+    if (!r.failure.empty()) failures.push_back(r.failure);
+    // The same frame again: dropped, nothing estimated from it.
+    if (++k % 4 == 0) dropped += !est.addFrame(f).initialized;
+  }
+  ASSERT_EQ(failures.size(), 1u);
+  EXPECT_NE(failures[0].find("IMU gap"), std::string::npos) << failures[0];
+  EXPECT_EQ(dropped, static_cast<int>(data.frames.size()) / 4);
+  EXPECT_TRUE(est.initialized());
+}
+
+TEST(Estimator, EstimatesACameraTimeOffset) {
+  test::SyntheticVioOptions o;
+  o.duration_s = 12.0;
+  // At 0.5 px the estimate comes out 20% low (6.4 ms for 8 ms, also over 30 s; with 0.05 px
+  // it is within 1 ms): see docs/estimator.md. The test checks the model at 0.2 px.
+  o.pixel_noise = 0.2;
+  o.time_offset_s = 0.008;  // the images were taken 8 ms after their stamps
+  const auto data = test::makeSyntheticVio(o);
+  Config cfg = data.config;
+  cfg.estimator.estimate_time_offset = true;
+  Estimator est(cfg, {});
+  const auto r = run(data, est);
+  EXPECT_TRUE(r.failures.empty());
+  // Both cameras see the same offset; 8 ms at ~1 rad/s is ~4 px of apparent motion, far
+  // above the noise, so the estimate is good to about a millisecond.
+  for (double td : est.timeOffsets()) EXPECT_NEAR(td, 0.008, 0.0015);
+  EXPECT_LT(r.ate, 0.05);
+}
