@@ -138,20 +138,52 @@ void Marginalizer::marginalize(const std::set<double*>& drop) {
       }
     }
   }
-  // Schur complement onto the kept blocks, with a pseudo-inverse of the dropped block.
+  // Schur complement onto the kept blocks. Dropped scalar blocks that share no factor with
+  // another dropped scalar (the inverse depths of a window's landmarks) form a diagonal
+  // block: they go first, cheaply; the rest of the dropped block (a frame's pose and
+  // speed-bias) is then inverted by eigen-decomposition (pseudo-inverse: gauge directions).
+  std::vector<int> diag, rest_drop;
+  {
+    std::vector<int> scalar;
+    for (std::size_t i = 0; i < n_drop; ++i)
+      if (blocks_[order[i]].tangent == 1) scalar.push_back(offset[order[i]]);
+    std::vector<char> coupled(static_cast<std::size_t>(dim), 0);
+    for (int a : scalar)
+      for (int b : scalar)
+        if (a != b && H(a, b) != 0.0) coupled[static_cast<std::size_t>(a)] = 1;
+    std::vector<char> is_diag(static_cast<std::size_t>(dim), 0);
+    for (int a : scalar)
+      if (!coupled[static_cast<std::size_t>(a)]) is_diag[static_cast<std::size_t>(a)] = 1;
+    for (int i = 0; i < m; ++i) (is_diag[static_cast<std::size_t>(i)] ? diag : rest_drop).push_back(i);
+  }
+  std::vector<int> rest = rest_drop;  // the remaining dropped dimensions, then the kept ones
+  for (int i = m; i < dim; ++i) rest.push_back(i);
+  Eigen::MatrixXd Hr = H(rest, rest);
+  Eigen::VectorXd gr = g(rest);
+  if (!diag.empty()) {
+    const Eigen::MatrixXd Hrd = H(rest, diag);
+    Eigen::VectorXd dinv(static_cast<Eigen::Index>(diag.size()));
+    for (std::size_t i = 0; i < diag.size(); ++i) {
+      const double d = H(diag[i], diag[i]);
+      dinv[static_cast<Eigen::Index>(i)] = d > 1e-8 ? 1.0 / d : 0.0;
+    }
+    Hr.noalias() -= Hrd * dinv.asDiagonal() * Hrd.transpose();
+    gr.noalias() -= Hrd * (dinv.asDiagonal() * g(diag));
+  }
+  const int m2 = static_cast<int>(rest_drop.size());
   const int k = dim - m;
-  const Eigen::MatrixXd Hmm = 0.5 * (H.topLeftCorner(m, m) + H.topLeftCorner(m, m).transpose());
-  Eigen::MatrixXd Hmm_inv = Eigen::MatrixXd::Zero(m, m);
-  if (m > 0) {
+  const Eigen::MatrixXd Hmm = 0.5 * (Hr.topLeftCorner(m2, m2) + Hr.topLeftCorner(m2, m2).transpose());
+  Eigen::MatrixXd Hmm_inv = Eigen::MatrixXd::Zero(m2, m2);
+  if (m2 > 0) {
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hmm);
     const Eigen::VectorXd ev = es.eigenvalues();
-    Eigen::VectorXd inv(m);
-    for (int i = 0; i < m; ++i) inv[i] = ev[i] > 1e-8 ? 1.0 / ev[i] : 0.0;
+    Eigen::VectorXd inv(m2);
+    for (int i = 0; i < m2; ++i) inv[i] = ev[i] > 1e-8 ? 1.0 / ev[i] : 0.0;
     Hmm_inv = es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
   }
-  const Eigen::MatrixXd Hkm = H.bottomLeftCorner(k, m);
-  H_ = H.bottomRightCorner(k, k) - Hkm * Hmm_inv * Hkm.transpose();
-  b_ = g.tail(k) - Hkm * Hmm_inv * g.head(m);
+  const Eigen::MatrixXd Hkm = Hr.bottomLeftCorner(k, m2);
+  H_ = Hr.bottomRightCorner(k, k) - Hkm * Hmm_inv * Hkm.transpose();
+  b_ = gr.tail(k) - Hkm * Hmm_inv * gr.head(m2);
   // As a residual: H = J^T J, b = J^T r0.
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (H_ + H_.transpose()));
   const Eigen::VectorXd ev = es.eigenvalues();

@@ -144,8 +144,11 @@ class EngineTracker final : public CameraTracker {
         grid.add(px);
         candidates_.push_back({static_cast<float>(px.x()), static_cast<float>(px.y()), c.score});
       }
-      for (std::size_t i : fe::quadTreeSelect(candidates_, static_cast<std::size_t>(wanted), cam.width(), cam.height()))
-        frontend_detail::addNewFeature(features_, out, *setup_.ids, cam, Vec2(candidates_[i].x, candidates_[i].y));
+      for (std::size_t i : fe::quadTreeSelect(candidates_, static_cast<std::size_t>(wanted), cam.width(), cam.height())) {
+        float x = candidates_[i].x, y = candidates_[i].y;
+        if (L > 0) fe::refineCorner(image.pixels.data(), image.width, image.height, image.width, 1 << L, harris_, x, y);
+        frontend_detail::addNewFeature(features_, out, *setup_.ids, cam, Vec2(x, y));
+      }
       after_detection_ = static_cast<int>(features_.size());
       detection_exhausted_ = after_detection_ < o.max_features;
     } else {

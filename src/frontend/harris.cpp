@@ -1,5 +1,8 @@
 #include "mcvio/frontend/harris.hpp"
 
+#include <cmath>
+#include <limits>
+
 #include <algorithm>
 
 #include "mcvio/frontend/kernels.hpp"
@@ -103,6 +106,31 @@ void HarrisDetector::detect(const PaddedImage& img, const std::uint8_t* mask, co
       out.push_back({static_cast<float>(x), static_cast<float>(y), v});
     }
   }
+}
+
+void refineCorner(const std::uint8_t* image, int width, int height, int stride, int radius, const HarrisOptions& o,
+                  float& x, float& y) {
+  const int cx = static_cast<int>(std::lround(x)), cy = static_cast<int>(std::lround(y));
+  const int h = o.block_size / 2, margin = radius + h + 1;
+  if (cx < margin || cy < margin || cx >= width - margin || cy >= height - margin) return;
+  float best = -std::numeric_limits<float>::infinity();
+  int bx = cx, by = cy;
+  for (int py = cy - radius; py <= cy + radius; ++py)
+    for (int px = cx - radius; px <= cx + radius; ++px) {
+      float a = 0, b = 0, c = 0;
+      for (int v = -h; v <= h; ++v)
+        for (int u = -h; u <= h; ++u) {
+          float gx, gy;
+          sobel(image, stride, px + u, py + v, gx, gy);
+          a += gx * gx;
+          b += gx * gy;
+          c += gy * gy;
+        }
+      const float r = harrisResponse(a, b, c, o.k);
+      if (r > best) best = r, bx = px, by = py;
+    }
+  x = static_cast<float>(bx);
+  y = static_cast<float>(by);
 }
 
 }  // namespace mcvio::fe

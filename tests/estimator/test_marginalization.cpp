@@ -188,3 +188,85 @@ TEST(Marginalization, PoseChainOnTheManifoldKeepsTheFullSolution) {
   for (int i = 1; i < 4; ++i)
     for (int k = 0; k < 7; ++k) EXPECT_NEAR(x[i][k], solution[i][k], 1e-6) << "pose " << i << " coefficient " << k;
 }
+
+namespace {
+
+// r = sum_k A_k x_k - y over blocks of any sizes.
+struct LinearN : ceres::CostFunction {
+  std::vector<Eigen::MatrixXd> A;
+  Eigen::VectorXd y;
+  LinearN(std::vector<Eigen::MatrixXd> a, Eigen::VectorXd yy) : A(std::move(a)), y(std::move(yy)) {
+    set_num_residuals(static_cast<int>(y.size()));
+    for (const auto& m : A) mutable_parameter_block_sizes()->push_back(static_cast<int>(m.cols()));
+  }
+  bool Evaluate(double const* const* p, double* r, double** J) const override {
+    Eigen::VectorXd res = -y;
+    for (std::size_t k = 0; k < A.size(); ++k) res += A[k] * Eigen::Map<const Eigen::VectorXd>(p[k], A[k].cols());
+    Eigen::Map<Eigen::VectorXd>(r, res.size()) = res;
+    if (J)
+      for (std::size_t k = 0; k < A.size(); ++k)
+        if (J[k])
+          Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(J[k], A[k].rows(), A[k].cols()) = A[k];
+    return true;
+  }
+};
+
+}  // namespace
+
+// The window's case: a frame (3-dim here) and the inverse depths of the landmarks it hosts
+// (scalars, each tied to the frame and to a kept block) are removed. The scalars take the
+// diagonal shortcut; the result must equal the dense Schur complement.
+TEST(Marginalization, ScalarBlocksTakeTheDiagonalPathAndGiveTheDenseSchurComplement) {
+  std::mt19937 g(5);
+  std::normal_distribution<double> n(0, 1);
+  auto rm = [&](int r, int c) {
+    Eigen::MatrixXd m(r, c);
+    for (int i = 0; i < r; ++i)
+      for (int j = 0; j < c; ++j) m(i, j) = n(g);
+    return m;
+  };
+  std::vector<double> x(3, 0.1), y1(2, 0.2), y2(2, -0.3), s(6, 0.5);
+  std::vector<std::unique_ptr<LinearN>> factors;
+  Marginalizer mz;
+  // Dense reference: variables [x(3) s(6) y1(2) y2(2)].
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(13, 13);
+  Eigen::VectorXd gvec = Eigen::VectorXd::Zero(13);
+  auto add = [&](std::vector<std::pair<double*, int>> blocks, std::vector<int> offsets, int rows) {
+    std::vector<Eigen::MatrixXd> A;
+    for (const auto& b : blocks) A.push_back(rm(rows, b.second));
+    const Eigen::VectorXd yv = rm(rows, 1);
+    factors.push_back(std::make_unique<LinearN>(A, yv));
+    std::vector<double*> ptrs;
+    for (const auto& b : blocks) ptrs.push_back(b.first);
+    mz.addResidual(factors.back().get(), nullptr, ptrs);
+    // r at the current values, and J, in the dense layout.
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(rows, 13);
+    Eigen::VectorXd r = -yv;
+    for (std::size_t k = 0; k < blocks.size(); ++k) {
+      J.middleCols(offsets[k], blocks[k].second) = A[k];
+      r += A[k] * Eigen::Map<const Eigen::VectorXd>(blocks[k].first, blocks[k].second);
+    }
+    H += J.transpose() * J;
+    gvec += J.transpose() * r;
+  };
+  add({{x.data(), 3}}, {0}, 3);
+  add({{x.data(), 3}, {y1.data(), 2}}, {0, 9}, 3);
+  for (int i = 0; i < 6; ++i) add({{x.data(), 3}, {&s[static_cast<std::size_t>(i)], 1}, {i % 2 ? y1.data() : y2.data(), 2}},
+                                  {0, 3 + i, i % 2 ? 9 : 11}, 2);
+  add({{y1.data(), 2}, {y2.data(), 2}}, {9, 11}, 2);
+  std::set<double*> drop = {x.data()};
+  for (auto& v : s) drop.insert(&v);
+  mz.marginalize(drop);
+  const Eigen::MatrixXd Hmm = H.topLeftCorner(9, 9), Hkm = H.bottomLeftCorner(4, 9);
+  const Eigen::MatrixXd ref = H.bottomRightCorner(4, 4) - Hkm * Hmm.inverse() * Hkm.transpose();
+  const Eigen::VectorXd bref = gvec.tail(4) - Hkm * Hmm.inverse() * gvec.head(9);
+  // The kept blocks come out in address order; map them to the dense layout.
+  ASSERT_EQ(mz.keptBlocks().size(), 2u);
+  const bool y1_first = mz.keptBlocks()[0] == y1.data();
+  Eigen::PermutationMatrix<4> P;
+  if (y1_first) P.indices() << 0, 1, 2, 3; else P.indices() << 2, 3, 0, 1;
+  const Eigen::MatrixXd Hp = P.transpose() * mz.information() * P;
+  const Eigen::VectorXd bp = P.transpose() * mz.gradient();
+  EXPECT_LT((Hp - ref).norm(), 1e-9 * ref.norm());
+  EXPECT_LT((bp - bref).norm(), 1e-9 * std::max(1.0, bref.norm()));
+}

@@ -400,4 +400,43 @@ TEST_CASE("engine: the cpu engine tracks and detects like its parts") {
 #endif
 }
 
+TEST_CASE("harris: a corner found at half resolution is moved back onto the full-resolution corner") {
+  // A dark square on a bright background: its top-left corner at (40, 30). Harris peaks at
+  // the corner (within the 3x3 Sobel/block support, at most a pixel away).
+  ImageU8 img(100, 80, 200);
+  for (int y = 30; y < 60; ++y)
+    for (int x = 40; x < 75; ++x) img.at(x, y) = 50;
+  HarrisOptions o;
+  // The peak of the full-resolution response, by brute force.
+  float best = -1e30f;
+  int bx = 0, by = 0;
+  for (int y = 10; y < 70; ++y)
+    for (int x = 10; x < 90; ++x) {
+      float fx = static_cast<float>(x), fy = static_cast<float>(y);
+      refineCorner(img.pixels.data(), 100, 80, 100, 0, o, fx, fy);  // radius 0: stays put
+      CHECK(fx == static_cast<float>(x) && fy == static_cast<float>(y));
+      float a = 0, b = 0, c = 0;
+      for (int v = -1; v <= 1; ++v)
+        for (int u = -1; u <= 1; ++u) {
+          float gx, gy;
+          sobel(img.pixels.data(), 100, x + u, y + v, gx, gy);
+          a += gx * gx, b += gx * gy, c += gy * gy;
+        }
+      if (x < 55 && y < 45 && harrisResponse(a, b, c, o.k) > best) best = harrisResponse(a, b, c, o.k), bx = x, by = y;
+    }
+  CHECK(std::abs(bx - 40) <= 1 && std::abs(by - 30) <= 1);
+  // From every start within 2 px (a level-1 corner scaled to the base level), refinement
+  // with radius 2 lands on that peak.
+  for (int dy = -2; dy <= 2; ++dy)
+    for (int dx = -2; dx <= 2; ++dx) {
+      float x = static_cast<float>(bx + dx), y = static_cast<float>(by + dy);
+      refineCorner(img.pixels.data(), 100, 80, 100, 2, o, x, y);
+      CHECK_MSG(x == static_cast<float>(bx) && y == static_cast<float>(by), "from " << dx << "," << dy << " got " << x << "," << y);
+    }
+  // Too near the border to evaluate: unchanged.
+  float x = 2, y = 2;
+  refineCorner(img.pixels.data(), 100, 80, 100, 2, o, x, y);
+  CHECK(x == 2.0f && y == 2.0f);
+}
+
 MINI_TEST_MAIN

@@ -22,6 +22,14 @@ struct HarrisOptions {
   int border = 8;         ///< no corners closer than this to the image edge
 };
 
+/// The pixel of highest Harris response (block_size window, k) within +-radius of (x, y) in
+/// a full-resolution image (row-major, `stride` bytes per row). Corners found on a coarser
+/// pyramid level land on the base level only to within 2^level pixels, often beside the
+/// true corner on an edge, where LK then slides; this puts them back on the corner.
+/// Positions too close to the border to evaluate are returned unchanged.
+void refineCorner(const std::uint8_t* image, int width, int height, int stride, int radius, const HarrisOptions& options,
+                  float& x, float& y);
+
 class HarrisDetector {
  public:
   /// Corners of `image`; `mask` (same size, row-major, may be null) keeps only pixels where
