@@ -507,8 +507,11 @@ struct Estimator::Impl {
     }
     if (!initialized) {
       last_frame_t = t;
-      // Not inside an IMU gap: the first interval would fail at once.
-      if (toSeconds(t - imu.back().t) > opt.max_imu_gap_s) return res;
+      // Not inside or at the end of an IMU gap: the first interval would fail at once.
+      const bool covered = std::any_of(imu.rbegin(), imu.rend(), [&](const ImuSample& s) {
+        return s.t <= t && toSeconds(t - s.t) <= opt.max_imu_gap_s;
+      });
+      if (!covered) return res;
       std::optional<Initialization> init = init_source ? init_source(t, frame) : std::nullopt;
       if (!init) return res;
       auto f = std::make_unique<Frame>();

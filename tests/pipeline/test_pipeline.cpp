@@ -1,0 +1,164 @@
+// `mcvio run` end to end on a short rendered sequence: every output written, the estimate
+// near the truth, injected faults handled, bad input named. Rendering once per binary.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "mcvio/core/error.hpp"
+#include "mcvio/io/calibration_import.hpp"
+#include "mcvio/io/trajectory_io.hpp"
+#include "mcvio/pipeline/pipeline.hpp"
+#include "mcvio/sim/scenario.hpp"
+#include "test_support.hpp"
+
+using namespace mcvio;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path dataset() {
+  static const fs::path dir = [] {
+    const fs::path d = test::tempDir("pipeline_data") / "euroc-like";
+    sim::Scenario sc = sim::loadScenario("euroc-like");
+    sc.duration_s = 8.0;
+    sc.write_depth = false;
+    sim::simulate(sc, d);
+    return d;
+  }();
+  return dir;
+}
+
+std::size_t lines(const fs::path& p, bool skip_comments = true) {
+  std::ifstream in(p);
+  std::string l;
+  std::size_t n = 0;
+  while (std::getline(in, l)) n += !(skip_comments && !l.empty() && l[0] == '#');
+  return n;
+}
+
+PipelineOptions options(const std::string& name) {
+  PipelineOptions o;
+  o.dataset = dataset();
+  o.out = test::tempDir(name);
+  o.frontend = "cpu";
+  o.init = "groundtruth";
+  return o;
+}
+
+}  // namespace
+
+TEST(Pipeline, WritesEveryOutputAndFollowsTheTruth) {
+  const auto o = options("run_outputs");
+  const RunSummary s = runPipeline(o);
+  EXPECT_EQ(s.frames, 161u);  // 8 s at 20 Hz, both ends
+  EXPECT_EQ(s.estimated_frames, s.frames);
+  EXPECT_TRUE(s.failures.empty());
+  ASSERT_TRUE(s.initialized_at_s.has_value());
+  EXPECT_NEAR(*s.initialized_at_s, 0.0, 1e-9);
+  // Every output, with one line per estimated frame where that is the contract.
+  EXPECT_EQ(lines(o.out / "trajectory.tum"), s.estimated_frames);
+  EXPECT_EQ(lines(o.out / "vio.csv"), s.estimated_frames);
+  EXPECT_EQ(lines(o.out / "timing.csv") - 1, s.frames);  // header
+  EXPECT_GT(lines(o.out / "trajectory_imu.tum"), 8 * s.estimated_frames);  // 200 Hz vs 20 Hz
+  EXPECT_EQ(lines(o.out / "keyframes.tum"), s.keyframes);
+  EXPECT_GT(s.keyframes, 10u);
+  EXPECT_GT(s.map_points, 100u);
+  EXPECT_TRUE(fs::file_size(o.out / "points.ply") > 1000);
+  std::ifstream js(o.out / "summary.json");
+  const auto j = nlohmann::json::parse(js);
+  for (const char* key : {"frames", "keyframes", "initialized_at_s", "dropped_frames", "realtime_factor",
+                          "frontend_cpu_ms_per_frame", "backend_ms_per_optimization", "ate_rmse_m"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_TRUE(j["frontend_cpu_ms_per_frame"].contains("median") && j["frontend_cpu_ms_per_frame"].contains("p95"));
+  // The trajectory file reads back as what the summary evaluated.
+  EXPECT_EQ(readTrajectory(o.out / "trajectory.tum").size(), s.estimated_frames);
+  // 8 s of the figure-eight (~10 m) from a ground-truth start with the cpu front-end: the
+  // 60 s run measures 2 cm (docs/benchmarks.md); drift grows with time, so 8 s should stay
+  // well under that. 3 cm leaves room for the noise of a short run.
+  ASSERT_TRUE(s.ate_rmse_m.has_value());
+  EXPECT_LT(*s.ate_rmse_m, 0.03);
+}
+
+TEST(Pipeline, OneCameraBlackForFourSecondsDoesNotStopTheRun) {
+  auto o = options("run_black");
+  o.faults.push_back(parseStreamFault("black:cam1:2:6", configForDataset(o.dataset, std::nullopt)));
+  const RunSummary s = runPipeline(o);
+  EXPECT_TRUE(s.failures.empty()) << s.failures.front();
+  EXPECT_EQ(s.estimated_frames, s.frames);
+  ASSERT_TRUE(s.ate_rmse_m.has_value());
+  EXPECT_LT(*s.ate_rmse_m, 0.05);
+}
+
+TEST(Pipeline, AnImuGapResetsWithItsReasonAndTheRunGoesOn) {
+  auto o = options("run_imu_gap");
+  o.faults.push_back(parseStreamFault("imu-gap:3:3.4", configForDataset(o.dataset, std::nullopt)));
+  const RunSummary s = runPipeline(o);
+  // One reset: no new start is attempted until the IMU covers a frame again.
+  ASSERT_EQ(s.failures.size(), 1u);
+  EXPECT_NE(s.failures.front().find("IMU gap"), std::string::npos) << s.failures.front();
+  // Frames inside the gap are not estimated; after it the ground truth starts it again.
+  EXPECT_LT(s.estimated_frames, s.frames);
+  EXPECT_GT(s.estimated_frames, s.frames - 12);
+  EXPECT_EQ(lines(o.out / "trajectory.tum"), s.estimated_frames);
+}
+
+TEST(Pipeline, RealTimeReplayAccountsForEveryFrame) {
+  auto o = options("run_realtime");
+  o.realtime = true;
+  o.duration_s = 3.0;
+  const RunSummary s = runPipeline(o);
+  // Whether frames are dropped depends on the machine's load; each one is either processed
+  // or reported.
+  EXPECT_EQ(s.frames + s.dropped_frames, 61u);
+  EXPECT_GT(s.latency_ms.count, 0u);
+  EXPECT_GT(s.wall_s, 2.9);  // it waited for the sensor clock
+}
+
+TEST(Pipeline, BadInputIsNamed) {
+  const Config cfg = configForDataset(dataset(), std::nullopt);
+  auto expectError = [](auto f, const std::string& part) {
+    try {
+      f();
+      ADD_FAILURE() << "no error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+    }
+  };
+  expectError([&] { parseStreamFault("black:cam7:1:2", cfg); }, "cam7");
+  expectError([&] { parseStreamFault("imu-gap:3:x", cfg); }, "'x'");
+  expectError([&] { parseStreamFault("imu-gap:3:2", cfg); }, "end after");
+  auto o = options("run_bad");
+  o.init = "magic";
+  expectError([&] { runPipeline(o); }, "magic");
+  o = options("run_bad2");
+  o.dataset = "/nonexistent/dataset";
+  expectError([&] { runPipeline(o); }, "/nonexistent/dataset");
+}
+
+TEST(Pipeline, ATruncatedImageIsSkippedAndNamed) {
+  // A copy of the first second with one image cut short.
+  const fs::path d = test::tempDir("pipeline_truncated") / "seq";
+  fs::copy(dataset(), d, fs::copy_options::recursive);
+  fs::path victim;
+  for (const auto& e : fs::directory_iterator(d / "mav0" / "cam1" / "data")) {
+    if (victim.empty() || e.path() < victim) victim = e.path();
+  }
+  // The 11th image (0.5 s in).
+  std::vector<fs::path> all;
+  for (const auto& e : fs::directory_iterator(d / "mav0" / "cam1" / "data")) all.push_back(e.path());
+  std::sort(all.begin(), all.end());
+  victim = all.at(10);
+  fs::resize_file(victim, fs::file_size(victim) / 3);
+  PipelineOptions o;
+  o.dataset = d;
+  o.out = test::tempDir("run_truncated");
+  o.frontend = "cpu";
+  o.init = "groundtruth";
+  o.duration_s = 2.0;
+  const RunSummary s = runPipeline(o);
+  // The frame still counts (cam0's image is fine), nothing fails.
+  EXPECT_EQ(s.frames, 41u);
+  EXPECT_EQ(s.estimated_frames, s.frames);
+  EXPECT_TRUE(s.failures.empty());
+}
