@@ -29,5 +29,5 @@ mcvio_add_test(test_estimator SOURCES estimator/test_factors.cpp estimator/test_
   estimator/test_estimator.cpp LIBS mcvio_estimator mcvio_sim mcvio_eval)
 # End to end: renders a short sequence and runs the whole pipeline (release build only; the
 # sanitizer build runs the `unit` label).
-mcvio_add_test(test_pipeline SOURCES pipeline/test_pipeline.cpp LIBS mcvio_pipeline mcvio_sim nlohmann_json::nlohmann_json
+mcvio_add_test(test_pipeline SOURCES pipeline/test_pipeline.cpp LIBS mcvio_pipeline mcvio_report mcvio_sim nlohmann_json::nlohmann_json
   LABEL e2e)

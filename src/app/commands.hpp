@@ -21,5 +21,6 @@ void addBenchCommand(CLI::App& app, Commands& commands);
 void addEvalCommand(CLI::App& app, Commands& commands);
 void addEvalCloudCommand(CLI::App& app, Commands& commands);
 void addRunCommand(CLI::App& app, Commands& commands);
+void addReportCommand(CLI::App& app, Commands& commands);
 
 }  // namespace mcvio::app

@@ -84,6 +84,7 @@ std::optional<NavState> groundTruthAt(const std::vector<GroundTruthState>& gt, T
 std::string RunSummary::json() const {
   auto stat = [](const Summary& s) { return nlohmann::json{{"median", s.median}, {"p95", s.p95}, {"mean", s.mean}}; };
   nlohmann::json j;
+  j["dataset"] = dataset;
   j["frontend"] = frontend;
   j["cameras"] = cameras;
   j["frames"] = frames;
@@ -179,6 +180,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
   const std::vector<int> cams = ds.cameras();
 
   RunSummary summary;
+  summary.dataset = fs::absolute(o.dataset).string();
   for (int c : cams) summary.cameras.push_back(cfg.cameras[static_cast<std::size_t>(c)].name);
 
   // The part of the sequence to run, with the faults applied.

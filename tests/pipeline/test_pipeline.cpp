@@ -9,6 +9,7 @@
 #include "mcvio/io/calibration_import.hpp"
 #include "mcvio/io/trajectory_io.hpp"
 #include "mcvio/pipeline/pipeline.hpp"
+#include "mcvio/report/report.hpp"
 #include "mcvio/sim/scenario.hpp"
 #include "test_support.hpp"
 
@@ -78,6 +79,29 @@ TEST(Pipeline, WritesEveryOutputAndFollowsTheTruth) {
   // well under that. 3 cm leaves room for the noise of a short run.
   ASSERT_TRUE(s.ate_rmse_m.has_value());
   EXPECT_LT(*s.ate_rmse_m, 0.03);
+
+  // The report: self-contained (no scripts, nothing fetched), every plot present, the
+  // ground truth found through the dataset recorded in summary.json.
+  const std::string html = report::renderHtml(o.out, std::nullopt);
+  std::size_t svgs = 0;
+  for (std::size_t p = html.find("<svg"); p != std::string::npos; p = html.find("<svg", p + 1)) ++svgs;
+  EXPECT_EQ(svgs, 7u);  // top, side, error, three histograms, features
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  std::string no_ns = html;
+  for (std::size_t p; (p = no_ns.find("http://www.w3.org/2000/svg")) != std::string::npos;) no_ns.erase(p, 26);
+  EXPECT_EQ(no_ns.find("http"), std::string::npos);
+  EXPECT_NE(html.find("ground truth"), std::string::npos);
+  EXPECT_NE(html.find("ATE RMSE"), std::string::npos);
+  std::ofstream(o.out / "report.html") << html;
+  // In a real browser, where one is installed.
+  for (const char* browser : {"chromium", "chromium-browser", "google-chrome"}) {
+    if (std::system((std::string("command -v ") + browser + " > /dev/null 2>&1").c_str()) != 0) continue;
+    const std::string cmd = std::string(browser) + " --headless --no-sandbox --disable-gpu --dump-dom file://" +
+                            (o.out / "report.html").string() + " > " + (o.out / "dom.html").string() + " 2>/dev/null";
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    EXPECT_GT(fs::file_size(o.out / "dom.html"), 1000u);
+    break;
+  }
 }
 
 TEST(Pipeline, OneCameraBlackForFourSecondsDoesNotStopTheRun) {

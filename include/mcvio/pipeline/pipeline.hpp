@@ -42,6 +42,7 @@ struct PipelineOptions {
 };
 
 struct RunSummary {
+  std::string dataset;  ///< absolute path
   std::string frontend;
   std::vector<std::string> cameras;
   std::size_t frames = 0, estimated_frames = 0, keyframes = 0, optimizations = 0, dropped_frames = 0;

@@ -1,0 +1,214 @@
+#include "mcvio/report/report.hpp"
+
+#include <fmt/format.h>
+
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "mcvio/core/error.hpp"
+#include "mcvio/eval/trajectory_eval.hpp"
+#include "mcvio/io/trajectory_io.hpp"
+#include "mcvio/report/svg_plot.hpp"
+
+namespace mcvio::report {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// timing.csv: a header row, then numbers.
+struct Table {
+  std::vector<std::string> columns;
+  std::vector<std::vector<double>> rows;
+  std::vector<double> column(const std::string& name) const {
+    const auto it = std::find(columns.begin(), columns.end(), name);
+    std::vector<double> out;
+    if (it == columns.end()) return out;
+    const auto k = static_cast<std::size_t>(it - columns.begin());
+    for (const auto& r : rows)
+      if (k < r.size()) out.push_back(r[k]);
+    return out;
+  }
+};
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  std::string f;
+  while (std::getline(ss, f, ',')) out.push_back(f);
+  return out;
+}
+
+Table readTiming(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path.string(), "cannot open (is this a `mcvio run --out` folder?)");
+  Table t;
+  std::string line;
+  std::size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty()) continue;
+    if (t.columns.empty()) {
+      t.columns = split(line);
+      continue;
+    }
+    std::vector<double> row;
+    for (const auto& f : split(line)) {
+      try {
+        row.push_back(std::stod(f));
+      } catch (const std::exception&) {
+        throw Error(atLine(path.string(), n), "'" + f + "' is not a number");
+      }
+    }
+    t.rows.push_back(std::move(row));
+  }
+  return t;
+}
+
+std::string figure(const std::string& svg, const std::string& caption) {
+  return fmt::format("<figure>{}<figcaption>{}</figcaption></figure>\n", svg, caption);
+}
+
+std::string cell(const nlohmann::json& j, const char* key, const char* sub = nullptr, const char* unit = "") {
+  if (!j.contains(key) || j[key].is_null()) return "&ndash;";
+  const auto& v = sub ? j[key][sub] : j[key];
+  if (v.is_number_float()) return fmt::format("{:.3f}{}", v.get<double>(), unit);
+  return v.dump() + unit;
+}
+
+}  // namespace
+
+std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groundtruth) {
+  const fs::path summary_path = run / "summary.json";
+  std::ifstream sj(summary_path);
+  if (!sj) throw Error(summary_path.string(), "cannot open (is this a `mcvio run --out` folder?)");
+  nlohmann::json s;
+  try {
+    s = nlohmann::json::parse(sj);
+  } catch (const std::exception& e) {
+    throw Error(summary_path.string(), std::string("not valid JSON: ") + e.what());
+  }
+  const Trajectory est = readTrajectory(run / "trajectory.tum");
+  const Table timing = readTiming(run / "timing.csv");
+
+  std::optional<fs::path> gt_path = groundtruth;
+  if (!gt_path && s.contains("dataset")) {
+    const fs::path p = fs::path(s["dataset"].get<std::string>()) / "mav0" / "state_groundtruth_estimate0" / "data.csv";
+    if (fs::exists(p)) gt_path = p;
+  }
+  Trajectory gt;
+  if (gt_path) gt = readTrajectory(*gt_path);
+
+  const double t0 = !timing.rows.empty() ? timing.rows.front()[0] : (!est.empty() ? toSeconds(est.front().t) : 0.0);
+  std::vector<double> marks;
+  if (s.contains("initialized_at_s") && s["initialized_at_s"].is_number()) marks.push_back(s["initialized_at_s"].get<double>());
+
+  std::string body;
+  // Trajectories: the estimate aligned to the ground truth (posyaw, as for the ATE).
+  Series est_xy{"estimate", "#1f77b4", {}}, est_xz{"estimate", "#1f77b4", {}}, gt_xy{"ground truth", "#555", {}, true},
+      gt_xz{"ground truth", "#555", {}, true};
+  Series err{"translation error", "#d62728", {}};
+  std::string ate_text = "no ground truth";
+  eval::Similarity align;
+  if (!gt.empty() && est.size() >= 3) {
+    try {
+      const auto ev = eval::evaluate(gt, est, eval::Alignment::PosYaw, eval::Association::Evo, 0.01, {});
+      align = ev.ate.align;
+      ate_text = fmt::format("ATE RMSE {:.4f} m over {} poses (posyaw alignment)", ev.ate.trans.rmse, ev.ate.pairs);
+      for (const auto& [gi, ei] : eval::associate(gt, est, eval::Association::Evo, 0.01)) {
+        const Vec3 p = align.apply(est[ei].pose.p());
+        err.points.push_back({toSeconds(est[ei].t) - t0, (p - gt[gi].pose.p()).norm()});
+      }
+    } catch (const Error& e) {
+      ate_text = std::string("ATE not computed: ") + e.what();
+    }
+    for (const auto& g : gt) {
+      // Only the span the run covered.
+      if (g.t < est.front().t - fromSeconds(1.0) || g.t > est.back().t + fromSeconds(1.0)) continue;
+      const Vec3& p = g.pose.p();
+      gt_xy.points.push_back({p.x(), p.y()});
+      gt_xz.points.push_back({p.x(), p.z()});
+    }
+  }
+  for (const auto& e : est) {
+    const Vec3 p = align.apply(e.pose.p());
+    est_xy.points.push_back({p.x(), p.y()});
+    est_xz.points.push_back({p.x(), p.z()});
+  }
+  body += "<h2>Trajectory</h2><p>" + ate_text + "</p>\n";
+  const PlotSpec top = plotSpec("Top view", "x [m]", "y [m]", 560, 420, true);
+  const PlotSpec side = plotSpec("Side view", "x [m]", "z [m]", 560, 260, true);
+  body += figure(linePlot(top, gt.empty() ? std::vector<Series>{est_xy} : std::vector<Series>{gt_xy, est_xy}), "x-y plane");
+  body += figure(linePlot(side, gt.empty() ? std::vector<Series>{est_xz} : std::vector<Series>{gt_xz, est_xz}), "x-z plane");
+  if (!err.points.empty()) {
+    PlotSpec ps = plotSpec("Translation error over time", "time [s]", "error [m]", 1140, 260);
+    ps.vertical_lines = marks;
+    ps.vertical_label = "initialised";
+    body += figure(linePlot(ps, {err}), "after posyaw alignment");
+  }
+
+  // Timing.
+  body += "<h2>Timing</h2>\n";
+  const auto fe = timing.column("frontend_cpu_ms"), be = timing.column("backend_wall_ms"), solve = timing.column("solve_wall_ms");
+  body += figure(histogram(plotSpec("Front-end CPU per frame (all cameras)", "ms", "frames", 370, 240), fe, 30, "#2ca02c"), "");
+  body += figure(histogram(plotSpec("Back-end per frame", "ms", "frames", 370, 240), be, 30, "#9467bd"), "");
+  std::vector<double> solves;
+  for (double v : solve)
+    if (v > 0) solves.push_back(v);
+  body += figure(histogram(plotSpec("Optimisation", "ms", "frames", 370, 240), solves, 30, "#8c564b"), "");
+
+  // Features per camera over time.
+  body += "<h2>Features</h2>\n";
+  const auto t = timing.column("t_s");
+  const char* palette[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"};
+  std::vector<Series> feats;
+  std::size_t ci = 0;
+  for (const auto& c : timing.columns) {
+    if (c.rfind("features_", 0) != 0) continue;
+    const std::string name = c.substr(9);
+    const auto nf = timing.column(c), nt = timing.column("tracked_" + name);
+    Series a{name + " features", palette[ci % 8], {}}, b{name + " in the window", palette[ci % 8], {}, true};
+    for (std::size_t i = 0; i < t.size() && i < nf.size(); ++i) a.points.push_back({t[i] - t0, nf[i]});
+    for (std::size_t i = 0; i < t.size() && i < nt.size(); ++i) b.points.push_back({t[i] - t0, nt[i]});
+    feats.push_back(a);
+    feats.push_back(b);
+    ++ci;
+  }
+  PlotSpec fs_spec = plotSpec("Features per camera", "time [s]", "count", 1140, 300);
+  fs_spec.vertical_lines = marks;
+  fs_spec.vertical_label = "initialised";
+  body += figure(linePlot(fs_spec, feats), "solid: tracked by the front-end; dashed: landmarks of the estimator seen in the frame");
+
+  // Summary table.
+  std::string table = "<table>";
+  auto row = [&](const std::string& k, const std::string& v) { table += "<tr><th>" + k + "</th><td>" + v + "</td></tr>"; };
+  row("front-end", cell(s, "frontend"));
+  row("cameras", cell(s, "cameras"));
+  row("frames / estimated / keyframes", cell(s, "frames") + " / " + cell(s, "estimated_frames") + " / " + cell(s, "keyframes"));
+  row("initialised at", cell(s, "initialized_at_s", nullptr, " s"));
+  row("failures (resets)", s.contains("failures") ? std::to_string(s["failures"].size()) : "&ndash;");
+  row("dropped frames", cell(s, "dropped_frames"));
+  row("front-end CPU per frame (median / p95)",
+      cell(s, "frontend_cpu_ms_per_frame", "median", " ms") + " / " + cell(s, "frontend_cpu_ms_per_frame", "p95", " ms"));
+  row("back-end per optimisation (median / p95)",
+      cell(s, "backend_ms_per_optimization", "median", " ms") + " / " + cell(s, "backend_ms_per_optimization", "p95", " ms"));
+  row("latency image to pose (median / p95)", cell(s, "latency_ms", "median", " ms") + " / " + cell(s, "latency_ms", "p95", " ms"));
+  row("real-time factor", cell(s, "realtime_factor"));
+  row("ATE RMSE", cell(s, "ate_rmse_m", nullptr, " m"));
+  table += "</table>\n";
+  std::string failures;
+  if (s.contains("failures"))
+    for (const auto& f : s["failures"]) failures += "<li>" + f.get<std::string>() + "</li>";
+  if (!failures.empty()) failures = "<h3>Failures</h3><ul>" + failures + "</ul>";
+
+  return "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>mcvio run report</title>\n"
+         "<style>body{font-family:sans-serif;max-width:1180px;margin:1em auto;color:#222}"
+         "figure{display:inline-block;margin:4px}figcaption{font-size:12px;color:#555}"
+         "table{border-collapse:collapse}th,td{border:1px solid #ccc;padding:3px 8px;text-align:left}"
+         "th{background:#f4f4f4}</style></head><body>\n"
+         "<h1>mcvio run report</h1><p>" + run.string() + "</p>\n" + table + failures + body + "</body></html>\n";
+}
+
+}  // namespace mcvio::report
