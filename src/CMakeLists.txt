@@ -54,7 +54,9 @@ add_library(mcvio_estimator
   estimator/factors.cpp
   estimator/marginalization.cpp
   estimator/feature_manager.cpp
-  estimator/estimator.cpp)
+  estimator/estimator.cpp
+  estimator/initialization/five_point.cpp
+  estimator/initialization/initializer.cpp)
 target_link_libraries(mcvio_estimator PUBLIC mcvio_imu mcvio_frontend Ceres::ceres PRIVATE spdlog::spdlog fmt::fmt)
 
 add_library(mcvio_eval eval/trajectory_eval.cpp eval/cloud_eval.cpp)
@@ -63,7 +65,7 @@ target_link_libraries(mcvio_eval PUBLIC mcvio_io)
 add_library(mcvio_report report/svg_plot.cpp report/report.cpp)
 target_link_libraries(mcvio_report PUBLIC mcvio_eval PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
 
-add_library(mcvio_pipeline pipeline/pipeline.cpp)
+add_library(mcvio_pipeline pipeline/pipeline.cpp pipeline/init_rate.cpp)
 target_link_libraries(mcvio_pipeline PUBLIC mcvio_estimator mcvio_frontend mcvio_eval
   PRIVATE spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
 
@@ -77,6 +79,7 @@ add_executable(mcvio
   app/cmd_bench.cpp
   app/cmd_eval.cpp
   app/cmd_run.cpp
-  app/cmd_report.cpp)
+  app/cmd_report.cpp
+  app/cmd_init_rate.cpp)
 target_compile_definitions(mcvio PRIVATE MCVIO_VERSION="${PROJECT_VERSION}")
 target_link_libraries(mcvio PRIVATE mcvio_pipeline mcvio_report mcvio_eval mcvio_frontend mcvio_sim mcvio_io CLI11::CLI11 spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)

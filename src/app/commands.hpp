@@ -22,5 +22,6 @@ void addEvalCommand(CLI::App& app, Commands& commands);
 void addEvalCloudCommand(CLI::App& app, Commands& commands);
 void addRunCommand(CLI::App& app, Commands& commands);
 void addReportCommand(CLI::App& app, Commands& commands);
+void addInitRateCommand(CLI::App& app, Commands& commands);
 
 }  // namespace mcvio::app

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   mcvio::app::addSimulateCommand(app, commands);
   mcvio::app::addRunCommand(app, commands);
   mcvio::app::addReportCommand(app, commands);
+  mcvio::app::addInitRateCommand(app, commands);
   mcvio::app::addBenchCommand(app, commands);
   mcvio::app::addEvalCommand(app, commands);
   mcvio::app::addEvalCloudCommand(app, commands);

@@ -41,6 +41,7 @@ struct Frame {
   std::unique_ptr<Preintegration> pre;  ///< from the previous window frame to this one
   Pose predicted;                       ///< the IMU prediction before optimisation
   std::vector<int> features;            ///< features per camera slot in this frame
+  bool at_rest = false;                 ///< zero-velocity update applies
   Vec3 v() const { return {sb[0], sb[1], sb[2]}; }
   Vec3 ba() const { return {sb[3], sb[4], sb[5]}; }
   Vec3 bg() const { return {sb[6], sb[7], sb[8]}; }
@@ -316,6 +317,11 @@ struct Estimator::Impl {
       if (!opt.estimate_time_offset) problem.SetParameterBlockConstant(&td[c]);
     }
     if (prior) problem.AddResidualBlock(prior.get(), nullptr, prior_blocks);
+    for (auto& f : window)
+      if (f->at_rest) {
+        costs.push_back(std::unique_ptr<ceres::CostFunction>(ZeroVelocityFactor::create(0.01)));
+        problem.AddResidualBlock(costs.back().get(), nullptr, f->sb.data());
+      }
     if (state_prior && window.front()->id == state_prior_frame)
       problem.AddResidualBlock(state_prior.get(), nullptr, window.front()->pose.data(), window.front()->sb.data());
     for (std::size_t k = 1; k < window.size(); ++k) {
@@ -446,7 +452,12 @@ struct Estimator::Impl {
     const double dr = quat::angularDistance(T.q(), f.predicted.q()) * 180.0 / M_PI;
     if (dr > opt.max_rotation_jump_deg)
       return fmt::format("rotation jumped {:.1f} deg from the IMU prediction (estimator.max_rotation_jump_deg)", dr);
-    const bool blind = std::all_of(tracked.begin(), tracked.end(), [&](int n) { return n < opt.min_tracked_landmarks; });
+    // Blind: too few tracked features (seen before, with or without depth) in every camera.
+    std::vector<int> seen(cameras.size(), 0);
+    for (const auto& [id, l] : features.landmarks())
+      if (l.obs.size() >= 2 && l.obs.back().frame == f.id) ++seen[static_cast<std::size_t>(l.camera)];
+    (void)tracked;
+    const bool blind = std::all_of(seen.begin(), seen.end(), [&](int n) { return n < opt.min_tracked_landmarks; });
     if (!blind) {
       blind_since.reset();
     } else if (!blind_since) {
@@ -489,6 +500,74 @@ struct Estimator::Impl {
     return n;
   }
 
+  // Zero-velocity detection: the images do not move (rotation removed, against the previous
+  // frame), the IMU is quiet and the estimate is already slow. Without it a standing rig,
+  // whose features never get parallax to be triangulated, drifts on the IMU alone.
+  bool atRest(const Frame& cur) {
+    if (window.size() < 2 || cur.v().norm() > 0.2) return false;
+    const Frame& prev = *window[window.size() - 2];
+    int common = 0;
+    for (const auto& [id, l] : features.landmarks())
+      if (l.obs.size() >= 2 && l.obs.back().frame == cur.id && l.obs[l.obs.size() - 2].frame == prev.id) ++common;
+    if (common < 20 || parallaxPx(prev, cur) > 0.3) return false;
+    // The IMU since the previous window frame (the buffer before it is gone).
+    const auto& samples = cur.pre->samples();
+    const double n = static_cast<double>(samples.size());
+    if (samples.size() < 5) return false;
+    Vec3 mg = Vec3::Zero(), ma = Vec3::Zero();
+    for (const auto& x : samples) mg += x.gyro, ma += x.accel;
+    mg /= n;
+    ma /= n;
+    double vg = 0, va = 0;
+    for (const auto& x : samples) vg += (x.gyro - mg).squaredNorm(), va += (x.accel - ma).squaredNorm();
+    return std::sqrt(vg / n) < config.initializer.static_max_gyro_std && std::sqrt(va / n) < config.initializer.static_max_accel_std;
+  }
+
+  // The first window: the initializer's earlier frames (if any), then this one, each with
+  // its state; a prior on the oldest fixes the gauge.
+  void startWindow(const Initialization& init, const FrontendFrame& frame, Timestamp t) {
+    std::vector<std::pair<const FrontendFrame*, NavState>> frames;
+    for (const auto& [f, s] : init.history) frames.push_back({&f, s});
+    NavState last = init.state;
+    last.t = t;
+    frames.push_back({&frame, last});
+    for (std::size_t k = 0; k < frames.size(); ++k) {
+      auto f = std::make_unique<Frame>();
+      f->id = next_frame_id++;
+      f->t = frames[k].second.t;
+      f->keyframe = true;
+      setState(*f, frames[k].second);
+      f->predicted = frames[k].second.T_world_body;
+      if (!window.empty()) {
+        double gap;
+        const auto s = imuBetween(window.back()->t, f->t, &gap);
+        f->pre = preintegrate(s, window.back()->ba(), window.back()->bg());
+      }
+      addObservations(*f, *frames[k].first);
+      window.push_back(std::move(f));
+    }
+    const NavState& s0 = frames.front().second;
+    state_prior.reset(
+        StatePriorFactor::create(s0.T_world_body, s0.v_world, s0.bias_accel, s0.bias_gyro, init.sigmas));
+    state_prior_frame = window.front()->id;
+    if (window.size() > 1) {
+      FeatureManager::Limits lim = triangulationLimits();
+      features.triangulate(cameraPose(), lim);
+      optimize();
+      removeOutliers();
+    }
+  }
+
+  FeatureManager::Limits triangulationLimits() const {
+    FeatureManager::Limits lim;
+    lim.min_depth = opt.min_depth_m;
+    lim.max_depth = opt.max_depth_m;
+    const double f_max = *std::max_element(focal.begin(), focal.end());
+    lim.min_parallax_rad = opt.min_triangulation_parallax_px / f_max;
+    lim.max_ray_error_rad = opt.outlier_threshold_px / f_max;
+    return lim;
+  }
+
   EstimatorFrameResult addFrame(const FrontendFrame& frame) {
     const double w0 = wallMs(), c0 = cpuMs();
     EstimatorFrameResult res;
@@ -512,19 +591,9 @@ struct Estimator::Impl {
         return s.t <= t && toSeconds(t - s.t) <= opt.max_imu_gap_s;
       });
       if (!covered) return res;
-      std::optional<Initialization> init = init_source ? init_source(t, frame) : std::nullopt;
+      std::optional<Initialization> init = init_source ? init_source(t, frame, imu) : std::nullopt;
       if (!init) return res;
-      auto f = std::make_unique<Frame>();
-      f->id = next_frame_id++;
-      f->t = t;
-      f->keyframe = true;
-      setState(*f, init->state);
-      f->predicted = init->state.T_world_body;
-      state_prior.reset(StatePriorFactor::create(init->state.T_world_body, init->state.v_world,
-                                                 init->state.bias_accel, init->state.bias_gyro, init->sigmas));
-      state_prior_frame = f->id;
-      addObservations(*f, frame);
-      window.push_back(std::move(f));
+      startWindow(*init, frame, t);
       initialized = true;
       res.initialized = res.just_initialized = true;
       res.init_source = init->source;
@@ -566,15 +635,10 @@ struct Estimator::Impl {
       }
     const int tracked = trackedFrom(cur);
     cur.keyframe = !last_key || tracked < opt.keyframe_min_tracked || parallaxPx(*last_key, cur) >= opt.keyframe_parallax_px;
+    cur.at_rest = atRest(cur);  // against the previous frame, before it may go
     if (window.size() >= 3 && !window[window.size() - 2]->keyframe) dropSecondNewest();
 
-    FeatureManager::Limits lim;
-    lim.min_depth = opt.min_depth_m;
-    lim.max_depth = opt.max_depth_m;
-    const double f_max = *std::max_element(focal.begin(), focal.end());
-    lim.min_parallax_rad = opt.min_triangulation_parallax_px / f_max;
-    lim.max_ray_error_rad = opt.outlier_threshold_px / f_max;
-    features.triangulate(cameraPose(), lim);
+    features.triangulate(cameraPose(), triangulationLimits());
 
     const SolveStats st = optimize();
     res.optimized = true;

@@ -84,6 +84,11 @@ void Config::validate() const {
   check(e.max_imu_gap_s > 0, "estimator.max_imu_gap_s", "must be positive");
   check(initializer.min_tracked_features > 0, "initializer.min_tracked_features", "must be positive");
   check(initializer.min_parallax_px > 0, "initializer.min_parallax_px", "must be positive");
+  check(initializer.min_window_span_s >= 0, "initializer.min_window_span_s", "must not be negative");
+  check(initializer.min_window_frames >= 4, "initializer.min_window_frames", "must be at least 4");
+  check(initializer.static_max_gyro_bias > 0, "initializer.static_max_gyro_bias", "must be positive");
+  check(initializer.static_window_s > 0, "initializer.static_window_s", "must be positive");
+  check(initializer.static_max_pixel_motion > 0, "initializer.static_max_pixel_motion", "must be positive");
 }
 
 CameraConfig parseCameraConfig(yaml::Map m, std::size_t index) {
@@ -185,6 +190,11 @@ void initializerFields(O& i, V&& v) {
   v("allow_static_start", i.allow_static_start);
   v("static_max_gyro_std", i.static_max_gyro_std);
   v("static_max_accel_std", i.static_max_accel_std);
+  v("min_window_frames", i.min_window_frames);
+  v("min_window_span_s", i.min_window_span_s);
+  v("static_max_gyro_bias", i.static_max_gyro_bias);
+  v("static_window_s", i.static_window_s);
+  v("static_max_pixel_motion", i.static_max_pixel_motion);
 }
 
 template <class O, class Fields>

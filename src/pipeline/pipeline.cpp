@@ -13,6 +13,7 @@
 
 #include "mcvio/core/bounded_queue.hpp"
 #include "mcvio/core/error.hpp"
+#include "mcvio/estimator/initialization/initializer.hpp"
 #include "mcvio/eval/trajectory_eval.hpp"
 #include "mcvio/frontend/frontend.hpp"
 #include "mcvio/io/calibration_import.hpp"
@@ -92,6 +93,7 @@ std::string RunSummary::json() const {
   j["keyframes"] = keyframes;
   j["optimizations"] = optimizations;
   j["initialized_at_s"] = initialized_at_s ? nlohmann::json(*initialized_at_s) : nlohmann::json(nullptr);
+  j["init_source"] = init_source;
   j["dropped_frames"] = dropped_frames;
   j["failures"] = failures;
   j["duration_s"] = duration_s;
@@ -225,18 +227,10 @@ RunSummary runPipeline(const PipelineOptions& o) {
   summary.frontend = frontend.backend();
   Estimator estimator(cfg, cams);
   const bool has_gt = ds.hasGroundTruth();
-  std::string init = o.init;
-  if (init == "auto") {
-    if (!has_gt)
-      throw Error(o.dataset.string(),
-                  "no initializer is available without ground truth yet; this dataset has no "
-                  "state_groundtruth_estimate0 (use a dataset with ground truth and --init groundtruth)");
-    init = "groundtruth";
-  }
-  if (init == "groundtruth") {
+  if (o.init == "groundtruth") {
     if (!has_gt) throw Error(o.dataset.string(), "--init groundtruth needs mav0/state_groundtruth_estimate0/data.csv");
     const auto& gt = ds.groundTruth();
-    estimator.setInitSource([&gt](Timestamp t, const FrontendFrame&) -> std::optional<Initialization> {
+    estimator.setInitSource([&gt](Timestamp t, const FrontendFrame&, const std::deque<ImuSample>&) -> std::optional<Initialization> {
       const auto s = groundTruthAt(gt, t);
       if (!s) return std::nullopt;
       Initialization start;
@@ -245,6 +239,8 @@ RunSummary runPipeline(const PipelineOptions& o) {
       start.sigmas << 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 0.02, 0.02, 0.02, 0.05, 0.05, 0.05, 3e-3, 3e-3, 3e-3;
       return start;
     });
+  } else if (o.init == "auto") {
+    estimator.setInitSource(makeBuiltinInitSource(cfg, cams));
   } else {
     throw Error("--init " + o.init, "unknown initialisation; expected auto or groundtruth");
   }
@@ -383,7 +379,10 @@ RunSummary runPipeline(const PipelineOptions& o) {
         be_opt.push_back(r.solve_wall_ms);
         be_opt_cpu.push_back(r.solve_cpu_ms);
       }
-      if (r.just_initialized && !summary.initialized_at_s) summary.initialized_at_s = toSeconds(r.t - t_begin);
+      if (r.just_initialized && !summary.initialized_at_s) {
+        summary.initialized_at_s = toSeconds(r.t - t_begin);
+        summary.init_source = r.init_source;
+      }
       if (!r.failure.empty()) summary.failures.push_back(fmt::format("t={}: {}", formatSeconds(r.t), r.failure));
       if (r.initialized) {
         ++summary.estimated_frames;

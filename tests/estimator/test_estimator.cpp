@@ -34,7 +34,7 @@ std::optional<Initialization> truthAt(const std::vector<GroundTruthState>& truth
 
 RunResult run(const test::SyntheticVio& data, Estimator& est) {
   RunResult r;
-  est.setInitSource([&](Timestamp t, const FrontendFrame&) { return truthAt(data.truth, t); });
+  est.setInitSource([&](Timestamp t, const FrontendFrame&, const std::deque<ImuSample>&) { return truthAt(data.truth, t); });
   std::size_t i = 0;
   for (const auto& f : data.frames) {
     while (i < data.imu.size() && data.imu[i].t <= f.t)
@@ -161,7 +161,7 @@ TEST(Estimator, ImuGapResetsAndBadStampsAreDropped) {
     return t > 3.0 && t < 3.3;
   });
   Estimator est(data.config, {});
-  est.setInitSource([&](Timestamp t, const FrontendFrame&) { return truthAt(data.truth, t); });
+  est.setInitSource([&](Timestamp t, const FrontendFrame&, const std::deque<ImuSample>&) { return truthAt(data.truth, t); });
   std::size_t i = 0;
   std::vector<std::string> failures;
   int dropped = 0, k = 0;

@@ -7,6 +7,7 @@
 
 #include "mcvio/core/error.hpp"
 #include "mcvio/io/calibration_import.hpp"
+#include "mcvio/io/euroc_reader.hpp"
 #include "mcvio/io/trajectory_io.hpp"
 #include "mcvio/pipeline/pipeline.hpp"
 #include "mcvio/report/report.hpp"
@@ -185,4 +186,43 @@ TEST(Pipeline, ATruncatedImageIsSkippedAndNamed) {
   EXPECT_EQ(s.frames, 41u);
   EXPECT_EQ(s.estimated_frames, s.frames);
   EXPECT_TRUE(s.failures.empty());
+}
+
+TEST(Pipeline, RealEurocStandingStartInitialisesFromTheAccelerometer) {
+  // V1_01's first 4.7 s: the drone stands on the ground. The built-in initializer must take
+  // the static start, with gravity from the accelerometer: roll and pitch within 1 degree
+  // of the ground truth (the ADIS16448's bias tilts it by about |b_a| / g ~ 0.3 deg).
+  MCVIO_REQUIRE_SHARED(dir, "euroc/V1_01_micro");
+  PipelineOptions o;
+  o.dataset = dir;
+  o.out = test::tempDir("run_v101_static");
+  o.frontend = "cpu";
+  o.init = "auto";
+  const RunSummary s = runPipeline(o);
+  ASSERT_TRUE(s.initialized_at_s.has_value());
+  EXPECT_EQ(s.init_source, "static");
+  EXPECT_LT(*s.initialized_at_s, 1.6);  // one second of rest, then the next frame
+  const Trajectory est = readTrajectory(o.out / "trajectory.tum");
+  ASSERT_FALSE(est.empty());
+  const EurocDataset ds = EurocDataset::open(dir, configForDataset(dir, std::nullopt));
+  const auto gt = groundTruthAt(ds.groundTruth(), est.front().t);
+  ASSERT_TRUE(gt);
+  const Vec3 ge = est.front().pose.q().conjugate() * Vec3::UnitZ();
+  const Vec3 gg = gt->T_world_body.q().conjugate() * Vec3::UnitZ();
+  EXPECT_LT(std::acos(std::clamp(ge.dot(gg), -1.0, 1.0)) * 180 / M_PI, 1.0);
+  // Standing still: the estimate stays put (no runaway from the unobservable directions).
+  EXPECT_LT((est.back().pose.p() - est.front().pose.p()).norm(), 0.10);
+}
+
+TEST(Pipeline, BuiltInInitialisationOnTheSimulatedSequence) {
+  auto o = options("run_auto_init");
+  o.init = "auto";
+  const RunSummary s = runPipeline(o);
+  ASSERT_TRUE(s.initialized_at_s.has_value());
+  EXPECT_NE(s.init_source.find("visual-inertial"), std::string::npos) << s.init_source;
+  EXPECT_LT(*s.initialized_at_s, 3.0);
+  EXPECT_TRUE(s.failures.empty());
+  ASSERT_TRUE(s.ate_rmse_m.has_value());
+  // From its own start the 60 s run measures 2.6 cm (docs/benchmarks.md); 8 s, 5 cm bound.
+  EXPECT_LT(*s.ate_rmse_m, 0.05);
 }

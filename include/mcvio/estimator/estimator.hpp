@@ -11,6 +11,7 @@
 // remove outliers; check for failure; when the window holds more than window_size keyframes,
 // marginalize the oldest into the prior. Only keyframes' factors enter a prior, so the
 // newest (possibly non-key) frame can always be dropped without touching it.
+#include <deque>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -34,15 +35,20 @@ struct NavState {
   Vec3 bias_gyro = Vec3::Zero();
 };
 
-/// A starting state and how sure it is: standard deviations of [p, theta, v, b_a, b_g].
+/// A starting state: the frame's, and optionally the states of earlier frames (with their
+/// features) that become the first window; `sigmas` are the standard deviations of
+/// [p, theta, v, b_a, b_g] of the prior on the oldest of them (it also fixes the gauge).
 struct Initialization {
   NavState state;
   Vec15 sigmas = Vec15::Constant(1e-3);
   std::string source;  ///< "groundtruth", "static", "visual-inertial", ... for the log
+  std::vector<std::pair<FrontendFrame, NavState>> history;  ///< oldest first, before `state`
 };
 
-/// Asked for a starting state at a frame's time while the estimator is not initialised.
-using InitSource = std::function<std::optional<Initialization>(Timestamp t, const FrontendFrame& frame)>;
+/// Asked for a starting state at a frame's (state) time while the estimator is not
+/// initialised, with the IMU samples received so far (the last 30 s at most).
+using InitSource =
+    std::function<std::optional<Initialization>(Timestamp t, const FrontendFrame& frame, const std::deque<ImuSample>& imu)>;
 
 struct EstimatorFrameResult {
   Timestamp t = 0;                ///< the frame's state time (IMU clock)

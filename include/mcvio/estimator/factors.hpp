@@ -84,4 +84,21 @@ class StatePriorFactor {
   Vec15 inv_sigma_;
 };
 
+/// Zero velocity (a rig at rest): residual v / sigma on a speed-bias block.
+class ZeroVelocityFactor {
+ public:
+  explicit ZeroVelocityFactor(double sigma) : inv_sigma_(1.0 / sigma) {}
+  static ceres::CostFunction* create(double sigma) {
+    return new ceres::AutoDiffCostFunction<ZeroVelocityFactor, 3, 9>(new ZeroVelocityFactor(sigma));
+  }
+  template <typename T>
+  bool operator()(const T* sb, T* r) const {
+    for (int k = 0; k < 3; ++k) r[k] = sb[k] * T(inv_sigma_);
+    return true;
+  }
+
+ private:
+  double inv_sigma_;
+};
+
 }  // namespace mcvio

@@ -35,8 +35,13 @@ struct InitializerOptions {
   double min_parallax_px = 20.0;        ///< at the principal camera's focal length
   double max_gravity_error = 0.5;       ///< |g| must be within this of the configured magnitude [m/s^2]
   bool allow_static_start = true;       ///< initialise from the accelerometer when at rest
-  double static_max_gyro_std = 0.01;    ///< [rad/s] over the window, for a static start
-  double static_max_accel_std = 0.1;    ///< [m/s^2]
+  double static_max_gyro_std = 0.15;    ///< [rad/s] over the window, for a static start (EuRoC V1_01 rotors: 0.09)
+  double static_max_accel_std = 1.5;    ///< [m/s^2] (EuRoC V1_01 standing, rotors on: up to 1.2); the images decide
+  double static_max_gyro_bias = 0.2;    ///< [rad/s] a larger mean rate is a turn, not a bias
+  int min_window_frames = 10;           ///< window frames before a visual-inertial attempt (short windows mistake acceleration for gravity)
+  double min_window_span_s = 1.0;      ///< time the aligned frames must span: scale comes from accelerations
+  double static_window_s = 1.0;         ///< how long the rig must have been at rest
+  double static_max_pixel_motion = 1.0; ///< mean rotation-compensated image motion over that time [px]
 };
 
 }  // namespace mcvio

@@ -47,6 +47,7 @@ struct RunSummary {
   std::vector<std::string> cameras;
   std::size_t frames = 0, estimated_frames = 0, keyframes = 0, optimizations = 0, dropped_frames = 0;
   std::optional<double> initialized_at_s;  ///< seconds from the start of the data used
+  std::string init_source;                 ///< how the (first) initialisation was made
   std::vector<std::string> failures;       ///< "t=...: reason"
   double duration_s = 0, wall_s = 0, realtime_factor = 0;
   Summary frontend_cpu_ms_per_frame, frontend_wall_ms_per_frame;

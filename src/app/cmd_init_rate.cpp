@@ -1,0 +1,86 @@
+// `mcvio init-rate`: initialisation success rate per camera subset (the paper's Table V).
+#include <fmt/format.h>
+
+#include <memory>
+
+#include "commands.hpp"
+#include "mcvio/core/error.hpp"
+#include "mcvio/io/calibration_import.hpp"
+#include "mcvio/pipeline/init_rate.hpp"
+#include "progress.hpp"
+
+namespace mcvio::app {
+
+namespace {
+
+struct InitRateArgs {
+  std::string dataset, config, cameras = "", frontend = "cpu";
+  int starts = 30;
+  double timeout = 4.0;
+  bool json = false;
+};
+
+int runInitRateCmd(const InitRateArgs& a) {
+  InitRateOptions o;
+  o.dataset = a.dataset;
+  o.config = a.config;
+  o.frontend = a.frontend;
+  o.starts = a.starts;
+  o.timeout_s = a.timeout;
+  if (!a.cameras.empty() && a.cameras != "default") {
+    const Config cfg = configForDataset(a.dataset, a.config.empty() ? std::nullopt : std::optional<std::filesystem::path>(a.config));
+    std::vector<int> all;
+    for (std::size_t i = 0; i < cfg.cameras.size(); ++i) all.push_back(static_cast<int>(i));
+    std::size_t start = 0;
+    for (std::size_t i = 0; i <= a.cameras.size(); ++i) {
+      if (i < a.cameras.size() && a.cameras[i] != ',') continue;
+      const std::string item = a.cameras.substr(start, i - start);
+      start = i + 1;
+      if (item == "all") {
+        o.subsets.push_back(all);
+        continue;
+      }
+      int idx = -1;
+      for (std::size_t c = 0; c < cfg.cameras.size(); ++c)
+        if (cfg.cameras[c].name == item || std::to_string(c) == item) idx = static_cast<int>(c);
+      if (idx < 0) throw Error("--cameras " + a.cameras, "no camera '" + item + "' in the config");
+      o.subsets.push_back({idx});
+    }
+  }
+  std::unique_ptr<Progress> bar;
+  if (!a.json)
+    o.progress = [&](std::size_t done, std::size_t total) {
+      if (!bar) bar = std::make_unique<Progress>("init-rate", total);
+      bar->update(done);
+    };
+  const InitRateResult r = runInitRate(o);
+  if (bar) bar->finish();
+  if (a.json) {
+    fmt::print("{}\n", r.json());
+    return 0;
+  }
+  fmt::print("{:<20} {:>6} {:>9} {:>7} {:>13} {:>11} {:>12}\n", "cameras", "starts", "successes", "rate", "rate_correct",
+             "false_inits", "median_time");
+  for (const auto& s : r.subsets)
+    fmt::print("{:<20} {:>6} {:>9} {:>6.0f}% {:>12.0f}% {:>11} {:>10.2f} s\n", fmt::format("{}", fmt::join(s.cameras, "+")),
+               s.starts, s.successes, 100 * s.rate, 100 * s.rate_correct, r.has_groundtruth ? std::to_string(s.false_inits) : "-",
+               s.median_time_s);
+  return 0;
+}
+
+}  // namespace
+
+void addInitRateCommand(CLI::App& app, Commands& commands) {
+  auto args = std::make_shared<InitRateArgs>();
+  CLI::App* sub = app.add_subcommand("init-rate", "Initialisation success rate from evenly spaced starts, per camera subset");
+  sub->add_option("--dataset", args->dataset, "dataset folder")->required();
+  sub->add_option("--config", args->config, "mcvio config (default: the dataset's)");
+  sub->add_option("--cameras", args->cameras, "subsets, comma-separated: all, or a camera index/name (default: each alone, then all)");
+  sub->add_option("--starts", args->starts, "evenly spaced starts")->capture_default_str();
+  sub->add_option("--timeout", args->timeout, "seconds of data a start may take")->capture_default_str();
+  sub->add_option("--frontend", args->frontend, "front-end backend")->capture_default_str();
+  sub->add_flag("--json", args->json, "print JSON on stdout");
+  commands.push_back({sub, [args] { return runInitRateCmd(*args); }});
+}
+
+}  // namespace mcvio::app

@@ -1,0 +1,639 @@
+#include "mcvio/estimator/initialization/initializer.hpp"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <Eigen/QR>
+#include <algorithm>
+#include <map>
+#include <memory>
+#include <unordered_map>
+
+#include "mcvio/estimator/factors.hpp"
+#include "mcvio/estimator/feature_manager.hpp"
+#include "mcvio/estimator/initialization/five_point.hpp"
+#include "mcvio/imu/preintegration.hpp"
+
+namespace mcvio {
+
+namespace {
+
+using Bearings = std::unordered_map<std::uint64_t, Vec3>;
+
+Bearings bearingsOf(const FrontendFrame& f, int camera) {
+  Bearings out;
+  for (const auto& cf : f.cameras)
+    if (cf.camera == camera)
+      for (const auto& ft : cf.features) out[ft.id] = ft.bearing;
+  return out;
+}
+
+std::vector<ImuSample> samplesBetween(const std::deque<ImuSample>& imu, Timestamp t0, Timestamp t1) {
+  std::vector<ImuSample> out;
+  auto lerp = [](const ImuSample& a, const ImuSample& b, Timestamp t) {
+    const double s = b.t == a.t ? 0.0 : static_cast<double>(t - a.t) / static_cast<double>(b.t - a.t);
+    return ImuSample{t, a.gyro + s * (b.gyro - a.gyro), a.accel + s * (b.accel - a.accel)};
+  };
+  for (std::size_t k = 0; k + 1 < imu.size(); ++k) {
+    const ImuSample &a = imu[k], &b = imu[k + 1];
+    if (b.t <= t0 || a.t >= t1) continue;
+    if (out.empty()) out.push_back(a.t < t0 ? lerp(a, b, t0) : a);
+    if (b.t >= t1) {
+      out.push_back(lerp(a, b, t1));
+      break;
+    }
+    out.push_back(b);
+  }
+  return out;
+}
+
+// The angle between a world-point's direction in a camera and its observed bearing.
+struct PointBearingResidual {
+  Vec3 b;
+  Eigen::Matrix<double, 3, 2> B;
+  double w = 1.0;
+  template <typename T>
+  bool operator()(const T* pose, const T* point, T* r) const {
+    using V3 = Eigen::Matrix<T, 3, 1>;
+    const Eigen::Map<const V3> p(pose), X(point);
+    const Eigen::Map<const Eigen::Quaternion<T>> q(pose + 3);
+    const V3 x = q.conjugate() * (X - p);
+    const V3 d = x / x.norm() - b.cast<T>();
+    const Eigen::Matrix<T, 2, 1> e = B.transpose().cast<T>() * d;
+    r[0] = T(w) * e[0];
+    r[1] = T(w) * e[1];
+    return true;
+  }
+  static ceres::CostFunction* create(const Vec3& b, double weight = 1.0) {
+    return new ceres::AutoDiffCostFunction<PointBearingResidual, 2, 7, 3>(
+        new PointBearingResidual{b, BearingFactor::tangentBasis(b), weight});
+  }
+};
+
+// The gyro's relative rotation between two window frames (camera poses, fixed camera
+// rotation in the body) with the gyroscope bias as a variable, whitened by the
+// preintegrated rotation covariance: rotations in the SfM come out as good as the gyro's.
+struct GyroRotationResidual {
+  Quat dq, q_bc;
+  Mat3 J_bg;
+  Vec3 bg0;
+  Mat3 sqrt_info;
+  template <typename T>
+  bool operator()(const T* pose_i, const T* pose_j, const T* bg, T* r) const {
+    using Q = Eigen::Quaternion<T>;
+    using V3 = Eigen::Matrix<T, 3, 1>;
+    const Eigen::Map<const Q> qi(pose_i + 3), qj(pose_j + 3);
+    const Q qbi = qi * q_bc.conjugate().cast<T>(), qbj = qj * q_bc.conjugate().cast<T>();
+    const V3 phi = J_bg.cast<T>() * (Eigen::Map<const V3>(bg) - bg0.cast<T>());
+    T c[4];
+    ceres::AngleAxisToQuaternion(phi.data(), c);
+    const Q corrected = dq.cast<T>() * Q(c[0], c[1], c[2], c[3]);
+    const Q e = corrected.conjugate() * (qbi.conjugate() * qbj);
+    const T qe[4] = {e.w(), e.x(), e.y(), e.z()};
+    T aa[3];
+    ceres::QuaternionToAngleAxis(qe, aa);
+    const V3 res = sqrt_info.cast<T>() * V3(aa[0], aa[1], aa[2]);
+    r[0] = res[0];
+    r[1] = res[1];
+    r[2] = res[2];
+    return true;
+  }
+};
+
+// A body rotation between two window frames measured by another camera (its own
+// five-point relative rotation through its extrinsic): eq. 2's subordinate-camera terms,
+// as factors on the principal camera's poses.
+struct RelativeRotationResidual {
+  Quat q_rel_body, q_bc;
+  double weight;
+  template <typename T>
+  bool operator()(const T* pose_i, const T* pose_j, T* r) const {
+    using Q = Eigen::Quaternion<T>;
+    const Eigen::Map<const Q> qi(pose_i + 3), qj(pose_j + 3);
+    const Q qbi = qi * q_bc.conjugate().cast<T>(), qbj = qj * q_bc.conjugate().cast<T>();
+    const Q e = q_rel_body.conjugate().cast<T>() * (qbi.conjugate() * qbj);
+    const T qe[4] = {e.w(), e.x(), e.y(), e.z()};
+    T aa[3];
+    ceres::QuaternionToAngleAxis(qe, aa);
+    for (int k = 0; k < 3; ++k) r[k] = T(weight) * aa[k];
+    return true;
+  }
+};
+
+// Holds the distance of a camera from the origin at 1 (the SfM's scale gauge).
+struct UnitDistanceResidual {
+  template <typename T>
+  bool operator()(const T* pose, T* r) const {
+    r[0] = T(100.0) * (Eigen::Map<const Eigen::Matrix<T, 3, 1>>(pose).norm() - T(1.0));
+    return true;
+  }
+};
+
+using PoseArray = std::array<double, 7>;
+PoseArray toArray(const Pose& T) { return {T.p().x(), T.p().y(), T.p().z(), T.q().x(), T.q().y(), T.q().z(), T.q().w()}; }
+Pose fromArray(const PoseArray& a) { return Pose(Quat(a[6], a[3], a[4], a[5]).normalized(), Vec3(a[0], a[1], a[2])); }
+
+// Camera pose from known points by nonlinear least squares, from an initial guess.
+std::optional<Pose> solvePnP(const std::vector<Vec3>& X, const std::vector<Vec3>& b, const Pose& guess, double max_err) {
+  if (X.size() < 10) {
+    spdlog::debug("PnP: only {} known points", X.size());
+    return std::nullopt;
+  }
+  PoseArray p = toArray(guess);
+  ceres::Problem problem;
+  problem.AddParameterBlock(p.data(), 7, makePoseManifold());
+  std::vector<std::array<double, 3>> pts(X.size());
+  for (std::size_t i = 0; i < X.size(); ++i) {
+    pts[i] = {X[i].x(), X[i].y(), X[i].z()};
+    problem.AddResidualBlock(PointBearingResidual::create(b[i]), new ceres::CauchyLoss(max_err), p.data(), pts[i].data());
+    problem.SetParameterBlockConstant(pts[i].data());
+  }
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = 20;
+  so.logging_type = ceres::SILENT;
+  ceres::Solver::Summary sum;
+  ceres::Solve(so, &problem, &sum);
+  const Pose T = fromArray(p);
+  int good = 0;
+  for (std::size_t i = 0; i < X.size(); ++i) {
+    const Vec3 x = T.inverse() * X[i];
+    good += x.norm() > 1e-6 && (x.normalized() - b[i]).norm() < 3 * max_err;
+  }
+  if (good < static_cast<int>(0.6 * X.size()) || good < 8) {
+    spdlog::debug("PnP: {} of {} points consistent", good, X.size());
+    return std::nullopt;
+  }
+  return T;
+}
+
+}  // namespace
+
+std::optional<Alignment> alignVisualInertial(const std::vector<Mat3>& R, const std::vector<Vec3>& pc,
+                                             const std::vector<const Preintegration*>& pre, const Vec3& p_bc, double g_mag,
+                                             int refine_iterations, const std::optional<Vec3>& g_start) {
+  const std::size_t n = R.size();
+  if (n < 3 || pc.size() != n || pre.size() != n) return std::nullopt;
+  const int nv = static_cast<int>(3 * n);
+  Vec3 g_dir = g_start ? g_start->normalized() : Vec3::Zero();
+  Alignment out;
+  for (int iter = 0; iter <= refine_iterations; ++iter) {
+    const bool tangent = iter > 0 || g_start.has_value();
+    // Unknowns: v_0..v_{n-1}, then g (3) or its 2-DoF correction on the tangent plane, then s.
+    const int ng = tangent ? 2 : 3;
+    const int dim = nv + ng + 1;
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(6 * (n - 1)), dim);
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(A.rows());
+    const Eigen::Matrix<double, 3, 2> Bt = BearingFactor::tangentBasis(tangent ? g_dir : Vec3::UnitZ());
+    const Vec3 g0 = g_mag * g_dir;
+    for (std::size_t k = 0; k + 1 < n; ++k) {
+      const Preintegration& pk = *pre[k + 1];
+      const double dt = pk.dt();
+      const Mat3 RkT = R[k].transpose();
+      const auto r0 = static_cast<Eigen::Index>(6 * k);
+      const auto vk = static_cast<Eigen::Index>(3 * k), vk1 = static_cast<Eigen::Index>(3 * (k + 1));
+      // alpha = R_k^T (s (pc_k1 - pc_k) - (R_k1 - R_k) p_bc - v_k dt - 1/2 g dt^2)
+      A.block(r0, vk, 3, 3) = -RkT * dt;
+      Vec3 rhs = pk.deltaP() + RkT * (R[k + 1] - R[k]) * p_bc;
+      // beta = R_k^T (v_k1 - v_k - g dt)
+      A.block(r0 + 3, vk, 3, 3) = -RkT;
+      A.block(r0 + 3, vk1, 3, 3) = RkT;
+      Vec3 rhs2 = pk.deltaV();
+      if (tangent) {
+        A.block(r0, nv, 3, 2) = -0.5 * RkT * Bt * dt * dt;
+        rhs += 0.5 * RkT * g0 * dt * dt;
+        A.block(r0 + 3, nv, 3, 2) = -RkT * Bt * dt;
+        rhs2 += RkT * g0 * dt;
+      } else {
+        A.block(r0, nv, 3, 3) = -0.5 * RkT * dt * dt;
+        A.block(r0 + 3, nv, 3, 3) = -RkT * dt;
+      }
+      A.block(r0, dim - 1, 3, 1) = RkT * (pc[k + 1] - pc[k]);
+      b.segment(r0, 3) = rhs;
+      b.segment(r0 + 3, 3) = rhs2;
+    }
+    const Eigen::VectorXd x = A.colPivHouseholderQr().solve(b);
+    if (!x.allFinite()) return std::nullopt;
+    // The scale's standard deviation from the fit's own residuals.
+    const Eigen::Index dof = A.rows() - dim;
+    const double var = dof > 0 ? (A * x - b).squaredNorm() / static_cast<double>(dof) : 0.0;
+    const Eigen::MatrixXd AtA = A.transpose() * A;
+    const Eigen::VectorXd e = Eigen::VectorXd::Unit(dim, dim - 1);
+    out.scale_sigma = std::sqrt(std::max(0.0, var * AtA.ldlt().solve(e)[dim - 1]));
+    out.velocities.resize(n);
+    for (std::size_t k = 0; k < n; ++k) out.velocities[k] = x.segment<3>(static_cast<Eigen::Index>(3 * k));
+    out.scale = x[dim - 1];
+    if (tangent) {
+      out.gravity = (g0 + Bt * x.segment<2>(nv)).normalized() * g_mag;
+    } else {
+      out.gravity = x.segment<3>(nv);
+    }
+    g_dir = out.gravity.normalized();
+  }
+  return out;
+}
+
+Initializer::Initializer(const Config& config, std::vector<int> cameras)
+    : config_(config), opt_(config.initializer), cameras_(std::move(cameras)) {
+  if (cameras_.empty())
+    for (std::size_t i = 0; i < config_.cameras.size(); ++i) cameras_.push_back(static_cast<int>(i));
+  for (int c : cameras_) {
+    const auto& cc = config_.cameras.at(static_cast<std::size_t>(c));
+    focal_.push_back(cc.makeModel()->focalLength());
+    T_body_cam_.push_back(cc.T_body_cam);
+    time_offset_.push_back(cc.time_offset_s);
+  }
+}
+
+void Initializer::reset() {
+  window_.clear();
+  newest_kept_ = true;
+}
+
+std::string Initializer::lastFailure() const {
+  for (auto it = attempts_.rbegin(); it != attempts_.rend(); ++it)
+    if (!it->success) return it->reason;
+  return {};
+}
+
+// Mean distance at the focal length between a's bearings and b's, b's rotated by the gyro
+// into a's orientation (so only translation counts).
+double Initializer::parallaxPx(int slot, const WindowFrame& a, const WindowFrame& b, const std::deque<ImuSample>& imu,
+                               int* common, const Vec3& gyro_bias) const {
+  const int cam = cameras_[static_cast<std::size_t>(slot)];
+  const Bearings ba = bearingsOf(a.frame, cam), bb = bearingsOf(b.frame, cam);
+  const auto R_body = integrateGyro(imu, a.t, b.t, gyro_bias);
+  const Quat q_bc = T_body_cam_[static_cast<std::size_t>(slot)].q();
+  const Mat3 R = R_body ? Mat3(q_bc.conjugate() * Quat(*R_body) * q_bc) : Mat3::Identity();
+  double sum = 0;
+  int n = 0;
+  for (const auto& [id, b1] : ba) {
+    auto it = bb.find(id);
+    if (it == bb.end()) continue;
+    sum += (R * it->second - b1).norm();
+    ++n;
+  }
+  if (common) *common = n;
+  return n > 0 ? focal_[static_cast<std::size_t>(slot)] * sum / n : 0.0;
+}
+
+std::optional<Initialization> Initializer::addFrame(Timestamp t, const FrontendFrame& frame, const std::deque<ImuSample>& imu) {
+  // Window upkeep: the previous newest frame stays only if it moved enough from the one
+  // kept before it.
+  if (!window_.empty() && t <= window_.back().t) return std::nullopt;
+  if (window_.size() >= 2 && !newest_kept_) window_.pop_back();
+  window_.push_back({t, frame});
+  if (window_.size() >= 2) {
+    const WindowFrame& prev = window_[window_.size() - 2];
+    double best = 0;
+    for (std::size_t s = 0; s < cameras_.size(); ++s) best = std::max(best, parallaxPx(static_cast<int>(s), prev, window_.back(), imu, nullptr));
+    newest_kept_ = best >= config_.estimator.keyframe_parallax_px;
+  }
+  while (static_cast<int>(window_.size()) > config_.estimator.window_size + 1) window_.pop_front();
+
+  if (opt_.allow_static_start)
+    if (auto s = tryStatic(imu)) {
+      attempts_.push_back({t, true, "static", -1, ""});
+      return s;
+    }
+  InitAttempt attempt{t, false, "visual-inertial", -1, ""};
+  auto r = tryVisualInertial(imu, attempt);
+  attempt.success = r.has_value();
+  if (!attempt.success) spdlog::debug("initialisation at t={} failed: {}", formatSeconds(t), attempt.reason);
+  attempts_.push_back(attempt);
+  return r;
+}
+
+std::optional<Initialization> Initializer::tryStatic(const std::deque<ImuSample>& imu) {
+  const Timestamp t = window_.back().t;
+  const Timestamp t0 = t - fromSeconds(opt_.static_window_s);
+  std::vector<const ImuSample*> s;
+  for (const auto& x : imu)
+    if (x.t >= t0 && x.t <= t) s.push_back(&x);
+  if (s.size() < 20 || toSeconds(s.back()->t - s.front()->t) < 0.9 * opt_.static_window_s) return std::nullopt;
+  Vec3 mg = Vec3::Zero(), ma = Vec3::Zero();
+  for (const auto* x : s) mg += x->gyro, ma += x->accel;
+  mg /= static_cast<double>(s.size());
+  ma /= static_cast<double>(s.size());
+  double vg = 0, va = 0;
+  for (const auto* x : s) vg += (x->gyro - mg).squaredNorm(), va += (x->accel - ma).squaredNorm();
+  const double sg = std::sqrt(vg / static_cast<double>(s.size())), sa = std::sqrt(va / static_cast<double>(s.size()));
+  spdlog::debug("static start: gyro std {:.3f} accel std {:.3f} mean rate {:.3f}", sg, sa, mg.norm());
+  if (sg > opt_.static_max_gyro_std || sa > opt_.static_max_accel_std || mg.norm() > opt_.static_max_gyro_bias)
+    return std::nullopt;
+  if (std::abs(ma.norm() - config_.imu.gravity_magnitude) > opt_.max_gravity_error) return std::nullopt;
+  // The images must not move either: constant velocity looks like rest to an IMU.
+  // Against the youngest window frame that is about static_window_s old.
+  const WindowFrame* old = nullptr;
+  for (const auto& w : window_)
+    if (w.t <= t - fromSeconds(0.9 * opt_.static_window_s)) old = &w;
+  if (!old) return std::nullopt;
+  int seen = 0;
+  for (std::size_t c = 0; c < cameras_.size(); ++c) {
+    int common = 0;
+    // With the mean rate as the gyro bias: a standing rig's images do not move at all.
+    const double px = parallaxPx(static_cast<int>(c), *old, window_.back(), imu, &common, mg);
+    if (common >= opt_.min_tracked_features && px > opt_.static_max_pixel_motion) {
+      spdlog::debug("static start: camera {} moved {:.2f} px in {:.2f} s", c, px, toSeconds(t - old->t));
+      return std::nullopt;
+    }
+    seen += common >= opt_.min_tracked_features;
+  }
+  if (seen == 0) return std::nullopt;
+  // At rest the accelerometer measures R^T (0, 0, |g|): roll and pitch from it, yaw 0.
+  const Vec3 up = ma.normalized();
+  const Quat q = Quat::FromTwoVectors(up, Vec3::UnitZ());
+  Initialization init;
+  init.state.t = t;
+  init.state.T_world_body = Pose(q, Vec3::Zero());
+  init.state.bias_gyro = mg;
+  init.source = "static";
+  init.sigmas << 1e-3, 1e-3, 1e-3, 0.01, 0.01, 1e-3, 0.02, 0.02, 0.02, 0.2, 0.2, 0.2, 0.005, 0.005, 0.005;
+  return init;
+}
+
+std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<ImuSample>& imu, InitAttempt& attempt) {
+  std::size_t n = window_.size();
+  if (n < 2) {
+    attempt.reason = "one frame so far";
+    return std::nullopt;
+  }
+  const WindowFrame& newest = window_.back();
+  // ---- principal camera: most features first, qualified by tracking and parallax ----
+  std::vector<int> order(cameras_.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  std::vector<std::size_t> counts(cameras_.size());
+  for (std::size_t s = 0; s < cameras_.size(); ++s) counts[s] = bearingsOf(newest.frame, cameras_[s]).size();
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return counts[static_cast<std::size_t>(a)] > counts[static_cast<std::size_t>(b)]; });
+  std::vector<std::string> reasons;
+  for (int p : order) {
+    const std::string name = config_.cameras[static_cast<std::size_t>(cameras_[static_cast<std::size_t>(p)])].name;
+    int ref = -1, best_common = 0;
+    double best_px = 0;
+    for (std::size_t j = 0; j + 1 < n; ++j) {
+      int common = 0;
+      const double px = parallaxPx(p, window_[j], newest, imu, &common);
+      best_common = std::max(best_common, common);
+      if (common > opt_.min_tracked_features) best_px = std::max(best_px, px);
+      if (common > opt_.min_tracked_features && px >= opt_.min_parallax_px) {
+        ref = static_cast<int>(j);
+        break;
+      }
+    }
+    if (ref < 0) {
+      reasons.push_back(best_common <= opt_.min_tracked_features
+                            ? fmt::format("{}: at most {} correspondences (needs > {})", name, best_common, opt_.min_tracked_features)
+                            : fmt::format("{}: parallax {:.1f} px (needs {:.0f})", name, best_px, opt_.min_parallax_px));
+      continue;
+    }
+    if (static_cast<int>(n) < opt_.min_window_frames) {
+      reasons.push_back(fmt::format("{}: window has {} frames (initializer.min_window_frames = {})", name, n,
+                                    opt_.min_window_frames));
+      continue;
+    }
+    // ---- vision-only SfM on the principal camera ----
+    const int cam = cameras_[static_cast<std::size_t>(p)];
+    std::vector<Bearings> obs(n);
+    for (std::size_t k = 0; k < n; ++k) obs[k] = bearingsOf(window_[k].frame, cam);
+    std::vector<Vec3> b1, b2;
+    std::vector<std::uint64_t> ids;
+    for (const auto& [id, b] : obs[static_cast<std::size_t>(ref)])
+      if (auto it = obs[n - 1].find(id); it != obs[n - 1].end()) b1.push_back(b), b2.push_back(it->second), ids.push_back(id);
+    FivePointRansacOptions ro;
+    ro.threshold_rad = 1.5 / focal_[static_cast<std::size_t>(p)];
+    ro.seed = static_cast<std::uint64_t>(newest.t);
+    const auto rel = fivePointRansac(b1, b2, ro);
+    if (!rel || rel->inlier_count < opt_.min_tracked_features) {
+      reasons.push_back(fmt::format("{}: five-point RANSAC found {} inliers of {}", name, rel ? rel->inlier_count : 0, b1.size()));
+      continue;
+    }
+    // Camera poses in the reference camera's frame; the reference-to-newest baseline is 1.
+    std::vector<std::optional<Pose>> T_w_c(n);
+    T_w_c[static_cast<std::size_t>(ref)] = Pose();
+    T_w_c[n - 1] = Pose(Quat(rel->pose.R.transpose()), -rel->pose.R.transpose() * rel->pose.t);
+    std::map<std::uint64_t, Vec3> points;
+    auto triangulateWith = [&](std::size_t a, std::size_t b) {
+      for (const auto& [id, ba] : obs[a]) {
+        if (points.count(id)) continue;
+        auto it = obs[b].find(id);
+        if (it == obs[b].end()) continue;
+        const auto X = triangulateRays({*T_w_c[a], *T_w_c[b]}, {ba, it->second});
+        if (!X) continue;
+        const Vec3 xa = T_w_c[a]->inverse() * *X, xb = T_w_c[b]->inverse() * *X;
+        if (xa.dot(ba) <= 0 || xb.dot(it->second) <= 0) continue;
+        if ((xa.normalized() - ba).norm() > 3 * ro.threshold_rad || (xb.normalized() - it->second).norm() > 3 * ro.threshold_rad) continue;
+        points[id] = *X;
+      }
+    };
+    triangulateWith(static_cast<std::size_t>(ref), n - 1);
+    spdlog::debug("SfM {}: frames {} ref {} common {} inliers {} triangulated {}", name, n, ref, b1.size(), rel->inlier_count, points.size());
+    auto pnp = [&](std::size_t k, const Pose& guess) {
+      std::vector<Vec3> X, b;
+      for (const auto& [id, bk] : obs[k])
+        if (auto it = points.find(id); it != points.end()) X.push_back(it->second), b.push_back(bk);
+      return solvePnP(X, b, guess, ro.threshold_rad);
+    };
+    bool ok = true;
+    for (std::size_t k = static_cast<std::size_t>(ref) + 1; k + 1 < n && ok; ++k) {
+      T_w_c[k] = pnp(k, *T_w_c[k - 1]);
+      if (!T_w_c[k]) ok = false;
+      else triangulateWith(k, n - 1);
+    }
+    if (!ok) {
+      reasons.push_back(fmt::format("{}: PnP failed for a frame after the reference", name));
+      continue;
+    }
+    // Older frames: each from the points of the ones solved so far. Frames that share too
+    // little with them (tracks ended) leave the window for good: they could not connect to
+    // any later frame either.
+    for (std::size_t a = static_cast<std::size_t>(ref); a < n; ++a)
+      for (std::size_t b = a + 1; b < n; ++b) triangulateWith(a, b);
+    std::size_t first = 0;
+    for (int k = ref - 1; k >= 0; --k) {
+      const auto kk = static_cast<std::size_t>(k);
+      T_w_c[kk] = pnp(kk, *T_w_c[kk + 1]);
+      if (!T_w_c[kk]) {
+        first = kk + 1;
+        break;
+      }
+      for (std::size_t b = kk + 1; b < n; ++b) triangulateWith(kk, b);
+    }
+    if (first > 0) {
+      window_.erase(window_.begin(), window_.begin() + static_cast<std::ptrdiff_t>(first));
+      obs.erase(obs.begin(), obs.begin() + static_cast<std::ptrdiff_t>(first));
+      T_w_c.erase(T_w_c.begin(), T_w_c.begin() + static_cast<std::ptrdiff_t>(first));
+      n -= first;
+      ref -= static_cast<int>(first);
+    }
+    // Scale comes from accelerations: the aligned frames must span enough time.
+    const double span = toSeconds(window_.back().t - window_.front().t);
+    if (n < 5 || span < opt_.min_window_span_s) {
+      reasons.push_back(fmt::format("{}: the window frames that connect to the newest span {:.2f} s ({} frames; "
+                                    "initializer.min_window_span_s = {})",
+                                    name, span, n, opt_.min_window_span_s));
+      continue;
+    }
+    for (std::size_t a = 0; a < n; ++a)
+      for (std::size_t b = a + 1; b < n; ++b) triangulateWith(a, b);
+    // The IMU between the window frames (gyro bias 0 for now).
+    std::vector<std::unique_ptr<Preintegration>> pre(n);
+    auto integrate = [&](const Vec3& bg) {
+      for (std::size_t k = 1; k < n; ++k) {
+        const auto s = samplesBetween(imu, window_[k - 1].t, window_[k].t);
+        if (s.size() < 2) return false;
+        pre[k] = std::make_unique<Preintegration>(s.front(), Vec3::Zero(), bg, config_.imu);
+        for (std::size_t i = 1; i < s.size(); ++i) pre[k]->add(s[i]);
+      }
+      return true;
+    };
+    if (!integrate(Vec3::Zero())) {
+      reasons.push_back("the IMU does not cover the window");
+      break;
+    }
+
+    // Bundle adjustment over the window, residuals in units of the bearing noise.
+    const double sigma_rad = config_.estimator.pixel_noise_px / focal_[static_cast<std::size_t>(p)];
+    std::vector<PoseArray> poses(n);
+    for (std::size_t k = 0; k < n; ++k) poses[k] = toArray(*T_w_c[k]);
+    std::map<std::uint64_t, std::array<double, 3>> pts;
+    for (const auto& [id, X] : points) pts[id] = {X.x(), X.y(), X.z()};
+    ceres::Problem problem;
+    for (std::size_t k = 0; k < n; ++k) problem.AddParameterBlock(poses[k].data(), 7, makePoseManifold());
+    // Gauge: the reference camera fixed, the newest one's distance from it held at 1 (its
+    // five-point pose is from a minimal sample and must be refined like the rest).
+    problem.SetParameterBlockConstant(poses[static_cast<std::size_t>(ref)].data());
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<UnitDistanceResidual, 1, 7>(new UnitDistanceResidual),
+                             nullptr, poses[n - 1].data());
+    for (std::size_t k = 0; k < n; ++k)
+      for (const auto& [id, b] : obs[k])
+        if (auto it = pts.find(id); it != pts.end())
+          problem.AddResidualBlock(PointBearingResidual::create(b, 1.0 / sigma_rad), new ceres::CauchyLoss(1.0),
+                                   poses[k].data(), it->second.data());
+    // The gyro: relative rotations with the bias as a variable (visual-gyro BA).
+    std::array<double, 3> bg_ba{0, 0, 0};
+    const Quat q_bc_p = T_body_cam_[static_cast<std::size_t>(p)].q();
+    for (std::size_t k = 1; k < n; ++k) {
+      const Mat3 cov = pre[k]->covariance().block<3, 3>(3, 3) + 1e-12 * Mat3::Identity();
+      const Mat3 L = Eigen::LLT<Mat3>(cov.inverse()).matrixL().transpose();
+      auto* f = new GyroRotationResidual{pre[k]->deltaQ(), q_bc_p, pre[k]->jacobian().block<3, 3>(3, 12), Vec3::Zero(), L};
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<GyroRotationResidual, 3, 7, 7, 3>(f), nullptr,
+                               poses[k - 1].data(), poses[k].data(), bg_ba.data());
+    }
+    // Eq. 2 over all cameras: each subordinate camera's own relative rotations between
+    // consecutive window frames (five-point), weighted by their precision, robustly.
+    int subordinate_pairs = 0;
+    for (std::size_t s2 = 0; s2 < cameras_.size(); ++s2) {
+      if (static_cast<int>(s2) == p) continue;
+      const Mat3 Rbc_s = T_body_cam_[s2].R();
+      for (std::size_t k = 1; k < n; ++k) {
+        const Bearings a = bearingsOf(window_[k - 1].frame, cameras_[s2]), b = bearingsOf(window_[k].frame, cameras_[s2]);
+        std::vector<Vec3> x1, x2;
+        for (const auto& [id, v] : a)
+          if (auto it = b.find(id); it != b.end()) x1.push_back(v), x2.push_back(it->second);
+        if (static_cast<int>(x1.size()) <= opt_.min_tracked_features) continue;
+        FivePointRansacOptions so2 = ro;
+        so2.threshold_rad = 1.5 / focal_[s2];
+        const auto r = fivePointRansac(x1, x2, so2);
+        if (!r || r->inlier_count < static_cast<int>(0.7 * x1.size())) continue;
+        // x2 = R x1 + t maps camera k-1 coordinates to camera k: the camera rotation k-1 -> k
+        // is R^T, the body's R_bc R^T R_bc^T.
+        const Mat3 R_rel_body = Rbc_s * r->pose.R.transpose() * Rbc_s.transpose();
+        // Precision of a rotation from N bearings with noise sigma: about sigma / sqrt(N);
+        // a factor 3 for the translation it is entangled with.
+        const double sigma = 3.0 * config_.estimator.pixel_noise_px / focal_[s2] / std::sqrt(r->inlier_count);
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<RelativeRotationResidual, 3, 7, 7>(
+                                     new RelativeRotationResidual{Quat(R_rel_body), q_bc_p, 1.0 / sigma}),
+                                 new ceres::CauchyLoss(1.0), poses[k - 1].data(), poses[k].data());
+        ++subordinate_pairs;
+      }
+    }
+    (void)subordinate_pairs;
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_SCHUR;
+    so.max_num_iterations = 15;
+    so.logging_type = ceres::SILENT;
+    ceres::Solver::Summary sum;
+    ceres::Solve(so, &problem, &sum);
+    if (sum.termination_type == ceres::FAILURE) {
+      reasons.push_back(fmt::format("{}: bundle adjustment failed", name));
+      continue;
+    }
+    std::vector<Pose> Tc(n);
+    for (std::size_t k = 0; k < n; ++k) Tc[k] = fromArray(poses[k]);
+
+    // ---- body rotations (eq. 1) and the gyroscope bias from all cameras (eq. 2) ----
+    const Pose& Tbc = T_body_cam_[static_cast<std::size_t>(p)];
+    std::vector<Mat3> Rb(n);
+    for (std::size_t k = 0; k < n; ++k) Rb[k] = Tc[k].R() * Tbc.R().transpose();
+    const Vec3 bg(bg_ba[0], bg_ba[1], bg_ba[2]);
+    if (!bg.allFinite() || bg.norm() > config_.estimator.max_gyro_bias) {
+      reasons.push_back(fmt::format("{}: gyroscope bias {:.3f} rad/s implausible", name, bg.norm()));
+      continue;
+    }
+    integrate(bg);
+
+    // ---- velocities, gravity and scale (linear alignment), gravity refinement ----
+    std::vector<Vec3> pc(n);
+    std::vector<const Preintegration*> pre_ptr(n, nullptr);
+    for (std::size_t k = 0; k < n; ++k) pc[k] = Tc[k].p(), pre_ptr[k] = pre[k].get();
+    const auto al = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 0);
+    if (!al) {
+      reasons.push_back(fmt::format("{}: linear alignment has no solution", name));
+      continue;
+    }
+    if (!(al->scale > 0) || std::abs(al->gravity.norm() - config_.imu.gravity_magnitude) > opt_.max_gravity_error) {
+      reasons.push_back(fmt::format("{}: alignment gave scale {:.3f} and |g| {:.2f} m/s^2 (expected {:.2f} +- {:.2f})", name,
+                                    al->scale, al->gravity.norm(), config_.imu.gravity_magnitude, opt_.max_gravity_error));
+      continue;
+    }
+    const auto refined = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 4, al->gravity);
+    if (!refined || !(refined->scale > 0)) {
+      reasons.push_back(fmt::format("{}: refined scale not positive", name));
+      continue;
+    }
+    const Vec3 gvec = refined->gravity;
+    const double scale = refined->scale;
+    spdlog::debug("alignment {}: scale {:.4f} +- {:.4f} ({:.1f} %)", name, scale, refined->scale_sigma, 100 * refined->scale_sigma / scale);
+
+    const Vec3 p_bc = Tbc.p();
+
+    // ---- into a gravity-aligned world ----
+    const Quat q_w_c0 = Quat::FromTwoVectors(gvec.normalized(), -Vec3::UnitZ());
+    Initialization init;
+    init.source = fmt::format("visual-inertial, principal camera {}", name);
+    std::vector<NavState> states(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      const Vec3 pb = scale * Tc[k].p() - Rb[k] * p_bc;
+      states[k].t = window_[k].t;
+      states[k].T_world_body = Pose(q_w_c0 * Quat(Rb[k]), q_w_c0 * pb);
+      states[k].v_world = q_w_c0 * refined->velocities[k];
+      states[k].bias_gyro = bg;
+    }
+    const Vec3 origin = states.front().T_world_body.p();
+    for (auto& s : states) s.T_world_body = Pose(s.T_world_body.q(), s.T_world_body.p() - origin);
+    init.state = states.back();
+    for (std::size_t k = 0; k + 1 < n; ++k) init.history.push_back({window_[k].frame, states[k]});
+    // The oldest window state anchors the gauge; roll, pitch, velocity and biases are as
+    // good as the alignment.
+    // The prior on the oldest state fixes the gauge (position, yaw); roll, pitch, velocity
+    // and biases stay free for the window's IMU and features to settle.
+    init.sigmas << 1e-3, 1e-3, 1e-3, 0.05, 0.05, 1e-3, 1.0, 1.0, 1.0, 0.5, 0.5, 0.5, 0.05, 0.05, 0.05;
+    attempt.principal = p;
+    return init;
+  }
+  attempt.reason = fmt::format("{}", fmt::join(reasons, "; "));
+  return std::nullopt;
+}
+
+InitSource makeBuiltinInitSource(const Config& config, std::vector<int> cameras) {
+  auto init = std::make_shared<Initializer>(config, std::move(cameras));
+  return [init](Timestamp t, const FrontendFrame& frame, const std::deque<ImuSample>& imu) {
+    auto r = init->addFrame(t, frame, imu);
+    if (r) init->reset();
+    return r;
+  };
+}
+
+}  // namespace mcvio

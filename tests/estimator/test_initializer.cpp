@@ -1,0 +1,245 @@
+// The five-point solver and the multi-camera initializer.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "estimator/synthetic_vio.hpp"
+#include "mcvio/estimator/initialization/five_point.hpp"
+#include "mcvio/estimator/initialization/initializer.hpp"
+#include "mcvio/imu/preintegration.hpp"
+
+using namespace mcvio;
+
+namespace {
+
+std::mt19937 rng(21);
+double u() { return std::uniform_real_distribution<double>(-1, 1)(rng); }
+
+// Random points around the first camera, up to `max_off_axis` from its axis (beyond 90 deg
+// for fisheyes), seen from a second pose.
+void randomPairs(int n, double max_off_axis, const Mat3& R, const Vec3& t, std::vector<Vec3>& b1, std::vector<Vec3>& b2) {
+  b1.clear();
+  b2.clear();
+  while (static_cast<int>(b1.size()) < n) {
+    const double th = max_off_axis * std::abs(u()), ph = M_PI * u();
+    const Vec3 d(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th));
+    const Vec3 X = d * (2.0 + 6.0 * std::abs(u()));
+    const Vec3 x2 = R * X + t;
+    if (x2.norm() < 0.5) continue;
+    b1.push_back(X.normalized());
+    b2.push_back(x2.normalized());
+  }
+}
+
+Mat3 essential(const Mat3& R, const Vec3& t) {
+  const Mat3 E = skew(t) * R;
+  return E / E.norm();  // the solver returns unit Frobenius norm
+}
+
+}  // namespace
+
+TEST(FivePoint, TheTrueEssentialMatrixIsAmongTheSolutionsAlsoBeyond90Degrees) {
+  for (int trial = 0; trial < 50; ++trial) {
+    const Mat3 R = so3::exp(Vec3(u(), u(), u()) * 0.4);
+    const Vec3 t = Vec3(u(), u(), u()).normalized() * 0.5;
+    std::vector<Vec3> b1, b2;
+    randomPairs(5, trial % 2 ? 0.5 * M_PI : 0.9 * M_PI, R, t, b1, b2);  // half the trials up to 162 deg off-axis
+    const auto sols = fivePointEssential(b1.data(), b2.data());
+    ASSERT_FALSE(sols.empty());
+    EXPECT_LE(sols.size(), 10u);
+    const Mat3 Et = essential(R, t);
+    double best = 1e9;
+    for (const Mat3& E : sols) {
+      best = std::min({best, (E - Et).norm(), (E + Et).norm()});
+      // Every solution satisfies the five constraints and the essential-matrix identities.
+      for (int i = 0; i < 5; ++i) EXPECT_LT(std::abs(b2[i].dot(E * b1[i])), 1e-8);
+      EXPECT_LT(std::abs(E.determinant()), 1e-8);
+      EXPECT_LT((2 * E * E.transpose() * E - (E * E.transpose()).trace() * E).norm(), 1e-8);
+    }
+    // Both are unit Frobenius norm: the truth is recovered to rounding (up to sign).
+    EXPECT_LT(best, 1e-6) << "trial " << trial;
+  }
+}
+
+TEST(FivePoint, RansacRecoversThePoseWith30PercentOutliers) {
+  const Mat3 R = so3::exp(Vec3(0.1, -0.25, 0.05));
+  const Vec3 t = Vec3(0.4, 0.05, -0.2);
+  std::vector<Vec3> b1, b2;
+  randomPairs(200, 0.8 * M_PI, R, t, b1, b2);
+  std::normal_distribution<double> noise(0, 0.3 / 460.0);
+  for (std::size_t i = 0; i < b1.size(); ++i) {
+    b1[i] = (b1[i] + Vec3(noise(rng), noise(rng), noise(rng))).normalized();
+    b2[i] = (b2[i] + Vec3(noise(rng), noise(rng), noise(rng))).normalized();
+    if (i % 10 < 3) b2[i] = Vec3(u(), u(), u()).normalized();  // 30 % outliers
+  }
+  FivePointRansacOptions o;
+  o.max_iterations = 500;
+  const auto r = fivePointRansac(b1, b2, o);
+  ASSERT_TRUE(r);
+  EXPECT_GT(r->inlier_count, 130);
+  EXPECT_LT(r->inlier_count, 150);
+  EXPECT_LT(so3::log(Mat3(r->pose.R.transpose() * R)).norm() * 180 / M_PI, 0.2);
+  EXPECT_LT(std::acos(std::clamp(r->pose.t.dot(t.normalized()), -1.0, 1.0)) * 180 / M_PI, 1.0);
+  int wrong = 0;
+  for (std::size_t i = 0; i < b1.size(); ++i) wrong += r->inliers[i] && (i % 10 < 3);
+  EXPECT_LE(wrong, 2);  // a random outlier rarely falls within 1 px of its epipolar line
+}
+
+namespace {
+
+// Runs the initializer frame by frame on synthetic tracks; returns the result and its time.
+std::optional<std::pair<Initialization, double>> initialise(const test::SyntheticVio& data, std::vector<int> cams,
+                                                            double start_s) {
+  Initializer init(data.config, cams);
+  std::deque<ImuSample> imu;
+  std::size_t i = 0;
+  const Timestamp t0 = data.frames.front().t + fromSeconds(start_s);
+  for (const auto& f : data.frames) {
+    if (f.t < t0) continue;
+    while (i < data.imu.size() && data.imu[i].t <= f.t) {
+      if (data.imu[i].t >= t0) imu.push_back(data.imu[i]);
+      ++i;
+    }
+    FrontendFrame sub;
+    sub.t = f.t;
+    for (const auto& cf : f.cameras)
+      if (std::find(cams.begin(), cams.end(), cf.camera) != cams.end()) sub.cameras.push_back(cf);
+    if (auto r = init.addFrame(f.t, sub, imu)) return std::make_pair(*r, toSeconds(f.t - t0));
+    if (toSeconds(f.t - t0) > 4.0) break;
+  }
+  return std::nullopt;
+}
+
+const GroundTruthState& truthAt(const test::SyntheticVio& d, Timestamp t) {
+  return *std::min_element(d.truth.begin(), d.truth.end(),
+                           [&](const auto& a, const auto& b) { return std::llabs(a.t - t) < std::llabs(b.t - t); });
+}
+
+}  // namespace
+
+TEST(Initializer, RecoversGravityScaleVelocityAndGyroBiasFromSyntheticTracks) {
+  test::SyntheticVioOptions o;
+  o.duration_s = 12.0;
+  o.pixel_noise = 0.5;
+  auto data = test::makeSyntheticVio(o);
+  for (double start : {0.0, 3.0, 6.0}) {
+    const auto r = initialise(data, {0, 1}, start);
+    ASSERT_TRUE(r) << "start " << start;
+    const Initialization& init = r->first;
+    const auto& gt = truthAt(data, init.state.t);
+    if (std::getenv("INIT_DEBUG")) {
+      std::vector<NavState> st;
+      for (const auto& h : init.history) st.push_back(h.second);
+      st.push_back(init.state);
+      for (std::size_t k = 1; k < st.size(); ++k) {
+        const auto& g0 = truthAt(data, st[k - 1].t);
+        const auto& g1 = truthAt(data, st[k].t);
+        const Vec3 de = st[k].T_world_body.p() - st[k - 1].T_world_body.p();
+        const Vec3 dg = g1.T_world_body.p() - g0.T_world_body.p();
+        const Vec3 re = so3::log(Mat3((st[k - 1].T_world_body.q().conjugate() * st[k].T_world_body.q()).toRotationMatrix()));
+        const Vec3 rg = so3::log(Mat3((g0.T_world_body.q().conjugate() * g1.T_world_body.q()).toRotationMatrix()));
+        std::printf("k %zu drot est %.4f %.4f %.4f gt %.4f %.4f %.4f dt %.3f\n", k, re.x(), re.y(), re.z(), rg.x(), rg.y(), rg.z(), toSeconds(st[k].t - st[k-1].t));
+        std::printf("k %zu elev est %.2f gt %.2f deg; body-frame disp est %.3f %.3f %.3f gt %.3f %.3f %.3f\n", k, std::asin(de.normalized().z()) * 57.3, std::asin(dg.normalized().z()) * 57.3,
+          (st[k-1].T_world_body.q().conjugate() * de).x(), (st[k-1].T_world_body.q().conjugate() * de).y(), (st[k-1].T_world_body.q().conjugate() * de).z(),
+          (g0.T_world_body.q().conjugate() * dg).x(), (g0.T_world_body.q().conjugate() * dg).y(), (g0.T_world_body.q().conjugate() * dg).z());
+        std::printf("k %zu |de| %.4f |dg| %.4f ratio %.3f  |v| %.3f gt %.3f\n", k, de.norm(), dg.norm(), de.norm() / dg.norm(),
+                    st[k].v_world.norm(), g1.v_world.norm());
+      }
+      std::printf("bias gt %f %f %f\n", gt.bias_gyro.x(), gt.bias_gyro.y(), gt.bias_gyro.z());
+    }
+    // Gravity direction in the body frame.
+    const Vec3 ge = init.state.T_world_body.q().conjugate() * Vec3::UnitZ();
+    const Vec3 gg = gt.T_world_body.q().conjugate() * Vec3::UnitZ();
+    EXPECT_LT(std::acos(std::clamp(ge.dot(gg), -1.0, 1.0)) * 180 / M_PI, 1.5) << "start " << start;
+    // Scale through the window's displacement, speed directly.
+    ASSERT_FALSE(init.history.empty());
+    const auto& gt0 = truthAt(data, init.history.front().second.t);
+    const double d_est = (init.state.T_world_body.p() - init.history.front().second.T_world_body.p()).norm();
+    const double d_gt = (gt.T_world_body.p() - gt0.T_world_body.p()).norm();
+    EXPECT_NEAR(d_est / d_gt, 1.0, 0.05) << "start " << start;
+    EXPECT_NEAR(init.state.v_world.norm(), gt.v_world.norm(), 0.1 * gt.v_world.norm() + 0.05) << "start " << start;
+    EXPECT_LT((init.state.bias_gyro - gt.bias_gyro).norm(), 0.005) << "start " << start;
+    EXPECT_LT(r->second, 1.5);
+  }
+}
+
+TEST(Initializer, LinearAlignmentRecoversScaleGravityAndVelocitiesFromExactInputs) {
+  test::SyntheticVioOptions o;
+  o.duration_s = 3.0;
+  const auto data = test::makeSyntheticVio(o);
+  const Pose Tbc = data.config.cameras[0].T_body_cam;
+  // An arbitrary SfM frame: the world rotated and shifted, positions divided by 2.5.
+  const Pose T_sfm_w(so3::expQuat(Vec3(0.3, -0.2, 1.0)), Vec3(1, 2, 3));
+  const double scale = 2.5;
+  std::vector<Mat3> R;
+  std::vector<Vec3> pc, v_true;
+  std::vector<std::unique_ptr<Preintegration>> pre;
+  std::vector<const Preintegration*> ptr;
+  const Timestamp t0 = data.frames.front().t;
+  for (int k = 0; k < 10; ++k) {
+    const Timestamp t = t0 + fromSeconds(0.5 + 0.12 * k);
+    const auto& s = truthAt(data, t);
+    const Pose Twc = s.T_world_body * Tbc;
+    R.push_back((T_sfm_w.q() * s.T_world_body.q()).toRotationMatrix());
+    pc.push_back((T_sfm_w * Twc).p() / scale);
+    v_true.push_back(T_sfm_w.q() * s.v_world);
+    if (k == 0) {
+      pre.push_back(nullptr);
+    } else {
+      const Timestamp ta = t0 + fromSeconds(0.5 + 0.12 * (k - 1));
+      std::unique_ptr<Preintegration> p;
+      for (const auto& x : data.imu) {
+        if (x.t < ta || x.t > t) continue;
+        if (!p) p = std::make_unique<Preintegration>(x, s.bias_accel, s.bias_gyro, data.config.imu);
+        else p->add(x);
+      }
+      pre.push_back(std::move(p));
+    }
+    ptr.push_back(pre.back().get());
+  }
+  const double g = data.config.imu.gravity_magnitude;
+  const auto a = alignVisualInertial(R, pc, ptr, Tbc.p(), g, 0);
+  ASSERT_TRUE(a);
+  EXPECT_NEAR(a->scale, scale, 0.02 * scale);
+  const Vec3 g_true = T_sfm_w.q() * Vec3(0, 0, -g);
+  EXPECT_LT((a->gravity - g_true).norm(), 0.1);
+  const auto r = alignVisualInertial(R, pc, ptr, Tbc.p(), g, 4, a->gravity);
+  ASSERT_TRUE(r);
+  EXPECT_NEAR(r->scale, scale, 0.01 * scale);
+  EXPECT_LT(std::acos(std::clamp(r->gravity.normalized().dot(g_true.normalized()), -1.0, 1.0)) * 180 / M_PI, 0.3);
+  for (std::size_t k = 0; k < v_true.size(); ++k) EXPECT_LT((r->velocities[k] - v_true[k]).norm(), 0.05) << k;
+}
+
+TEST(Initializer, InitialisesAFisheyeRigAndSaysWhyItCannotWithoutFeatures) {
+  test::SyntheticVioOptions o;
+  o.scenario = "helmet-fisheye";
+  o.duration_s = 8.0;
+  const auto data = test::makeSyntheticVio(o);
+  const auto r = initialise(data, {0, 1}, 1.0);
+  ASSERT_TRUE(r);
+  const auto& gt = truthAt(data, r->first.state.t);
+  const Vec3 ge = r->first.state.T_world_body.q().conjugate() * Vec3::UnitZ();
+  const Vec3 gg = gt.T_world_body.q().conjugate() * Vec3::UnitZ();
+  EXPECT_LT(std::acos(std::clamp(ge.dot(gg), -1.0, 1.0)) * 180 / M_PI, 2.0);
+  EXPECT_NEAR(r->first.state.v_world.norm(), gt.v_world.norm(), 0.1 * gt.v_world.norm() + 0.05);
+  EXPECT_LT(r->second, 3.0);
+
+  // No features at all: every attempt fails and says which check failed for which camera.
+  Initializer init(data.config, {0, 1});
+  std::deque<ImuSample> imu;
+  std::size_t i = 0;
+  for (std::size_t k = 0; k < 40; ++k) {
+    FrontendFrame f;
+    f.t = data.frames[k].t;
+    for (const auto& cf : data.frames[k].cameras) {
+      CameraFeatures empty = cf;
+      empty.features.clear();
+      f.cameras.push_back(empty);
+    }
+    while (i < data.imu.size() && data.imu[i].t <= f.t) imu.push_back(data.imu[i++]);
+    EXPECT_FALSE(init.addFrame(f.t, f, imu));
+  }
+  const std::string why = init.lastFailure();
+  EXPECT_NE(why.find(data.config.cameras[0].name + ":"), std::string::npos) << why;
+  EXPECT_NE(why.find("correspondences"), std::string::npos) << why;
+}
