@@ -3,7 +3,8 @@
 # mcvio on its built-in default, a simulated two-camera sequence (`euroc-like`):
 #   simulate -> check the dataset -> run the VIO -> evaluate against the ground truth ->
 #   HTML report -> front-end benchmark (cpu beside the VINS-Mono baseline).
-# MCVIO_DEMO_INIT picks the initialisation (default groundtruth; auto for the built-in one).
+# MCVIO_DEMO_INIT picks the initialisation (default auto: the built-in initializer;
+# groundtruth starts from the simulated truth).
 # Outputs go to $MCVIO_DEMO_OUT (default /tmp/mcvio-demo); MCVIO_DEMO_DURATION sets the
 # length in seconds (default 20).
 set -euo pipefail
@@ -21,7 +22,7 @@ echo "== mcvio simulate --scenario euroc-like --duration $duration"
 echo "== mcvio info --dataset $out/euroc-like"
 "$MCVIO" info --dataset "$out/euroc-like"
 echo "== mcvio run --dataset $out/euroc-like --out $out/run"
-"$MCVIO" run --dataset "$out/euroc-like" --init "${MCVIO_DEMO_INIT:-groundtruth}" --out "$out/run"
+"$MCVIO" run --dataset "$out/euroc-like" --init "${MCVIO_DEMO_INIT:-auto}" --out "$out/run"
 echo "== mcvio eval (posyaw alignment, evo association)"
 "$MCVIO" eval --groundtruth "$out/euroc-like/mav0/state_groundtruth_estimate0/data.csv" \
   --estimate "$out/run/trajectory.tum" --align posyaw --rpe 1,2

@@ -295,7 +295,19 @@ RunSummary runPipeline(const PipelineOptions& o) {
                        in_flight.load());
           continue;
         }
-        if (is_frame) ++in_flight;
+        if (is_frame) {
+          ++in_flight;
+          // A camera delivers pixels, a dataset PNG files: decode here, before the frame
+          // "arrives", so latency and front-end time do not count the file format. A file
+          // that cannot be decoded is reported by the front-end, which skips it.
+          for (const auto& im : std::get<MultiCameraFrame>(e).images) {
+            if (!im) continue;
+            try {
+              im->image.get();
+            } catch (const Error&) {
+            }
+          }
+        }
         if (!source_q.push({std::move(e), Clock::now()})) break;
       }
     } catch (...) {
@@ -315,6 +327,9 @@ RunSummary runPipeline(const PipelineOptions& o) {
         const double w0 = wallMs(), c0 = threadCpuMs();
         FrameMsg msg;
         msg.features = frontend.process(std::get<MultiCameraFrame>(item.event));
+        // The pixels are not needed again: a 60 s two-camera run would otherwise keep 0.9 GB.
+        for (const auto& im : std::get<MultiCameraFrame>(item.event).images)
+          if (im) im->image.release();
         msg.frontend_wall_ms = wallMs() - w0;
         msg.frontend_cpu_ms = 0;
         for (const auto& cf : msg.features.cameras) msg.frontend_cpu_ms += cf.cpu_ms;
@@ -322,9 +337,11 @@ RunSummary runPipeline(const PipelineOptions& o) {
         msg.arrival = item.arrival;
         return backend_q.push(std::move(msg));
       };
+      Timestamp imu_t = std::numeric_limits<Timestamp>::min();
       while (auto item = source_q.pop()) {
         if (auto* imu = std::get_if<ImuSample>(&item->event)) {
           frontend.addImu(*imu);
+          imu_t = imu->t;
           if (!backend_q.push(*imu)) break;
           if (pending && imu->t >= std::get<MultiCameraFrame>(pending->event).t) {
             if (!processFrame(*pending)) break;
@@ -333,7 +350,13 @@ RunSummary runPipeline(const PipelineOptions& o) {
           continue;
         }
         if (pending && !processFrame(*pending)) break;
-        pending = std::move(*item);
+        pending.reset();
+        // The IMU already reaches the frame (a sample at its stamp came first): no wait.
+        if (imu_t >= std::get<MultiCameraFrame>(item->event).t) {
+          if (!processFrame(*item)) break;
+        } else {
+          pending = std::move(*item);
+        }
       }
       if (pending) processFrame(*pending);
     } catch (...) {

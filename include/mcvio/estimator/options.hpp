@@ -12,7 +12,7 @@ struct EstimatorOptions {
   bool camera_weights = true;           ///< the paper's alpha_i = (N_i / N_max)^2
   bool estimate_extrinsics = false;
   bool estimate_time_offset = false;
-  int max_iterations = 4;               ///< measured: 3-8 give the same ATE on euroc-like and helmet-fisheye (docs/benchmarks.md)
+  int max_iterations = 3;               ///< measured: 3-8 give the same ATE on euroc-like and helmet-fisheye (docs/benchmarks.md)
   double max_solver_time_s = 0.04;
   int num_threads = 1;
   // Landmarks.

@@ -289,7 +289,9 @@ std::optional<Initialization> Initializer::addFrame(Timestamp t, const FrontendF
     const WindowFrame& prev = window_[window_.size() - 2];
     double best = 0;
     for (std::size_t s = 0; s < cameras_.size(); ++s) best = std::max(best, parallaxPx(static_cast<int>(s), prev, window_.back(), imu, nullptr));
-    newest_kept_ = best >= config_.estimator.keyframe_parallax_px;
+    // Enough parallax, and spaced so that a full window can span min_window_span_s.
+    const double spacing = opt_.min_window_span_s / std::max(1, config_.estimator.window_size);
+    newest_kept_ = best >= config_.estimator.keyframe_parallax_px && toSeconds(window_.back().t - prev.t) >= 0.9 * spacing;
   }
   while (static_cast<int>(window_.size()) > config_.estimator.window_size + 1) window_.pop_front();
 
@@ -372,7 +374,8 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
     const std::string name = config_.cameras[static_cast<std::size_t>(cameras_[static_cast<std::size_t>(p)])].name;
     int ref = -1, best_common = 0;
     double best_px = 0;
-    for (std::size_t j = 0; j + 1 < n; ++j) {
+    // The newest frame that has both: the most correspondences among those with parallax.
+    for (std::size_t j = n - 1; j-- > 0;) {
       int common = 0;
       const double px = parallaxPx(p, window_[j], newest, imu, &common);
       best_common = std::max(best_common, common);
@@ -405,7 +408,8 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
     ro.threshold_rad = 1.5 / focal_[static_cast<std::size_t>(p)];
     ro.seed = static_cast<std::uint64_t>(newest.t);
     const auto rel = fivePointRansac(b1, b2, ro);
-    if (!rel || rel->inlier_count < opt_.min_tracked_features) {
+    // Inliers: most of the correspondences, and enough to triangulate from.
+    if (!rel || rel->inlier_count < std::max(opt_.min_tracked_features / 2, static_cast<int>(0.6 * b1.size()))) {
       reasons.push_back(fmt::format("{}: five-point RANSAC found {} inliers of {}", name, rel ? rel->inlier_count : 0, b1.size()));
       continue;
     }
