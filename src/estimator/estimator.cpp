@@ -8,6 +8,7 @@
 #include <cmath>
 #include <deque>
 
+#include "mcvio/estimator/camera_rig.hpp"
 #include "mcvio/estimator/factors.hpp"
 #include "mcvio/estimator/feature_manager.hpp"
 #include "mcvio/estimator/marginalization.hpp"
@@ -64,9 +65,9 @@ double cpuMs() { return threadCpuMs(); }
 struct Estimator::Impl {
   Config config;
   EstimatorOptions opt;
-  std::vector<int> cameras;         // config indices per slot
-  std::vector<double> focal;        // per slot
-  std::vector<double> time_offset;  // configured t_imu - t_cam per slot [s]
+  CameraRig rig;
+  const std::vector<int>& cameras;  // config indices per slot
+  const std::vector<double>& focal;  // per slot
   std::vector<PoseBlock> ext;       // T_body_cam per slot (estimated when enabled)
   std::vector<double> td;           // time offset corrections per slot
   std::unique_ptr<ceres::Manifold> pose_manifold{makePoseManifold()};
@@ -96,25 +97,17 @@ struct Estimator::Impl {
   std::optional<NavState> prop;
   std::optional<ImuSample> prop_last;
 
-  Impl(const Config& c, std::vector<int> cams) : config(c), opt(c.estimator), cameras(std::move(cams)) {
-    if (cameras.empty())
-      for (std::size_t i = 0; i < config.cameras.size(); ++i) cameras.push_back(static_cast<int>(i));
-    for (int ci : cameras) {
-      const CameraConfig& cc = config.cameras.at(static_cast<std::size_t>(ci));
-      focal.push_back(cc.makeModel()->focalLength());
-      time_offset.push_back(cc.time_offset_s);
-      ext.push_back(toBlock(cc.T_body_cam));
+  Impl(const Config& c, std::vector<int> cams)
+      : config(c), opt(c.estimator), rig(CameraRig::fromConfig(c, std::move(cams))), cameras(rig.cameras), focal(rig.focal) {
+    for (const Pose& T : rig.T_body_cam) {
+      ext.push_back(toBlock(T));
       td.push_back(0.0);
     }
     // Residuals are in units of the pixel noise; the Cauchy scale is given in pixels.
     loss = std::make_unique<ceres::CauchyLoss>(opt.cauchy_scale_px / opt.pixel_noise_px);
   }
 
-  int slotOf(int camera) const {
-    for (std::size_t s = 0; s < cameras.size(); ++s)
-      if (cameras[s] == camera) return static_cast<int>(s);
-    return -1;
-  }
+  int slotOf(int camera) const { return rig.slotOf(camera); }
 
   Frame* frameById(std::uint64_t id) {
     for (auto& f : window)
@@ -470,21 +463,14 @@ struct Estimator::Impl {
   }
 
   // ---- per frame -----------------------------------------------------------------------
-  Timestamp stateTime(const FrontendFrame& frame) const {
-    Timestamp t = std::numeric_limits<Timestamp>::max();
-    for (const auto& cf : frame.cameras) {
-      const int slot = slotOf(cf.camera);
-      if (slot >= 0) t = std::min(t, cf.t + fromSeconds(time_offset[static_cast<std::size_t>(slot)]));
-    }
-    return t == std::numeric_limits<Timestamp>::max() ? frame.t : t;
-  }
+  Timestamp stateTime(const FrontendFrame& frame) const { return rig.stateTime(frame); }
 
   void addObservations(Frame& f, const FrontendFrame& frame) {
     f.features.assign(cameras.size(), 0);
     for (const auto& cf : frame.cameras) {
       const int slot = slotOf(cf.camera);
       if (slot < 0) continue;
-      const Timestamp t_img = cf.t + fromSeconds(time_offset[static_cast<std::size_t>(slot)]);
+      const Timestamp t_img = cf.t + fromSeconds(rig.time_offset[static_cast<std::size_t>(slot)]);
       for (const auto& ft : cf.features) {
         if (!ft.bearing.allFinite() || ft.bearing.norm() < 0.5) continue;
         features.add(f.id, slot, ft.id, ft.bearing, ft.pixel, t_img);

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "mcvio/core/error.hpp"
+#include "mcvio/estimator/camera_rig.hpp"
 #include "mcvio/estimator/initialization/initializer.hpp"
 #include "mcvio/frontend/frontend.hpp"
 #include "mcvio/io/calibration_import.hpp"
@@ -62,14 +63,6 @@ InitRateResult runInitRate(const InitRateOptions& o) {
     if (o.progress) o.progress(++done, ds.frames().size() * 2);
   }
   if (frames.size() < 10) throw Error(o.dataset.string(), "too few frames for an initialisation experiment");
-  auto stateTime = [&](const FrontendFrame& f, const std::vector<int>& cams) {
-    Timestamp t = std::numeric_limits<Timestamp>::max();
-    for (const auto& cf : f.cameras)
-      if (std::find(cams.begin(), cams.end(), cf.camera) != cams.end())
-        t = std::min(t, cf.t + fromSeconds(cfg.cameras[static_cast<std::size_t>(cf.camera)].time_offset_s));
-    return t;
-  };
-
   std::vector<std::vector<int>> subsets = o.subsets;
   if (subsets.empty()) {
     for (int c : all) subsets.push_back({c});
@@ -90,6 +83,7 @@ InitRateResult runInitRate(const InitRateOptions& o) {
       run.start_s = o.starts == 1 ? 0.0 : span * k / (o.starts - 1);
       const Timestamp t0 = t_first + fromSeconds(run.start_s), t_end = t0 + fromSeconds(o.timeout_s);
       Initializer init(cfg, cams);
+      const CameraRig rig = CameraRig::fromConfig(cfg, cams);
       std::deque<ImuSample> buf;
       std::size_t ii = static_cast<std::size_t>(
           std::lower_bound(imu.begin(), imu.end(), t0, [](const ImuSample& s, Timestamp t) { return s.t < t; }) - imu.begin());
@@ -101,7 +95,7 @@ InitRateResult runInitRate(const InitRateOptions& o) {
         for (const auto& cf : f.cameras)
           if (std::find(cams.begin(), cams.end(), cf.camera) != cams.end()) sub_frame.cameras.push_back(cf);
         if (sub_frame.cameras.empty()) continue;
-        const Timestamp ts = stateTime(sub_frame, cams);
+        const Timestamp ts = rig.stateTime(sub_frame);
         while (ii < imu.size() && imu[ii].t <= ts) buf.push_back(imu[ii++]);
         if (buf.empty()) continue;
         auto r = init.addFrame(ts, sub_frame, buf);

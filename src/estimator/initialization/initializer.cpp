@@ -236,16 +236,8 @@ std::optional<Alignment> alignVisualInertial(const std::vector<Mat3>& R, const s
 }
 
 Initializer::Initializer(const Config& config, std::vector<int> cameras)
-    : config_(config), opt_(config.initializer), cameras_(std::move(cameras)) {
-  if (cameras_.empty())
-    for (std::size_t i = 0; i < config_.cameras.size(); ++i) cameras_.push_back(static_cast<int>(i));
-  for (int c : cameras_) {
-    const auto& cc = config_.cameras.at(static_cast<std::size_t>(c));
-    focal_.push_back(cc.makeModel()->focalLength());
-    T_body_cam_.push_back(cc.T_body_cam);
-    time_offset_.push_back(cc.time_offset_s);
-  }
-}
+    : config_(config), opt_(config.initializer), rig_(CameraRig::fromConfig(config, std::move(cameras))),
+      cameras_(rig_.cameras), focal_(rig_.focal), T_body_cam_(rig_.T_body_cam) {}
 
 void Initializer::reset() {
   window_.clear();

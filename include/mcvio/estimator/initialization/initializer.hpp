@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "mcvio/estimator/camera_rig.hpp"
 #include "mcvio/estimator/estimator.hpp"
 
 namespace mcvio {
@@ -55,6 +56,8 @@ class Initializer {
  public:
   /// `cameras`: config indices (their order = slots, as for the estimator).
   Initializer(const Config& config, std::vector<int> cameras);
+  Initializer(const Initializer&) = delete;  // members refer into rig_
+  Initializer& operator=(const Initializer&) = delete;
   /// Called for every frame while not initialised, with the IMU received so far. On success
   /// the result holds the newest frame's state and the earlier window frames with theirs.
   std::optional<Initialization> addFrame(Timestamp t, const FrontendFrame& frame, const std::deque<ImuSample>& imu);
@@ -75,10 +78,10 @@ class Initializer {
 
   Config config_;
   InitializerOptions opt_;
-  std::vector<int> cameras_;
-  std::vector<double> focal_;
-  std::vector<Pose> T_body_cam_;
-  std::vector<double> time_offset_;
+  CameraRig rig_;
+  const std::vector<int>& cameras_;
+  const std::vector<double>& focal_;
+  const std::vector<Pose>& T_body_cam_;
   std::deque<WindowFrame> window_;
   bool newest_kept_ = true;
   std::vector<InitAttempt> attempts_;
