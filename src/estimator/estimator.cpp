@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <deque>
+#include <numeric>
 
 #include "mcvio/estimator/camera_rig.hpp"
 #include "mcvio/estimator/factors.hpp"
@@ -41,7 +42,6 @@ struct Frame {
   SpeedBiasBlock sb{};
   std::unique_ptr<Preintegration> pre;  ///< from the previous window frame to this one
   Pose predicted;                       ///< the IMU prediction before optimisation
-  std::vector<int> features;            ///< features per camera slot in this frame
   bool at_rest = false;                 ///< zero-velocity update applies
   Vec3 v() const { return {sb[0], sb[1], sb[2]}; }
   Vec3 ba() const { return {sb[3], sb[4], sb[5]}; }
@@ -231,10 +231,13 @@ struct Estimator::Impl {
     return n > 0 ? sum / n : 0.0;
   }
 
-  int trackedFrom(const Frame& f) const {
-    int n = 0;
+  // Per camera slot: landmarks tracked into frame f (seen before it), optionally only those
+  // with a depth.
+  std::vector<int> trackedPerCamera(const Frame& f, bool with_depth) const {
+    std::vector<int> n(cameras.size(), 0);
     for (const auto& [id, l] : features.landmarks())
-      if (l.obs.size() >= 2 && l.obs.back().frame == f.id) ++n;
+      if ((l.has_depth || !with_depth) && l.obs.size() >= 2 && l.obs.back().frame == f.id)
+        ++n[static_cast<std::size_t>(l.camera)];
     return n;
   }
 
@@ -263,16 +266,15 @@ struct Estimator::Impl {
     return alpha;
   }
 
-  BearingTiming timing(const Observation& o, const Frame& f, int slot) const {
-    (void)slot;
+  BearingTiming timing(const Observation& o, const Frame& f) const {
     return {toSeconds(o.t_image - f.t), o.velocity};
   }
 
   std::unique_ptr<ceres::CostFunction> bearingFactor(const Landmark& l, std::size_t k, double sqrt_w) {
     const Observation& h = l.obs.front();
     const Observation& o = l.obs[k];
-    return std::make_unique<BearingFactor>(h.bearing, o.bearing, sqrt_w, timing(h, *frameById(h.frame), l.camera),
-                                           timing(o, *frameById(o.frame), l.camera));
+    return std::make_unique<BearingFactor>(h.bearing, o.bearing, sqrt_w, timing(h, *frameById(h.frame)),
+                                           timing(o, *frameById(o.frame)));
   }
 
   double sqrtWeight(int slot, const std::vector<double>& alpha) const {
@@ -430,7 +432,7 @@ struct Estimator::Impl {
   }
 
   // ---- failure detection ---------------------------------------------------------------
-  std::string detectFailure(const Frame& f, const std::vector<int>& tracked, double max_gap) {
+  std::string detectFailure(const Frame& f, double max_gap) {
     if (max_gap > opt.max_imu_gap_s)
       return fmt::format("IMU gap of {:.3f} s before this frame (more than estimator.max_imu_gap_s = {})", max_gap,
                          opt.max_imu_gap_s);
@@ -446,10 +448,7 @@ struct Estimator::Impl {
     if (dr > opt.max_rotation_jump_deg)
       return fmt::format("rotation jumped {:.1f} deg from the IMU prediction (estimator.max_rotation_jump_deg)", dr);
     // Blind: too few tracked features (seen before, with or without depth) in every camera.
-    std::vector<int> seen(cameras.size(), 0);
-    for (const auto& [id, l] : features.landmarks())
-      if (l.obs.size() >= 2 && l.obs.back().frame == f.id) ++seen[static_cast<std::size_t>(l.camera)];
-    (void)tracked;
+    const std::vector<int> seen = trackedPerCamera(f, false);
     const bool blind = std::all_of(seen.begin(), seen.end(), [&](int n) { return n < opt.min_tracked_landmarks; });
     if (!blind) {
       blind_since.reset();
@@ -466,7 +465,6 @@ struct Estimator::Impl {
   Timestamp stateTime(const FrontendFrame& frame) const { return rig.stateTime(frame); }
 
   void addObservations(Frame& f, const FrontendFrame& frame) {
-    f.features.assign(cameras.size(), 0);
     for (const auto& cf : frame.cameras) {
       const int slot = slotOf(cf.camera);
       if (slot < 0) continue;
@@ -475,15 +473,7 @@ struct Estimator::Impl {
         if (!ft.bearing.allFinite() || ft.bearing.norm() < 0.5) continue;
         features.add(f.id, slot, ft.id, ft.bearing, ft.pixel, t_img);
       }
-      f.features[static_cast<std::size_t>(slot)] = static_cast<int>(cf.features.size());
     }
-  }
-
-  std::vector<int> trackedPerCamera(const Frame& f) const {
-    std::vector<int> n(cameras.size(), 0);
-    for (const auto& [id, l] : features.landmarks())
-      if (l.has_depth && l.obs.size() >= 2 && l.obs.back().frame == f.id) ++n[static_cast<std::size_t>(l.camera)];
-    return n;
   }
 
   // Zero-velocity detection: the images do not move (rotation removed, against the previous
@@ -619,7 +609,8 @@ struct Estimator::Impl {
         last_key = it->get();
         break;
       }
-    const int tracked = trackedFrom(cur);
+    const std::vector<int> per_camera = trackedPerCamera(cur, false);
+    const int tracked = std::accumulate(per_camera.begin(), per_camera.end(), 0);
     cur.keyframe = !last_key || tracked < opt.keyframe_min_tracked || parallaxPx(*last_key, cur) >= opt.keyframe_parallax_px;
     cur.at_rest = atRest(cur);  // against the previous frame, before it may go
     if (window.size() >= 3 && !window[window.size() - 2]->keyframe) dropSecondNewest();
@@ -635,8 +626,8 @@ struct Estimator::Impl {
     repropagateIfNeeded();
 
     Frame& newest = *window.back();
-    res.tracked = trackedPerCamera(newest);
-    const std::string failure = detectFailure(newest, res.tracked, max_gap);
+    res.tracked = trackedPerCamera(newest, true);
+    const std::string failure = detectFailure(newest, max_gap);
     if (!failure.empty()) {
       res.failure = failure;
       res.state = newest.state();

@@ -324,16 +324,14 @@ RunSummary runPipeline(const PipelineOptions& o) {
           std::lock_guard lock(bias_mutex);
           if (shared_bias) frontend.setGyroBias(*shared_bias);
         }
-        const double w0 = wallMs(), c0 = threadCpuMs();
+        const double w0 = wallMs();
         FrameMsg msg;
         msg.features = frontend.process(std::get<MultiCameraFrame>(item.event));
         // The pixels are not needed again: a 60 s two-camera run would otherwise keep 0.9 GB.
         for (const auto& im : std::get<MultiCameraFrame>(item.event).images)
           if (im) im->image.release();
         msg.frontend_wall_ms = wallMs() - w0;
-        msg.frontend_cpu_ms = 0;
         for (const auto& cf : msg.features.cameras) msg.frontend_cpu_ms += cf.cpu_ms;
-        (void)c0;
         msg.arrival = item.arrival;
         return backend_q.push(std::move(msg));
       };

@@ -519,7 +519,6 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
     }
     // Eq. 2 over all cameras: each subordinate camera's own relative rotations between
     // consecutive window frames (five-point), weighted by their precision, robustly.
-    int subordinate_pairs = 0;
     for (std::size_t s2 = 0; s2 < cameras_.size(); ++s2) {
       if (static_cast<int>(s2) == p) continue;
       const Mat3 Rbc_s = T_body_cam_[s2].R();
@@ -542,10 +541,8 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
         problem.AddResidualBlock(new ceres::AutoDiffCostFunction<RelativeRotationResidual, 3, 7, 7>(
                                      new RelativeRotationResidual{Quat(R_rel_body), q_bc_p, 1.0 / sigma}),
                                  new ceres::CauchyLoss(1.0), poses[k - 1].data(), poses[k].data());
-        ++subordinate_pairs;
       }
     }
-    (void)subordinate_pairs;
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_SCHUR;
     so.max_num_iterations = 15;
