@@ -5,7 +5,7 @@ set -euo pipefail
 
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git
-  libeigen3-dev libceres-dev libopencv-dev libyaml-cpp-dev libpng-dev zlib1g-dev
+  libeigen3-dev libceres-dev libopencv-dev libyaml-cpp-dev libpng-dev zlib1g-dev libdeflate-dev
   libspdlog-dev libfmt-dev libcli11-dev libtbb-dev nlohmann-json3-dev libnanoflann-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )

@@ -13,13 +13,17 @@
 #include <iterator>
 
 #include "mcvio/core/error.hpp"
+#include "png_gray8.hpp"
 
 namespace mcvio {
 
 ImageU8 readImageGray(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw Error(path.string(), std::filesystem::exists(path) ? "cannot open image" : "image file not found");
-  const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(in.tellg()));
+  in.seekg(0);
+  if (!in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(bytes.size())))
+    throw Error(path.string(), "cannot read image");
   // PNG: the IEND chunk must close the file, else the image is truncated (libpng may still
   // decode the rows it has and fill the rest, which would be silent garbage).
   static const std::uint8_t kPngMagic[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
@@ -27,6 +31,7 @@ ImageU8 readImageGray(const std::filesystem::path& path) {
   if (bytes.size() >= 8 && std::memcmp(bytes.data(), kPngMagic, 8) == 0 &&
       (bytes.size() < 20 || std::memcmp(bytes.data() + bytes.size() - 8, kIend, 8) != 0))
     throw Error(path.string(), "truncated PNG (no IEND chunk at the end of the file)");
+  if (auto img = detail::decodePngGray8(bytes, path.string())) return std::move(*img);
   cv::Mat m;
   try {
     m = cv::imdecode(bytes, cv::IMREAD_GRAYSCALE);
