@@ -11,6 +11,8 @@
 #include <sstream>
 #include <thread>
 
+#include <malloc.h>
+
 #include "commands.hpp"
 #include "mcvio/core/error.hpp"
 #include "mcvio/frontend/frontend.hpp"
@@ -167,11 +169,17 @@ int runBenchFrontend(const BenchArgs& a) {
   std::stringstream ss(a.frontend);
   for (std::string b; std::getline(ss, b, ',');) backends.push_back(b);
   nlohmann::json runs = nlohmann::json::array();
+  // Freed memory stays in the process: OpenCV allocates its float images anew every frame,
+  // and on a VM the page faults of memory handed back and taken again cost the baseline
+  // 4x its CPU time (32 vs 7.5 ms per frame measured). Our own backends reuse buffers and
+  // are unaffected; the baseline is measured at its best.
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   const nlohmann::json machine = {{"cpu", cpuModel()},
                                   {"cores", std::thread::hardware_concurrency()},
                                   {"threads_per_camera", 1},
                                   {"warmup_frames_excluded", a.warmup},
-                                  {"malloc", "glibc defaults (no MALLOC_ environment settings applied)"},
+                                  {"malloc", "glibc, mmap threshold 64 MiB, trim threshold 256 MiB (freed memory kept)"},
                                   {"clock", "CLOCK_THREAD_CPUTIME_ID for cpu_ms, CLOCK_MONOTONIC for wall_ms"}};
   for (const auto& b : backends) {
     auto j = runBackend(a, cfg, ds, b);
@@ -182,7 +190,7 @@ int runBenchFrontend(const BenchArgs& a) {
     fmt::print("{}\n", runs.size() == 1 ? runs[0].dump(2) : runs.dump(2));
     return 0;
   }
-  fmt::print("front-end benchmark: {} ({} frames, cameras {}), {} / {} cores, one thread per camera\n", a.dataset,
+  fmt::print("front-end benchmark: {} ({} frames, cameras {}), {} / {} cores, one thread per camera, freed memory kept (mallopt)\n", a.dataset,
              runs[0]["frames"].get<std::size_t>(), fmt::join(ds.cameras(), ","), cpuModel(), std::thread::hardware_concurrency());
   fmt::print("{:<8} {:>12} {:>12} {:>12} {:>12} {:>9} {:>7} {:>10} {:>10} {:>13} {:>8}\n", "backend", "cpu ms med", "cpu ms p95",
              "wall ms med", "wall ms p95", "features", "new", "track len", "occupancy", "err px med/95", "outliers");

@@ -12,7 +12,8 @@ void PaddedImage::resize(int w, int h) {
   width = w;
   height = h;
   stride = w + 2 * kPyramidBorder;
-  buffer.assign(static_cast<std::size_t>(stride) * (h + 2 * kPyramidBorder), 0);
+  // Slack after the last row: vectorised window loops may read a few pixels past a row end.
+  buffer.assign(static_cast<std::size_t>(stride) * (h + 2 * kPyramidBorder) + kBufferSlack, 0);
 }
 
 void PaddedImage::fillBorder() {

@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "mcvio/frontend/kernels.hpp"
+#include "simd.hpp"
 
 namespace mcvio::fe {
 
@@ -16,57 +17,115 @@ bool windowFits(const PaddedImage& img, float x, float y, int half) {
 }
 }  // namespace
 
+namespace {
+using simd::kLanes;
+using simd::Lanes;
+
+// The iteration loop: per window row, bilinear samples of the new image against the template,
+// accumulating the gradient-weighted error. Rows are padded to a multiple of 8 lanes whose
+// gradients and weights are zero, so the padding reads pixels but adds nothing.
+MCVIO_SIMD_CLONES
+void lkErrorSums(const std::uint8_t* img, int stride, const BilinearWeights& w, int W, int chunks, const float* tmpl,
+                 const float* gx, const float* gy, const float* weight, float& ex_out, float& ey_out, float& abs_out) {
+  Lanes ex = {}, ey = {}, abs_sum = {};
+  using simd::load;
+  using simd::load8;
+  const Lanes w00 = simd::splat(w.w00), w01 = simd::splat(w.w01), w10 = simd::splat(w.w10), w11 = simd::splat(w.w11);
+  const int row_len = chunks * kLanes;
+  for (int j = 0; j < W; ++j) {
+    const std::uint8_t* r0 = img + (w.y0 + j) * stride + w.x0;
+    const std::uint8_t* r1 = r0 + stride;
+    const std::size_t o = static_cast<std::size_t>(j) * row_len;
+    for (int c = 0; c < chunks; ++c) {
+      const int i = c * kLanes;
+      const Lanes v = w00 * load8(r0 + i) + w01 * load8(r0 + i + 1) + w10 * load8(r1 + i) + w11 * load8(r1 + i + 1);
+      const Lanes e = v - load(tmpl + o + i);
+      ex += load(gx + o + i) * e;
+      ey += load(gy + o + i) * e;
+      const Lanes ae = e < 0 ? -e : e;
+      abs_sum += load(weight + o + i) * ae;
+    }
+  }
+  ex_out = simd::sum(ex);
+  ey_out = simd::sum(ey);
+  abs_out = simd::sum(abs_sum);
+}
+
+// The template of one level: bilinear samples of the previous image over the window plus a
+// one-pixel rim (rows of `rim_len` floats), then central-difference gradients and the
+// normal matrix [a b; b c]. Outputs use the padded row layout of lkErrorSums; `weight`
+// (1 inside the window, 0 in the padding) zeroes the padded lanes' gradients.
+MCVIO_SIMD_CLONES
+void lkTemplate(const std::uint8_t* img, int stride, const BilinearWeights& w, int W, int chunks, int rim_len, float* rim,
+                const float* weight, float* t, float* gx, float* gy, float& a_out, float& b_out, float& c_out) {
+  using simd::load;
+  using simd::load8;
+  const Lanes w00 = simd::splat(w.w00), w01 = simd::splat(w.w01), w10 = simd::splat(w.w10), w11 = simd::splat(w.w11);
+  for (int j = 0; j < W + 2; ++j) {
+    const std::uint8_t* r0 = img + (w.y0 + j) * stride + w.x0;
+    const std::uint8_t* r1 = r0 + stride;
+    float* out = rim + static_cast<std::size_t>(j) * rim_len;
+    for (int i = 0; i < rim_len; i += kLanes)
+      simd::store(out + i, w00 * load8(r0 + i) + w01 * load8(r0 + i + 1) + w10 * load8(r1 + i) + w11 * load8(r1 + i + 1));
+  }
+  const Lanes half = simd::splat(0.5f);
+  Lanes a = {}, b = {}, c = {};
+  const int row_len = chunks * kLanes;
+  for (int j = 0; j < W; ++j) {
+    const float* up = rim + static_cast<std::size_t>(j) * rim_len + 1;
+    const float* mid = up + rim_len;
+    const float* down = mid + rim_len;
+    const std::size_t o = static_cast<std::size_t>(j) * row_len;
+    for (int i = 0; i < row_len; i += kLanes) {
+      const Lanes wt = load(weight + o + i);
+      const Lanes gxv = half * (load(mid + i + 1) - load(mid + i - 1)) * wt;
+      const Lanes gyv = half * (load(down + i) - load(up + i)) * wt;
+      simd::store(gx + o + i, gxv);
+      simd::store(gy + o + i, gyv);
+      simd::store(t + o + i, load(mid + i));
+      a += gxv * gxv;
+      b += gxv * gyv;
+      c += gyv * gyv;
+    }
+  }
+  a_out = simd::sum(a);
+  b_out = simd::sum(b);
+  c_out = simd::sum(c);
+}
+}  // namespace
+
 LkStatus LkTracker::trackLevel(const PaddedImage& prev, const PaddedImage& next, Point2f p, Point2f& q, const LkOptions& o,
                                float* residual, int level) {
   // Image noise is averaged down 2x per level, its gradient variance 4x: so is the threshold
   // that tells texture from noise.
   const float min_eigen = o.min_eigen / static_cast<float>(1 << (2 * level));
   const int W = o.window, half = W / 2, P = W + 2;
+  const int chunks = (W + kLanes - 1) / kLanes, row_len = chunks * kLanes;
   if (!windowFits(prev, p.x, p.y, half)) return LkStatus::LeftImage;
-  tmpl_.resize(static_cast<std::size_t>(P) * P);
-  gx_.resize(static_cast<std::size_t>(W) * W);
-  gy_.resize(static_cast<std::size_t>(W) * W);
-  // Template with a one-pixel rim, then central-difference gradients inside it.
-  {
-    const BilinearWeights w = bilinearWeights(p.x - half - 1, p.y - half - 1);
-    for (int j = 0; j < P; ++j)
-      for (int i = 0; i < P; ++i) tmpl_[static_cast<std::size_t>(j) * P + i] = sampleBilinear(prev.origin(), prev.stride, w, i, j);
+  // Rim rows one chunk wider than the window rows, so the gradient loads at +-1 stay inside.
+  const int rim_len = row_len + kLanes;
+  const std::size_t padded = static_cast<std::size_t>(W) * row_len;
+  if (wv_.size() != padded) {
+    rim_.assign(static_cast<std::size_t>(P) * rim_len, 0.f);
+    tv_.assign(padded, 0.f);
+    gx_.assign(padded, 0.f);
+    gy_.assign(padded, 0.f);
+    wv_.assign(padded, 0.f);
+    for (int j = 0; j < W; ++j)
+      for (int i = 0; i < W; ++i) wv_[static_cast<std::size_t>(j) * row_len + i] = 1.f;
   }
-  float a = 0, b = 0, c = 0;
-  for (int j = 0; j < W; ++j) {
-    const float* up = &tmpl_[static_cast<std::size_t>(j) * P + 1];
-    const float* mid = up + P;
-    const float* down = mid + P;
-    float* gx = &gx_[static_cast<std::size_t>(j) * W];
-    float* gy = &gy_[static_cast<std::size_t>(j) * W];
-    for (int i = 0; i < W; ++i) {
-      gx[i] = 0.5f * (mid[i + 1] - mid[i - 1]);
-      gy[i] = 0.5f * (down[i] - up[i]);
-      a += gx[i] * gx[i];
-      b += gx[i] * gy[i];
-      c += gy[i] * gy[i];
-    }
-  }
+  float a, b, c;
+  lkTemplate(prev.origin(), prev.stride, bilinearWeights(p.x - half - 1, p.y - half - 1), W, chunks, rim_len, rim_.data(),
+             wv_.data(), tv_.data(), gx_.data(), gy_.data(), a, b, c);
   const float n = static_cast<float>(W * W);
   float mean_abs = 0;
   for (int it = 0; it < o.max_iterations; ++it) {
+    // The padded lanes read up to row_len - W more pixels to the right; the border and the
+    // buffer's slack (PaddedImage) cover them.
     if (!windowFits(next, q.x, q.y, half)) return LkStatus::LeftImage;
     const BilinearWeights w = bilinearWeights(q.x - half, q.y - half);
-    float ex = 0, ey = 0, abs_sum = 0;
-    for (int j = 0; j < W; ++j) {
-      const std::uint8_t* r0 = next.origin() + (w.y0 + j) * next.stride + w.x0;
-      const std::uint8_t* r1 = r0 + next.stride;
-      const float* t = &tmpl_[static_cast<std::size_t>(j + 1) * P + 1];
-      const float* gx = &gx_[static_cast<std::size_t>(j) * W];
-      const float* gy = &gy_[static_cast<std::size_t>(j) * W];
-      for (int i = 0; i < W; ++i) {
-        const float v = w.w00 * r0[i] + w.w01 * r0[i + 1] + w.w10 * r1[i] + w.w11 * r1[i + 1];
-        const float e = v - t[i];
-        ex += gx[i] * e;
-        ey += gy[i] * e;
-        abs_sum += std::fabs(e);
-      }
-    }
+    float ex, ey, abs_sum;
+    lkErrorSums(next.origin(), next.stride, w, W, chunks, tv_.data(), gx_.data(), gy_.data(), wv_.data(), ex, ey, abs_sum);
     mean_abs = abs_sum / n;
     float dx, dy;
     if (!solveLk(a, b, c, ex, ey, n, min_eigen, dx, dy)) return LkStatus::LowTexture;

@@ -4,6 +4,7 @@
 // to a virtual 460 px pinhole, the circle mask that keeps the longest tracks). It is the
 // reference every speed claim of the `cpu` and `cuda` backends is measured against.
 #include <opencv2/calib3d.hpp>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -19,6 +20,10 @@ namespace {
 class OpencvTracker final : public CameraTracker {
  public:
   explicit OpencvTracker(TrackerSetup s) : setup_(std::move(s)) {
+    // One core per camera, like the other backends: OpenCV's own thread pool would otherwise
+    // spread goodFeaturesToTrack over cores the other cameras and the back-end use, and its
+    // workers' spin-waiting lands in the calling thread's CPU time (5x on a 2-core VM).
+    cv::setNumThreads(1);
     const auto m = frontend_detail::combinedMask(setup_);
     const int w = setup_.model->width(), h = setup_.model->height();
     base_mask_ = m.empty() ? cv::Mat(h, w, CV_8UC1, cv::Scalar(255)) : cv::Mat(h, w, CV_8UC1, const_cast<std::uint8_t*>(m.data())).clone();

@@ -10,6 +10,8 @@
 namespace mcvio::fe {
 
 constexpr int kPyramidBorder = 16;
+/// Bytes after the last row, so SIMD loops may read up to this far past a row end.
+constexpr int kBufferSlack = 32;
 
 /// One level: width x height pixels inside a buffer padded by kPyramidBorder on every side.
 struct PaddedImage {

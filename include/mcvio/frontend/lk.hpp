@@ -48,7 +48,9 @@ class LkTracker {
                       float* residual, int level = 0);
 
  private:
-  std::vector<float> tmpl_, gx_, gy_;
+  std::vector<float> tmpl_;                     // affine refinement: template with a one-pixel rim
+  std::vector<float> rim_, tv_, gx_, gy_, wv_;  // trackLevel: rim samples; template, gradients,
+                                                // weights in rows padded to 8 lanes
   std::vector<double> sd_;
 };
 
