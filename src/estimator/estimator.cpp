@@ -286,7 +286,27 @@ struct Estimator::Impl {
     double wall_ms = 0, cpu_ms = 0;
   };
 
-  SolveStats optimize() {
+  // The landmarks the solve uses: triangulated, seen twice or more; per camera at most
+  // max_landmarks_per_camera, those seen in the most frames (the best constrained) first.
+  std::vector<Landmark*> solvedLandmarks() {
+    std::vector<std::vector<Landmark*>> per_camera(cameras.size());
+    for (auto& [id, l] : features.landmarks())
+      if (l.has_depth && l.obs.size() >= 2) per_camera[static_cast<std::size_t>(l.camera)].push_back(&l);
+    std::vector<Landmark*> out;
+    const std::size_t cap = opt.max_landmarks_per_camera > 0 ? static_cast<std::size_t>(opt.max_landmarks_per_camera) : SIZE_MAX;
+    for (auto& v : per_camera) {
+      if (v.size() > cap) {
+        std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(cap), v.end(), [](const Landmark* a, const Landmark* b) {
+          return a->obs.size() != b->obs.size() ? a->obs.size() > b->obs.size() : a->id < b->id;
+        });
+        v.resize(cap);
+      }
+      out.insert(out.end(), v.begin(), v.end());
+    }
+    return out;
+  }
+
+  SolveStats optimize(bool settle = false) {
     SolveStats st;
     const double w0 = wallMs(), c0 = cpuMs();
     ceres::Problem::Options po;
@@ -326,8 +346,8 @@ struct Estimator::Impl {
       problem.AddResidualBlock(costs.back().get(), nullptr, a.pose.data(), a.sb.data(), b.pose.data(), b.sb.data());
     }
     const auto alpha = cameraWeights();
-    for (auto& [id, l] : features.landmarks()) {
-      if (!l.has_depth || l.obs.size() < 2) continue;
+    for (Landmark* lp : solvedLandmarks()) {
+      Landmark& l = *lp;
       const double w = sqrtWeight(l.camera, alpha);
       if (w <= 0) continue;
       Frame* host = frameById(l.obs.front().frame);
@@ -345,6 +365,10 @@ struct Estimator::Impl {
     so.linear_solver_ordering.reset(ordering);
     so.trust_region_strategy_type = ceres::DOGLEG;
     so.max_num_iterations = opt.max_iterations;
+    // Warm-started from the last frame's solution, the window is usually within a percent of
+    // its optimum after one step; the hand-over from the initializer is not, and converges
+    // to Ceres' default tolerance.
+    so.function_tolerance = settle ? 1e-6 : opt.function_tolerance;
     so.max_solver_time_in_seconds = opt.max_solver_time_s;
     so.num_threads = opt.num_threads;
     so.minimizer_progress_to_stdout = false;
@@ -529,7 +553,7 @@ struct Estimator::Impl {
     if (window.size() > 1) {
       FeatureManager::Limits lim = triangulationLimits();
       features.triangulate(cameraPose(), lim);
-      optimize();
+      optimize(/*settle=*/true);
       removeOutliers();
     }
   }

@@ -45,7 +45,7 @@ inline bool addNewFeature(std::vector<Feature>& features, CameraFeatures& out, F
   const auto b = cam.unproject(px);
   if (!b) return false;
   Feature f;
-  f.id = ids.next();
+  f.id = ids.next(out.camera);
   f.pixel = px;
   f.bearing = *b;
   features.push_back(f);

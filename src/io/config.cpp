@@ -71,6 +71,8 @@ void Config::validate() const {
   check(e.max_iterations > 0, "estimator.max_iterations", "must be positive");
   check(e.max_solver_time_s > 0, "estimator.max_solver_time_s", "must be positive");
   check(e.num_threads > 0, "estimator.num_threads", "must be positive");
+  check(e.function_tolerance > 0 && e.function_tolerance < 1, "estimator.function_tolerance", "must be in (0, 1)");
+  check(e.max_landmarks_per_camera >= 0, "estimator.max_landmarks_per_camera", "must be 0 (all) or positive");
   check(e.min_depth_m > 0 && e.max_depth_m > e.min_depth_m, "estimator.max_depth_m",
         "needs 0 < estimator.min_depth_m < estimator.max_depth_m");
   check(e.min_triangulation_parallax_px >= 0, "estimator.min_triangulation_parallax_px", "must not be negative");
@@ -84,6 +86,7 @@ void Config::validate() const {
   check(e.max_imu_gap_s > 0, "estimator.max_imu_gap_s", "must be positive");
   check(initializer.min_tracked_features > 0, "initializer.min_tracked_features", "must be positive");
   check(initializer.min_parallax_px > 0, "initializer.min_parallax_px", "must be positive");
+  check(initializer.max_scale_uncertainty > 0, "initializer.max_scale_uncertainty", "must be positive");
   check(initializer.min_window_span_s >= 0, "initializer.min_window_span_s", "must not be negative");
   check(initializer.min_window_frames >= 4, "initializer.min_window_frames", "must be at least 4");
   check(initializer.static_max_gyro_bias > 0, "initializer.static_max_gyro_bias", "must be positive");
@@ -167,8 +170,10 @@ void estimatorFields(O& e, V&& v) {
   v("estimate_extrinsics", e.estimate_extrinsics);
   v("estimate_time_offset", e.estimate_time_offset);
   v("max_iterations", e.max_iterations);
+  v("function_tolerance", e.function_tolerance);
   v("max_solver_time_s", e.max_solver_time_s);
   v("num_threads", e.num_threads);
+  v("max_landmarks_per_camera", e.max_landmarks_per_camera);
   v("min_depth_m", e.min_depth_m);
   v("max_depth_m", e.max_depth_m);
   v("min_triangulation_parallax_px", e.min_triangulation_parallax_px);
@@ -187,6 +192,7 @@ void initializerFields(O& i, V&& v) {
   v("min_tracked_features", i.min_tracked_features);
   v("min_parallax_px", i.min_parallax_px);
   v("max_gravity_error", i.max_gravity_error);
+  v("max_scale_uncertainty", i.max_scale_uncertainty);
   v("allow_static_start", i.allow_static_start);
   v("static_max_gyro_std", i.static_max_gyro_std);
   v("static_max_accel_std", i.static_max_accel_std);

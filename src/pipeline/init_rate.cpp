@@ -32,6 +32,7 @@ std::string InitRateResult::json() const {
                       {"method", r.method},
                       {"gravity_error_deg", r.gravity_error_deg},
                       {"scale_error", r.scale_error},
+                      {"scale_rel_sigma", r.scale_rel_sigma},
                       {"correct", r.correct},
                       {"last_failure", r.last_failure}});
     o["runs"] = runs;
@@ -41,7 +42,8 @@ std::string InitRateResult::json() const {
 }
 
 InitRateResult runInitRate(const InitRateOptions& o) {
-  const Config cfg = configForDataset(o.dataset, o.config.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.config));
+  Config cfg = configForDataset(o.dataset, o.config.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.config));
+  cfg.estimator.max_solver_time_s = 1e9;  // offline: the same verdicts on any machine, under any load
   const EurocDataset ds = EurocDataset::open(o.dataset, cfg);
   const std::vector<int> all = ds.cameras();
   if (o.starts < 1) throw Error("--starts", "must be at least 1");
@@ -103,6 +105,7 @@ InitRateResult runInitRate(const InitRateOptions& o) {
         run.success = true;
         run.time_s = toSeconds(ts - t0);
         run.method = r->source.rfind("static", 0) == 0 ? "static" : "visual-inertial";
+        run.scale_rel_sigma = r->scale_rel_sigma;
         // What the system goes on from: the estimator's first optimisation of the handed-over
         // window (IMU factors and every camera's features).
         Initialization handed = *r;

@@ -5,8 +5,10 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <exception>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
 #include <variant>
@@ -225,7 +227,11 @@ RunSummary runPipeline(const PipelineOptions& o) {
 
   Frontend frontend(cfg, cams, o.frontend, o.frontend_threads, o.dataset);
   summary.frontend = frontend.backend();
-  Estimator estimator(cfg, cams);
+  // Offline, the solver has no time budget: a run gives the same result on any machine and
+  // under any load. The budget is a real-time safeguard.
+  Config est_cfg = cfg;
+  if (!o.realtime) est_cfg.estimator.max_solver_time_s = 1e9;
+  Estimator estimator(est_cfg, cams);
   const bool has_gt = ds.hasGroundTruth();
   if (o.init == "groundtruth") {
     if (!has_gt) throw Error(o.dataset.string(), "--init groundtruth needs mav0/state_groundtruth_estimate0/data.csv");
@@ -271,12 +277,26 @@ RunSummary runPipeline(const PipelineOptions& o) {
   std::atomic<bool> stop{false};
   std::exception_ptr error;
   std::mutex error_mutex;
+  // The back-end's gyro bias goes back to the front-end (gyro prediction, RANSAC on the
+  // translation direction). In real time the front-end takes the latest estimate. Offline,
+  // frame k takes the estimate the back-end made after frame k - kBiasLag, waiting for it if
+  // need be: a run then gives the same result every time, however the threads are
+  // scheduled, and the front-end still works kBiasLag frames ahead of the back-end.
+  constexpr std::size_t kBiasLag = 2;
   std::mutex bias_mutex;
-  std::optional<Vec3> shared_bias;
+  std::condition_variable bias_cv;
+  std::optional<Vec3> shared_bias;               // real time: the latest
+  std::vector<std::optional<Vec3>> bias_after;   // offline: after each back-end frame
   auto fail = [&](std::exception_ptr e) {
-    std::lock_guard lock(error_mutex);
-    if (!error) error = e;
-    stop = true;
+    {
+      std::lock_guard lock(error_mutex);
+      if (!error) error = e;
+    }
+    {
+      std::lock_guard lock(bias_mutex);
+      stop = true;
+    }
+    bias_cv.notify_all();
     source_q.close();
     backend_q.close();
   };
@@ -319,11 +339,22 @@ RunSummary runPipeline(const PipelineOptions& o) {
   std::thread front([&] {
     try {
       std::optional<SourceItem> pending;  // a frame waits for the IMU to reach its time
+      std::size_t frames_sent = 0;
       auto processFrame = [&](SourceItem& item) {
         {
-          std::lock_guard lock(bias_mutex);
-          if (shared_bias) frontend.setGyroBias(*shared_bias);
+          std::unique_lock lock(bias_mutex);
+          std::optional<Vec3> bias = shared_bias;
+          if (!o.realtime) {
+            bias.reset();
+            if (frames_sent >= kBiasLag) {
+              const std::size_t k = frames_sent - kBiasLag;
+              bias_cv.wait(lock, [&] { return stop.load() || bias_after.size() > k; });
+              if (bias_after.size() > k) bias = bias_after[k];
+            }
+          }
+          if (bias) frontend.setGyroBias(*bias);
         }
+        ++frames_sent;
         const double w0 = wallMs();
         FrameMsg msg;
         msg.features = frontend.process(std::get<MultiCameraFrame>(item.event));
@@ -379,10 +410,13 @@ RunSummary runPipeline(const PipelineOptions& o) {
       --in_flight;
       const double lat = std::chrono::duration<double, std::milli>(Clock::now() - msg.arrival).count();
       ++summary.frames;
-      if (const auto bg = estimator.gyroBias()) {
+      {
+        const auto bg = estimator.gyroBias();
         std::lock_guard lock(bias_mutex);
-        shared_bias = bg;
+        if (bg) shared_bias = bg;
+        bias_after.push_back(shared_bias);
       }
+      bias_cv.notify_all();
       fe_cpu.push_back(msg.frontend_cpu_ms);
       fe_wall.push_back(msg.frontend_wall_ms);
       be_frame.push_back(r.wall_ms);
@@ -430,7 +464,11 @@ RunSummary runPipeline(const PipelineOptions& o) {
   } catch (...) {
     fail(std::current_exception());
   }
-  stop = true;
+  {
+    std::lock_guard lock(bias_mutex);
+    stop = true;
+  }
+  bias_cv.notify_all();
   source_q.close();
   backend_q.close();
   source.join();

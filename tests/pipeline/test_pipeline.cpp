@@ -2,7 +2,10 @@
 // near the truth, injected faults handled, bad input named. Rendering once per binary.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "mcvio/core/error.hpp"
@@ -225,4 +228,32 @@ TEST(Pipeline, BuiltInInitialisationOnTheSimulatedSequence) {
   ASSERT_TRUE(s.ate_rmse_m.has_value());
   // From its own start the 60 s run measures 2.6 cm (docs/benchmarks.md); 8 s, 5 cm bound.
   EXPECT_LT(*s.ate_rmse_m, 0.05);
+}
+
+TEST(Pipeline, OfflineRunsAreReproducible) {
+  // Offline the result must not depend on how the threads were scheduled: feature ids are
+  // numbered per camera, the gyro bias goes back to the front-end with a fixed lag and the
+  // solver has no time budget. Two runs with the built-in initialisation (the path most
+  // sensitive to the order of sums) give the same trajectory to rounding.
+  auto a = options("run_repro_a");
+  auto b = options("run_repro_b");
+  a.init = b.init = "auto";
+  const RunSummary sa = runPipeline(a), sb = runPipeline(b);
+  ASSERT_TRUE(sa.ate_rmse_m.has_value() && sb.ate_rmse_m.has_value());
+  EXPECT_EQ(sa.estimated_frames, sb.estimated_frames);
+  EXPECT_NEAR(*sa.ate_rmse_m, *sb.ate_rmse_m, 1e-9);
+  std::ifstream ta(a.out / "trajectory.tum"), tb(b.out / "trajectory.tum");
+  std::string la, lb;
+  std::size_t n = 0;
+  double worst = 0;
+  while (std::getline(ta, la) && std::getline(tb, lb)) {
+    if (la.empty() || la[0] == '#') continue;
+    std::istringstream ia(la), ib(lb);
+    double va, vb;
+    while (ia >> va && ib >> vb) worst = std::max(worst, std::abs(va - vb));
+    ++n;
+  }
+  EXPECT_GT(n, 100u);
+  // Printed with 9 decimals; anything beyond last-digit rounding is a schedule dependence.
+  EXPECT_LT(worst, 1e-8);
 }

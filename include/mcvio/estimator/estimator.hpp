@@ -42,6 +42,7 @@ struct Initialization {
   NavState state;
   Vec15 sigmas = Vec15::Constant(1e-3);
   std::string source;  ///< "groundtruth", "static", "visual-inertial", ... for the log
+  double scale_rel_sigma = 0;  ///< visual-inertial: the alignment's scale standard deviation / scale
   std::vector<std::pair<FrontendFrame, NavState>> history;  ///< oldest first, before `state`
 };
 

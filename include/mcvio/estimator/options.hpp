@@ -13,6 +13,8 @@ struct EstimatorOptions {
   bool estimate_extrinsics = false;
   bool estimate_time_offset = false;
   int max_iterations = 3;               ///< measured: 3-8 give the same ATE on euroc-like and helmet-fisheye (docs/benchmarks.md)
+  double function_tolerance = 1e-2;     ///< stop when a step changes the cost by less (relative); 1e-2 vs Ceres' 1e-6:
+                                        ///< same ATE, 1.7 instead of 4 evaluations per solve (docs/benchmarks.md)
   double max_solver_time_s = 0.04;
   int num_threads = 1;
   // Landmarks.
@@ -20,6 +22,7 @@ struct EstimatorOptions {
   double max_depth_m = 100.0;
   double min_triangulation_parallax_px = 2.0;  ///< ray angle at the focal length
   double outlier_threshold_px = 3.0;    ///< reprojection error that removes a landmark
+  int max_landmarks_per_camera = 0;     ///< in one solve, the most-observed first (0 = all)
   // Failure detection (a failure resets the estimator, which then re-initialises).
   double max_accel_bias = 2.5;          ///< |b_a| [m/s^2]
   double max_gyro_bias = 1.0;           ///< |b_g| [rad/s]
@@ -34,6 +37,7 @@ struct InitializerOptions {
   int min_tracked_features = 30;        ///< "stable tracking" for principal-camera selection
   double min_parallax_px = 20.0;        ///< at the principal camera's focal length
   double max_gravity_error = 0.5;       ///< |g| must be within this of the configured magnitude [m/s^2]
+  double max_scale_uncertainty = 0.06;  ///< relative standard deviation of the aligned scale above which an attempt waits (0.06: docs/benchmarks.md)
   bool allow_static_start = true;       ///< initialise from the accelerometer when at rest
   double static_max_gyro_std = 0.15;    ///< [rad/s] over the window, for a static start (EuRoC V1_01 rotors: 0.09)
   double static_max_accel_std = 1.5;    ///< [m/s^2] (EuRoC V1_01 standing, rotors on: up to 1.2); the images decide

@@ -4,10 +4,12 @@
 // set up with new corners. Backends: `cpu` (mcvio's own, no OpenCV inside), `opencv`
 // (VINS-Mono's tracker rebuilt on OpenCV calls, the baseline every speed claim is measured
 // against), `cuda` (the GPU backend, when built and a device is usable).
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -35,13 +37,23 @@ struct CameraFeatures {
   double wall_ms = 0, cpu_ms = 0;  ///< time spent in track() (thread CPU clock)
 };
 
-/// Hands out feature ids, unique over all the cameras that share it.
+/// Hands out feature ids, unique over all the cameras that share it and the same in every
+/// run: camera c's k-th feature (k = 1, 2, ...) gets k * kMaxCameras + c. One counter for all
+/// cameras would number features in whatever order the camera threads happened to run, and
+/// the back-end (its landmarks are keyed by id, and sums run in that order) would differ from
+/// run to run.
 class FeatureIdSource {
  public:
-  std::uint64_t next() { return next_.fetch_add(1, std::memory_order_relaxed); }
+  static constexpr int kMaxCameras = 64;
+  std::uint64_t next(int camera) {
+    if (camera < 0 || camera >= kMaxCameras)
+      throw std::out_of_range("feature ids: camera index " + std::to_string(camera) + " is not below " + std::to_string(kMaxCameras));
+    const std::uint64_t k = next_[static_cast<std::size_t>(camera)].fetch_add(1, std::memory_order_relaxed) + 1;
+    return k * kMaxCameras + static_cast<std::uint64_t>(camera);
+  }
 
  private:
-  std::atomic<std::uint64_t> next_{1};
+  std::array<std::atomic<std::uint64_t>, kMaxCameras> next_{};
 };
 
 class CameraTracker {

@@ -35,6 +35,7 @@ struct InitStartResult {
   std::string method;               ///< static / visual-inertial
   double gravity_error_deg = -1;    ///< -1 without ground truth
   double scale_error = -1;          ///< |s - 1|; -1 where not measurable (static start)
+  double scale_rel_sigma = 0;       ///< the alignment's own scale uncertainty (relative)
   bool correct = false;
   std::string last_failure;         ///< for a start that never initialised
 };

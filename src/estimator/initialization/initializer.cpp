@@ -589,6 +589,13 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
     const Vec3 gvec = refined->gravity;
     const double scale = refined->scale;
     spdlog::debug("alignment {}: scale {:.4f} +- {:.4f} ({:.1f} %)", name, scale, refined->scale_sigma, 100 * refined->scale_sigma / scale);
+    // The fit's own uncertainty tells a window whose accelerations do not yet fix the scale
+    // (constant speed, a plane): wait for more motion, or let the next camera try.
+    if (!(refined->scale_sigma <= opt_.max_scale_uncertainty * scale)) {
+      reasons.push_back(fmt::format("{}: scale {:.3f} uncertain by {:.1f} % (initializer.max_scale_uncertainty = {:.1f} %)", name, scale,
+                                    100 * refined->scale_sigma / scale, 100 * opt_.max_scale_uncertainty));
+      continue;
+    }
 
     const Vec3 p_bc = Tbc.p();
 
@@ -596,6 +603,7 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
     const Quat q_w_c0 = Quat::FromTwoVectors(gvec.normalized(), -Vec3::UnitZ());
     Initialization init;
     init.source = fmt::format("visual-inertial, principal camera {}", name);
+    init.scale_rel_sigma = refined->scale_sigma / scale;
     std::vector<NavState> states(n);
     for (std::size_t k = 0; k < n; ++k) {
       const Vec3 pb = scale * Tc[k].p() - Rb[k] * p_bc;
