@@ -243,3 +243,27 @@ TEST(Initializer, InitialisesAFisheyeRigAndSaysWhyItCannotWithoutFeatures) {
   EXPECT_NE(why.find(data.config.cameras[0].name + ":"), std::string::npos) << why;
   EXPECT_NE(why.find("correspondences"), std::string::npos) << why;
 }
+
+TEST(Initializer, WaitsWhileTheAlignedScaleIsUncertainAndSaysSo) {
+  test::SyntheticVioOptions o;
+  o.duration_s = 8.0;
+  auto data = test::makeSyntheticVio(o);
+  // Default threshold: it initialises, and reports an uncertainty below the threshold.
+  const auto r = initialise(data, {0, 1}, 1.0);
+  ASSERT_TRUE(r);
+  EXPECT_GT(r->first.scale_rel_sigma, 0.0);
+  EXPECT_LE(r->first.scale_rel_sigma, data.config.initializer.max_scale_uncertainty);
+  // A threshold no 4 s window can meet (0.01 %): every attempt declines, naming the check.
+  data.config.initializer.max_scale_uncertainty = 1e-4;
+  Initializer init(data.config, {0, 1});
+  std::deque<ImuSample> imu;
+  std::size_t i = 0;
+  bool any = false;
+  for (const auto& f : data.frames) {
+    if (toSeconds(f.t - data.frames.front().t) > 5.0) break;
+    while (i < data.imu.size() && data.imu[i].t <= f.t) imu.push_back(data.imu[i++]);
+    any = any || init.addFrame(f.t, f, imu).has_value();
+  }
+  EXPECT_FALSE(any);
+  EXPECT_NE(init.lastFailure().find("uncertain"), std::string::npos) << init.lastFailure();
+}
