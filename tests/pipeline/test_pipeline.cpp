@@ -26,7 +26,7 @@ fs::path dataset() {
   static const fs::path dir = [] {
     const fs::path d = test::tempDir("pipeline_data") / "euroc-like";
     sim::Scenario sc = sim::loadScenario("euroc-like");
-    sc.duration_s = 8.0;
+    sc.duration_s = 13.0;  // room for a camera black for 10 s with the run going on around it
     sc.write_depth = false;
     sim::simulate(sc, d);
     return d;
@@ -56,7 +56,7 @@ PipelineOptions options(const std::string& name) {
 TEST(Pipeline, WritesEveryOutputAndFollowsTheTruth) {
   const auto o = options("run_outputs");
   const RunSummary s = runPipeline(o);
-  EXPECT_EQ(s.frames, 161u);  // 8 s at 20 Hz, both ends
+  EXPECT_EQ(s.frames, 261u);  // 13 s at 20 Hz, both ends
   EXPECT_EQ(s.estimated_frames, s.frames);
   EXPECT_TRUE(s.failures.empty());
   ASSERT_TRUE(s.initialized_at_s.has_value());
@@ -108,11 +108,24 @@ TEST(Pipeline, WritesEveryOutputAndFollowsTheTruth) {
   }
 }
 
-TEST(Pipeline, OneCameraBlackForFourSecondsDoesNotStopTheRun) {
+TEST(Pipeline, OneCameraBlackForTenSecondsDoesNotStopTheRun) {
   auto o = options("run_black");
-  o.faults.push_back(parseStreamFault("black:cam1:2:6", configForDataset(o.dataset, std::nullopt)));
+  o.faults.push_back(parseStreamFault("black:cam1:1.5:11.5", configForDataset(o.dataset, std::nullopt)));
   const RunSummary s = runPipeline(o);
   EXPECT_TRUE(s.failures.empty()) << s.failures.front();
+  EXPECT_EQ(s.estimated_frames, s.frames);
+  ASSERT_TRUE(s.ate_rmse_m.has_value());
+  // cam0 alone over 60 s measures ~3 cm (docs/benchmarks.md); 13 s, mostly on one camera: 5 cm.
+  EXPECT_LT(*s.ate_rmse_m, 0.05);
+}
+
+TEST(Pipeline, DroppedFramesOfOneCameraDoNotStopTheRun) {
+  // cam0 delivers nothing for 2 s (the frames carry cam1 only), then comes back.
+  auto o = options("run_drop");
+  o.faults.push_back(parseStreamFault("drop:cam0:3:5", configForDataset(o.dataset, std::nullopt)));
+  const RunSummary s = runPipeline(o);
+  EXPECT_TRUE(s.failures.empty()) << s.failures.front();
+  EXPECT_EQ(s.frames, 261u);
   EXPECT_EQ(s.estimated_frames, s.frames);
   ASSERT_TRUE(s.ate_rmse_m.has_value());
   EXPECT_LT(*s.ate_rmse_m, 0.05);
