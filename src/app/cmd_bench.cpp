@@ -112,8 +112,8 @@ nlohmann::json runBackend(const BenchArgs& a, const Config& cfg, const EurocData
   TrackQuality all;
   std::vector<double> feat, newf, occ;
   nlohmann::json per = nlohmann::json::array();
-  double err_median = 0, err_p95 = 0, outliers = 0;
-  std::size_t err_count = 0;
+  double err_median = 0, err_p95 = 0, outliers = 0, drift_median = 0, drift_p95 = 0;
+  std::size_t err_count = 0, drift_count = 0;
   std::vector<double> lengths;
   for (std::size_t s = 0; s < quality.size(); ++s) {
     const auto& q = quality[s];
@@ -126,6 +126,11 @@ nlohmann::json runBackend(const BenchArgs& a, const Config& cfg, const EurocData
     if (q.hasTrackErrors()) {
       pc["track_error_px"] = summaryJson(q.trackError(), false, true, true);
       pc["outlier_rate"] = q.outlierRate();
+      pc["track_drift_px"] = summaryJson(q.trackDrift(), false, true, true);
+      const auto td = q.trackDrift();
+      drift_median += td.median * td.count;
+      drift_p95 += td.p95 * td.count;
+      drift_count += td.count;
       const auto te = q.trackError();
       err_median += te.median * te.count;
       err_p95 += te.p95 * te.count;
@@ -155,6 +160,7 @@ nlohmann::json runBackend(const BenchArgs& a, const Config& cfg, const EurocData
     j["track_error_px"] = {{"median", err_median / err_count}, {"p95", err_p95 / err_count}};
     j["outlier_rate"] = outliers / err_count;
   }
+  if (drift_count > 0) j["track_drift_px"] = {{"median", drift_median / drift_count}, {"p95", drift_p95 / drift_count}};
   j["per_camera"] = per;
   return j;
 }
@@ -192,17 +198,20 @@ int runBenchFrontend(const BenchArgs& a) {
   }
   fmt::print("front-end benchmark: {} ({} frames, cameras {}), {} / {} cores, one thread per camera, freed memory kept (mallopt)\n", a.dataset,
              runs[0]["frames"].get<std::size_t>(), fmt::join(ds.cameras(), ","), cpuModel(), std::thread::hardware_concurrency());
-  fmt::print("{:<8} {:>12} {:>12} {:>12} {:>12} {:>9} {:>7} {:>10} {:>10} {:>13} {:>8}\n", "backend", "cpu ms med", "cpu ms p95",
-             "wall ms med", "wall ms p95", "features", "new", "track len", "occupancy", "err px med/95", "outliers");
+  fmt::print("{:<8} {:>12} {:>12} {:>12} {:>12} {:>9} {:>7} {:>10} {:>10} {:>13} {:>8} {:>15}\n", "backend", "cpu ms med", "cpu ms p95",
+             "wall ms med", "wall ms p95", "features", "new", "track len", "occupancy", "err px med/95", "outliers", "drift px med/95");
   for (const auto& r : runs) {
     const bool err = r.contains("track_error_px");
-    fmt::print("{:<8} {:>12.3f} {:>12.3f} {:>12.3f} {:>12.3f} {:>9.1f} {:>7.1f} {:>10.1f} {:>10.3f} {:>13} {:>8}\n",
+    const bool drift = r.contains("track_drift_px");
+    fmt::print("{:<8} {:>12.3f} {:>12.3f} {:>12.3f} {:>12.3f} {:>9.1f} {:>7.1f} {:>10.1f} {:>10.3f} {:>13} {:>8} {:>15}\n",
                r["frontend"].get<std::string>(), r["cpu_ms"]["median"].get<double>(), r["cpu_ms"]["p95"].get<double>(),
                r["wall_ms"]["median"].get<double>(), r["wall_ms"]["p95"].get<double>(), r["features"]["mean"].get<double>(),
                r["new_features"]["mean"].get<double>(), r["track_length"]["mean"].get<double>(), r["grid_occupancy"].get<double>(),
                err ? fmt::format("{:.3f}/{:.3f}", r["track_error_px"]["median"].get<double>(), r["track_error_px"]["p95"].get<double>())
                    : std::string("-"),
-               err ? fmt::format("{:.4f}", r["outlier_rate"].get<double>()) : std::string("-"));
+               err ? fmt::format("{:.4f}", r["outlier_rate"].get<double>()) : std::string("-"),
+               drift ? fmt::format("{:.3f}/{:.3f}", r["track_drift_px"]["median"].get<double>(), r["track_drift_px"]["p95"].get<double>())
+                     : std::string("-"));
   }
   if (runs.size() > 1)
     for (std::size_t i = 1; i < runs.size(); ++i)

@@ -71,10 +71,26 @@ void TrackQuality::addTrackErrors(const CameraFeatures& prev, const CameraFeatur
   std::unordered_map<std::uint64_t, const Feature*> before;
   for (const auto& f : prev.features) before[f.id] = &f;
   const Pose T_curr_prev = T_wc_curr.inverse() * T_wc_prev;
+  const Pose T_curr_world = T_wc_curr.inverse();
+  std::map<std::uint64_t, Vec3> anchors;  // the tracks still alive keep theirs
   for (const auto& f : curr.features) {
     const auto it = before.find(f.id);
     if (it == before.end()) continue;
     const Feature& p = *it->second;
+    // Drift: against the true point under the track's first observation (tracks whose first
+    // pixel has no unambiguous range are left out).
+    std::optional<Vec3> anchor;
+    if (auto a = anchors_.find(f.id); a != anchors_.end()) {
+      anchor = a->second;
+    } else if (p.track_length <= 1) {
+      if (const auto r0 = range.at(p.pixel))
+        if (const auto b0 = model.unproject(p.pixel)) anchor = T_wc_prev * (*b0 * *r0);
+    }
+    if (anchor) {
+      anchors[f.id] = *anchor;
+      if (const auto truth = model.project(T_curr_world * *anchor); truth && model.inImage(*truth))
+        drift_.push_back((f.pixel - *truth).norm());
+    }
     const auto r = range.at(p.pixel);
     if (!r) continue;
     const auto b = model.unproject(p.pixel);
@@ -83,6 +99,7 @@ void TrackQuality::addTrackErrors(const CameraFeatures& prev, const CameraFeatur
     if (!truth || !model.inImage(*truth)) continue;
     errors_.push_back((f.pixel - *truth).norm());
   }
+  anchors_ = std::move(anchors);
 }
 
 double TrackQuality::outlierRate(double threshold_px) const {

@@ -257,11 +257,18 @@ TEST(Frontend, GroundTruthBackendGivesTheTrueTracksWithItsNoise) {
     if (sigma == 0.0) {
       // Exact tracks, up to the range image's 1 mm rounding and interpolation.
       EXPECT_LT(q.trackError().p95, 0.05);
+      // True tracks do not drift from the point they started on.
+      ASSERT_GT(q.trackDrift().count, 300u);  // tracks followed from their first observation
+      EXPECT_LT(q.trackDrift().p95, 0.05);
     } else {
       // Both ends carry independent noise: the 2D difference is Rayleigh with scale
       // sigma*sqrt(2), median 1.177 * 0.707 = 0.83 px, p95 2.448 * 0.707 = 1.73 px.
       EXPECT_NEAR(q.trackError().median, 0.83, 0.1);
       EXPECT_NEAR(q.trackError().p95, 1.73, 0.2);
+      // Drift compares the noisy pixel with the true projection of the point under the first
+      // noisy pixel: the first pixel's noise carries over (near 1:1 over 0.6 s) and the
+      // current one's adds, independently: the same Rayleigh law, median 0.83 px.
+      EXPECT_NEAR(q.trackDrift().median, 0.83, 0.15);
     }
     EXPECT_GT(q.features().mean, 100);
     EXPECT_GT(q.trackLength().mean, 3);

@@ -2,7 +2,9 @@
 // Quality figures of a front-end run, per camera and overall: features per frame, new
 // features, track lengths, spread (occupancy of an 8x8 grid), and — where the simulator's
 // range images and ground truth exist — the error of every frame-to-frame track against the
-// true correspondence.
+// true correspondence, and each track's drift: its position against the true projection of
+// the point it started on (what a back-end sees over a track's life; frame-to-frame errors
+// that do not cancel add up in it).
 #include <filesystem>
 #include <map>
 #include <optional>
@@ -46,10 +48,14 @@ class TrackQuality {
   bool hasTrackErrors() const { return !errors_.empty(); }
   Summary trackError() const { return summarize(errors_); }
   double outlierRate(double threshold_px = 2.0) const;
+  /// Drift of every continued track (all ages) against its first true point.
+  Summary trackDrift() const { return summarize(drift_); }
 
  private:
   std::vector<double> features_, new_features_, track_lengths_, occupancy_, errors_;
   std::map<std::uint64_t, int> alive_;  // id -> length, of the last frame's features
+  std::vector<double> drift_;
+  std::map<std::uint64_t, Vec3> anchors_;  // id -> world point of the track's first observation
 };
 
 }  // namespace mcvio
