@@ -26,18 +26,19 @@ Mat3 frameFrom(const Vec3& forward, const Vec3& up) {
 struct LoopPath {
   double hx, hy, r;
   double length() const { return 4 * (hx - r) + 4 * (hy - r) + 2 * M_PI * r; }
-  // Point and unit tangent at arc length s (counter-clockwise, starting mid-bottom edge).
+  // Point and unit tangent at arc length s (counter-clockwise, starting mid-bottom edge and
+  // ending there: the bottom edge is two half segments, the first and the last).
   void at(double s, Vec2& p, Vec2& t) const {
     s = std::fmod(s, length());
     if (s < 0) s += length();
     const double ex = 2 * (hx - r), ey = 2 * (hy - r), arc = 0.5 * M_PI * r;
-    const double segs[8] = {ex / 2, arc, ey, arc, ex, arc, ey, arc};
+    const double segs[9] = {ex / 2, arc, ey, arc, ex, arc, ey, arc, ex / 2};
     const Vec2 corners[4] = {{hx - r, -hy + r}, {hx - r, hy - r}, {-hx + r, hy - r}, {-hx + r, -hy + r}};
     int k = 0;
     while (k < 8 && s > segs[k]) s -= segs[k++];
-    if (k >= 8) k = 7, s = segs[7];
     switch (k) {
       case 0: p = {s, -hy}; t = {1, 0}; return;
+      case 8: p = {-hx + r + std::min(s, ex / 2), -hy}; t = {1, 0}; return;
       case 2: p = {hx, -hy + r + s}; t = {0, 1}; return;
       case 4: p = {hx - r - s, hy}; t = {-1, 0}; return;
       case 6: p = {-hx, hy - r - s}; t = {0, -1}; return;

@@ -69,6 +69,26 @@ TEST(Spline, DerivativesAreConsistent) {
   }
 }
 
+// The loop of the ground robot and the walker: constant speed along a closed path, over more
+// than a lap (the last half of the bottom edge was once missing: the robot stood still for
+// ex / 2 / speed and then jumped back to the start).
+TEST(Trajectory, LoopPathsKeepTheirSpeedOverMoreThanALap) {
+  for (const char* type : {"ground-robot", "handheld"}) {
+    TrajectorySpec t = spec(type);
+    t.corner_radius = 0.5;
+    // Perimeter 4 (hx - r) + 4 (hy - r) + 2 pi r = 15.54 m: 13 s at 1.2 m/s.
+    const PoseSpline s = makeTrajectory(t, 0, 30.0);
+    for (double ts = 0.5; ts < 29.5; ts += 0.05) {
+      const Vec3 v = s.evaluate(fromSeconds(ts)).v_world;
+      // The walker's head bobs (2.5 cm at 2 Hz: 0.31 m/s) and sways with size.z (0.3 m at
+      // 0.3 rad/s: 0.09 m/s) on top of the path speed; the robot drives at exactly 1.2 m/s
+      // (a spline through the analytic poses: within a few mm/s but in the corners).
+      const double horizontal = Vec2(v.x(), v.y()).norm();
+      EXPECT_NEAR(horizontal, 1.2, std::string(type) == "ground-robot" ? 0.03 : 0.05) << type << " at " << ts << " s";
+    }
+  }
+}
+
 TEST(Spline, FitReproducesASmoothTrajectory) {
   const PoseSpline truth = makeTrajectory(spec("figure-eight"), 0, 12.0);
   std::vector<std::pair<Timestamp, Pose>> samples;
