@@ -48,7 +48,7 @@ target_include_directories(mcvio_sim PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generat
 target_compile_definitions(mcvio_sim PRIVATE MCVIO_DEFAULT_DATA_DIR="${MCVIO_DEFAULT_DATA_DIR}")
 target_link_libraries(mcvio_sim PUBLIC mcvio_io)
 
-add_library(mcvio_imu imu/preintegration.cpp)
+add_library(mcvio_imu imu/preintegration.cpp imu/imu_interval.cpp)
 target_link_libraries(mcvio_imu PUBLIC mcvio_io)
 
 add_library(mcvio_estimator
@@ -57,7 +57,8 @@ add_library(mcvio_estimator
   estimator/feature_manager.cpp
   estimator/estimator.cpp
   estimator/initialization/five_point.cpp
-  estimator/initialization/initializer.cpp)
+  estimator/initialization/initializer.cpp
+  estimator/initialization/rig_scale.cpp)
 target_link_libraries(mcvio_estimator PUBLIC mcvio_imu mcvio_frontend Ceres::ceres PRIVATE spdlog::spdlog fmt::fmt)
 
 add_library(mcvio_eval eval/trajectory_eval.cpp eval/cloud_eval.cpp)

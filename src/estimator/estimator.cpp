@@ -13,6 +13,7 @@
 #include "mcvio/estimator/factors.hpp"
 #include "mcvio/estimator/feature_manager.hpp"
 #include "mcvio/estimator/marginalization.hpp"
+#include "mcvio/imu/imu_interval.hpp"
 
 namespace mcvio {
 
@@ -26,12 +27,6 @@ PoseBlock toBlock(const Pose& T) {
 }
 Pose fromBlock(const PoseBlock& b) {
   return Pose(Quat(b[6], b[3], b[4], b[5]).normalized(), Vec3(b[0], b[1], b[2]));
-}
-
-ImuSample interpolate(const ImuSample& a, const ImuSample& b, Timestamp t) {
-  if (b.t == a.t) return {t, b.gyro, b.accel};
-  const double s = static_cast<double>(t - a.t) / static_cast<double>(b.t - a.t);
-  return {t, a.gyro + s * (b.gyro - a.gyro), a.accel + s * (b.accel - a.accel)};
 }
 
 struct Frame {
@@ -123,33 +118,6 @@ struct Estimator::Impl {
   }
 
   // ---- IMU ------------------------------------------------------------------------------
-  // Samples covering [t0, t1], with interpolated end points (the last one held if the IMU
-  // does not reach t1 yet). Also reports the largest gap between samples.
-  std::vector<ImuSample> imuBetween(Timestamp t0, Timestamp t1, double* max_gap_s) const {
-    std::vector<ImuSample> out;
-    *max_gap_s = 0;
-    if (imu.empty()) return out;
-    std::size_t i = 0;
-    while (i + 1 < imu.size() && imu[i + 1].t <= t0) ++i;
-    out.push_back(imu[i].t <= t0 && i + 1 < imu.size() ? interpolate(imu[i], imu[i + 1], t0)
-                                                        : ImuSample{t0, imu[i].gyro, imu[i].accel});
-    for (std::size_t k = i; k < imu.size(); ++k) {
-      if (imu[k].t <= t0) continue;
-      if (imu[k].t >= t1) {
-        out.push_back(k > 0 ? interpolate(imu[k - 1], imu[k], t1) : ImuSample{t1, imu[k].gyro, imu[k].accel});
-        break;
-      }
-      out.push_back(imu[k]);
-    }
-    if (out.back().t < t1) out.push_back({t1, out.back().gyro, out.back().accel});
-    // Gaps between the raw samples that span the interval (an interpolated end point
-    // would hide them).
-    for (std::size_t k = 1; k < imu.size(); ++k)
-      if (imu[k].t > t0 && imu[k - 1].t < t1) *max_gap_s = std::max(*max_gap_s, toSeconds(imu[k].t - imu[k - 1].t));
-    if (imu.back().t < t1) *max_gap_s = std::max(*max_gap_s, toSeconds(t1 - imu.back().t));
-    return out;
-  }
-
   std::unique_ptr<Preintegration> preintegrate(const std::vector<ImuSample>& s, const Vec3& ba, const Vec3& bg) const {
     auto pre = std::make_unique<Preintegration>(s.front(), ba, bg, config.imu);
     for (std::size_t k = 1; k < s.size(); ++k) pre->add(s[k]);
@@ -182,7 +150,7 @@ struct Estimator::Impl {
     if (!initialized || window.empty()) return;
     prop = window.back()->state();
     double gap;
-    const auto s = imuBetween(prop->t, prop->t, &gap);
+    const auto s = imuInterval(imu, prop->t, prop->t, &gap);
     if (s.empty()) return;
     prop_last = s.front();
     for (const auto& x : imu)
@@ -540,7 +508,7 @@ struct Estimator::Impl {
       f->predicted = frames[k].second.T_world_body;
       if (!window.empty()) {
         double gap;
-        const auto s = imuBetween(window.back()->t, f->t, &gap);
+        const auto s = imuInterval(imu, window.back()->t, f->t, &gap);
         f->pre = preintegrate(s, window.back()->ba(), window.back()->bg());
       }
       addObservations(*f, *frames[k].first);
@@ -609,7 +577,7 @@ struct Estimator::Impl {
     // Preintegrate and predict.
     const Frame& last = *window.back();
     double max_gap = 0;
-    const auto samples = imuBetween(last.t, t, &max_gap);
+    const auto samples = imuInterval(imu, last.t, t, &max_gap);
     auto f = std::make_unique<Frame>();
     f->id = next_frame_id++;
     f->t = t;

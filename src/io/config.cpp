@@ -193,6 +193,7 @@ void initializerFields(O& i, V&& v) {
   v("min_parallax_px", i.min_parallax_px);
   v("max_gravity_error", i.max_gravity_error);
   v("max_scale_uncertainty", i.max_scale_uncertainty);
+  v("rig_scale", i.rig_scale);
   v("allow_static_start", i.allow_static_start);
   v("static_max_gyro_std", i.static_max_gyro_std);
   v("static_max_accel_std", i.static_max_accel_std);

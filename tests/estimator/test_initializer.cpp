@@ -208,6 +208,16 @@ TEST(Initializer, LinearAlignmentRecoversScaleGravityAndVelocitiesFromExactInput
   EXPECT_NEAR(r->scale, scale, 0.01 * scale);
   EXPECT_LT(std::acos(std::clamp(r->gravity.normalized().dot(g_true.normalized()), -1.0, 1.0)) * 180 / M_PI, 0.3);
   for (std::size_t k = 0; k < v_true.size(); ++k) EXPECT_LT((r->velocities[k] - v_true[k]).norm(), 0.05) << k;
+
+  // A scale prior (the rig's lever arms) as precise as the fit itself and 20 % off: the
+  // joint estimate is their information-weighted mean (halfway: a linear fit with one more
+  // row), with sigma / sqrt(2).
+  ASSERT_GT(r->scale_sigma, 0.0);
+  const ScalePrior prior{1.2 * r->scale, r->scale_sigma};
+  const auto j = alignVisualInertial(R, pc, ptr, Tbc.p(), g, 4, a->gravity, prior);
+  ASSERT_TRUE(j);
+  EXPECT_NEAR(j->scale, 0.5 * (r->scale + prior.scale), 0.1 * (prior.scale - r->scale));
+  EXPECT_NEAR(j->scale_sigma, r->scale_sigma / std::sqrt(2.0), 0.1 * r->scale_sigma);
 }
 
 TEST(Initializer, InitialisesAFisheyeRigAndSaysWhyItCannotWithoutFeatures) {

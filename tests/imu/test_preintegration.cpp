@@ -1,8 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <deque>
 #include <random>
 
 #include "mcvio/core/error.hpp"
+#include "mcvio/imu/imu_interval.hpp"
 #include "mcvio/imu/preintegration.hpp"
 #include "mcvio/sim/imu_synth.hpp"
 #include "mcvio/sim/trajectory.hpp"
@@ -153,4 +155,27 @@ TEST(Preintegration, RejectsSamplesOutOfOrder) {
   const Vec15 r = p.residual(Vec3::Zero(), Quat::Identity(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(),
                              Quat::Identity(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero());
   EXPECT_LT(r.norm(), 1e-12);
+}
+
+// The interval helper the estimator and the initializer share: end points interpolated at
+// exactly t0 and t1, raw samples in between, gaps reported (also a buffer that ends early).
+TEST(ImuInterval, InterpolatesTheEndsAndReportsGaps) {
+  std::deque<ImuSample> imu;
+  for (int k = 0; k <= 10; ++k)
+    if (k != 6) imu.push_back({k * 10'000'000LL, Vec3(k, 0, 0), Vec3(0, 0, 2.0 * k)});  // 100 Hz, sample 6 missing
+  double gap = 0;
+  const auto s = imuInterval(imu, 15'000'000LL, 42'000'000LL, &gap);
+  ASSERT_EQ(s.size(), 5u);  // 15 ms (interpolated), 20, 30, 40, 42 ms (interpolated)
+  EXPECT_EQ(s.front().t, 15'000'000LL);
+  EXPECT_NEAR(s.front().gyro.x(), 1.5, 1e-12);
+  EXPECT_NEAR(s.front().accel.z(), 3.0, 1e-12);
+  EXPECT_EQ(s.back().t, 42'000'000LL);
+  EXPECT_NEAR(s.back().gyro.x(), 4.2, 1e-12);
+  EXPECT_NEAR(gap, 0.01, 1e-12);
+  imuInterval(imu, 45'000'000LL, 75'000'000LL, &gap);
+  EXPECT_NEAR(gap, 0.02, 1e-12);  // 50 -> 70 ms
+  const auto late = imuInterval(imu, 95'000'000LL, 130'000'000LL, &gap);
+  EXPECT_EQ(late.back().t, 130'000'000LL);        // held past the buffer's end...
+  EXPECT_NEAR(late.back().gyro.x(), 10.0, 1e-12);
+  EXPECT_NEAR(gap, 0.03, 1e-12);                   // ...and reported: 100 -> 130 ms
 }

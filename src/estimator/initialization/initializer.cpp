@@ -14,6 +14,8 @@
 #include "mcvio/estimator/factors.hpp"
 #include "mcvio/estimator/feature_manager.hpp"
 #include "mcvio/estimator/initialization/five_point.hpp"
+#include "mcvio/estimator/initialization/rig_scale.hpp"
+#include "mcvio/imu/imu_interval.hpp"
 #include "mcvio/imu/preintegration.hpp"
 
 namespace mcvio {
@@ -27,25 +29,6 @@ Bearings bearingsOf(const FrontendFrame& f, int camera) {
   for (const auto& cf : f.cameras)
     if (cf.camera == camera)
       for (const auto& ft : cf.features) out[ft.id] = ft.bearing;
-  return out;
-}
-
-std::vector<ImuSample> samplesBetween(const std::deque<ImuSample>& imu, Timestamp t0, Timestamp t1) {
-  std::vector<ImuSample> out;
-  auto lerp = [](const ImuSample& a, const ImuSample& b, Timestamp t) {
-    const double s = b.t == a.t ? 0.0 : static_cast<double>(t - a.t) / static_cast<double>(b.t - a.t);
-    return ImuSample{t, a.gyro + s * (b.gyro - a.gyro), a.accel + s * (b.accel - a.accel)};
-  };
-  for (std::size_t k = 0; k + 1 < imu.size(); ++k) {
-    const ImuSample &a = imu[k], &b = imu[k + 1];
-    if (b.t <= t0 || a.t >= t1) continue;
-    if (out.empty()) out.push_back(a.t < t0 ? lerp(a, b, t0) : a);
-    if (b.t >= t1) {
-      out.push_back(lerp(a, b, t1));
-      break;
-    }
-    out.push_back(b);
-  }
   return out;
 }
 
@@ -173,7 +156,8 @@ std::optional<Pose> solvePnP(const std::vector<Vec3>& X, const std::vector<Vec3>
 
 std::optional<Alignment> alignVisualInertial(const std::vector<Mat3>& R, const std::vector<Vec3>& pc,
                                              const std::vector<const Preintegration*>& pre, const Vec3& p_bc, double g_mag,
-                                             int refine_iterations, const std::optional<Vec3>& g_start) {
+                                             int refine_iterations, const std::optional<Vec3>& g_start,
+                                             const std::optional<ScalePrior>& scale_prior) {
   const std::size_t n = R.size();
   if (n < 3 || pc.size() != n || pre.size() != n) return std::nullopt;
   const int nv = static_cast<int>(3 * n);
@@ -214,11 +198,22 @@ std::optional<Alignment> alignVisualInertial(const std::vector<Mat3>& R, const s
       b.segment(r0, 3) = rhs;
       b.segment(r0 + 3, 3) = rhs2;
     }
-    const Eigen::VectorXd x = A.colPivHouseholderQr().solve(b);
+    Eigen::VectorXd x = A.colPivHouseholderQr().solve(b);
     if (!x.allFinite()) return std::nullopt;
     // The scale's standard deviation from the fit's own residuals.
     const Eigen::Index dof = A.rows() - dim;
     const double var = dof > 0 ? (A * x - b).squaredNorm() / static_cast<double>(dof) : 0.0;
+    if (scale_prior && scale_prior->sigma > 0) {
+      // One more row, (s - s_prior) / sigma_prior in the units of the fit's residuals.
+      const double w = std::sqrt(std::max(var, 1e-12)) / scale_prior->sigma;
+      A.conservativeResize(A.rows() + 1, Eigen::NoChange);
+      A.row(A.rows() - 1).setZero();
+      A(A.rows() - 1, dim - 1) = w;
+      b.conservativeResize(b.rows() + 1);
+      b[b.rows() - 1] = w * scale_prior->scale;
+      x = A.colPivHouseholderQr().solve(b);
+      if (!x.allFinite()) return std::nullopt;
+    }
     const Eigen::MatrixXd AtA = A.transpose() * A;
     const Eigen::VectorXd e = Eigen::VectorXd::Unit(dim, dim - 1);
     out.scale_sigma = std::sqrt(std::max(0.0, var * AtA.ldlt().solve(e)[dim - 1]));
@@ -477,8 +472,9 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
     std::vector<std::unique_ptr<Preintegration>> pre(n);
     auto integrate = [&](const Vec3& bg) {
       for (std::size_t k = 1; k < n; ++k) {
-        const auto s = samplesBetween(imu, window_[k - 1].t, window_[k].t);
-        if (s.size() < 2) return false;
+        double gap = 0;
+        const auto s = imuInterval(imu, window_[k - 1].t, window_[k].t, &gap);
+        if (s.size() < 2 || gap > config_.estimator.max_imu_gap_s) return false;
         pre[k] = std::make_unique<Preintegration>(s.front(), Vec3::Zero(), bg, config_.imu);
         for (std::size_t i = 1; i < s.size(); ++i) pre[k]->add(s[i]);
       }
@@ -571,7 +567,25 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
     std::vector<Vec3> pc(n);
     std::vector<const Preintegration*> pre_ptr(n, nullptr);
     for (std::size_t k = 0; k < n; ++k) pc[k] = Tc[k].p(), pre_ptr[k] = pre[k].get();
-    const auto al = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 0);
+    // The rig's own measurement of the scale: the other cameras' tracks through their
+    // lever arms from the principal camera (needs rotation; nullopt or a large sigma without).
+    std::optional<ScalePrior> rig_prior;
+    if (opt_.rig_scale && cameras_.size() > 1) {
+      std::vector<RigScaleCamera> subs;
+      for (std::size_t s2 = 0; s2 < cameras_.size(); ++s2) {
+        if (static_cast<int>(s2) == p) continue;
+        RigScaleCamera rc{T_body_cam_[s2], {}, config_.estimator.pixel_noise_px / focal_[s2]};
+        for (std::size_t k = 0; k < n; ++k) rc.bearings.push_back(bearingsOf(window_[k].frame, cameras_[s2]));
+        subs.push_back(std::move(rc));
+      }
+      if (const auto rs = rigScale(pc, Rb, Tbc.p(), subs, 0.0)) {
+        spdlog::debug("rig scale {}: {:.4f} +- {:.4f} from {} points, window turns {:.1f} deg in {:.2f} s", name, rs->scale,
+                      rs->sigma, rs->features, Eigen::AngleAxisd(Rb.front().transpose() * Rb.back()).angle() * 180 / M_PI,
+                      toSeconds(window_.back().t - window_.front().t));
+        if (rs->scale > 0) rig_prior = ScalePrior{rs->scale, rs->sigma};
+      }
+    }
+    const auto al = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 0, std::nullopt, rig_prior);
     if (!al) {
       reasons.push_back(fmt::format("{}: linear alignment has no solution", name));
       continue;
@@ -581,11 +595,14 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
                                     al->scale, al->gravity.norm(), config_.imu.gravity_magnitude, opt_.max_gravity_error));
       continue;
     }
-    const auto refined = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 4, al->gravity);
+    const auto refined = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 4, al->gravity, rig_prior);
     if (!refined || !(refined->scale > 0)) {
       reasons.push_back(fmt::format("{}: refined scale not positive", name));
       continue;
     }
+    if (rig_prior)
+      spdlog::debug("scale {}: rig {:.4f} +- {:.4f}, joint with the IMU {:.4f} +- {:.4f}", name, rig_prior->scale, rig_prior->sigma,
+                    refined->scale, refined->scale_sigma);
     const Vec3 gvec = refined->gravity;
     const double scale = refined->scale;
     spdlog::debug("alignment {}: scale {:.4f} +- {:.4f} ({:.1f} %)", name, scale, refined->scale_sigma, 100 * refined->scale_sigma / scale);

@@ -11,7 +11,9 @@
 //      rotations of all cameras at once (eq. 2: the principal camera's SfM, the others' own
 //      five-point rotations between consecutive window frames), then repropagation;
 //   5. velocities, gravity and metric scale by linear alignment with the preintegrated IMU,
-//      gravity refined on its 2-DoF tangent space; checks on |g| and the scale;
+//      gravity refined on its 2-DoF tangent space; checks on |g| and the scale; with several
+//      cameras the subordinate cameras' tracks measure the scale too, through their lever
+//      arms (rig_scale.hpp), and the alignment fuses that measurement;
 //   6. everything rotated into a gravity-aligned world and handed to the estimator as the
 //      window's states (the subordinate cameras' positions follow from the extrinsics,
 //      eq. 3, and the estimator triangulates all cameras' features).
@@ -40,9 +42,16 @@ struct Alignment {
   double scale = 0;              ///< metres per SfM unit
   double scale_sigma = 0;        ///< its standard deviation from the fit's residuals
 };
+/// An independent measurement of the scale (the rig's lever arms, rig_scale.hpp): with it
+/// the fit becomes their joint estimate, each weighted by its standard deviation.
+struct ScalePrior {
+  double scale = 0;
+  double sigma = 0;
+};
 std::optional<Alignment> alignVisualInertial(const std::vector<Mat3>& R, const std::vector<Vec3>& pc,
                                              const std::vector<const Preintegration*>& pre, const Vec3& p_bc, double g_mag,
-                                             int refine_iterations, const std::optional<Vec3>& g_start = std::nullopt);
+                                             int refine_iterations, const std::optional<Vec3>& g_start = std::nullopt,
+                                             const std::optional<ScalePrior>& scale_prior = std::nullopt);
 
 struct InitAttempt {
   Timestamp t = 0;

@@ -1,0 +1,21 @@
+#pragma once
+// The IMU samples of a time interval, as the preintegration wants them: end points
+// interpolated at exactly t0 and t1 (held constant past the buffer's ends), and the longest
+// gap between the raw samples that span it, so callers can tell a covered interval from a
+// gap that interpolation would hide.
+#include <deque>
+#include <vector>
+
+#include "mcvio/core/sensor.hpp"
+
+namespace mcvio {
+
+/// Linear interpolation of two samples at time t (b's values if they share a time).
+ImuSample interpolateImu(const ImuSample& a, const ImuSample& b, Timestamp t);
+
+/// Samples covering [t0, t1] (empty only when `imu` is); *max_gap_s (if given) receives the
+/// longest gap between raw samples in the interval, counting a buffer ending before t1 or
+/// starting after t0 as a gap up to it.
+std::vector<ImuSample> imuInterval(const std::deque<ImuSample>& imu, Timestamp t0, Timestamp t1, double* max_gap_s = nullptr);
+
+}  // namespace mcvio

@@ -1,0 +1,43 @@
+#include "mcvio/imu/imu_interval.hpp"
+
+#include <algorithm>
+
+namespace mcvio {
+
+ImuSample interpolateImu(const ImuSample& a, const ImuSample& b, Timestamp t) {
+  if (b.t == a.t) return {t, b.gyro, b.accel};
+  const double s = static_cast<double>(t - a.t) / static_cast<double>(b.t - a.t);
+  return {t, a.gyro + s * (b.gyro - a.gyro), a.accel + s * (b.accel - a.accel)};
+}
+
+std::vector<ImuSample> imuInterval(const std::deque<ImuSample>& imu, Timestamp t0, Timestamp t1, double* max_gap_s) {
+  std::vector<ImuSample> out;
+  double gap = 0;
+  if (imu.empty()) {
+    if (max_gap_s) *max_gap_s = toSeconds(t1 - t0);
+    return out;
+  }
+  std::size_t i = 0;
+  while (i + 1 < imu.size() && imu[i + 1].t <= t0) ++i;
+  out.push_back(imu[i].t <= t0 && i + 1 < imu.size() ? interpolateImu(imu[i], imu[i + 1], t0)
+                                                      : ImuSample{t0, imu[i].gyro, imu[i].accel});
+  for (std::size_t k = i; k < imu.size(); ++k) {
+    if (imu[k].t <= t0) continue;
+    if (imu[k].t >= t1) {
+      out.push_back(k > 0 ? interpolateImu(imu[k - 1], imu[k], t1) : ImuSample{t1, imu[k].gyro, imu[k].accel});
+      break;
+    }
+    out.push_back(imu[k]);
+  }
+  if (out.back().t < t1) out.push_back({t1, out.back().gyro, out.back().accel});
+  // Gaps between the raw samples that span the interval (an interpolated end point would
+  // hide them), and the stretches before the first or after the last sample.
+  for (std::size_t k = 1; k < imu.size(); ++k)
+    if (imu[k].t > t0 && imu[k - 1].t < t1) gap = std::max(gap, toSeconds(imu[k].t - imu[k - 1].t));
+  if (imu.back().t < t1) gap = std::max(gap, toSeconds(t1 - std::max(imu.back().t, t0)));
+  if (imu.front().t > t0) gap = std::max(gap, toSeconds(std::min(imu.front().t, t1) - t0));
+  if (max_gap_s) *max_gap_s = gap;
+  return out;
+}
+
+}  // namespace mcvio
