@@ -67,7 +67,7 @@ target_link_libraries(mcvio_eval PUBLIC mcvio_io)
 add_library(mcvio_report report/svg_plot.cpp report/report.cpp)
 target_link_libraries(mcvio_report PUBLIC mcvio_eval PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
 
-add_library(mcvio_pipeline pipeline/pipeline.cpp pipeline/init_rate.cpp)
+add_library(mcvio_pipeline pipeline/pipeline.cpp pipeline/init_rate.cpp pipeline/backend_bench.cpp)
 target_link_libraries(mcvio_pipeline PUBLIC mcvio_estimator mcvio_frontend mcvio_eval
   PRIVATE spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
 

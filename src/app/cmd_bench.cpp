@@ -21,6 +21,7 @@
 #include "mcvio/io/euroc_reader.hpp"
 #include "mcvio/io/image_io.hpp"
 #include "mcvio/io/trajectory_io.hpp"
+#include "mcvio/pipeline/backend_bench.hpp"
 #include "progress.hpp"
 
 namespace mcvio::app {
@@ -220,6 +221,48 @@ int runBenchFrontend(const BenchArgs& a) {
   return 0;
 }
 
+struct BackendArgs {
+  std::string dataset, config, frontend = "cpu";
+  int windows = 5;
+  double window_s = 30.0;
+  bool no_true_tracks = false, json = false, quiet = false;
+};
+
+int runBenchBackendCmd(const BackendArgs& a) {
+  BackendBenchOptions o;
+  o.dataset = a.dataset;
+  o.config = a.config;
+  o.frontend = a.frontend;
+  o.windows = a.windows;
+  o.window_s = a.window_s;
+  o.true_tracks = !a.no_true_tracks;
+  std::unique_ptr<Progress> bar;
+  if (!a.quiet)
+    o.progress = [&](std::size_t d, std::size_t t) {
+      if (!bar) bar = std::make_unique<Progress>("bench backend", t);
+      bar->update(d);
+    };
+  const BackendBenchResult r = runBackendBench(o);
+  if (bar) bar->finish();
+  if (a.json) {
+    fmt::print("{}\n", r.json());
+    return 0;
+  }
+  fmt::print("back-end on {}: {} windows of {:.0f} s, ground-truth start, offline\n", r.dataset, r.windows, r.window_s);
+  fmt::print("{:<22} {:>12} {:>12} {:>12} {:>16} {:>7}\n", "subset", "ATE cm med", "min", "max", "backend ms med/95", "resets");
+  for (const auto& s : r.subsets) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (double x : s.ate_m)
+      if (std::isfinite(x)) lo = std::min(lo, x), hi = std::max(hi, x);
+    fmt::print("{:<22} {:>12.2f} {:>12.2f} {:>12.2f} {:>16} {:>7}\n", s.name, 100 * s.ate.median, 100 * lo, 100 * hi,
+               fmt::format("{:.2f}/{:.2f}", s.backend_ms.median, s.backend_ms.p95), s.resets);
+  }
+  if (!r.true_tracks_skipped.empty()) fmt::print("true tracks: skipped, {}\n", r.true_tracks_skipped);
+  if (r.ratio_to_best_single) fmt::print("ATE all cameras / best single camera, median over windows: {:.2f}\n", *r.ratio_to_best_single);
+  if (r.ratio_to_true_tracks) fmt::print("ATE cpu tracks / true tracks, median over windows: {:.2f}\n", *r.ratio_to_true_tracks);
+  return 0;
+}
+
 }  // namespace
 
 void addBenchCommand(CLI::App& app, Commands& commands) {
@@ -237,6 +280,18 @@ void addBenchCommand(CLI::App& app, Commands& commands) {
   fe->add_option("--warmup", args->warmup, "frames left out of the timing statistics")->capture_default_str();
   fe->add_flag("--json", args->json, "print JSON on stdout (one object per backend; an array for several)");
   commands.push_back({fe, [args] { return runBenchFrontend(*args); }});
+
+  auto bargs = std::make_shared<BackendArgs>();
+  CLI::App* be = bench->add_subcommand("backend", "The back-end experiment: ATE over windows for all cameras, each alone, and true tracks");
+  be->add_option("--dataset", bargs->dataset, "dataset folder with ground truth")->required();
+  be->add_option("--config", bargs->config, "config (default: DATASET/mcvio.yaml or its sensor.yaml files)");
+  be->add_option("--frontend", bargs->frontend, "front-end for the camera subsets: cpu, opencv, cuda")->capture_default_str();
+  be->add_option("--windows", bargs->windows, "evenly spaced windows, each from a ground-truth start")->capture_default_str();
+  be->add_option("--window", bargs->window_s, "seconds per window")->capture_default_str();
+  be->add_flag("--no-true-tracks", bargs->no_true_tracks, "leave out the true-track subset");
+  be->add_flag("--json", bargs->json, "print JSON on stdout");
+  be->add_flag("--quiet", bargs->quiet, "no progress display");
+  commands.push_back({be, [bargs] { return runBenchBackendCmd(*bargs); }});
 }
 
 }  // namespace mcvio::app

@@ -12,6 +12,7 @@
 #include "mcvio/io/calibration_import.hpp"
 #include "mcvio/io/euroc_reader.hpp"
 #include "mcvio/io/trajectory_io.hpp"
+#include "mcvio/pipeline/backend_bench.hpp"
 #include "mcvio/pipeline/pipeline.hpp"
 #include "mcvio/report/report.hpp"
 #include "mcvio/sim/scenario.hpp"
@@ -269,4 +270,40 @@ TEST(Pipeline, OfflineRunsAreReproducible) {
   EXPECT_GT(n, 100u);
   // Printed with 9 decimals; anything beyond last-digit rounding is a schedule dependence.
   EXPECT_LT(worst, 1e-8);
+}
+
+TEST(Pipeline, BackendBenchRunsEverySubsetOnTheSameWindows) {
+  // Two 4-s windows of the 13-s sequence (starts 0 and 9 s): all cameras, then each alone;
+  // the dataset has no range images, so the true-track subset is left out and says why.
+  BackendBenchOptions o;
+  o.dataset = dataset();
+  o.windows = 2;
+  o.window_s = 4.0;
+  const BackendBenchResult r = runBackendBench(o);
+  ASSERT_EQ(r.subsets.size(), 3u);
+  EXPECT_EQ(r.subsets[0].cameras, (std::vector<int>{0, 1}));
+  EXPECT_EQ(r.subsets[1].cameras, (std::vector<int>{0}));
+  EXPECT_NE(r.true_tracks_skipped.find("cam0/depth"), std::string::npos) << r.true_tracks_skipped;
+  EXPECT_FALSE(r.ratio_to_true_tracks.has_value());
+  ASSERT_TRUE(r.ratio_to_best_single.has_value());
+  for (const auto& s : r.subsets) {
+    ASSERT_EQ(s.ate_m.size(), 2u) << s.name;
+    EXPECT_NEAR(s.start_s[1], 13.0 - 4.0, 0.06) << s.name;  // the sequence ends at its last frame (20 Hz)
+    for (double a : s.ate_m) EXPECT_LT(a, 0.05) << s.name;  // 4 s from a true start: a few cm at most
+    EXPECT_GT(s.backend_ms.median, 0.0) << s.name;
+  }
+  // Each window is exactly the run `mcvio run --start S --duration 4` makes (offline runs are
+  // reproducible), and the paired ratio is the median of the per-window ratios (of two, the
+  // upper one: `summarize` takes the element at rank round(0.5 (n - 1))).
+  PipelineOptions p = options("bench_window");
+  p.cameras = {1};
+  p.start_s = r.subsets[2].start_s[1];
+  p.duration_s = 4.0;
+  const RunSummary one = runPipeline(p);
+  ASSERT_TRUE(one.ate_rmse_m.has_value());
+  EXPECT_NEAR(*one.ate_rmse_m, r.subsets[2].ate_m[1], 1e-9);  // to rounding, as OfflineRunsAreReproducible
+  double q[2];
+  for (int k = 0; k < 2; ++k) q[k] = r.subsets[0].ate_m[k] / std::min(r.subsets[1].ate_m[k], r.subsets[2].ate_m[k]);
+  EXPECT_NEAR(*r.ratio_to_best_single, std::max(q[0], q[1]), 1e-12);
+  EXPECT_NE(r.json().find("\"per_window\""), std::string::npos);
 }
