@@ -479,16 +479,9 @@ struct Estimator::Impl {
       if (l.obs.size() >= 2 && l.obs.back().frame == cur.id && l.obs[l.obs.size() - 2].frame == prev.id) ++common;
     if (common < 20 || parallaxPx(prev, cur) > 0.3) return false;
     // The IMU since the previous window frame (the buffer before it is gone).
-    const auto& samples = cur.pre->samples();
-    const double n = static_cast<double>(samples.size());
-    if (samples.size() < 5) return false;
-    Vec3 mg = Vec3::Zero(), ma = Vec3::Zero();
-    for (const auto& x : samples) mg += x.gyro, ma += x.accel;
-    mg /= n;
-    ma /= n;
-    double vg = 0, va = 0;
-    for (const auto& x : samples) vg += (x.gyro - mg).squaredNorm(), va += (x.accel - ma).squaredNorm();
-    return std::sqrt(vg / n) < config.initializer.static_max_gyro_std && std::sqrt(va / n) < config.initializer.static_max_accel_std;
+    const ImuStats st = imuStats(cur.pre->samples());
+    if (st.count < 5) return false;
+    return st.gyro_std < config.initializer.static_max_gyro_std && st.accel_std < config.initializer.static_max_accel_std;
   }
 
   // The first window: the initializer's earlier frames (if any), then this one, each with

@@ -1,6 +1,7 @@
 #include "mcvio/imu/imu_interval.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace mcvio {
 
@@ -38,6 +39,21 @@ std::vector<ImuSample> imuInterval(const std::deque<ImuSample>& imu, Timestamp t
   if (imu.front().t > t0) gap = std::max(gap, toSeconds(std::min(imu.front().t, t1) - t0));
   if (max_gap_s) *max_gap_s = gap;
   return out;
+}
+
+ImuStats imuStats(const std::vector<ImuSample>& samples) {
+  ImuStats st;
+  st.count = samples.size();
+  if (samples.empty()) return st;
+  const double n = static_cast<double>(samples.size());
+  for (const auto& x : samples) st.gyro_mean += x.gyro, st.accel_mean += x.accel;
+  st.gyro_mean /= n;
+  st.accel_mean /= n;
+  double vg = 0, va = 0;
+  for (const auto& x : samples) vg += (x.gyro - st.gyro_mean).squaredNorm(), va += (x.accel - st.accel_mean).squaredNorm();
+  st.gyro_std = std::sqrt(vg / n);
+  st.accel_std = std::sqrt(va / n);
+  return st;
 }
 
 }  // namespace mcvio

@@ -43,7 +43,7 @@ std::string InitRateResult::json() const {
 
 InitRateResult runInitRate(const InitRateOptions& o) {
   Config cfg = configForDataset(o.dataset, o.config.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.config));
-  cfg.estimator.max_solver_time_s = 1e9;  // offline: the same verdicts on any machine, under any load
+  cfg.estimator = offlineOptions(cfg.estimator);  // the same verdicts on any machine, under any load
   const EurocDataset ds = EurocDataset::open(o.dataset, cfg);
   const std::vector<int> all = ds.cameras();
   if (o.starts < 1) throw Error("--starts", "must be at least 1");

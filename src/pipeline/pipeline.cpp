@@ -227,10 +227,8 @@ RunSummary runPipeline(const PipelineOptions& o) {
 
   Frontend frontend(cfg, cams, o.frontend, o.frontend_threads, o.dataset);
   summary.frontend = frontend.backend();
-  // Offline, the solver has no time budget: a run gives the same result on any machine and
-  // under any load. The budget is a real-time safeguard.
   Config est_cfg = cfg;
-  if (!o.realtime) est_cfg.estimator.max_solver_time_s = 1e9;
+  if (!o.realtime) est_cfg.estimator = offlineOptions(cfg.estimator);
   Estimator estimator(est_cfg, cams);
   const bool has_gt = ds.hasGroundTruth();
   if (o.init == "groundtruth") {

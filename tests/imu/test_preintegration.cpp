@@ -179,3 +179,16 @@ TEST(ImuInterval, InterpolatesTheEndsAndReportsGaps) {
   EXPECT_NEAR(late.back().gyro.x(), 10.0, 1e-12);
   EXPECT_NEAR(gap, 0.03, 1e-12);                   // ...and reported: 100 -> 130 ms
 }
+
+// Mean and per-sample standard deviation of both sensors (the static start and the
+// zero-velocity test): gyro alternating +-0.1 about (0, 0, 0.01), accel constant.
+TEST(ImuStats, MeanAndStandardDeviation) {
+  std::vector<ImuSample> s;
+  for (int k = 0; k < 10; ++k) s.push_back({k * 5'000'000LL, Vec3(k % 2 ? 0.1 : -0.1, 0, 0.01), Vec3(0, 0, 9.81)});
+  const ImuStats st = imuStats(s);
+  EXPECT_EQ(st.count, 10u);
+  EXPECT_LT((st.gyro_mean - Vec3(0, 0, 0.01)).norm(), 1e-15);
+  EXPECT_NEAR(st.gyro_std, 0.1, 1e-15);
+  EXPECT_NEAR(st.accel_std, 0.0, 1e-12);
+  EXPECT_EQ(imuStats({}).count, 0u);
+}

@@ -33,6 +33,14 @@ struct EstimatorOptions {
   double max_imu_gap_s = 0.05;          ///< a longer gap between IMU samples resets
 };
 
+/// The options for an offline run (`mcvio run` without --realtime, init-rate, bench backend):
+/// no solver time budget, so a run gives the same result on any machine and under any load.
+/// The budget is a real-time safeguard.
+inline EstimatorOptions offlineOptions(EstimatorOptions o) {
+  o.max_solver_time_s = 1e9;
+  return o;
+}
+
 struct InitializerOptions {
   int min_tracked_features = 30;        ///< "stable tracking" for principal-camera selection
   double min_parallax_px = 20.0;        ///< at the principal camera's focal length

@@ -18,4 +18,14 @@ ImuSample interpolateImu(const ImuSample& a, const ImuSample& b, Timestamp t);
 /// starting after t0 as a gap up to it.
 std::vector<ImuSample> imuInterval(const std::deque<ImuSample>& imu, Timestamp t0, Timestamp t1, double* max_gap_s = nullptr);
 
+/// Mean and standard deviation (RMS about the mean, per sample) of gyro and accelerometer
+/// over some samples: how the initializer's static start and the estimator's zero-velocity
+/// test tell a rig at rest.
+struct ImuStats {
+  Vec3 gyro_mean = Vec3::Zero(), accel_mean = Vec3::Zero();
+  double gyro_std = 0, accel_std = 0;
+  std::size_t count = 0;
+};
+ImuStats imuStats(const std::vector<ImuSample>& samples);
+
 }  // namespace mcvio

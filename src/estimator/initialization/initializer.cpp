@@ -298,17 +298,13 @@ std::optional<Initialization> Initializer::addFrame(Timestamp t, const FrontendF
 std::optional<Initialization> Initializer::tryStatic(const std::deque<ImuSample>& imu) {
   const Timestamp t = window_.back().t;
   const Timestamp t0 = t - fromSeconds(opt_.static_window_s);
-  std::vector<const ImuSample*> s;
+  std::vector<ImuSample> s;
   for (const auto& x : imu)
-    if (x.t >= t0 && x.t <= t) s.push_back(&x);
-  if (s.size() < 20 || toSeconds(s.back()->t - s.front()->t) < 0.9 * opt_.static_window_s) return std::nullopt;
-  Vec3 mg = Vec3::Zero(), ma = Vec3::Zero();
-  for (const auto* x : s) mg += x->gyro, ma += x->accel;
-  mg /= static_cast<double>(s.size());
-  ma /= static_cast<double>(s.size());
-  double vg = 0, va = 0;
-  for (const auto* x : s) vg += (x->gyro - mg).squaredNorm(), va += (x->accel - ma).squaredNorm();
-  const double sg = std::sqrt(vg / static_cast<double>(s.size())), sa = std::sqrt(va / static_cast<double>(s.size()));
+    if (x.t >= t0 && x.t <= t) s.push_back(x);
+  if (s.size() < 20 || toSeconds(s.back().t - s.front().t) < 0.9 * opt_.static_window_s) return std::nullopt;
+  const ImuStats st = imuStats(s);
+  const Vec3 mg = st.gyro_mean, ma = st.accel_mean;
+  const double sg = st.gyro_std, sa = st.accel_std;
   spdlog::debug("static start: gyro std {:.3f} accel std {:.3f} mean rate {:.3f}", sg, sa, mg.norm());
   if (sg > opt_.static_max_gyro_std || sa > opt_.static_max_accel_std || mg.norm() > opt_.static_max_gyro_bias)
     return std::nullopt;
