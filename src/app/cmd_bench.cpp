@@ -237,11 +237,7 @@ int runBenchBackendCmd(const BackendArgs& a) {
   o.window_s = a.window_s;
   o.true_tracks = !a.no_true_tracks;
   std::unique_ptr<Progress> bar;
-  if (!a.quiet)
-    o.progress = [&](std::size_t d, std::size_t t) {
-      if (!bar) bar = std::make_unique<Progress>("bench backend", t);
-      bar->update(d);
-    };
+  if (!a.quiet) o.progress = progressCallback(bar, "bench backend");
   const BackendBenchResult r = runBackendBench(o);
   if (bar) bar->finish();
   if (a.json) {
@@ -250,13 +246,9 @@ int runBenchBackendCmd(const BackendArgs& a) {
   }
   fmt::print("back-end on {}: {} windows of {:.0f} s, ground-truth start, offline\n", r.dataset, r.windows, r.window_s);
   fmt::print("{:<22} {:>12} {:>12} {:>12} {:>16} {:>7}\n", "subset", "ATE cm med", "min", "max", "backend ms med/95", "resets");
-  for (const auto& s : r.subsets) {
-    double lo = INFINITY, hi = -INFINITY;
-    for (double x : s.ate_m)
-      if (std::isfinite(x)) lo = std::min(lo, x), hi = std::max(hi, x);
-    fmt::print("{:<22} {:>12.2f} {:>12.2f} {:>12.2f} {:>16} {:>7}\n", s.name, 100 * s.ate.median, 100 * lo, 100 * hi,
+  for (const auto& s : r.subsets)
+    fmt::print("{:<22} {:>12.2f} {:>12.2f} {:>12.2f} {:>16} {:>7}\n", s.name, 100 * s.ate.median, 100 * s.ate_min_m, 100 * s.ate_max_m,
                fmt::format("{:.2f}/{:.2f}", s.backend_ms.median, s.backend_ms.p95), s.resets);
-  }
   if (!r.true_tracks_skipped.empty()) fmt::print("true tracks: skipped, {}\n", r.true_tracks_skipped);
   if (r.ratio_to_best_single) fmt::print("ATE all cameras / best single camera, median over windows: {:.2f}\n", *r.ratio_to_best_single);
   if (r.ratio_to_true_tracks) fmt::print("ATE cpu tracks / true tracks, median over windows: {:.2f}\n", *r.ratio_to_true_tracks);

@@ -48,11 +48,7 @@ int runInitRateCmd(const InitRateArgs& a) {
     }
   }
   std::unique_ptr<Progress> bar;
-  if (!a.json)
-    o.progress = [&](std::size_t done, std::size_t total) {
-      if (!bar) bar = std::make_unique<Progress>("init-rate", total);
-      bar->update(done);
-    };
+  if (!a.json) o.progress = progressCallback(bar, "init-rate");
   const InitRateResult r = runInitRate(o);
   if (bar) bar->finish();
   if (a.json) {

@@ -40,11 +40,7 @@ int runRun(const RunArgs& a) {
     for (const auto& f : a.faults) o.faults.push_back(parseStreamFault(f, cfg));
   }
   std::unique_ptr<Progress> bar;
-  if (!a.json && !a.quiet)
-    o.progress = [&](std::size_t done, std::size_t total) {
-      if (!bar) bar = std::make_unique<Progress>(a.realtime ? "run (real time)" : "run", total);
-      bar->update(done);
-    };
+  if (!a.json && !a.quiet) o.progress = progressCallback(bar, a.realtime ? "run (real time)" : "run");
   const RunSummary s = runPipeline(o);
   if (bar) bar->finish();
   if (a.json) {

@@ -38,10 +38,7 @@ int runSimulate(const SimulateArgs& a) {
   sim::SimulateOptions opt;
   opt.threads = a.threads;
   std::unique_ptr<Progress> bar;
-  opt.progress = [&](std::size_t done, std::size_t total) {
-    if (!bar) bar = std::make_unique<Progress>("rendering", total);
-    bar->update(done);
-  };
+  opt.progress = progressCallback(bar, "rendering");
   const auto s = sim::simulate(sc, a.out, opt);
   if (bar) bar->finish();
   fmt::print("simulated {} images ({}), {} IMU samples, {} map points in {:.1f} s wall, {:.1f} s CPU ({:.1f} images/s/core)\n",

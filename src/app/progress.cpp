@@ -42,4 +42,11 @@ void Progress::finish() {
   if (tty_) std::fprintf(stderr, "\n");
 }
 
+std::function<void(std::size_t, std::size_t)> progressCallback(std::unique_ptr<Progress>& bar, std::string label) {
+  return [&bar, label = std::move(label)](std::size_t done, std::size_t total) {
+    if (!bar) bar = std::make_unique<Progress>(label, total);
+    bar->update(done);
+  };
+}
+
 }  // namespace mcvio::app

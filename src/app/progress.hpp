@@ -3,6 +3,8 @@
 // at every 10% otherwise (logs, CI), nothing when disabled. Writes to stderr.
 #include <chrono>
 #include <cstddef>
+#include <functional>
+#include <memory>
 #include <string>
 
 namespace mcvio::app {
@@ -21,5 +23,10 @@ class Progress {
   int last_decile_ = -1;
   std::chrono::steady_clock::time_point start_, last_draw_;
 };
+
+/// The (done, total) callback the library reports through, drawing into `bar`, which it
+/// opens at the first report (only then is the total known). The caller finishes `bar`
+/// before printing its results.
+std::function<void(std::size_t, std::size_t)> progressCallback(std::unique_ptr<Progress>& bar, std::string label);
 
 }  // namespace mcvio::app

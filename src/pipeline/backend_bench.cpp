@@ -39,15 +39,22 @@ BackendBenchResult runBackendBench(const BackendBenchOptions& o) {
   r.dataset = std::filesystem::absolute(o.dataset).string();
   r.windows = o.windows;
   r.window_s = o.window_s;
+  auto subset = [&](std::string name, std::string frontend, std::vector<int> cams) {
+    BackendBenchSubset b;
+    b.name = std::move(name);
+    b.frontend = std::move(frontend);
+    b.cameras = std::move(cams);
+    r.subsets.push_back(std::move(b));
+  };
   std::vector<int> all;
   std::string all_name;
   for (int c : ds.cameras()) {
     all.push_back(c);
     all_name += (all_name.empty() ? "" : "+") + cfg.cameras.at(static_cast<std::size_t>(c)).name;
   }
-  r.subsets.push_back({all_name, o.frontend, all, {}, {}, {}, {}, 0});
+  subset(all_name, o.frontend, all);
   if (all.size() > 1)
-    for (int c : all) r.subsets.push_back({cfg.cameras.at(static_cast<std::size_t>(c)).name, o.frontend, {c}, {}, {}, {}, {}, 0});
+    for (int c : all) subset(cfg.cameras.at(static_cast<std::size_t>(c)).name, o.frontend, {c});
   if (o.true_tracks) {
     // The groundtruth front-end needs the simulator's map and every camera's range images.
     std::string missing;
@@ -57,7 +64,7 @@ BackendBenchResult runBackendBench(const BackendBenchOptions& o) {
       const auto depth = o.dataset / "mav0" / (cc.folder.empty() ? cc.name : cc.folder) / "depth";
       if (missing.empty() && !std::filesystem::is_directory(depth)) missing = depth.string();
     }
-    if (missing.empty()) r.subsets.push_back({"true tracks", "groundtruth", all, {}, {}, {}, {}, 0});
+    if (missing.empty()) subset("true tracks", "groundtruth", all);
     else r.true_tracks_skipped = "no " + missing + " (simulate with range images for the true-track subset)";
   }
 
@@ -87,7 +94,9 @@ BackendBenchResult runBackendBench(const BackendBenchOptions& o) {
     std::vector<double> finite;
     for (double a : s.ate_m)
       if (std::isfinite(a)) finite.push_back(a);
-    s.ate = summarize(finite);
+    s.ate_min_m = finite.empty() ? NAN : *std::min_element(finite.begin(), finite.end());
+    s.ate_max_m = finite.empty() ? NAN : *std::max_element(finite.begin(), finite.end());
+    s.ate = summarize(std::move(finite));
     s.backend_ms.median = medianOf(medians);
     s.backend_ms.p95 = medianOf(p95s);
     s.backend_ms.count = medians.size();
@@ -124,8 +133,7 @@ std::string BackendBenchResult::json() const {
                             {"frontend", s.frontend},
                             {"cameras", s.cameras},
                             {"start_s", s.start_s},
-                            {"ate_m", {{"median", num(s.ate.median)}, {"min", num(s.ate.count ? *std::min_element(s.ate_m.begin(), s.ate_m.end()) : NAN)},
-                                       {"max", num(s.ate.count ? *std::max_element(s.ate_m.begin(), s.ate_m.end()) : NAN)},
+                            {"ate_m", {{"median", num(s.ate.median)}, {"min", num(s.ate_min_m)}, {"max", num(s.ate_max_m)},
                                        {"per_window", per}}},
                             {"backend_ms", {{"median", num(s.backend_ms.median)}, {"p95", num(s.backend_ms.p95)}}},
                             {"resets", s.resets}});

@@ -32,6 +32,7 @@ struct BackendBenchSubset {
   std::vector<double> ate_m;      ///< per window (NaN where the window has no estimate)
   std::vector<double> start_s;    ///< per window
   Summary ate;                    ///< over the windows with an estimate
+  double ate_min_m = 0, ate_max_m = 0;  ///< likewise (NaN when no window has one)
   Summary backend_ms;             ///< median: of the windows' medians; p95: of their p95s
   std::size_t resets = 0;
 };

@@ -128,17 +128,17 @@ std::optional<RigScale> rigScale(const std::vector<Vec3>& c, const std::vector<M
   constexpr double kCauchy = 3.0;
   const double centre = guess > 0 ? guess : 1.0;
   constexpr int kGrid = 25;  // 1e-3 .. 1e3 times the centre, 4 per decade
-  double best_l = centre, best_f = std::numeric_limits<double>::infinity();
+  double best_f = std::numeric_limits<double>::infinity();
   int best_i = 0;
   std::vector<double> grid(kGrid);
   for (int i = 0; i < kGrid; ++i) {
     grid[i] = centre * std::pow(10.0, -3.0 + 6.0 * i / (kGrid - 1));
     const double f = profileCost(tracks, grid[i], kCauchy);
-    if (f < best_f) best_f = f, best_l = grid[i], best_i = i;
+    if (f < best_f) best_f = f, best_i = i;
   }
+  if (!std::isfinite(best_f)) return std::nullopt;
   const double lo = grid[std::max(0, best_i - 1)], hi = grid[std::min(kGrid - 1, best_i + 1)];
   double lambda = goldenLog([&](double l) { return profileCost(tracks, l, kCauchy); }, lo, hi, 20);
-  if (!std::isfinite(best_f)) return std::nullopt;
 
   // 2. Inliers at that λ: points whose rays all agree within 5 sigma.
   for (auto& t : tracks) {
