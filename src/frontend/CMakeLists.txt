@@ -5,6 +5,7 @@ add_library(mcvio_frontend_core
   harris.cpp
   quadtree.cpp
   lk.cpp
+  anchor_refine.cpp
   cpu_engine.cpp)
 target_include_directories(mcvio_frontend_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_compile_features(mcvio_frontend_core PUBLIC cxx_std_17)

@@ -6,6 +6,7 @@
 #include <ctime>
 
 #include "mcvio/core/error.hpp"
+#include "mcvio/frontend/anchor_refine.hpp"
 #include "mcvio/frontend/engine.hpp"
 #include "mcvio/frontend/quadtree.hpp"
 #include "mcvio/frontend/ransac.hpp"
@@ -32,7 +33,7 @@ class EngineTracker final : public CameraTracker {
  public:
   EngineTracker(TrackerSetup setup, std::unique_ptr<fe::TrackerEngine> engine)
       : setup_(std::move(setup)), mask_(frontend_detail::combinedMask(setup_)), engine_(std::move(engine)),
-        backend_(engine_->name()) {
+        backend_(engine_->name()), refiner_(anchorOptions(setup_.options)) {
     const auto& o = setup_.options;
     lk_.window = o.lk_window;
     lk_.max_iterations = o.lk_max_iterations;
@@ -94,6 +95,8 @@ class EngineTracker final : public CameraTracker {
         est_.push_back({static_cast<float>(guess.x()), static_cast<float>(guess.y())});
       }
       engine_->track(pts_, est_, status_, lk_, o.pyramid_levels, static_cast<float>(o.fb_threshold_px));
+      // 1b. Against each track's first patch, so that the steps' errors do not accumulate.
+      if (o.anchor_refinement) refineAgainstAnchors(image);
       // 2. Keep tracks inside the image and the mask; bearings; 3. RANSAC on bearings.
       kept_.clear();
       prev_b_.clear();
@@ -154,6 +157,7 @@ class EngineTracker final : public CameraTracker {
     } else {
       ++frames_since_detection_;
     }
+    if (o.anchor_refinement) updateAnchors(image);
     have_prev_ = true;
     prev_t_ = t;
     out.features = features_;
@@ -162,12 +166,71 @@ class EngineTracker final : public CameraTracker {
   }
 
  private:
+  static fe::AnchorOptions anchorOptions(const FrontendOptions& o) {
+    fe::AnchorOptions a;
+    a.window = o.anchor_window;
+    a.max_shift_px = static_cast<float>(o.anchor_max_shift_px);
+    return a;
+  }
+  static fe::GrayView view(const ImageU8& image) { return {image.pixels.data(), image.width, image.height, image.width}; }
+
+  // Slot of a feature's anchor in pool_, or -1 (anchors_ is sorted by id: ids only grow).
+  int anchorSlot(std::uint64_t id) const {
+    const auto it = std::lower_bound(anchors_.begin(), anchors_.end(), id, [](const auto& a, std::uint64_t v) { return a.first < v; });
+    return it != anchors_.end() && it->first == id ? it->second : -1;
+  }
+
+  void refineAgainstAnchors(const ImageU8& image) {
+    const fe::GrayView v = view(image);
+    for (std::size_t i = 0; i < features_.size(); ++i) {
+      if (status_[i] != fe::LkStatus::Tracked) continue;
+      const int slot = anchorSlot(features_[i].id);
+      if (slot < 0) continue;
+      fe::Anchor& a = pool_[static_cast<std::size_t>(slot)];
+      fe::Point2f q = est_[i];
+      if (refiner_.refine(v, a, q) == fe::AnchorResult::Refined)
+        est_[i] = q;  // a spent anchor (warp too far from the identity) is renewed below
+      else
+        a.valid = false;  // re-anchored on its current patch once the frame is done
+    }
+  }
+
+  // Anchors for the features as they leave this frame: kept where valid, taken from the
+  // current image for new tracks and for those whose refinement failed; the rest freed.
+  void updateAnchors(const ImageU8& image) {
+    const fe::GrayView v = view(image);
+    next_anchors_.clear();
+    for (const auto& f : features_) {
+      int slot = anchorSlot(f.id);
+      if (slot < 0) {
+        if (free_.empty()) {
+          free_.push_back(static_cast<int>(pool_.size()));
+          pool_.emplace_back();
+        }
+        slot = free_.back();
+        free_.pop_back();
+        pool_[static_cast<std::size_t>(slot)].valid = false;
+      }
+      fe::Anchor& a = pool_[static_cast<std::size_t>(slot)];
+      if (!a.valid) refiner_.makeAnchor(v, {static_cast<float>(f.pixel.x()), static_cast<float>(f.pixel.y())}, a);
+      next_anchors_.emplace_back(f.id, slot);
+    }
+    std::sort(next_anchors_.begin(), next_anchors_.end());
+    for (const auto& [id, slot] : anchors_)
+      if (!std::binary_search(next_anchors_.begin(), next_anchors_.end(), std::make_pair(id, slot))) free_.push_back(slot);
+    anchors_.swap(next_anchors_);
+  }
+
   TrackerSetup setup_;
   std::vector<std::uint8_t> mask_, det_mask_;
   std::unique_ptr<fe::TrackerEngine> engine_;
   std::string backend_;
   fe::LkOptions lk_;
   fe::HarrisOptions harris_;
+  fe::AnchorRefiner refiner_;
+  std::vector<fe::Anchor> pool_;  // anchors' storage, reused
+  std::vector<int> free_;
+  std::vector<std::pair<std::uint64_t, int>> anchors_, next_anchors_;
   bool have_prev_ = false;
   Timestamp prev_t_ = 0;
   bool detection_exhausted_ = false;

@@ -63,6 +63,8 @@ void Config::validate() const {
         "must be between 0 and frontend.pyramid_levels");
   check(f.groundtruth_noise_px >= 0, "frontend.groundtruth_noise_px", "must not be negative");
   check(f.lk_affine_iterations >= 0, "frontend.lk_affine_iterations", "must not be negative");
+  check(f.anchor_window >= 5 && f.anchor_window % 2 == 1, "frontend.anchor_window", "must be odd and at least 5");
+  check(f.anchor_max_shift_px > 0, "frontend.anchor_max_shift_px", "must be positive");
   const auto& e = estimator;
   check(e.window_size >= 4, "estimator.window_size", "must be at least 4");
   check(e.keyframe_parallax_px > 0, "estimator.keyframe_parallax_px", "must be positive");
@@ -146,6 +148,9 @@ void frontendFields(O& f, V&& v) {
   v("lk_window", f.lk_window);
   v("lk_affine_iterations", f.lk_affine_iterations);
   v("lk_max_iterations", f.lk_max_iterations);
+  v("anchor_refinement", f.anchor_refinement);
+  v("anchor_window", f.anchor_window);
+  v("anchor_max_shift_px", f.anchor_max_shift_px);
   v("lk_epsilon_px", f.lk_epsilon_px);
   v("fb_threshold_px", f.fb_threshold_px);
   v("ransac_threshold_px", f.ransac_threshold_px);

@@ -5,6 +5,7 @@
 #include <random>
 #include <string>
 
+#include "mcvio/frontend/anchor_refine.hpp"
 #include "mcvio/frontend/engine.hpp"
 #include "mcvio/frontend/harris.hpp"
 #include "mcvio/frontend/image_pyramid.hpp"
@@ -437,6 +438,130 @@ TEST_CASE("harris: a corner found at half resolution is moved back onto the full
   float x = 2, y = 2;
   refineCorner(img.pixels.data(), 100, 80, 100, 2, o, x, y);
   CHECK(x == 2.0f && y == 2.0f);
+}
+
+namespace {
+GrayView grayView(const ImageU8& img) { return {img.pixels.data(), img.width, img.height, img.width}; }
+
+// The texture through the similarity x -> s R(th) (x - c) + c + d and an exposure change
+// g * I + o: a point p of the identity image appears at s R (p - c) + c + d.
+ImageU8 warped(const Texture& t, int w, int h, double th, double s, double dx, double dy, double gain = 1, double offset = 0,
+               double cx = 160, double cy = 120) {
+  const double c = std::cos(th), sn = std::sin(th);
+  ImageU8 img = render(t, w, h, [&](double x, double y, double& u, double& v) {
+    const double ax = (x - cx - dx) / s, ay = (y - cy - dy) / s;
+    u = c * ax + sn * ay + cx;
+    v = -sn * ax + c * ay + cy;
+  });
+  for (auto& px : img.pixels) px = static_cast<std::uint8_t>(std::clamp(std::lround(gain * px + offset), 0L, 255L));
+  return img;
+}
+Point2f mapped(Point2f p, double th, double s, double dx, double dy, double cx = 160, double cy = 120) {
+  const double c = std::cos(th), sn = std::sin(th), x = p.x - cx, y = p.y - cy;
+  return {static_cast<float>(s * (c * x - sn * y) + cx + dx), static_cast<float>(s * (sn * x + c * y) + cy + dy)};
+}
+}  // namespace
+
+TEST_CASE("anchor: recovers a rotated, scaled, re-exposed view to 0.08 px from a 0.8 px error") {
+  // 3 degrees, 5 % larger, 15 % darker plus an offset: the affine warp and the gain are part
+  // of the model, so what is left is the bilinear resampling of the new image, which blurs
+  // the texture's 2-px blobs by an amount that depends on the sub-pixel phase (the template,
+  // taken at corner pixels, is not blurred): a few hundredths of a pixel.
+  const Texture t(11);
+  const ImageU8 a = identity(t, 320, 240);
+  const double th = 3 * M_PI / 180, s = 1.05;
+  const ImageU8 b = warped(t, 320, 240, th, s, 4.3, -2.6, 0.85, 12);
+  // From the identity to a 13 % deformation takes the Gauss-Newton steps ~15-20 iterations;
+  // a tracker starts each frame from the previous frame's warp and needs a few.
+  AnchorOptions ao;
+  ao.max_iterations = 40;
+  ao.epsilon = 0.001f;
+  AnchorRefiner r(ao);
+  const std::vector<Point2f> pts = cornersToTrack(a, 30, 40);
+  CHECK_MSG(pts.size() >= 15, pts.size());
+  double worst = 0, worst_a = 0;
+  int refined = 0;
+  for (const auto& p : pts) {
+    Anchor an;
+    r.makeAnchor(grayView(a), p, an);
+    if (!an.valid) continue;
+    const Point2f truth = mapped(p, th, s, 4.3, -2.6);
+    Point2f q{truth.x + 0.6f, truth.y - 0.5f};
+    if (r.refine(grayView(b), an, q) != AnchorResult::Refined) continue;
+    ++refined;
+    worst = std::max(worst, static_cast<double>(std::hypot(q.x - truth.x, q.y - truth.y)));
+    worst_a = std::max({worst_a, std::abs(an.A[0] - s * std::cos(th)), std::abs(an.A[1] + s * std::sin(th)),
+                        std::abs(an.A[2] - s * std::sin(th)), std::abs(an.A[3] - s * std::cos(th))});
+  }
+  CHECK_MSG(refined + 1 >= static_cast<int>(pts.size()), refined << " of " << pts.size() << " refined");
+  CHECK_MSG(worst < 0.08, "worst " << worst << " px");
+  // Bilinear resampling blurs the new image by a sub-pixel-phase-dependent amount that the
+  // template does not have; 0.02 in a warp coefficient moves the window's edge (7 px) 0.14 px.
+  CHECK_MSG(worst_a < 0.02, "worst warp coefficient error " << worst_a);
+}
+
+TEST_CASE("anchor: a track's error does not accumulate over 30 frames of biased steps") {
+  // Each frame the view turns 0.1 degrees, grows 0.3 % and moves 2 px; the step fed to the
+  // refinement carries a 0.1 px bias that a frame-to-frame tracker would add up to 3 px.
+  // Against the anchor, every frame must come back to within 0.1 px of the truth (the
+  // resampling error of the test above, growing a little with the deformation), 30x less.
+  const Texture t(5);
+  const ImageU8 a = identity(t, 320, 240);
+  AnchorRefiner r;
+  const std::vector<Point2f> pts = cornersToTrack(a, 6, 70);
+  CHECK(pts.size() >= 4);
+  std::vector<Anchor> anchors(pts.size());
+  std::vector<Point2f> q = pts;
+  for (std::size_t k = 0; k < pts.size(); ++k) r.makeAnchor(grayView(a), pts[k], anchors[k]);
+  double worst = 0;
+  for (int f = 1; f <= 30; ++f) {
+    const double th = 0.1 * f * M_PI / 180, s = std::pow(1.003, f), d = 2.0 * f;
+    const ImageU8 b = warped(t, 320, 240, th, s, d, 0.5 * d);
+    for (std::size_t k = 0; k < pts.size(); ++k) {
+      if (!anchors[k].valid) continue;
+      const Point2f before = mapped(pts[k], 0.1 * (f - 1) * M_PI / 180, std::pow(1.003, f - 1), 2.0 * (f - 1), 1.0 * (f - 1));
+      const Point2f truth = mapped(pts[k], th, s, d, 0.5 * d);
+      q[k] = {q[k].x + (truth.x - before.x) + 0.1f, q[k].y + (truth.y - before.y)};  // biased step
+      const auto res = r.refine(grayView(b), anchors[k], q[k]);
+      CHECK_MSG(res == AnchorResult::Refined, "frame " << f << " point " << k);
+      worst = std::max(worst, static_cast<double>(std::hypot(q[k].x - truth.x, q[k].y - truth.y)));
+    }
+  }
+  CHECK_MSG(worst < 0.1, "worst " << worst << " px");
+}
+
+TEST_CASE("anchor: another place, a uniform patch and the border are refused") {
+  const Texture t(3);
+  const ImageU8 a = identity(t, 320, 240);
+  AnchorRefiner r;
+  const std::vector<Point2f> pts = cornersToTrack(a, 10, 40);
+  int refused = 0, tried = 0;
+  for (const auto& p : pts) {
+    Anchor an;
+    r.makeAnchor(grayView(a), p, an);
+    if (!an.valid) continue;
+    // 9 px away the texture is another: the refinement must not pull the point back (it is
+    // more than max_shift_px away) nor accept the wrong patch.
+    Point2f q{p.x + 9, p.y};
+    const Point2f before = q;
+    ++tried;
+    if (r.refine(grayView(a), an, q) != AnchorResult::Refined) {
+      ++refused;
+      CHECK(q.x == before.x && q.y == before.y);
+    }
+  }
+  CHECK(tried >= 5);
+  CHECK_MSG(refused == tried, refused << " of " << tried << " refused");
+  const ImageU8 flat(200, 200, 90);
+  Anchor an;
+  r.makeAnchor(grayView(flat), {100, 100}, an);
+  CHECK(!an.valid);
+  r.makeAnchor(grayView(a), {5, 100}, an);  // the 15x15 patch would leave the image
+  CHECK(!an.valid);
+  r.makeAnchor(grayView(a), pts[0], an);
+  CHECK(an.valid);
+  Point2f q{3, 3};
+  CHECK(r.refine(grayView(a), an, q) == AnchorResult::OutOfImage);
 }
 
 MINI_TEST_MAIN

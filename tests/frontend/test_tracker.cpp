@@ -210,6 +210,37 @@ TEST(Frontend, SimulatedSequenceTracksWithSubpixelError) {
   fs::remove_all(dir);
 }
 
+TEST(Frontend, AnchoredTracksDoNotAccumulateTheirSteps) {
+  // The same simulated sequence tracked twice: frame to frame only, and refined against each
+  // track's first patch. A track's drift (its pixel against the true projection of the point
+  // it started on) is a sum of step errors without anchors and bounded with them: on 15 s of
+  // euroc-like the medians were 1.04 and 0.32 px, the p95s 5.4 and 2.3 px. On this shorter
+  // sequence (shorter tracks, less to accumulate) the anchored median must be below 0.7x the
+  // other and its p95 lower, while the step error stays as small.
+  sim::Scenario sc = sim::loadScenario("euroc-like");
+  sc.duration_s = 3;
+  sc.scene.texture_size = 512;
+  sc.map_density = 1;
+  sc.cameras.resize(1);
+  const auto dir = test::tempDir("frontend_anchor");
+  sim::simulate(sc, dir);
+  Config cfg = configForDataset(dir, std::nullopt);
+  const EurocDataset ds = EurocDataset::open(dir, cfg);
+  Summary drift[2], step[2];
+  for (const bool anchored : {false, true}) {
+    cfg.frontend.anchor_refinement = anchored;
+    Frontend fe(cfg, {}, "cpu", 1);
+    const TrackQuality q = measureTracks(fe, ds, cfg, dir);
+    drift[anchored] = q.trackDrift();
+    step[anchored] = q.trackError();
+  }
+  ASSERT_GT(drift[0].count, 1000u);
+  EXPECT_LT(drift[1].median, 0.7 * drift[0].median) << drift[1].median << " vs " << drift[0].median;
+  EXPECT_LT(drift[1].p95, drift[0].p95);
+  EXPECT_LT(step[1].median, 0.3);
+  fs::remove_all(dir);
+}
+
 TEST(Frontend, FisheyeMaskKeepsFeaturesInsideTheImageCircle) {
   // A MEI camera whose image circle leaves the corners black: no feature may sit there.
   sim::Scenario sc = sim::loadScenario("euroc-like");

@@ -16,6 +16,10 @@ struct FrontendOptions {
   int lk_window = 15;               ///< LK window side in pixels (odd)
   int lk_affine_iterations = 0;     ///< affine refinement at the finest level (0 = off)
   int lk_max_iterations = 30;
+  bool anchor_refinement = true;    ///< refine every track against its first patch (affine, gain):
+                                    ///< halves the euroc-like ATE for +0.6 ms (docs/benchmarks.md)
+  int anchor_window = 15;           ///< side of the anchored patch [px] (odd)
+  double anchor_max_shift_px = 1.5; ///< re-anchor when the refinement moves a point farther
   double lk_epsilon_px = 0.01;      ///< LK stops when an update is shorter than this
   double fb_threshold_px = 1.0;     ///< forward-backward check; <= 0 disables it
   double ransac_threshold_px = 1.0; ///< essential-matrix RANSAC, on bearings at focal length

@@ -1,0 +1,69 @@
+#pragma once
+// Drift-free refinement of tracked points against the patch each track started with.
+//
+// Frame-to-frame LK compares the new image with the previous one, so every step's small
+// error stays in the track: over 20-40 frames a twentieth of the simulated euroc-like tracks
+// end up more than 5 px from the true projection of the point they started on, although one
+// step's error is 0.17 px (median). Here each track keeps its first patch (the anchor) and,
+// every frame, the frame-to-frame result is refined against it with an affine warp and a
+// gain/offset for the exposure: the error no longer accumulates, it is bounded by how well an
+// affine warp describes the patch's change of view. When the refinement fails or moves the
+// point too far from the frame-to-frame result, the track is re-anchored on its current patch.
+//
+// Dependency-free (raw 8-bit images), so the front-end core keeps building on its own.
+#include <cstdint>
+#include <vector>
+
+#include "mcvio/frontend/lk.hpp"
+
+namespace mcvio::fe {
+
+struct AnchorOptions {
+  int window = 15;            ///< odd side of the anchored patch [px]
+  int max_iterations = 8;     ///< Gauss-Newton steps of the affine + photometric warp
+  float epsilon = 0.01f;      ///< stop when the translation update is shorter [px]
+  float max_shift_px = 1.5f;  ///< largest accepted move from the frame-to-frame result [px]
+  float min_ncc = 0.8f;       ///< normalised cross-correlation with the anchor to accept
+  float max_deformation = 0.5f;  ///< renew the anchor when |A - I| (sum of entries) exceeds it
+};
+
+/// One track's reference patch: zero-mean template and gradients over the window, the
+/// Cholesky factor of the 6x6 normal matrix (fixed, inverse compositional), and the current
+/// affine deformation from the anchor to the newest image.
+struct Anchor {
+  std::vector<float> t, gx, gy;  // flat W x W, padded with zeros to whole SIMD lanes
+  double L[6][6] = {};
+  float A[4] = {1, 0, 0, 1};
+  float t_norm = 0;  ///< sqrt(sum t^2)
+  bool valid = false;
+};
+
+enum class AnchorResult : std::uint8_t { Refined = 0, OutOfImage, Singular, Rejected };
+
+/// An 8-bit image without ownership (row stride in bytes).
+struct GrayView {
+  const std::uint8_t* data = nullptr;
+  int width = 0, height = 0, stride = 0;
+};
+
+class AnchorRefiner {
+ public:
+  explicit AnchorRefiner(const AnchorOptions& o = {});
+  const AnchorOptions& options() const { return o_; }
+
+  /// Takes the patch around (x, y) as the anchor; invalid when it leaves the image or has too
+  /// little texture for the affine warp.
+  void makeAnchor(const GrayView& img, Point2f p, Anchor& a) const;
+
+  /// Refines `q` (the frame-to-frame result, level-0 pixels) against the anchor. On Refined,
+  /// `q` and the anchor's warp are updated (and the anchor marked invalid when its warp has
+  /// strayed past max_deformation: the caller renews it); otherwise both are left as they were.
+  AnchorResult refine(const GrayView& img, Anchor& a, Point2f& q) const;
+
+ private:
+  AnchorOptions o_;
+  std::vector<float> xs_, ys_;           // window offsets, flat and padded to whole lanes
+  mutable std::vector<float> samples_;
+};
+
+}  // namespace mcvio::fe

@@ -1,0 +1,214 @@
+#include "mcvio/frontend/anchor_refine.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "simd.hpp"
+
+namespace mcvio::fe {
+
+namespace {
+
+float bilinear(const GrayView& img, float x, float y) {
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);  // callers keep x, y >= 0
+  const float ax = x - static_cast<float>(x0), ay = y - static_cast<float>(y0);
+  const std::uint8_t* r0 = img.data + static_cast<std::ptrdiff_t>(y0) * img.stride + x0;
+  const std::uint8_t* r1 = r0 + img.stride;
+  const float top = static_cast<float>(r0[0]) + ax * static_cast<float>(r0[1] - r0[0]);
+  const float bottom = static_cast<float>(r1[0]) + ax * static_cast<float>(r1[1] - r1[0]);
+  return top + ay * (bottom - top);
+}
+
+// Whether the warp t + A x of the window [-r, r]^2 stays where bilinear samples exist.
+bool warpInside(const GrayView& img, float tx, float ty, const float A[4], float r) {
+  for (int sy = -1; sy <= 1; sy += 2)
+    for (int sx = -1; sx <= 1; sx += 2) {
+      const float u = tx + A[0] * r * sx + A[1] * r * sy, v = ty + A[2] * r * sx + A[3] * r * sy;
+      if (!(u >= 0 && v >= 0 && u < static_cast<float>(img.width - 1) && v < static_cast<float>(img.height - 1))) return false;
+    }
+  return true;
+}
+
+bool cholesky6(const double H[6][6], double L[6][6]) {
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j <= i; ++j) {
+      double s = H[i][j];
+      for (int k = 0; k < j; ++k) s -= L[i][k] * L[j][k];
+      if (i == j) {
+        if (!(s > 0)) return false;
+        L[i][i] = std::sqrt(s);
+      } else {
+        L[i][j] = s / L[j][j];
+      }
+    }
+  return true;
+}
+
+void solveCholesky6(const double L[6][6], const double b[6], double x[6]) {
+  double y[6];
+  for (int i = 0; i < 6; ++i) {
+    double s = b[i];
+    for (int k = 0; k < i; ++k) s -= L[i][k] * y[k];
+    y[i] = s / L[i][i];
+  }
+  for (int i = 5; i >= 0; --i) {
+    double s = y[i];
+    for (int k = i + 1; k < 6; ++k) s -= L[k][i] * x[k];
+    x[i] = s / L[i][i];
+  }
+}
+
+using simd::kLanes;
+using simd::Lanes;
+
+std::size_t paddedSize(int W) {
+  const std::size_t n = static_cast<std::size_t>(W) * W;
+  return (n + kLanes - 1) / kLanes * kLanes;
+}
+
+// One Gauss-Newton right-hand side over the window (flat, padded to whole lanes): the gain
+// that matches the samples' spread to the template's, the normalised cross-correlation, and
+// b = sum SD^T e with e = gain (s - mean) - t. Padded entries have s = mean and zero
+// template and gradients, so they add nothing.
+MCVIO_SIMD_CLONES
+void anchorSums(const float* samples, float mean, const float* t, const float* gx, const float* gy, const float* xs,
+                const float* ys, std::size_t padded, float t_norm, double& ss_out, double& ncc, double b[6]) {
+  using simd::load;
+  const Lanes m = simd::splat(mean);
+  Lanes ss = {}, st = {};
+  for (std::size_t k = 0; k < padded; k += kLanes) {
+    const Lanes d = load(samples + k) - m;
+    ss += d * d;
+    st += d * load(t + k);
+  }
+  ss_out = simd::sum(ss);
+  if (!(ss_out > 0)) return;
+  const float gain = t_norm / std::sqrt(static_cast<float>(ss_out));
+  ncc = simd::sum(st) / (std::sqrt(ss_out) * t_norm);
+  const Lanes g = simd::splat(gain);
+  Lanes b0 = {}, b1 = {}, b2 = {}, b3 = {}, b4 = {}, b5 = {};
+  for (std::size_t k = 0; k < padded; k += kLanes) {
+    const Lanes e = g * (load(samples + k) - m) - load(t + k);
+    const Lanes ex = load(gx + k) * e, ey = load(gy + k) * e, x = load(xs + k), y = load(ys + k);
+    b0 += ex * x, b1 += ex * y, b2 += ey * x, b3 += ey * y, b4 += ex, b5 += ey;
+  }
+  b[0] = simd::sum(b0), b[1] = simd::sum(b1), b[2] = simd::sum(b2), b[3] = simd::sum(b3), b[4] = simd::sum(b4), b[5] = simd::sum(b5);
+}
+
+}  // namespace
+
+AnchorRefiner::AnchorRefiner(const AnchorOptions& o) : o_(o) {
+  const int W = o_.window, half = W / 2;
+  const std::size_t padded = paddedSize(W);
+  xs_.assign(padded, 0.f);
+  ys_.assign(padded, 0.f);
+  for (int j = 0; j < W; ++j)
+    for (int i = 0; i < W; ++i) {
+      xs_[static_cast<std::size_t>(j) * W + i] = static_cast<float>(i - half);
+      ys_[static_cast<std::size_t>(j) * W + i] = static_cast<float>(j - half);
+    }
+  samples_.assign(std::max(padded, static_cast<std::size_t>(W + 2) * (W + 2)), 0.f);
+}
+
+void AnchorRefiner::makeAnchor(const GrayView& img, Point2f p, Anchor& a) const {
+  const int W = o_.window, half = W / 2, P = W + 2;
+  const float identity[4] = {1, 0, 0, 1};
+  a.valid = false;
+  std::copy(identity, identity + 4, a.A);
+  if (!warpInside(img, p.x, p.y, identity, static_cast<float>(half + 1))) return;
+  // Samples with a one-pixel rim for the central-difference gradients.
+  std::vector<float>& rim = samples_;
+  for (int j = 0; j < P; ++j)
+    for (int i = 0; i < P; ++i)
+      rim[static_cast<std::size_t>(j) * P + i] =
+          bilinear(img, p.x + static_cast<float>(i - half - 1), p.y + static_cast<float>(j - half - 1));
+  const std::size_t n = static_cast<std::size_t>(W) * W, padded = paddedSize(W);
+  a.t.assign(padded, 0.f);
+  a.gx.assign(padded, 0.f);
+  a.gy.assign(padded, 0.f);
+  double mean = 0;
+  for (int j = 0; j < W; ++j)
+    for (int i = 0; i < W; ++i) {
+      const float* c = &rim[static_cast<std::size_t>(j + 1) * P + i + 1];
+      const std::size_t k = static_cast<std::size_t>(j) * W + i;
+      a.t[k] = c[0];
+      a.gx[k] = 0.5f * (c[1] - c[-1]);
+      a.gy[k] = 0.5f * (c[P] - c[-P]);
+      mean += c[0];
+    }
+  mean /= static_cast<double>(n);
+  double H[6][6] = {}, tt = 0;
+  for (int j = 0; j < W; ++j)
+    for (int i = 0; i < W; ++i) {
+      const std::size_t k = static_cast<std::size_t>(j) * W + i;
+      a.t[k] -= static_cast<float>(mean);
+      tt += static_cast<double>(a.t[k]) * a.t[k];
+      const double gx = a.gx[k], gy = a.gy[k], x = i - half, y = j - half;
+      const double sd[6] = {gx * x, gx * y, gy * x, gy * y, gx, gy};
+      for (int r = 0; r < 6; ++r)
+        for (int c = 0; c <= r; ++c) H[r][c] += sd[r] * sd[c];
+    }
+  for (int r = 0; r < 6; ++r)
+    for (int c = r + 1; c < 6; ++c) H[r][c] = H[c][r];
+  // The translation block must be well conditioned (a corner, not an edge): its smallest
+  // eigenvalue per pixel above 1 grey^2/px^2, the LK threshold.
+  const double tr = H[4][4] + H[5][5], det = H[4][4] * H[5][5] - H[4][5] * H[4][5];
+  const double min_eig = 0.5 * (tr - std::sqrt(std::max(0.0, tr * tr - 4 * det)));
+  if (!(min_eig > static_cast<double>(n)) || !cholesky6(H, a.L)) return;
+  a.t_norm = static_cast<float>(std::sqrt(tt));
+  a.valid = a.t_norm > 0;
+}
+
+AnchorResult AnchorRefiner::refine(const GrayView& img, Anchor& a, Point2f& q) const {
+  if (!a.valid) return AnchorResult::Singular;
+  const int W = o_.window, half = W / 2;
+  const std::size_t n = static_cast<std::size_t>(W) * W, padded = paddedSize(W);
+  double a11 = a.A[0], a12 = a.A[1], a21 = a.A[2], a22 = a.A[3], tx = q.x, ty = q.y;
+  double ncc = 0;
+  for (int it = 0; it < o_.max_iterations; ++it) {
+    const float A[4] = {static_cast<float>(a11), static_cast<float>(a12), static_cast<float>(a21), static_cast<float>(a22)};
+    if (!warpInside(img, static_cast<float>(tx), static_cast<float>(ty), A, static_cast<float>(half))) return AnchorResult::OutOfImage;
+    // Samples of the new image under the current warp (a gather: scalar).
+    float sum = 0;
+    for (int j = 0; j < W; ++j) {
+      const float y = static_cast<float>(j - half);
+      float u = static_cast<float>(tx) - A[0] * half + A[1] * y, v = static_cast<float>(ty) - A[2] * half + A[3] * y;
+      float* row = &samples_[static_cast<std::size_t>(j) * W];
+      for (int i = 0; i < W; ++i, u += A[0], v += A[2]) {
+        row[i] = bilinear(img, u, v);
+        sum += row[i];
+      }
+    }
+    const float mean = sum / static_cast<float>(n);
+    std::fill(samples_.begin() + static_cast<std::ptrdiff_t>(n), samples_.begin() + static_cast<std::ptrdiff_t>(padded), mean);
+    double ss = 0, b[6];
+    anchorSums(samples_.data(), mean, a.t.data(), a.gx.data(), a.gy.data(), xs_.data(), ys_.data(), padded, a.t_norm, ss, ncc, b);
+    if (!(ss > 0)) return AnchorResult::Singular;
+    double d[6];
+    solveCholesky6(a.L, b, d);
+    // W <- W o W(d)^-1 (inverse compositional).
+    const double m11 = 1 + d[0], m12 = d[1], m21 = d[2], m22 = 1 + d[3];
+    const double det = m11 * m22 - m12 * m21;
+    if (!(std::abs(det) > 1e-6)) return AnchorResult::Singular;
+    const double i11 = m22 / det, i12 = -m12 / det, i21 = -m21 / det, i22 = m11 / det;
+    const double itx = -(i11 * d[4] + i12 * d[5]), ity = -(i21 * d[4] + i22 * d[5]);
+    tx += a11 * itx + a12 * ity;
+    ty += a21 * itx + a22 * ity;
+    const double n11 = a11 * i11 + a12 * i21, n12 = a11 * i12 + a12 * i22;
+    const double n21 = a21 * i11 + a22 * i21, n22 = a21 * i12 + a22 * i22;
+    a11 = n11, a12 = n12, a21 = n21, a22 = n22;
+    if (!std::isfinite(tx) || !std::isfinite(ty)) return AnchorResult::Singular;
+    if (d[4] * d[4] + d[5] * d[5] < static_cast<double>(o_.epsilon * o_.epsilon)) break;
+  }
+  const double shift = std::hypot(tx - q.x, ty - q.y);
+  const double deform = std::abs(a11 - 1) + std::abs(a12) + std::abs(a21) + std::abs(a22 - 1);
+  if (shift > o_.max_shift_px || ncc < o_.min_ncc) return AnchorResult::Rejected;
+  // Past the deformation limit the anchor no longer looks like the patch it is matched to:
+  // this refinement is kept, and the anchor is spent (renewed from the current image).
+  if (deform > o_.max_deformation) a.valid = false;
+  q = {static_cast<float>(tx), static_cast<float>(ty)};
+  a.A[0] = static_cast<float>(a11), a.A[1] = static_cast<float>(a12), a.A[2] = static_cast<float>(a21), a.A[3] = static_cast<float>(a22);
+  return AnchorResult::Refined;
+}
+
+}  // namespace mcvio::fe
