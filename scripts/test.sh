@@ -14,7 +14,10 @@ echo "== release tests"
 (cd build && ctest --output-on-failure -j"$(nproc)")
 
 echo "== sanitizer build (ASan + UBSan)"
-bash scripts/build.sh build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMCVIO_SANITIZE=ON -DMCVIO_BUILD_BENCH=OFF -DMCVIO_WITH_CUDA=OFF
+# -O1 -g1, the usual sanitizer level: at RelWithDebInfo's -O2 -g the instrumented Ceres/Eigen
+# code made the slowest file (the initializer) take 392 s to compile alone, at -O1 -g1 177 s.
+bash scripts/build.sh build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
+  -DMCVIO_SANITIZE=ON -DMCVIO_BUILD_BENCH=OFF -DMCVIO_WITH_CUDA=OFF
 echo "== sanitizer tests"
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --output-on-failure -j"$(nproc)" -L unit)

@@ -9,6 +9,11 @@ add_library(mcvio_frontend_core
   cpu_engine.cpp)
 target_include_directories(mcvio_frontend_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_compile_features(mcvio_frontend_core PUBLIC cxx_std_17)
+# simd.hpp's 8-float vector types pass between inline functions inside this library only, never
+# across its interface, so GCC's note that their ABI depends on AVX does not concern us.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(mcvio_frontend_core PRIVATE -Wno-psabi)
+endif()
 
 # The CUDA engine when a CUDA compiler was found; otherwise a stub that says why not.
 if(MCVIO_HAVE_CUDA)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "cholesky6.hpp"
 #include "simd.hpp"
 
 namespace mcvio::fe {
@@ -27,35 +28,6 @@ bool warpInside(const GrayView& img, float tx, float ty, const float A[4], float
       if (!(u >= 0 && v >= 0 && u < static_cast<float>(img.width - 1) && v < static_cast<float>(img.height - 1))) return false;
     }
   return true;
-}
-
-bool cholesky6(const double H[6][6], double L[6][6]) {
-  for (int i = 0; i < 6; ++i)
-    for (int j = 0; j <= i; ++j) {
-      double s = H[i][j];
-      for (int k = 0; k < j; ++k) s -= L[i][k] * L[j][k];
-      if (i == j) {
-        if (!(s > 0)) return false;
-        L[i][i] = std::sqrt(s);
-      } else {
-        L[i][j] = s / L[j][j];
-      }
-    }
-  return true;
-}
-
-void solveCholesky6(const double L[6][6], const double b[6], double x[6]) {
-  double y[6];
-  for (int i = 0; i < 6; ++i) {
-    double s = b[i];
-    for (int k = 0; k < i; ++k) s -= L[i][k] * y[k];
-    y[i] = s / L[i][i];
-  }
-  for (int i = 5; i >= 0; --i) {
-    double s = y[i];
-    for (int k = i + 1; k < 6; ++k) s -= L[k][i] * x[k];
-    x[i] = s / L[i][i];
-  }
 }
 
 using simd::kLanes;
@@ -151,10 +123,10 @@ void AnchorRefiner::makeAnchor(const GrayView& img, Point2f p, Anchor& a) const 
   for (int r = 0; r < 6; ++r)
     for (int c = r + 1; c < 6; ++c) H[r][c] = H[c][r];
   // The translation block must be well conditioned (a corner, not an edge): its smallest
-  // eigenvalue per pixel above 1 grey^2/px^2, the LK threshold.
+  // eigenvalue per pixel above min_eigen.
   const double tr = H[4][4] + H[5][5], det = H[4][4] * H[5][5] - H[4][5] * H[4][5];
   const double min_eig = 0.5 * (tr - std::sqrt(std::max(0.0, tr * tr - 4 * det)));
-  if (!(min_eig > static_cast<double>(n)) || !cholesky6(H, a.L)) return;
+  if (!(min_eig > o_.min_eigen * static_cast<double>(n)) || !detail::cholesky6(H, a.L)) return;
   a.t_norm = static_cast<float>(std::sqrt(tt));
   a.valid = a.t_norm > 0;
 }
@@ -185,7 +157,7 @@ AnchorResult AnchorRefiner::refine(const GrayView& img, Anchor& a, Point2f& q) c
     anchorSums(samples_.data(), mean, a.t.data(), a.gx.data(), a.gy.data(), xs_.data(), ys_.data(), padded, a.t_norm, ss, ncc, b);
     if (!(ss > 0)) return AnchorResult::Singular;
     double d[6];
-    solveCholesky6(a.L, b, d);
+    detail::solveCholesky6(a.L, b, d);
     // W <- W o W(d)^-1 (inverse compositional).
     const double m11 = 1 + d[0], m12 = d[1], m21 = d[2], m22 = 1 + d[3];
     const double det = m11 * m22 - m12 * m21;

@@ -96,19 +96,26 @@ class EngineTracker final : public CameraTracker {
       }
       engine_->track(pts_, est_, status_, lk_, o.pyramid_levels, static_cast<float>(o.fb_threshold_px));
       // 1b. Against each track's first patch, so that the steps' errors do not accumulate.
+      refined_ = est_;
       if (o.anchor_refinement) refineAgainstAnchors(image);
-      // 2. Keep tracks inside the image and the mask; bearings; 3. RANSAC on bearings.
+      // 2. Keep tracks inside the image and the mask; bearings; 3. RANSAC on bearings. RANSAC
+      // judges the frame-to-frame step (previous pixel -> LK result), the track keeps its
+      // anchored pixel: that pixel may also remove drift accumulated earlier, which is no
+      // epipolar motion. Judging the anchored pixels dropped the tracks so corrected (simulated
+      // corridor: init rate 97 -> 87 % over 60 starts); judging both and keeping the step's
+      // pixel where only it passed kept more drift (p95 2.3 -> 2.7 px) and gained nothing.
       kept_.clear();
       prev_b_.clear();
       curr_b_.clear();
       for (std::size_t i = 0; i < features_.size(); ++i) {
         if (status_[i] != fe::LkStatus::Tracked) continue;
-        const Vec2 px(est_[i].x, est_[i].y);
+        const Vec2 px(refined_[i].x, refined_[i].y), step(est_[i].x, est_[i].y);
         if (!frontend_detail::usable(mask_, cam, px)) continue;
         const auto b = cam.unproject(px);
-        if (!b) continue;
+        const auto b_step = cam.unproject(step);
+        if (!b || !b_step) continue;
         prev_b_.push_back(features_[i].bearing);
-        curr_b_.push_back(*b);
+        curr_b_.push_back(*b_step);
         kept_.push_back(frontend_detail::advanced(features_[i], px, *b, dt));
       }
       RansacOptions ro;
@@ -189,7 +196,7 @@ class EngineTracker final : public CameraTracker {
       fe::Anchor& a = pool_[static_cast<std::size_t>(slot)];
       fe::Point2f q = est_[i];
       if (refiner_.refine(v, a, q) == fe::AnchorResult::Refined)
-        est_[i] = q;  // a spent anchor (warp too far from the identity) is renewed below
+        refined_[i] = q;  // a spent anchor (warp too far from the identity) is renewed below
       else
         a.valid = false;  // re-anchored on its current patch once the frame is done
     }
@@ -237,7 +244,7 @@ class EngineTracker final : public CameraTracker {
   int frames_since_detection_ = 0, after_detection_ = 0;
   std::vector<Feature> features_, kept_;
   // Scratch reused every frame (no allocation in the steady state).
-  std::vector<fe::Point2f> pts_, est_;
+  std::vector<fe::Point2f> pts_, est_, refined_;
   std::vector<fe::LkStatus> status_;
   std::vector<Vec3> prev_b_, curr_b_;
   std::vector<fe::Corner> corners_, candidates_;

@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "mcvio/frontend/kernels.hpp"
+#include "cholesky6.hpp"
 #include "simd.hpp"
 
 namespace mcvio::fe {
@@ -140,31 +141,11 @@ LkStatus LkTracker::trackLevel(const PaddedImage& prev, const PaddedImage& next,
 }
 
 namespace {
-// Solves the symmetric positive definite 6x6 system H x = b by Cholesky; false if not SPD.
+// Solves the symmetric positive definite 6x6 system H x = b; false if not SPD.
 bool solve6(double H[6][6], double b[6], double x[6]) {
   double L[6][6] = {};
-  for (int i = 0; i < 6; ++i)
-    for (int j = 0; j <= i; ++j) {
-      double s = H[i][j];
-      for (int k = 0; k < j; ++k) s -= L[i][k] * L[j][k];
-      if (i == j) {
-        if (!(s > 1e-9)) return false;
-        L[i][i] = std::sqrt(s);
-      } else {
-        L[i][j] = s / L[j][j];
-      }
-    }
-  double y[6];
-  for (int i = 0; i < 6; ++i) {
-    double s = b[i];
-    for (int k = 0; k < i; ++k) s -= L[i][k] * y[k];
-    y[i] = s / L[i][i];
-  }
-  for (int i = 5; i >= 0; --i) {
-    double s = y[i];
-    for (int k = i + 1; k < 6; ++k) s -= L[k][i] * x[k];
-    x[i] = s / L[i][i];
-  }
+  if (!detail::cholesky6(H, L)) return false;
+  detail::solveCholesky6(L, b, x);
   return true;
 }
 }  // namespace

@@ -24,6 +24,8 @@ struct AnchorOptions {
   float epsilon = 0.01f;      ///< stop when the translation update is shorter [px]
   float max_shift_px = 1.5f;  ///< largest accepted move from the frame-to-frame result [px]
   float min_ncc = 0.8f;       ///< normalised cross-correlation with the anchor to accept
+  float min_eigen = 1.0f;      ///< texture an anchor needs: smallest eigenvalue of the translation
+                               ///< block per pixel [grey^2/px^2] (LK's threshold)
   float max_deformation = 0.5f;  ///< renew the anchor when |A - I| (sum of entries) exceeds it
 };
 
