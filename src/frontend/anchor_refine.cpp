@@ -4,20 +4,16 @@
 #include <cmath>
 
 #include "cholesky6.hpp"
+#include "mcvio/frontend/kernels.hpp"
 #include "simd.hpp"
 
 namespace mcvio::fe {
 
 namespace {
 
+// The kernels' bilinear sample (shared with LK and the CUDA engine).
 float bilinear(const GrayView& img, float x, float y) {
-  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);  // callers keep x, y >= 0
-  const float ax = x - static_cast<float>(x0), ay = y - static_cast<float>(y0);
-  const std::uint8_t* r0 = img.data + static_cast<std::ptrdiff_t>(y0) * img.stride + x0;
-  const std::uint8_t* r1 = r0 + img.stride;
-  const float top = static_cast<float>(r0[0]) + ax * static_cast<float>(r0[1] - r0[0]);
-  const float bottom = static_cast<float>(r1[0]) + ax * static_cast<float>(r1[1] - r1[0]);
-  return top + ay * (bottom - top);
+  return sampleBilinear(img.data, img.stride, bilinearWeights(x, y), 0, 0);
 }
 
 // Whether the warp t + A x of the window [-r, r]^2 stays where bilinear samples exist.

@@ -112,7 +112,7 @@ class EngineTracker final : public CameraTracker {
         const Vec2 px(refined_[i].x, refined_[i].y), step(est_[i].x, est_[i].y);
         if (!frontend_detail::usable(mask_, cam, px)) continue;
         const auto b = cam.unproject(px);
-        const auto b_step = cam.unproject(step);
+        const auto b_step = o.anchor_refinement ? cam.unproject(step) : b;  // without anchors, the same pixel
         if (!b || !b_step) continue;
         prev_b_.push_back(features_[i].bearing);
         curr_b_.push_back(*b_step);
