@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#endif
+
 #include "cholesky6.hpp"
 #include "mcvio/frontend/kernels.hpp"
 #include "simd.hpp"
@@ -34,6 +38,13 @@ std::size_t paddedSize(int W) {
   return (n + kLanes - 1) / kLanes * kLanes;
 }
 
+MCVIO_SIMD_CLONES
+float laneSum(const float* v, std::size_t padded) {
+  Lanes s = {};
+  for (std::size_t k = 0; k < padded; k += kLanes) s += simd::load(v + k);
+  return simd::sum(s);
+}
+
 // One Gauss-Newton right-hand side over the window (flat, padded to whole lanes): the gain
 // that matches the samples' spread to the template's, the normalised cross-correlation, and
 // b = sum SD^T e with e = gain (s - mean) - t. Padded entries have s = mean and zero
@@ -63,7 +74,69 @@ void anchorSums(const float* samples, float mean, const float* t, const float* g
   b[0] = simd::sum(b0), b[1] = simd::sum(b1), b[2] = simd::sum(b2), b[3] = simd::sum(b3), b[4] = simd::sum(b4), b[5] = simd::sum(b5);
 }
 
+
+// Whether the 32-bit gathers of the vectorised sampling (four bytes from each sample's top-left
+// pixel and from the pixel below it) stay inside the image: all but the last two rows qualify
+// (a read past the right edge lands in the next row).
+bool gathersInside(const GrayView& img, float ty, const float A[4], float r) {
+  for (int sy = -1; sy <= 1; sy += 2)
+    for (int sx = -1; sx <= 1; sx += 2)
+      if (!(ty + A[2] * r * sx + A[3] * r * sy < static_cast<float>(img.height - 2))) return false;
+  return true;
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define MCVIO_HAVE_AVX2_GATHER 1
+// Eight samples per step: positions from the flat offsets, two 32-bit gathers per eight
+// samples (each brings a pixel and its right neighbour), the bilinear blend in FMAs.
+__attribute__((target("avx2,fma"))) void sampleAffineAvx2(const GrayView& img, float tx, float ty, const float A[4],
+                                                           const float* xs, const float* ys, std::size_t count, float* out) {
+  const __m256 a0 = _mm256_set1_ps(A[0]), a1 = _mm256_set1_ps(A[1]), a2 = _mm256_set1_ps(A[2]), a3 = _mm256_set1_ps(A[3]);
+  const __m256 ttx = _mm256_set1_ps(tx), tty = _mm256_set1_ps(ty);
+  const __m256i stride = _mm256_set1_epi32(img.stride), low = _mm256_set1_epi32(0xff);
+  const int* base = reinterpret_cast<const int*>(img.data);
+  for (std::size_t k = 0; k < count; k += 8) {
+    const __m256 x = _mm256_loadu_ps(xs + k), y = _mm256_loadu_ps(ys + k);
+    const __m256 u = _mm256_fmadd_ps(a1, y, _mm256_fmadd_ps(a0, x, ttx));
+    const __m256 v = _mm256_fmadd_ps(a3, y, _mm256_fmadd_ps(a2, x, tty));
+    const __m256 fu = _mm256_floor_ps(u), fv = _mm256_floor_ps(v);
+    const __m256 wx = _mm256_sub_ps(u, fu), wy = _mm256_sub_ps(v, fv);
+    const __m256i idx = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_cvttps_epi32(fv), stride), _mm256_cvttps_epi32(fu));
+    const __m256i top = _mm256_i32gather_epi32(base, idx, 1);
+    const __m256i bottom = _mm256_i32gather_epi32(base, _mm256_add_epi32(idx, stride), 1);
+    const __m256 p00 = _mm256_cvtepi32_ps(_mm256_and_si256(top, low));
+    const __m256 p01 = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(top, 8), low));
+    const __m256 p10 = _mm256_cvtepi32_ps(_mm256_and_si256(bottom, low));
+    const __m256 p11 = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(bottom, 8), low));
+    const __m256 t = _mm256_fmadd_ps(wx, _mm256_sub_ps(p01, p00), p00);
+    const __m256 b = _mm256_fmadd_ps(wx, _mm256_sub_ps(p11, p10), p10);
+    _mm256_storeu_ps(out + k, _mm256_fmadd_ps(wy, _mm256_sub_ps(b, t), t));
+  }
+}
+
+bool cpuHasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return has;
+}
+#endif
 }  // namespace
+
+void sampleAffine(const GrayView& img, float tx, float ty, const float A[4], const float* xs, const float* ys,
+                  std::size_t count, float radius, float* out, bool allow_simd) {
+#ifdef MCVIO_HAVE_AVX2_GATHER
+  // The gathers need two rows below the window (and count a multiple of 8, as the padded
+  // anchors' is).
+  if (allow_simd && count % 8 == 0 && cpuHasAvx2()) {
+    if (gathersInside(img, ty, A, radius)) {
+      sampleAffineAvx2(img, tx, ty, A, xs, ys, count, out);
+      return;
+    }
+  }
+#endif
+  (void)allow_simd;
+  for (std::size_t k = 0; k < count; ++k)
+    out[k] = bilinear(img, tx + A[0] * xs[k] + A[1] * ys[k], ty + A[2] * xs[k] + A[3] * ys[k]);
+}
 
 AnchorRefiner::AnchorRefiner(const AnchorOptions& o) : o_(o) {
   const int W = o_.window, half = W / 2;
@@ -136,18 +209,11 @@ AnchorResult AnchorRefiner::refine(const GrayView& img, Anchor& a, Point2f& q) c
   for (int it = 0; it < o_.max_iterations; ++it) {
     const float A[4] = {static_cast<float>(a11), static_cast<float>(a12), static_cast<float>(a21), static_cast<float>(a22)};
     if (!warpInside(img, static_cast<float>(tx), static_cast<float>(ty), A, static_cast<float>(half))) return AnchorResult::OutOfImage;
-    // Samples of the new image under the current warp (a gather: scalar).
-    float sum = 0;
-    for (int j = 0; j < W; ++j) {
-      const float y = static_cast<float>(j - half);
-      float u = static_cast<float>(tx) - A[0] * half + A[1] * y, v = static_cast<float>(ty) - A[2] * half + A[3] * y;
-      float* row = &samples_[static_cast<std::size_t>(j) * W];
-      for (int i = 0; i < W; ++i, u += A[0], v += A[2]) {
-        row[i] = bilinear(img, u, v);
-        sum += row[i];
-      }
-    }
-    const float mean = sum / static_cast<float>(n);
+    // Samples of the new image under the current warp (padded entries sit at the centre and
+    // are set to the mean below, so that they add nothing).
+    sampleAffine(img, static_cast<float>(tx), static_cast<float>(ty), A, xs_.data(), ys_.data(), padded, static_cast<float>(half), samples_.data(), o_.simd);
+    std::fill(samples_.begin() + static_cast<std::ptrdiff_t>(n), samples_.begin() + static_cast<std::ptrdiff_t>(padded), 0.f);
+    const float mean = laneSum(samples_.data(), padded) / static_cast<float>(n);
     std::fill(samples_.begin() + static_cast<std::ptrdiff_t>(n), samples_.begin() + static_cast<std::ptrdiff_t>(padded), mean);
     double ss = 0, b[6];
     anchorSums(samples_.data(), mean, a.t.data(), a.gx.data(), a.gy.data(), xs_.data(), ys_.data(), padded, a.t_norm, ss, ncc, b);

@@ -530,6 +530,47 @@ TEST_CASE("anchor: a track's error does not accumulate over 30 frames of biased 
   CHECK_MSG(worst < 0.1, "worst " << worst << " px");
 }
 
+TEST_CASE("anchor: warped samples, vectorised and scalar, equal the double-precision bilinear") {
+  // Random bytes (the worst case for rounding: every neighbour differs) under random affine
+  // warps, anywhere in the image including its last rows, where the gathers would read past
+  // the buffer and the scalar path must take over. A sample is a blend of four bytes with
+  // weights summing to 1; what float changes is the position: at ~1e2 px its rounding is
+  // ~1e-5 px, times a step of up to 255 grey per pixel, ~3e-3 grey (measured: 1.7e-3).
+  std::mt19937 rng(8);
+  ImageU8 img(97, 61);
+  for (auto& p : img.pixels) p = static_cast<std::uint8_t>(rng() & 0xff);
+  const GrayView v = grayView(img);
+  const int W = 15, half = W / 2;
+  std::vector<float> xs, ys;
+  for (int j = 0; j < W; ++j)
+    for (int i = 0; i < W; ++i) xs.push_back(static_cast<float>(i - half)), ys.push_back(static_cast<float>(j - half));
+  while (xs.size() % 8) xs.push_back(0), ys.push_back(0);
+  std::uniform_real_distribution<float> coef(-0.3f, 0.3f);
+  double worst = 0;
+  int near_bottom = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const float A[4] = {1 + coef(rng), coef(rng), coef(rng), 1 + coef(rng)};
+    const float r = half * (std::abs(A[0]) + std::abs(A[1]) + std::abs(A[2]) + std::abs(A[3]));  // a safe margin
+    std::uniform_real_distribution<float> px(r + 1, 96 - r - 1), py(r + 1, 60 - r - 1);
+    const float tx = px(rng), ty = trial % 4 == 0 ? 60 - r - 1.01f : py(rng);
+    near_bottom += trial % 4 == 0;
+    std::vector<float> fast(xs.size()), slow(xs.size());
+    sampleAffine(v, tx, ty, A, xs.data(), ys.data(), xs.size(), static_cast<float>(half), fast.data(), true);
+    sampleAffine(v, tx, ty, A, xs.data(), ys.data(), xs.size(), static_cast<float>(half), slow.data(), false);
+    for (std::size_t k = 0; k < xs.size(); ++k) {
+      const double u = static_cast<double>(tx) + A[0] * static_cast<double>(xs[k]) + A[1] * static_cast<double>(ys[k]);
+      const double w = static_cast<double>(ty) + A[2] * static_cast<double>(xs[k]) + A[3] * static_cast<double>(ys[k]);
+      const int x0 = static_cast<int>(std::floor(u)), y0 = static_cast<int>(std::floor(w));
+      const double fx = u - x0, fy = w - y0;
+      auto at = [&](int x, int y) { return static_cast<double>(img.pixels[static_cast<std::size_t>(y) * img.width + x]); };
+      const double exact = (1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x0 + 1, y0)) + fy * ((1 - fx) * at(x0, y0 + 1) + fx * at(x0 + 1, y0 + 1));
+      worst = std::max({worst, std::abs(fast[k] - exact), std::abs(slow[k] - exact)});
+    }
+  }
+  CHECK(near_bottom == 100);
+  CHECK_MSG(worst < 5e-3, "worst " << worst << " grey");
+}
+
 TEST_CASE("anchor: another place, a uniform patch and the border are refused") {
   const Texture t(3);
   const ImageU8 a = identity(t, 320, 240);

@@ -27,6 +27,7 @@ struct AnchorOptions {
   float min_eigen = 1.0f;      ///< texture an anchor needs: smallest eigenvalue of the translation
                                ///< block per pixel [grey^2/px^2] (LK's threshold)
   float max_deformation = 0.5f;  ///< renew the anchor when |A - I| (sum of entries) exceeds it
+  bool simd = true;              ///< vectorised sampling where the CPU has AVX2 (the scalar path is the reference)
 };
 
 /// One track's reference patch: zero-mean template and gradients over the window, the
@@ -47,6 +48,13 @@ struct GrayView {
   const std::uint8_t* data = nullptr;
   int width = 0, height = 0, stride = 0;
 };
+
+/// Bilinear samples of `img` at t + A (xs[k], ys[k]) for k < count; the offsets lie within
+/// `radius` of 0 and every position inside the image. With `allow_simd` and an AVX2 CPU,
+/// eight at a time by gathers (the same to float rounding); otherwise the kernels' scalar
+/// bilinear sample.
+void sampleAffine(const GrayView& img, float tx, float ty, const float A[4], const float* xs, const float* ys,
+                  std::size_t count, float radius, float* out, bool allow_simd = true);
 
 class AnchorRefiner {
  public:
