@@ -38,6 +38,7 @@ class EngineTracker final : public CameraTracker {
     lk_.window = o.lk_window;
     lk_.max_iterations = o.lk_max_iterations;
     lk_.epsilon = static_cast<float>(o.lk_epsilon_px);
+    lk_.coarse_epsilon = std::max(lk_.coarse_epsilon, lk_.epsilon);
     lk_.affine_iterations = o.lk_affine_iterations;
     harris_.block_size = o.harris_block_size;
     harris_.k = static_cast<float>(o.harris_k);

@@ -17,6 +17,10 @@ struct LkOptions {
   int window = 21;           ///< odd window side [px], the same at every level
   int max_iterations = 30;   ///< per level
   float epsilon = 0.01f;     ///< stop when an update is shorter [px at that level]
+  /// The same above level 0: a coarse level need only bring the point into the next level's
+  /// reach, which then refines it. 0.04 cut the euroc-like CPU time 7 % at unchanged track
+  /// error and drift (docs/benchmarks.md).
+  float coarse_epsilon = 0.04f;
   float min_eigen = 1.0f;    ///< smallest eigenvalue of the gradient tensor per pixel at level 0
                              ///< [grey^2/px^2], /4 per level; 1.0 chosen on the simulated
                              ///< euroc-like sequence (2.0 lost 40% more tracks, 0.5 tracked worse)

@@ -97,7 +97,7 @@ __global__ void nmsKernel(const float* response, int w, int h, int border, int n
 
 struct LkParams {
   int window, max_iterations;
-  float epsilon, min_eigen, max_residual;
+  float epsilon, coarse_epsilon, min_eigen, max_residual;
 };
 
 __device__ float warpSum(float v) {
@@ -172,7 +172,8 @@ __global__ void lkLevelKernel(DeviceLevel prev, DeviceLevel next, const Point2f*
       s = LkStatus::Diverged;
       break;
     }
-    if (dx * dx + dy * dy < p.epsilon * p.epsilon) break;
+    const float eps = level > 0 ? p.coarse_epsilon : p.epsilon;
+    if (dx * dx + dy * dy < eps * eps) break;
   }
   if (s == LkStatus::Tracked && !fits(next, q.x, q.y, half)) s = LkStatus::LeftImage;
   if (lane == 0) {
@@ -305,7 +306,7 @@ class CudaEngine final : public TrackerEngine {
     res_.reserve(2 * points.size());
     check(cudaMemcpyAsync(pts_.ptr, hp, 3 * points.size() * sizeof(Point2f), cudaMemcpyHostToDevice, stream_), "upload points");
     check(cudaMemsetAsync(st_.ptr, 0, 2 * points.size() * sizeof(LkStatus), stream_), "status");  // 0 = Tracked
-    const LkParams p{o.window, o.max_iterations, o.epsilon, o.min_eigen, o.max_residual};
+    const LkParams p{o.window, o.max_iterations, o.epsilon, o.coarse_epsilon, o.min_eigen, o.max_residual};
     const int blocks = (n + kWarpsPerBlock - 1) / kWarpsPerBlock;
     const std::size_t shm = kWarpsPerBlock * 3 * kMaxWindow * kMaxWindow * sizeof(float);
     Point2f* d_pts = pts_.ptr;
