@@ -38,40 +38,53 @@ std::size_t paddedSize(int W) {
   return (n + kLanes - 1) / kLanes * kLanes;
 }
 
+// One pass over the warped samples s (flat, padded to whole lanes) with d = s - c, c a sample
+// of the window (so that float sums of d^2 do not lose the contrast to the brightness):
+// out = {sum d, sum d^2, sum d t, sum SD_k d for k < 6}, SD = the steepest-descent images
+// (gx x, gx y, gy x, gy y, gx, gy). Padded entries have d = 0 and zero template and gradients.
 MCVIO_SIMD_CLONES
-float laneSum(const float* v, std::size_t padded) {
-  Lanes s = {};
-  for (std::size_t k = 0; k < padded; k += kLanes) s += simd::load(v + k);
-  return simd::sum(s);
-}
-
-// One Gauss-Newton right-hand side over the window (flat, padded to whole lanes): the gain
-// that matches the samples' spread to the template's, the normalised cross-correlation, and
-// b = sum SD^T e with e = gain (s - mean) - t. Padded entries have s = mean and zero
-// template and gradients, so they add nothing.
-MCVIO_SIMD_CLONES
-void anchorSums(const float* samples, float mean, const float* t, const float* gx, const float* gy, const float* xs,
-                const float* ys, std::size_t padded, float t_norm, double& ss_out, double& ncc, double b[6]) {
+void anchorSums(const float* samples, float c, const float* t, const float* gx, const float* gy, const float* xs,
+                const float* ys, std::size_t padded, double out[9]) {
   using simd::load;
-  const Lanes m = simd::splat(mean);
-  Lanes ss = {}, st = {};
+  const Lanes cv = simd::splat(c);
+  Lanes sd = {}, sdd = {}, sdt = {}, b0 = {}, b1 = {}, b2 = {}, b3 = {}, b4 = {}, b5 = {};
   for (std::size_t k = 0; k < padded; k += kLanes) {
-    const Lanes d = load(samples + k) - m;
-    ss += d * d;
-    st += d * load(t + k);
-  }
-  ss_out = simd::sum(ss);
-  if (!(ss_out > 0)) return;
-  const float gain = t_norm / std::sqrt(static_cast<float>(ss_out));
-  ncc = simd::sum(st) / (std::sqrt(ss_out) * t_norm);
-  const Lanes g = simd::splat(gain);
-  Lanes b0 = {}, b1 = {}, b2 = {}, b3 = {}, b4 = {}, b5 = {};
-  for (std::size_t k = 0; k < padded; k += kLanes) {
-    const Lanes e = g * (load(samples + k) - m) - load(t + k);
-    const Lanes ex = load(gx + k) * e, ey = load(gy + k) * e, x = load(xs + k), y = load(ys + k);
+    const Lanes d = load(samples + k) - cv;
+    sd += d;
+    sdd += d * d;
+    sdt += d * load(t + k);
+    const Lanes ex = load(gx + k) * d, ey = load(gy + k) * d, x = load(xs + k), y = load(ys + k);
     b0 += ex * x, b1 += ex * y, b2 += ey * x, b3 += ey * y, b4 += ex, b5 += ey;
   }
-  b[0] = simd::sum(b0), b[1] = simd::sum(b1), b[2] = simd::sum(b2), b[3] = simd::sum(b3), b[4] = simd::sum(b4), b[5] = simd::sum(b5);
+  out[0] = simd::sum(sd), out[1] = simd::sum(sdd), out[2] = simd::sum(sdt);
+  out[3] = simd::sum(b0), out[4] = simd::sum(b1), out[5] = simd::sum(b2), out[6] = simd::sum(b3), out[7] = simd::sum(b4),
+  out[8] = simd::sum(b5);
+}
+
+// An anchor's constant sums: the normal matrix H = sum SD SD^T (the lower triangle, 21
+// entries, row by row), sum SD and sum SD t. Float lanes are enough: H only sets the step
+// of the inverse-compositional iteration, not where it converges.
+MCVIO_SIMD_CLONES
+void anchorNormalSums(const float* t, const float* gx, const float* gy, const float* xs, const float* ys, std::size_t padded,
+                      double H[6][6], double sd_sum[6], double sd_t[6]) {
+  using simd::load;
+  Lanes h[21] = {}, s[6] = {}, st[6] = {};
+  for (std::size_t k = 0; k < padded; k += kLanes) {
+    const Lanes x = load(xs + k), y = load(ys + k), u = load(gx + k), v = load(gy + k), tv = load(t + k);
+    const Lanes sd[6] = {u * x, u * y, v * x, v * y, u, v};
+    int e = 0;
+    for (int r = 0; r < 6; ++r) {
+      s[r] += sd[r];
+      st[r] += sd[r] * tv;
+      for (int q = 0; q <= r; ++q) h[e++] += sd[r] * sd[q];
+    }
+  }
+  int e = 0;
+  for (int r = 0; r < 6; ++r) {
+    sd_sum[r] = simd::sum(s[r]);
+    sd_t[r] = simd::sum(st[r]);
+    for (int q = 0; q <= r; ++q) H[r][q] = H[q][r] = simd::sum(h[e++]);
+  }
 }
 
 
@@ -139,16 +152,23 @@ void sampleAffine(const GrayView& img, float tx, float ty, const float A[4], con
 }
 
 AnchorRefiner::AnchorRefiner(const AnchorOptions& o) : o_(o) {
-  const int W = o_.window, half = W / 2;
-  const std::size_t padded = paddedSize(W);
-  xs_.assign(padded, 0.f);
-  ys_.assign(padded, 0.f);
-  for (int j = 0; j < W; ++j)
-    for (int i = 0; i < W; ++i) {
-      xs_[static_cast<std::size_t>(j) * W + i] = static_cast<float>(i - half);
-      ys_[static_cast<std::size_t>(j) * W + i] = static_cast<float>(j - half);
-    }
-  samples_.assign(std::max(padded, static_cast<std::size_t>(W + 2) * (W + 2)), 0.f);
+  const int W = o_.window, half = W / 2, P = W + 2;
+  // Offsets of the window and of the window with a one-pixel rim, flat and padded to whole
+  // lanes (padding at the centre: a valid position whose samples are then overridden).
+  auto offsets = [](int side, std::vector<float>& xs, std::vector<float>& ys) {
+    const std::size_t padded = paddedSize(side);
+    xs.assign(padded, 0.f);
+    ys.assign(padded, 0.f);
+    for (int j = 0; j < side; ++j)
+      for (int i = 0; i < side; ++i) {
+        xs[static_cast<std::size_t>(j) * side + i] = static_cast<float>(i - side / 2);
+        ys[static_cast<std::size_t>(j) * side + i] = static_cast<float>(j - side / 2);
+      }
+  };
+  offsets(W, xs_, ys_);
+  offsets(P, rim_xs_, rim_ys_);
+  (void)half;
+  samples_.assign(std::max(paddedSize(W), paddedSize(P)), 0.f);
 }
 
 void AnchorRefiner::makeAnchor(const GrayView& img, Point2f p, Anchor& a) const {
@@ -159,15 +179,13 @@ void AnchorRefiner::makeAnchor(const GrayView& img, Point2f p, Anchor& a) const 
   if (!warpInside(img, p.x, p.y, identity, static_cast<float>(half + 1))) return;
   // Samples with a one-pixel rim for the central-difference gradients.
   std::vector<float>& rim = samples_;
-  for (int j = 0; j < P; ++j)
-    for (int i = 0; i < P; ++i)
-      rim[static_cast<std::size_t>(j) * P + i] =
-          bilinear(img, p.x + static_cast<float>(i - half - 1), p.y + static_cast<float>(j - half - 1));
+  sampleAffine(img, p.x, p.y, identity, rim_xs_.data(), rim_ys_.data(), rim_xs_.size(), static_cast<float>(half + 1), rim.data(),
+               o_.simd);
   const std::size_t n = static_cast<std::size_t>(W) * W, padded = paddedSize(W);
   a.t.assign(padded, 0.f);
   a.gx.assign(padded, 0.f);
   a.gy.assign(padded, 0.f);
-  double mean = 0;
+  float mean = 0;
   for (int j = 0; j < W; ++j)
     for (int i = 0; i < W; ++i) {
       const float* c = &rim[static_cast<std::size_t>(j + 1) * P + i + 1];
@@ -177,20 +195,14 @@ void AnchorRefiner::makeAnchor(const GrayView& img, Point2f p, Anchor& a) const 
       a.gy[k] = 0.5f * (c[P] - c[-P]);
       mean += c[0];
     }
-  mean /= static_cast<double>(n);
-  double H[6][6] = {}, tt = 0;
-  for (int j = 0; j < W; ++j)
-    for (int i = 0; i < W; ++i) {
-      const std::size_t k = static_cast<std::size_t>(j) * W + i;
-      a.t[k] -= static_cast<float>(mean);
-      tt += static_cast<double>(a.t[k]) * a.t[k];
-      const double gx = a.gx[k], gy = a.gy[k], x = i - half, y = j - half;
-      const double sd[6] = {gx * x, gx * y, gy * x, gy * y, gx, gy};
-      for (int r = 0; r < 6; ++r)
-        for (int c = 0; c <= r; ++c) H[r][c] += sd[r] * sd[c];
-    }
-  for (int r = 0; r < 6; ++r)
-    for (int c = r + 1; c < 6; ++c) H[r][c] = H[c][r];
+  mean /= static_cast<float>(n);
+  double tt = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    a.t[k] -= mean;
+    tt += static_cast<double>(a.t[k]) * a.t[k];
+  }
+  double H[6][6];
+  anchorNormalSums(a.t.data(), a.gx.data(), a.gy.data(), xs_.data(), ys_.data(), padded, H, a.sd_sum, a.sd_t);
   // The translation block must be well conditioned (a corner, not an edge): its smallest
   // eigenvalue per pixel above min_eigen.
   const double tr = H[4][4] + H[5][5], det = H[4][4] * H[5][5] - H[4][5] * H[4][5];
@@ -209,15 +221,22 @@ AnchorResult AnchorRefiner::refine(const GrayView& img, Anchor& a, Point2f& q) c
   for (int it = 0; it < o_.max_iterations; ++it) {
     const float A[4] = {static_cast<float>(a11), static_cast<float>(a12), static_cast<float>(a21), static_cast<float>(a22)};
     if (!warpInside(img, static_cast<float>(tx), static_cast<float>(ty), A, static_cast<float>(half))) return AnchorResult::OutOfImage;
-    // Samples of the new image under the current warp (padded entries sit at the centre and
-    // are set to the mean below, so that they add nothing).
-    sampleAffine(img, static_cast<float>(tx), static_cast<float>(ty), A, xs_.data(), ys_.data(), padded, static_cast<float>(half), samples_.data(), o_.simd);
-    std::fill(samples_.begin() + static_cast<std::ptrdiff_t>(n), samples_.begin() + static_cast<std::ptrdiff_t>(padded), 0.f);
-    const float mean = laneSum(samples_.data(), padded) / static_cast<float>(n);
-    std::fill(samples_.begin() + static_cast<std::ptrdiff_t>(n), samples_.begin() + static_cast<std::ptrdiff_t>(padded), mean);
-    double ss = 0, b[6];
-    anchorSums(samples_.data(), mean, a.t.data(), a.gx.data(), a.gy.data(), xs_.data(), ys_.data(), padded, a.t_norm, ss, ncc, b);
+    // Samples of the new image under the current warp; the padded entries are set to the
+    // centre sample, the sums' reference, so that they add nothing.
+    sampleAffine(img, static_cast<float>(tx), static_cast<float>(ty), A, xs_.data(), ys_.data(), padded, static_cast<float>(half),
+                 samples_.data(), o_.simd);
+    const float c = samples_[n / 2];
+    std::fill(samples_.begin() + static_cast<std::ptrdiff_t>(n), samples_.begin() + static_cast<std::ptrdiff_t>(padded), c);
+    double sums[9];
+    anchorSums(samples_.data(), c, a.t.data(), a.gx.data(), a.gy.data(), xs_.data(), ys_.data(), padded, sums);
+    // The gain matches the samples' spread to the template's; with e = gain (s - mean) - t,
+    // b = sum SD e = gain (sum SD d - (mean - c) sum SD) - sum SD t.
+    const double dm = sums[0] / static_cast<double>(n), ss = sums[1] - sums[0] * dm;
     if (!(ss > 0)) return AnchorResult::Singular;
+    const double gain = a.t_norm / std::sqrt(ss);
+    ncc = sums[2] / (std::sqrt(ss) * a.t_norm);
+    double b[6];
+    for (int k = 0; k < 6; ++k) b[k] = gain * (sums[3 + k] - dm * a.sd_sum[k]) - a.sd_t[k];
     double d[6];
     detail::solveCholesky6(a.L, b, d);
     // W <- W o W(d)^-1 (inverse compositional).

@@ -36,6 +36,7 @@ struct AnchorOptions {
 struct Anchor {
   std::vector<float> t, gx, gy;  // flat W x W, padded with zeros to whole SIMD lanes
   double L[6][6] = {};
+  double sd_sum[6] = {}, sd_t[6] = {};  // sum of the steepest-descent images, and of them times t
   float A[4] = {1, 0, 0, 1};
   float t_norm = 0;  ///< sqrt(sum t^2)
   bool valid = false;
@@ -73,6 +74,7 @@ class AnchorRefiner {
  private:
   AnchorOptions o_;
   std::vector<float> xs_, ys_;           // window offsets, flat and padded to whole lanes
+  std::vector<float> rim_xs_, rim_ys_;   // the same for the window with a one-pixel rim
   mutable std::vector<float> samples_;
 };
 

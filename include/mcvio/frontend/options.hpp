@@ -18,14 +18,16 @@ struct FrontendOptions {
   int lk_max_iterations = 30;
   bool anchor_refinement = true;    ///< refine every track against its first patch (affine, gain):
                                     ///< halves the euroc-like ATE for +0.6 ms (docs/benchmarks.md)
-  int anchor_window = 15;           ///< side of the anchored patch [px] (odd)
+  int anchor_window = 21;           ///< side of the anchored patch [px] (odd); 21 against 15: step error
+                                    ///< p95 -15 %, drift p95 -25 % on euroc-like (docs/benchmarks.md)
   double anchor_max_shift_px = 1.5; ///< re-anchor when the refinement moves a point farther
   double lk_epsilon_px = 0.01;      ///< LK stops when an update is shorter than this
   double fb_threshold_px = 1.0;     ///< forward-backward check; <= 0 disables it
   double ransac_threshold_px = 1.0; ///< essential-matrix RANSAC, on bearings at focal length
   int harris_block_size = 3;        ///< structure-tensor window
   double harris_k = 0.04;
-  double harris_quality = 1e-4;     ///< response threshold relative to the strongest corner (Harris grows with contrast^4)
+  double harris_quality = 2e-5;     ///< response threshold relative to the strongest corner (Harris grows with
+                                    ///< contrast^4); 2e-5 fills the 150-feature budget (1e-4: ~110)
   int nms_radius_px = 2;            ///< non-maximum suppression radius
   int detection_level = 1;          ///< pyramid level Harris runs on (1 = half resolution, 4x cheaper)
   bool gyro_prediction = true;      ///< start LK from the IMU-rotated position
