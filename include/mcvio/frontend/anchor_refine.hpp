@@ -19,7 +19,7 @@
 namespace mcvio::fe {
 
 struct AnchorOptions {
-  int window = 15;            ///< odd side of the anchored patch [px]
+  int window = 15;            ///< odd side of the anchored patch [px] (the tracker passes frontend.anchor_window, 21)
   int max_iterations = 8;     ///< Gauss-Newton steps of the affine + photometric warp
   float epsilon = 0.01f;      ///< stop when the translation update is shorter [px]
   float max_shift_px = 1.5f;  ///< largest accepted move from the frame-to-frame result [px]
