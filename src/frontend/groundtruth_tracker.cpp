@@ -2,7 +2,10 @@
 // simulator's map points are projected through the ground-truth pose and the camera model;
 // a point is visible where the range image agrees with its distance (2%), so occluded points
 // are not seen. Tracks keep their id while visible; new ones are spread by the quad-tree up
-// to the budget, 30 px apart; every pixel gets Gaussian noise of `groundtruth_noise_px`.
+// to the budget, 30 px apart; every pixel gets Gaussian noise of `groundtruth_noise_px`,
+// white or, with `groundtruth_noise_correlation` rho > 0, a first-order autoregressive
+// process along each track (e_k = rho e_(k-1) + sqrt(1 - rho^2) sigma n_k: the same sigma per
+// pixel, errors that persist over ~1/(1 - rho) frames, as a real tracker's drift does).
 // It lets front-end and back-end errors be told apart.
 #include <random>
 #include <unordered_map>
@@ -53,19 +56,24 @@ class GroundTruthTracker final : public CameraTracker {
       visible.emplace(i, *px);
     }
     const double dt = have_prev_ ? toSeconds(t - prev_t_) : 0.0;
+    const double rho = o.groundtruth_noise_correlation, fresh = std::sqrt(1.0 - rho * rho);
     std::vector<Feature> next;
+    std::unordered_map<std::uint64_t, Vec2> next_error;
     for (const auto& f : features_) {
       const std::size_t idx = point_of_.at(f.id);
       const auto it = visible.find(idx);
       if (it == visible.end()) continue;
-      const Vec2 px = it->second + Vec2(noise(rng_), noise(rng_));
+      const Vec2 e = rho * error_.at(f.id) + fresh * Vec2(noise(rng_), noise(rng_));
+      const Vec2 px = it->second + e;
       if (!cam.inImage(px, 1.0)) continue;
       const auto b = cam.unproject(px);
       if (!b) continue;
       next.push_back(frontend_detail::advanced(f, px, *b, dt));
+      next_error.emplace(f.id, e);
     }
     frontend_detail::thinByDistance(next, o.min_distance_px, cam.width(), cam.height());
     features_ = next;
+    error_ = std::move(next_error);
     // New tracks: visible points away from existing ones, spread by the quad-tree.
     const int wanted = o.max_features - static_cast<int>(features_.size());
     if (wanted > 0) {
@@ -81,10 +89,12 @@ class GroundTruthTracker final : public CameraTracker {
         cand_point.push_back(idx);
       }
       for (std::size_t k : fe::quadTreeSelect(cands, static_cast<std::size_t>(wanted), cam.width(), cam.height())) {
-        const Vec2 px = Vec2(cands[k].x, cands[k].y) + Vec2(noise(rng_), noise(rng_));
+        const Vec2 e(noise(rng_), noise(rng_));
+        const Vec2 px = Vec2(cands[k].x, cands[k].y) + e;
         if (grid.near(px) || !cam.inImage(px, 1.0)) continue;
         if (!frontend_detail::addNewFeature(features_, out, *setup_.ids, cam, px)) continue;
         point_of_[features_.back().id] = cand_point[k];
+        error_[features_.back().id] = e;
         grid.add(px);
       }
     }
@@ -105,6 +115,7 @@ class GroundTruthTracker final : public CameraTracker {
   std::mt19937_64 rng_;
   std::vector<Feature> features_;
   std::unordered_map<std::uint64_t, std::size_t> point_of_;  // feature id -> map point
+  std::unordered_map<std::uint64_t, Vec2> error_;            // feature id -> its current pixel noise
   bool have_prev_ = false;
   Timestamp prev_t_ = 0;
 };

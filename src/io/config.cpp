@@ -62,6 +62,8 @@ void Config::validate() const {
   check(f.detection_level >= 0 && f.detection_level <= f.pyramid_levels, "frontend.detection_level",
         "must be between 0 and frontend.pyramid_levels");
   check(f.groundtruth_noise_px >= 0, "frontend.groundtruth_noise_px", "must not be negative");
+  check(f.groundtruth_noise_correlation >= 0 && f.groundtruth_noise_correlation < 1, "frontend.groundtruth_noise_correlation",
+        "must lie in [0, 1)");
   check(f.lk_affine_iterations >= 0, "frontend.lk_affine_iterations", "must not be negative");
   check(f.anchor_window >= 5 && f.anchor_window % 2 == 1, "frontend.anchor_window", "must be odd and at least 5");
   check(f.anchor_max_shift_px > 0, "frontend.anchor_max_shift_px", "must be positive");
@@ -162,6 +164,7 @@ void frontendFields(O& f, V&& v) {
   v("gyro_prediction", f.gyro_prediction);
   v("use_model_mask", f.use_model_mask);
   v("groundtruth_noise_px", f.groundtruth_noise_px);
+  v("groundtruth_noise_correlation", f.groundtruth_noise_correlation);
 }
 
 template <class O, class V>

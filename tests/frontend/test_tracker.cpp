@@ -304,6 +304,20 @@ TEST(Frontend, GroundTruthBackendGivesTheTrueTracksWithItsNoise) {
     EXPECT_GT(q.features().mean, 100);
     EXPECT_GT(q.trackLength().mean, 3);
   }
+  {
+    // Correlated noise, rho = 0.9: each pixel still has sigma = 0.5 px, but a step's error is
+    // e_k - e_(k-1) = (rho - 1) e_(k-1) + sqrt(1 - rho^2) sigma n_k, of variance 2 sigma^2
+    // (1 - rho) per axis: Rayleigh with scale 0.5 sqrt(0.2) = 0.224 px, median 0.263 px. A new
+    // track's first step has it too (its first error is drawn at the stationary sigma).
+    cfg.frontend.groundtruth_noise_px = 0.5;
+    cfg.frontend.groundtruth_noise_correlation = 0.9;
+    Frontend fe(cfg, {}, "groundtruth", 1, dir);
+    const TrackQuality q = measureTracks(fe, ds, cfg, dir);
+    ASSERT_GT(q.trackError().count, 1000u);
+    EXPECT_NEAR(q.trackError().median, 0.263, 0.04);
+    EXPECT_NEAR(q.trackError().p95, 2.448 * 0.224, 0.08);
+    cfg.frontend.groundtruth_noise_correlation = 0.0;
+  }
   EXPECT_THROW(Frontend(cfg, {}, "groundtruth", 1), Error);  // needs the dataset
   fs::remove_all(dir);
 }

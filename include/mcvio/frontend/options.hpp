@@ -33,6 +33,8 @@ struct FrontendOptions {
   bool gyro_prediction = true;      ///< start LK from the IMU-rotated position
   bool use_model_mask = true;       ///< mask the model's invalid region (fisheye border)
   double groundtruth_noise_px = 0.5; ///< groundtruth backend: pixel noise added to the true projections
+  double groundtruth_noise_correlation = 0.0; ///< groundtruth backend: frame-to-frame correlation of a
+                                              ///< track's noise, in [0, 1) (0 = white)
 };
 
 }  // namespace mcvio
