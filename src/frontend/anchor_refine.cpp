@@ -20,12 +20,14 @@ float bilinear(const GrayView& img, float x, float y) {
   return sampleBilinear(img.data, img.stride, bilinearWeights(x, y), 0, 0);
 }
 
-// Whether the warp t + A x of the window [-r, r]^2 stays where bilinear samples exist.
-bool warpInside(const GrayView& img, float tx, float ty, const float A[4], float r) {
+// Whether the warp t + A x of the window [-r, r]^2 stays where bilinear samples exist, with
+// `rows_below` image rows below every sample's top-left pixel (1: its bilinear neighbour).
+bool warpInside(const GrayView& img, float tx, float ty, const float A[4], float r, int rows_below = 1) {
   for (int sy = -1; sy <= 1; sy += 2)
     for (int sx = -1; sx <= 1; sx += 2) {
       const float u = tx + A[0] * r * sx + A[1] * r * sy, v = ty + A[2] * r * sx + A[3] * r * sy;
-      if (!(u >= 0 && v >= 0 && u < static_cast<float>(img.width - 1) && v < static_cast<float>(img.height - 1))) return false;
+      if (!(u >= 0 && v >= 0 && u < static_cast<float>(img.width - 1) && v < static_cast<float>(img.height - rows_below)))
+        return false;
     }
   return true;
 }
@@ -88,16 +90,6 @@ void anchorNormalSums(const float* t, const float* gx, const float* gy, const fl
 }
 
 
-// Whether the 32-bit gathers of the vectorised sampling (four bytes from each sample's top-left
-// pixel and from the pixel below it) stay inside the image: all but the last two rows qualify
-// (a read past the right edge lands in the next row).
-bool gathersInside(const GrayView& img, float ty, const float A[4], float r) {
-  for (int sy = -1; sy <= 1; sy += 2)
-    for (int sx = -1; sx <= 1; sx += 2)
-      if (!(ty + A[2] * r * sx + A[3] * r * sy < static_cast<float>(img.height - 2))) return false;
-  return true;
-}
-
 #if defined(__x86_64__) && defined(__GNUC__)
 #define MCVIO_HAVE_AVX2_GATHER 1
 // Eight samples per step: positions from the flat offsets, two 32-bit gathers per eight
@@ -137,13 +129,12 @@ bool cpuHasAvx2() {
 void sampleAffine(const GrayView& img, float tx, float ty, const float A[4], const float* xs, const float* ys,
                   std::size_t count, float radius, float* out, bool allow_simd) {
 #ifdef MCVIO_HAVE_AVX2_GATHER
-  // The gathers need two rows below the window (and count a multiple of 8, as the padded
-  // anchors' is).
-  if (allow_simd && count % 8 == 0 && cpuHasAvx2()) {
-    if (gathersInside(img, ty, A, radius)) {
-      sampleAffineAvx2(img, tx, ty, A, xs, ys, count, out);
-      return;
-    }
+  // The 32-bit gathers read four bytes from each sample's top-left pixel and from the pixel
+  // below it: they need two rows below the window (a read past the right edge lands in the
+  // next row), and count a multiple of 8, as the padded anchors' is.
+  if (allow_simd && count % 8 == 0 && cpuHasAvx2() && warpInside(img, tx, ty, A, radius, 2)) {
+    sampleAffineAvx2(img, tx, ty, A, xs, ys, count, out);
+    return;
   }
 #endif
   (void)allow_simd;
@@ -152,7 +143,7 @@ void sampleAffine(const GrayView& img, float tx, float ty, const float A[4], con
 }
 
 AnchorRefiner::AnchorRefiner(const AnchorOptions& o) : o_(o) {
-  const int W = o_.window, half = W / 2, P = W + 2;
+  const int W = o_.window, P = W + 2;
   // Offsets of the window and of the window with a one-pixel rim, flat and padded to whole
   // lanes (padding at the centre: a valid position whose samples are then overridden).
   auto offsets = [](int side, std::vector<float>& xs, std::vector<float>& ys) {
@@ -167,7 +158,6 @@ AnchorRefiner::AnchorRefiner(const AnchorOptions& o) : o_(o) {
   };
   offsets(W, xs_, ys_);
   offsets(P, rim_xs_, rim_ys_);
-  (void)half;
   samples_.assign(std::max(paddedSize(W), paddedSize(P)), 0.f);
 }
 

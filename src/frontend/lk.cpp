@@ -133,8 +133,7 @@ LkStatus LkTracker::trackLevel(const PaddedImage& prev, const PaddedImage& next,
     q.x -= dx;
     q.y -= dy;
     if (!std::isfinite(q.x) || !std::isfinite(q.y)) return LkStatus::Diverged;
-    const float eps = level > 0 ? o.coarse_epsilon : o.epsilon;
-    if (dx * dx + dy * dy < eps * eps) break;
+    if (lkConverged(dx, dy, level, o.epsilon, o.coarse_epsilon)) break;
   }
   if (residual) *residual = mean_abs;
   if (!windowFits(next, q.x, q.y, half)) return LkStatus::LeftImage;

@@ -370,6 +370,10 @@ TEST_CASE("kernels: solveLk and bilinear weights") {
   const BilinearWeights whole = bilinearWeights(-1.0f, 3.0f);  // whole negative coordinates floor to themselves
   CHECK(whole.x0 == -1 && whole.y0 == 3);
   CHECK_NEAR(whole.w00, 1.0, 1e-7);
+  // A 0.03 px update stops LK above level 0 (0.04) but not at level 0 (0.01).
+  CHECK(lkConverged(0.03f, 0.0f, 1, 0.01f, 0.04f));
+  CHECK(!lkConverged(0.03f, 0.0f, 0, 0.01f, 0.04f));
+  CHECK(!lkConverged(0.03f, 0.03f, 2, 0.01f, 0.04f));  // |d| = 0.042
 }
 
 TEST_CASE("engine: the cpu engine tracks and detects like its parts") {

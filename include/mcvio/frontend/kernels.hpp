@@ -74,6 +74,13 @@ MCVIO_HD bool solveLk(float a, float b, float c, float ex, float ey, float n_pix
   return true;
 }
 
+/// Whether an LK update (dx, dy) at pyramid `level` is short enough to stop: `epsilon` at
+/// level 0, `coarse_epsilon` above it (the next level refines the point anyway).
+MCVIO_HD bool lkConverged(float dx, float dy, int level, float epsilon, float coarse_epsilon) {
+  const float eps = level > 0 ? coarse_epsilon : epsilon;
+  return dx * dx + dy * dy < eps * eps;
+}
+
 /// 5-tap binomial [1 4 6 4 1] / 16 weights of the pyramid's 2x decimation.
 MCVIO_HD int binomial5(int a, int b, int c, int d, int e) { return a + 4 * b + 6 * c + 4 * d + e; }
 

@@ -17,7 +17,8 @@ struct FrontendOptions {
   int lk_affine_iterations = 0;     ///< affine refinement at the finest level (0 = off)
   int lk_max_iterations = 30;
   bool anchor_refinement = true;    ///< refine every track against its first patch (affine, gain):
-                                    ///< halves the euroc-like ATE for +0.6 ms (docs/benchmarks.md)
+                                    ///< halved the euroc-like ATE (docs/benchmarks.md); ~+0.8 ms per
+                                    ///< frame with the 21-px patch and 150 tracks
   int anchor_window = 21;           ///< side of the anchored patch [px] (odd); 21 against 15: step error
                                     ///< p95 -15 %, drift p95 -25 % on euroc-like (docs/benchmarks.md)
   double anchor_max_shift_px = 1.5; ///< re-anchor when the refinement moves a point farther

@@ -172,8 +172,7 @@ __global__ void lkLevelKernel(DeviceLevel prev, DeviceLevel next, const Point2f*
       s = LkStatus::Diverged;
       break;
     }
-    const float eps = level > 0 ? p.coarse_epsilon : p.epsilon;
-    if (dx * dx + dy * dy < eps * eps) break;
+    if (lkConverged(dx, dy, level, p.epsilon, p.coarse_epsilon)) break;
   }
   if (s == LkStatus::Tracked && !fits(next, q.x, q.y, half)) s = LkStatus::LeftImage;
   if (lane == 0) {
