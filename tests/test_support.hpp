@@ -1,11 +1,13 @@
 #pragma once
 // Helpers shared by the test binaries.
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <string>
 #include <unistd.h>
+#include <vector>
 
 namespace mcvio::test {
 
@@ -32,11 +34,28 @@ inline std::filesystem::path sharedFile(const std::string& rel) {
 
 inline std::filesystem::path testData(const std::string& rel) { return std::filesystem::path(MCVIO_TEST_DATA_DIR) / rel; }
 
-/// A fresh, empty temporary directory for one test.
+/// Removes, when the test binary exits, every directory tempDir() made — a simulated dataset is
+/// ~100 MB and CI runs the suite many times. MCVIO_KEEP_TEST_DATA=1 keeps them for inspection.
+struct TempDirRegistry {
+  std::vector<std::filesystem::path> dirs;
+  ~TempDirRegistry() {
+    if (const char* keep = std::getenv("MCVIO_KEEP_TEST_DATA"); keep && *keep && *keep != '0') return;
+    std::error_code ec;
+    for (const auto& d : dirs) std::filesystem::remove_all(d, ec);
+  }
+  static TempDirRegistry& instance() {
+    static TempDirRegistry r;
+    return r;
+  }
+};
+
+/// A fresh, empty temporary directory for one test; removed when the binary exits.
 inline std::filesystem::path tempDir(const std::string& name) {
   auto p = std::filesystem::temp_directory_path() / ("mcvio_test_" + name + "_" + std::to_string(::getpid()));
   std::filesystem::remove_all(p);
   std::filesystem::create_directories(p);
+  auto& reg = TempDirRegistry::instance().dirs;
+  if (std::find(reg.begin(), reg.end(), p) == reg.end()) reg.push_back(p);
   return p;
 }
 
