@@ -22,16 +22,18 @@ namespace {
 using simd::kLanes;
 using simd::Lanes;
 
-// The iteration loop: per window row, bilinear samples of the new image against the template,
-// accumulating the gradient-weighted error. Rows are padded to a multiple of 8 lanes whose
-// gradients and weights are zero, so the padding reads pixels but adds nothing.
+// The iteration loop: per window row, bilinear samples v of the new image, d = v - m_t, and
+// the sums lkOffsetError needs (sum d, gx d, gy d), with the mean absolute residual under the
+// previous iteration's offset. Rows are padded to a multiple of 8 lanes whose gradients,
+// weights and template are zero, so the padding reads pixels but adds nothing.
 MCVIO_SIMD_CLONES
 void lkErrorSums(const std::uint8_t* img, int stride, const BilinearWeights& w, int W, int chunks, const float* tmpl,
-                 const float* gx, const float* gy, const float* weight, float& ex_out, float& ey_out, float& abs_out) {
-  Lanes ex = {}, ey = {}, abs_sum = {};
+                 const float* gx, const float* gy, const float* weight, float t_mean, float md, float out[4]) {
+  Lanes sd = {}, sx = {}, sy = {}, abs_sum = {};
   using simd::load;
   using simd::load8;
   const Lanes w00 = simd::splat(w.w00), w01 = simd::splat(w.w01), w10 = simd::splat(w.w10), w11 = simd::splat(w.w11);
+  const Lanes mt = simd::splat(t_mean), mdv = simd::splat(md);
   const int row_len = chunks * kLanes;
   for (int j = 0; j < W; ++j) {
     const std::uint8_t* r0 = img + (w.y0 + j) * stride + w.x0;
@@ -40,16 +42,16 @@ void lkErrorSums(const std::uint8_t* img, int stride, const BilinearWeights& w, 
     for (int c = 0; c < chunks; ++c) {
       const int i = c * kLanes;
       const Lanes v = w00 * load8(r0 + i) + w01 * load8(r0 + i + 1) + w10 * load8(r1 + i) + w11 * load8(r1 + i + 1);
-      const Lanes e = v - load(tmpl + o + i);
-      ex += load(gx + o + i) * e;
-      ey += load(gy + o + i) * e;
-      const Lanes ae = e < 0 ? -e : e;
-      abs_sum += load(weight + o + i) * ae;
+      const Lanes wt = load(weight + o + i);
+      const Lanes d = (v - mt) * wt;
+      sd += d;
+      sx += load(gx + o + i) * d;
+      sy += load(gy + o + i) * d;
+      const Lanes e = d - mdv * wt - load(tmpl + o + i);
+      abs_sum += e < 0 ? -e : e;
     }
   }
-  ex_out = simd::sum(ex);
-  ey_out = simd::sum(ey);
-  abs_out = simd::sum(abs_sum);
+  out[0] = simd::sum(sd), out[1] = simd::sum(sx), out[2] = simd::sum(sy), out[3] = simd::sum(abs_sum);
 }
 
 // The template of one level: bilinear samples of the previous image over the window plus a
@@ -58,7 +60,8 @@ void lkErrorSums(const std::uint8_t* img, int stride, const BilinearWeights& w, 
 // (1 inside the window, 0 in the padding) zeroes the padded lanes' gradients.
 MCVIO_SIMD_CLONES
 void lkTemplate(const std::uint8_t* img, int stride, const BilinearWeights& w, int W, int chunks, int rim_len, float* rim,
-                const float* weight, float* t, float* gx, float* gy, float& a_out, float& b_out, float& c_out) {
+                const float* weight, float* t, float* gx, float* gy, float& a_out, float& b_out, float& c_out,
+                LkPhotometry& ph, float& t_mean) {
   using simd::load;
   using simd::load8;
   const Lanes w00 = simd::splat(w.w00), w01 = simd::splat(w.w01), w10 = simd::splat(w.w10), w11 = simd::splat(w.w11);
@@ -70,7 +73,7 @@ void lkTemplate(const std::uint8_t* img, int stride, const BilinearWeights& w, i
       simd::store(out + i, w00 * load8(r0 + i) + w01 * load8(r0 + i + 1) + w10 * load8(r1 + i) + w11 * load8(r1 + i + 1));
   }
   const Lanes half = simd::splat(0.5f);
-  Lanes a = {}, b = {}, c = {};
+  Lanes a = {}, b = {}, c = {}, st = {};
   const int row_len = chunks * kLanes;
   for (int j = 0; j < W; ++j) {
     const float* up = rim + static_cast<std::size_t>(j) * rim_len + 1;
@@ -83,7 +86,9 @@ void lkTemplate(const std::uint8_t* img, int stride, const BilinearWeights& w, i
       const Lanes gyv = half * (load(down + i) - load(up + i)) * wt;
       simd::store(gx + o + i, gxv);
       simd::store(gy + o + i, gyv);
-      simd::store(t + o + i, load(mid + i));
+      const Lanes tv = load(mid + i) * wt;
+      simd::store(t + o + i, tv);
+      st += tv;
       a += gxv * gxv;
       b += gxv * gyv;
       c += gyv * gyv;
@@ -92,6 +97,16 @@ void lkTemplate(const std::uint8_t* img, int stride, const BilinearWeights& w, i
   a_out = simd::sum(a);
   b_out = simd::sum(b);
   c_out = simd::sum(c);
+  // The template made zero-mean (inside the window), and its photometric sums.
+  t_mean = simd::sum(st) / static_cast<float>(W * W);
+  const Lanes mt = simd::splat(t_mean);
+  Lanes sgx = {}, sgy = {}, sgxt = {}, sgyt = {};
+  for (std::size_t k = 0; k < static_cast<std::size_t>(W) * row_len; k += kLanes) {
+    const Lanes tz = (load(t + k) - mt) * load(weight + k), u = load(gx + k), v = load(gy + k);
+    simd::store(t + k, tz);
+    sgx += u, sgy += v, sgxt += u * tz, sgyt += v * tz;
+  }
+  ph.gx_sum = simd::sum(sgx), ph.gy_sum = simd::sum(sgy), ph.gx_t = simd::sum(sgxt), ph.gy_t = simd::sum(sgyt);
 }
 }  // namespace
 
@@ -115,19 +130,21 @@ LkStatus LkTracker::trackLevel(const PaddedImage& prev, const PaddedImage& next,
     for (int j = 0; j < W; ++j)
       for (int i = 0; i < W; ++i) wv_[static_cast<std::size_t>(j) * row_len + i] = 1.f;
   }
-  float a, b, c;
+  float a, b, c, t_mean;
+  LkPhotometry ph;
   lkTemplate(prev.origin(), prev.stride, bilinearWeights(p.x - half - 1, p.y - half - 1), W, chunks, rim_len, rim_.data(),
-             wv_.data(), tv_.data(), gx_.data(), gy_.data(), a, b, c);
+             wv_.data(), tv_.data(), gx_.data(), gy_.data(), a, b, c, ph, t_mean);
   const float n = static_cast<float>(W * W);
-  float mean_abs = 0;
+  float mean_abs = 0, md = 0;
   for (int it = 0; it < o.max_iterations; ++it) {
     // The padded lanes read up to row_len - W more pixels to the right; the border and the
     // buffer's slack (PaddedImage) cover them.
     if (!windowFits(next, q.x, q.y, half)) return LkStatus::LeftImage;
     const BilinearWeights w = bilinearWeights(q.x - half, q.y - half);
-    float ex, ey, abs_sum;
-    lkErrorSums(next.origin(), next.stride, w, W, chunks, tv_.data(), gx_.data(), gy_.data(), wv_.data(), ex, ey, abs_sum);
-    mean_abs = abs_sum / n;
+    float sums[4], ex, ey;
+    lkErrorSums(next.origin(), next.stride, w, W, chunks, tv_.data(), gx_.data(), gy_.data(), wv_.data(), t_mean, md, sums);
+    mean_abs = sums[3] / n;
+    lkOffsetError(ph, n, sums[0], sums[1], sums[2], ex, ey, md);
     float dx, dy;
     if (!solveLk(a, b, c, ex, ey, n, min_eigen, dx, dy)) return LkStatus::LowTexture;
     q.x -= dx;

@@ -217,8 +217,10 @@ TEST_CASE("quadtree: best corner per node, spread wider than top-score selection
 
 namespace {
 
-// Straightforward double-precision inverse-compositional LK on one level, as the reference.
-bool lkReference(const PaddedImage& I, const PaddedImage& J, double px, double py, double& qx, double& qy, int W) {
+// Straightforward double-precision LK on one level (template gradients, the window's mean
+// brightness difference removed from the residual), as the reference.
+bool lkReference(const PaddedImage& I, const PaddedImage& J, double px, double py, double& qx, double& qy, int W,
+                 bool remove_offset = true) {
   auto sample = [](const PaddedImage& img, double x, double y) {
     const double fx = std::floor(x), fy = std::floor(y);
     const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
@@ -238,14 +240,21 @@ bool lkReference(const PaddedImage& I, const PaddedImage& J, double px, double p
       GY.push_back(gy);
       a += gx * gx, b += gx * gy, c += gy * gy;
     }
+  double mt = 0;
+  for (double t : T) mt += t;
+  mt /= static_cast<double>(T.size());
   for (int it = 0; it < 100; ++it) {
-    double ex = 0, ey = 0;
-    std::size_t k = 0;
+    std::vector<double> V;
+    double mv = 0;
     for (int j = -h; j <= h; ++j)
-      for (int i = -h; i <= h; ++i, ++k) {
-        const double e = sample(J, qx + i, qy + j) - T[k];
-        ex += GX[k] * e, ey += GY[k] * e;
-      }
+      for (int i = -h; i <= h; ++i) V.push_back(sample(J, qx + i, qy + j)), mv += V.back();
+    mv /= static_cast<double>(V.size());
+    if (!remove_offset) mv = mt;
+    double ex = 0, ey = 0;
+    for (std::size_t k = 0; k < V.size(); ++k) {
+      const double e = (V[k] - mv) - (T[k] - mt);
+      ex += GX[k] * e, ey += GY[k] * e;
+    }
     const double det = a * c - b * b;
     const double dx = (c * ex - b * ey) / det, dy = (a * ey - b * ex) / det;
     qx -= dx, qy -= dy;
@@ -306,6 +315,49 @@ TEST_CASE("lk: recovers sub-pixel shifts to 0.05 px, and a 30 px shift with the 
     CHECK_MSG(ok + 1 >= static_cast<int>(pts.size()), "shift " << shift.first << "," << shift.second << ": " << ok << " of " << pts.size() << " tracked");
     CHECK_MSG(worst < 0.05, "shift " << shift.first << "," << shift.second << ": worst " << worst);
   }
+}
+
+TEST_CASE("lk: a brightness offset does not move the track (exposure)") {
+  // The same shifted view twice, once 20 grey brighter (an exposure step). The residual's mean
+  // is removed per window, so a constant offset changes nothing but float rounding (and the
+  // few pixels clipped at 255): both views track to the same points within 0.01 px. An offset
+  // that varies across the window is not removed (a ramp of 0.02 grey per px moved points by
+  // up to 0.07 px): zero-mean SSD models an offset, not a gradient.
+  // Without the offset removal (the double-precision reference, started at the truth so that
+  // only the bias is left) the points move by more than 0.2 px: the test tells the two apart.
+  const Texture t(6);
+  const ImageU8 a = identity(t, 320, 240);
+  ImagePyramid pa;
+  pa.build(a, 3);
+  const double sx = 1.4, sy = -0.6;
+  const ImageU8 b0 = render(t, 320, 240, [&](double x, double y, double& u, double& v) { u = x - sx; v = y - sy; });
+  ImageU8 b = b0;
+  for (int y = 0; y < b.height; ++y)
+    for (int x = 0; x < b.width; ++x)
+      b.at(x, y) = static_cast<std::uint8_t>(std::clamp(std::lround(b0.at(x, y) + 20.0), 0L, 255L));
+  ImagePyramid pb0, pb;
+  pb0.build(b0, 3);
+  pb.build(b, 3);
+  const std::vector<Point2f> pts = cornersToTrack(a, 30, 45);
+  std::vector<Point2f> est0 = pts, est = pts;
+  std::vector<LkStatus> st0, st;
+  LkTracker lk;
+  lk.track(pa, pb0, pts, est0, st0, LkOptions{}, 3);
+  lk.track(pa, pb, pts, est, st, LkOptions{}, 3);
+  int ok = 0;
+  double worst = 0, worst_uncompensated = 0;
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    if (st[k] != LkStatus::Tracked || st0[k] != LkStatus::Tracked) continue;
+    ++ok;
+    worst = std::max(worst, static_cast<double>(std::hypot(est[k].x - est0[k].x, est[k].y - est0[k].y)));
+    double rx = pts[k].x + sx, ry = pts[k].y + sy;
+    lkReference(pa.level(0), pb.level(0), pts[k].x, pts[k].y, rx, ry, 21, false);
+    worst_uncompensated = std::max(worst_uncompensated, std::hypot(rx - (pts[k].x + sx), ry - (pts[k].y + sy)));
+  }
+  CHECK(pts.size() >= 20);
+  CHECK(ok + 1 >= static_cast<int>(pts.size()));
+  CHECK_MSG(worst < 0.01, "worst " << worst);
+  CHECK_MSG(worst_uncompensated > 0.2, "uncompensated worst " << worst_uncompensated);
 }
 
 TEST_CASE("lk: small rotations and scalings to 0.05 px (with affine refinement)") {
@@ -374,6 +426,35 @@ TEST_CASE("kernels: solveLk and bilinear weights") {
   CHECK(lkConverged(0.03f, 0.0f, 1, 0.01f, 0.04f));
   CHECK(!lkConverged(0.03f, 0.0f, 0, 0.01f, 0.04f));
   CHECK(!lkConverged(0.03f, 0.03f, 2, 0.01f, 0.04f));  // |d| = 0.042
+}
+
+TEST_CASE("kernels: lkOffsetError equals the zero-mean residual's gradient sums") {
+  // The shared kernel forms sum g ((v - m_v) - (t - m_t)) from per-window sums; against the
+  // direct double-precision sum on random windows. The float sums of 441 terms round to about
+  // 1e-7 of the sum of the terms' magnitudes; the bound allows 1e-5.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> grey(0, 255), grad(-40, 40);
+  for (int trial = 0; trial < 20; ++trial) {
+    const int n = 441;
+    std::vector<double> t(n), v(n), gx(n), gy(n);
+    for (int k = 0; k < n; ++k) t[k] = grey(rng), v[k] = grey(rng), gx[k] = grad(rng), gy[k] = grad(rng);
+    double mt = 0, mv = 0;
+    for (int k = 0; k < n; ++k) mt += t[k] / n, mv += v[k] / n;
+    LkPhotometry ph;
+    double sd = 0, sx = 0, sy = 0, rx = 0, ry = 0, scale = 0;
+    for (int k = 0; k < n; ++k) {
+      const double tz = t[k] - mt, d = v[k] - mt;
+      ph.gx_sum += static_cast<float>(gx[k]), ph.gy_sum += static_cast<float>(gy[k]);
+      ph.gx_t += static_cast<float>(gx[k] * tz), ph.gy_t += static_cast<float>(gy[k] * tz);
+      sd += d, sx += gx[k] * d, sy += gy[k] * d;
+      const double e = (v[k] - mv) - tz;
+      rx += gx[k] * e, ry += gy[k] * e, scale += std::abs(gx[k] * e) + std::abs(gy[k] * e);
+    }
+    float ex, ey, md;
+    lkOffsetError(ph, static_cast<float>(n), static_cast<float>(sd), static_cast<float>(sx), static_cast<float>(sy), ex, ey, md);
+    CHECK_MSG(std::abs(md - (mv - mt)) < 1e-3, md << " vs " << mv - mt);
+    CHECK_MSG(std::abs(ex - rx) < 1e-5 * scale && std::abs(ey - ry) < 1e-5 * scale, ex << "," << ey << " vs " << rx << "," << ry);
+  }
 }
 
 TEST_CASE("engine: the cpu engine tracks and detects like its parts") {

@@ -74,6 +74,27 @@ MCVIO_HD bool solveLk(float a, float b, float c, float ex, float ey, float n_pix
   return true;
 }
 
+/// LK with an offset between the frames: the residual is e = (v - m_v) - (t - m_t), v the new
+/// image's samples, t the template's, m their means over the window (zero-mean SSD). Without
+/// it, a brightness change across the window (vignetting as the patch moves, exposure) is
+/// partly explained by a shift, against the flow. A gain as well, whether the spreads' ratio or
+/// estimated jointly with the shift, made pure sub-pixel shifts worse (0.05 -> 0.07 px: their
+/// bilinear samples are smoothed by their phase, which a gain absorbs) and gained nothing on
+/// the simulated helmet: left out.
+struct LkPhotometry {
+  float gx_sum = 0, gy_sum = 0;  ///< sum of the template's gradients
+  float gx_t = 0, gy_t = 0;      ///< sum of gradient times (t - m_t)
+};
+
+/// The new samples' mean offset `md` (of d = v - m_t) and the gradient-weighted residual
+/// (ex, ey) from one pass's sums over the window of n pixels: sum d, sum gx d, sum gy d.
+MCVIO_HD void lkOffsetError(const LkPhotometry& t, float n, float sd, float sgx_d, float sgy_d, float& ex, float& ey,
+                            float& md) {
+  md = sd / n;
+  ex = sgx_d - md * t.gx_sum - t.gx_t;
+  ey = sgy_d - md * t.gy_sum - t.gy_t;
+}
+
 /// Whether an LK update (dx, dy) at pyramid `level` is short enough to stop: `epsilon` at
 /// level 0, `coarse_epsilon` above it (the next level refines the point anyway).
 MCVIO_HD bool lkConverged(float dx, float dy, int level, float epsilon, float coarse_epsilon) {

@@ -146,22 +146,36 @@ __global__ void lkLevelKernel(DeviceLevel prev, DeviceLevel next, const Point2f*
   }
   a = warpSum(a), b = warpSum(b), c = warpSum(c);
   __syncwarp();
+  // The template made zero-mean, and its sums for the offset-removed residual (lkOffsetError).
+  float st = 0;
+  for (int k = lane; k < NW; k += 32) st += T[k];
+  const float t_mean = warpSum(st) / static_cast<float>(NW);
+  LkPhotometry ph;
+  for (int k = lane; k < NW; k += 32) {
+    const float tz = T[k] - t_mean;
+    T[k] = tz;
+    ph.gx_sum += GX[k], ph.gy_sum += GY[k], ph.gx_t += GX[k] * tz, ph.gy_t += GY[k] * tz;
+  }
+  ph.gx_sum = warpSum(ph.gx_sum), ph.gy_sum = warpSum(ph.gy_sum), ph.gx_t = warpSum(ph.gx_t), ph.gy_t = warpSum(ph.gy_t);
+  __syncwarp();
   const float min_eigen = p.min_eigen / static_cast<float>(1 << (2 * level));
   LkStatus s = LkStatus::Tracked;
-  float mean_abs = 0;
+  float mean_abs = 0, md = 0;
   for (int it = 0; it < p.max_iterations; ++it) {
     if (!fits(next, q.x, q.y, half)) {
       s = LkStatus::LeftImage;
       break;
     }
     const BilinearWeights w = bilinearWeights(q.x - half, q.y - half);
-    float ex = 0, ey = 0, ab = 0;
+    float sd = 0, sx = 0, sy = 0, ab = 0;
     for (int k = lane; k < NW; k += 32) {
-      const float e = sampleBilinear(next.origin(), next.stride, w, k % W, k / W) - T[k];
-      ex += GX[k] * e, ey += GY[k] * e, ab += fabsf(e);
+      const float d = sampleBilinear(next.origin(), next.stride, w, k % W, k / W) - t_mean;
+      sd += d, sx += GX[k] * d, sy += GY[k] * d, ab += fabsf(d - md - T[k]);
     }
-    ex = warpSum(ex), ey = warpSum(ey), ab = warpSum(ab);
+    sd = warpSum(sd), sx = warpSum(sx), sy = warpSum(sy), ab = warpSum(ab);
     mean_abs = ab / static_cast<float>(NW);
+    float ex, ey;
+    lkOffsetError(ph, static_cast<float>(NW), sd, sx, sy, ex, ey, md);
     float dx, dy;
     if (!solveLk(a, b, c, ex, ey, static_cast<float>(NW), min_eigen, dx, dy)) {
       s = LkStatus::LowTexture;
