@@ -79,8 +79,8 @@ MCVIO_HD bool solveLk(float a, float b, float c, float ex, float ey, float n_pix
 /// it, a brightness change across the window (vignetting as the patch moves, exposure) is
 /// partly explained by a shift, against the flow. A gain as well, whether the spreads' ratio or
 /// estimated jointly with the shift, made pure sub-pixel shifts worse (0.05 -> 0.07 px: their
-/// bilinear samples are smoothed by their phase, which a gain absorbs) and gained nothing on
-/// the simulated helmet: left out.
+/// bilinear samples are smoothed by their phase, which a gain absorbs), and the spreads' ratio
+/// gained nothing on the simulated helmet: left out.
 struct LkPhotometry {
   float gx_sum = 0, gy_sum = 0;  ///< sum of the template's gradients
   float gx_t = 0, gy_t = 0;      ///< sum of gradient times (t - m_t)
