@@ -231,6 +231,7 @@ bool lkReference(const PaddedImage& I, const PaddedImage& J, double px, double p
   const int h = W / 2;
   double a = 0, b = 0, c = 0;
   std::vector<double> T, GX, GY;
+  if (!(px - h - 2 >= 0 && py - h - 2 >= 0 && px + h + 3 <= I.width - 1 && py + h + 3 <= I.height - 1)) return false;
   for (int j = -h; j <= h; ++j)
     for (int i = -h; i <= h; ++i) {
       const double gx = 0.5 * (sample(I, px + i + 1, py + j) - sample(I, px + i - 1, py + j));
@@ -243,7 +244,13 @@ bool lkReference(const PaddedImage& I, const PaddedImage& J, double px, double p
   double mt = 0;
   for (double t : T) mt += t;
   mt /= static_cast<double>(T.size());
+  // Whether a window (with the gradients' and the bilinear neighbours' pixel) stays in img.
+  auto inside = [h](const PaddedImage& img, double x, double y) {
+    return x - h - 1 >= 0 && y - h - 1 >= 0 && x + h + 2 <= img.width - 1 && y + h + 2 <= img.height - 1;
+  };
+  if (!inside(I, px, py)) return false;
   for (int it = 0; it < 100; ++it) {
+    if (!inside(J, qx, qy)) return false;  // ran off the image
     std::vector<double> V;
     double mv = 0;
     for (int j = -h; j <= h; ++j)
@@ -351,8 +358,9 @@ TEST_CASE("lk: a brightness offset does not move the track (exposure)") {
     ++ok;
     worst = std::max(worst, static_cast<double>(std::hypot(est[k].x - est0[k].x, est[k].y - est0[k].y)));
     double rx = pts[k].x + sx, ry = pts[k].y + sy;
-    lkReference(pa.level(0), pb.level(0), pts[k].x, pts[k].y, rx, ry, 21, false);
-    worst_uncompensated = std::max(worst_uncompensated, std::hypot(rx - (pts[k].x + sx), ry - (pts[k].y + sy)));
+    // A reference run off the image counts as moved (the offset's pull did it).
+    const bool stayed = lkReference(pa.level(0), pb.level(0), pts[k].x, pts[k].y, rx, ry, 21, false);
+    worst_uncompensated = std::max(worst_uncompensated, stayed ? std::hypot(rx - (pts[k].x + sx), ry - (pts[k].y + sy)) : 1e9);
   }
   CHECK(pts.size() >= 20);
   CHECK(ok + 1 >= static_cast<int>(pts.size()));
