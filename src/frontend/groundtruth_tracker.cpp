@@ -72,14 +72,17 @@ class GroundTruthTracker final : public CameraTracker {
       next_error.emplace(f.id, e);
     }
     frontend_detail::thinByDistance(next, o.min_distance_px, cam.width(), cam.height());
-    // Ended tracks forget their map point and error (a long run would otherwise keep them all).
-    std::unordered_map<std::uint64_t, std::size_t> next_point;
-    for (const auto& f : next) next_point.emplace(f.id, point_of_.at(f.id));
-    for (auto it = next_error.begin(); it != next_error.end();)
-      it = next_point.count(it->first) ? std::next(it) : next_error.erase(it);
+    // The surviving tracks' map points and errors only: ended ones are forgotten (a long run
+    // would otherwise keep them all).
+    std::unordered_map<std::uint64_t, std::size_t> kept_point;
+    std::unordered_map<std::uint64_t, Vec2> kept_error;
+    for (const auto& f : next) {
+      kept_point.emplace(f.id, point_of_.at(f.id));
+      kept_error.emplace(f.id, next_error.at(f.id));
+    }
     features_ = next;
-    point_of_ = std::move(next_point);
-    error_ = std::move(next_error);
+    point_of_ = std::move(kept_point);
+    error_ = std::move(kept_error);
     // New tracks: visible points away from existing ones, spread by the quad-tree.
     const int wanted = o.max_features - static_cast<int>(features_.size());
     if (wanted > 0) {

@@ -55,9 +55,10 @@ void lkErrorSums(const std::uint8_t* img, int stride, const BilinearWeights& w, 
 }
 
 // The template of one level: bilinear samples of the previous image over the window plus a
-// one-pixel rim (rows of `rim_len` floats), then central-difference gradients and the
-// normal matrix [a b; b c]. Outputs use the padded row layout of lkErrorSums; `weight`
-// (1 inside the window, 0 in the padding) zeroes the padded lanes' gradients.
+// one-pixel rim (rows of `rim_len` floats), then central-difference gradients, the normal
+// matrix [a b; b c], the template's mean t_mean and the zero-mean template t - t_mean with its
+// sums for lkOffsetError. Outputs use the padded row layout of lkErrorSums; `weight` (1 inside
+// the window, 0 in the padding) zeroes the padded lanes' gradients and template.
 MCVIO_SIMD_CLONES
 void lkTemplate(const std::uint8_t* img, int stride, const BilinearWeights& w, int W, int chunks, int rim_len, float* rim,
                 const float* weight, float* t, float* gx, float* gy, float& a_out, float& b_out, float& c_out,

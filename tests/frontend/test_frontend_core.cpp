@@ -229,9 +229,16 @@ bool lkReference(const PaddedImage& I, const PaddedImage& J, double px, double p
            ax * ay * img.at(x0 + 1, y0 + 1);
   };
   const int h = W / 2;
+  // Whether the window of half-size h + `rim` around (x, y), with each sample's bilinear
+  // neighbour, stays in img; one pixel more than the samples need (the template's
+  // central-difference gradients need one more still).
+  auto inside = [h](const PaddedImage& img, double x, double y, int rim) {
+    const int r = h + rim;
+    return x - r >= 0 && y - r >= 0 && x + r + 1 <= img.width - 1 && y + r + 1 <= img.height - 1;
+  };
+  if (!inside(I, px, py, 2)) return false;
   double a = 0, b = 0, c = 0;
   std::vector<double> T, GX, GY;
-  if (!(px - h - 2 >= 0 && py - h - 2 >= 0 && px + h + 3 <= I.width - 1 && py + h + 3 <= I.height - 1)) return false;
   for (int j = -h; j <= h; ++j)
     for (int i = -h; i <= h; ++i) {
       const double gx = 0.5 * (sample(I, px + i + 1, py + j) - sample(I, px + i - 1, py + j));
@@ -244,13 +251,8 @@ bool lkReference(const PaddedImage& I, const PaddedImage& J, double px, double p
   double mt = 0;
   for (double t : T) mt += t;
   mt /= static_cast<double>(T.size());
-  // Whether a window (with the gradients' and the bilinear neighbours' pixel) stays in img.
-  auto inside = [h](const PaddedImage& img, double x, double y) {
-    return x - h - 1 >= 0 && y - h - 1 >= 0 && x + h + 2 <= img.width - 1 && y + h + 2 <= img.height - 1;
-  };
-  if (!inside(I, px, py)) return false;
   for (int it = 0; it < 100; ++it) {
-    if (!inside(J, qx, qy)) return false;  // ran off the image
+    if (!inside(J, qx, qy, 1)) return false;  // ran off the image
     std::vector<double> V;
     double mv = 0;
     for (int j = -h; j <= h; ++j)
