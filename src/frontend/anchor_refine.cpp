@@ -63,6 +63,62 @@ void anchorSums(const float* samples, float c, const float* t, const float* gx, 
   out[8] = simd::sum(b5);
 }
 
+// The robust iteration's passes. d = s - c, e = gain (d - dm) - t, Huber's weight
+// w = min(1, k / |e|), masked to the window (`inside`: 1 in it, 0 in the padding).
+// anchorStats: the plain sums {sum d, sum d^2, sum d t} (the first iteration's gain).
+MCVIO_SIMD_CLONES
+void anchorStats(const float* samples, float c, const float* t, std::size_t padded, double out[3]) {
+  using simd::load;
+  const Lanes cv = simd::splat(c);
+  Lanes sd = {}, sdd = {}, sdt = {};
+  for (std::size_t k = 0; k < padded; k += kLanes) {
+    const Lanes d = load(samples + k) - cv;
+    sd += d, sdd += d * d, sdt += d * load(t + k);
+  }
+  out[0] = simd::sum(sd), out[1] = simd::sum(sdd), out[2] = simd::sum(sdt);
+}
+
+// The plain sums as above (for the NCC) and the weighted ones under the current gain and
+// offset: out = {sum d, sum d^2, sum d t, sum w, sum w d, sum w d^2, sum w t, sum w t^2}.
+MCVIO_SIMD_CLONES
+void anchorWeightedStats(const float* samples, float c, float gain, float dm, float k, const float* t, const float* inside,
+                         std::size_t padded, double out[8]) {
+  using simd::load;
+  const Lanes cv = simd::splat(c), gv = simd::splat(gain), dmv = simd::splat(dm), kv = simd::splat(k);
+  Lanes sd = {}, sdd = {}, sdt = {}, sw = {}, swd = {}, swdd = {}, swt = {}, swtt = {};
+  for (std::size_t i = 0; i < padded; i += kLanes) {
+    const Lanes d = load(samples + i) - cv, tv = load(t + i);
+    const Lanes e = gv * (d - dmv) - tv, ae = e < 0 ? -e : e;
+    const Lanes w = kv / simd::max(ae, kv) * load(inside + i);  // min(1, k / |e|), no division by 0
+    sd += d, sdd += d * d, sdt += d * tv;
+    const Lanes wd = w * d, wt = w * tv;
+    sw += w, swd += wd, swdd += wd * d, swt += wt, swtt += wt * tv;
+  }
+  out[0] = simd::sum(sd), out[1] = simd::sum(sdd), out[2] = simd::sum(sdt), out[3] = simd::sum(sw), out[4] = simd::sum(swd),
+  out[5] = simd::sum(swdd), out[6] = simd::sum(swt), out[7] = simd::sum(swtt);
+}
+
+// out = {sum w SD_k e for k < 6, sum |e|}: w e is e inside the threshold and k sign(e)
+// beyond it. Padded entries have zero template and gradients (no SD sums) and are masked
+// out of the absolute sum.
+MCVIO_SIMD_CLONES
+void anchorHuberSums(const float* samples, float c, float gain, float dm, float k, const float* t, const float* gx,
+                     const float* gy, const float* xs, const float* ys, const float* inside, std::size_t padded, double out[7]) {
+  using simd::load;
+  const Lanes cv = simd::splat(c + dm), gv = simd::splat(gain), kv = simd::splat(k);
+  Lanes b0 = {}, b1 = {}, b2 = {}, b3 = {}, b4 = {}, b5 = {}, abs_sum = {};
+  for (std::size_t i = 0; i < padded; i += kLanes) {
+    const Lanes e = gv * (load(samples + i) - cv) - load(t + i);
+    const Lanes ae = e < 0 ? -e : e;
+    abs_sum += ae * load(inside + i);
+    const Lanes we = ae > kv ? (e < 0 ? -kv : kv) : e;
+    const Lanes ex = load(gx + i) * we, ey = load(gy + i) * we, x = load(xs + i), y = load(ys + i);
+    b0 += ex * x, b1 += ex * y, b2 += ey * x, b3 += ey * y, b4 += ex, b5 += ey;
+  }
+  out[0] = simd::sum(b0), out[1] = simd::sum(b1), out[2] = simd::sum(b2), out[3] = simd::sum(b3), out[4] = simd::sum(b4),
+  out[5] = simd::sum(b5), out[6] = simd::sum(abs_sum);
+}
+
 // An anchor's constant sums: the normal matrix H = sum SD SD^T (the lower triangle, 21
 // entries, row by row), sum SD and sum SD t. Float lanes are enough: H only sets the step
 // of the inverse-compositional iteration, not where it converges.
@@ -157,6 +213,8 @@ AnchorRefiner::AnchorRefiner(const AnchorOptions& o) : o_(o) {
       }
   };
   offsets(W, xs_, ys_);
+  inside_.assign(paddedSize(W), 0.f);
+  std::fill(inside_.begin(), inside_.begin() + static_cast<std::ptrdiff_t>(W) * W, 1.f);
   offsets(P, rim_xs_, rim_ys_);
   samples_.assign(std::max(paddedSize(W), paddedSize(P)), 0.f);
 }
@@ -207,7 +265,7 @@ AnchorResult AnchorRefiner::refine(const GrayView& img, Anchor& a, Point2f& q) c
   const int W = o_.window, half = W / 2;
   const std::size_t n = static_cast<std::size_t>(W) * W, padded = paddedSize(W);
   double a11 = a.A[0], a12 = a.A[1], a21 = a.A[2], a22 = a.A[3], tx = q.x, ty = q.y;
-  double ncc = 0;
+  double ncc = 0, r_gain = 1, r_level = 0, r_scale = 1;  // the robust iteration's state
   for (int it = 0; it < o_.max_iterations; ++it) {
     const float A[4] = {static_cast<float>(a11), static_cast<float>(a12), static_cast<float>(a21), static_cast<float>(a22)};
     if (!warpInside(img, static_cast<float>(tx), static_cast<float>(ty), A, static_cast<float>(half))) return AnchorResult::OutOfImage;
@@ -217,16 +275,53 @@ AnchorResult AnchorRefiner::refine(const GrayView& img, Anchor& a, Point2f& q) c
                  samples_.data(), o_.simd);
     const float c = samples_[n / 2];
     std::fill(samples_.begin() + static_cast<std::ptrdiff_t>(n), samples_.begin() + static_cast<std::ptrdiff_t>(padded), c);
-    double sums[9];
-    anchorSums(samples_.data(), c, a.t.data(), a.gx.data(), a.gy.data(), xs_.data(), ys_.data(), padded, sums);
-    // The gain matches the samples' spread to the template's; with e = gain (s - mean) - t,
-    // b = sum SD e = gain (sum SD d - (mean - c) sum SD) - sum SD t.
-    const double dm = sums[0] / static_cast<double>(n), ss = sums[1] - sums[0] * dm;
-    if (!(ss > 0)) return AnchorResult::Singular;
-    const double gain = a.t_norm / std::sqrt(ss);
-    ncc = sums[2] / (std::sqrt(ss) * a.t_norm);
-    double b[6];
-    for (int k = 0; k < 6; ++k) b[k] = gain * (sums[3 + k] - dm * a.sd_sum[k]) - a.sd_t[k];
+    // The gain matches the samples' spread to the template's; e = gain (s - mean) - t.
+    double b[7];
+    if (o_.huber_scale > 0) {
+      // Robust (Huber): the gain and offset from the weighted samples under the previous
+      // iteration's estimate, so that samples which no longer fit (an occluder, a highlight)
+      // neither set the gain nor pull the point with more than k each. k = huber_scale x
+      // the residuals' scale: from the NCC at first (sum e^2 = 2 |t|^2 (1 - NCC)), then 1.25
+      // x their mean absolute value (sigma for Gaussian residuals), which outliers inflate far
+      // less than the RMS. The normal matrix stays the unweighted, precomputed one: steps are
+      // shorter where weights drop below 1, and the iteration stops where sum w SD e = 0.
+      if (it == 0) {
+        double s3[3];
+        anchorStats(samples_.data(), c, a.t.data(), padded, s3);
+        const double dm0 = s3[0] / static_cast<double>(n), ss0 = s3[1] - s3[0] * dm0;
+        if (!(ss0 > 0)) return AnchorResult::Singular;
+        r_gain = a.t_norm / std::sqrt(ss0);
+        r_level = c + dm0;
+        const double ncc0 = s3[2] / (std::sqrt(ss0) * a.t_norm), tt = static_cast<double>(a.t_norm) * a.t_norm;
+        r_scale = std::sqrt(std::max(2 * tt * (1 - ncc0) / static_cast<double>(n), 1e-6));
+      }
+      const float k = static_cast<float>(std::max(1e-3, o_.huber_scale * r_scale));
+      double ws[8];
+      // The offset is kept as an absolute level: c, the sums' reference, moves with the warp.
+      anchorWeightedStats(samples_.data(), c, static_cast<float>(r_gain), static_cast<float>(r_level - c), k, a.t.data(), inside_.data(),
+                          padded, ws);
+      const double dm = ws[0] / static_cast<double>(n), ss = ws[1] - ws[0] * dm;
+      if (!(ss > 0) || !(ws[3] > 0)) return AnchorResult::Singular;
+      ncc = ws[2] / (std::sqrt(ss) * a.t_norm);
+      const double dmw = ws[4] / ws[3], tmw = ws[6] / ws[3];
+      const double ssw = ws[5] / ws[3] - dmw * dmw, ttw = ws[7] / ws[3] - tmw * tmw;
+      if (ssw > 0 && ttw > 0) {
+        r_gain = std::sqrt(ttw / ssw);
+        r_level = c + dmw - tmw / r_gain;  // e = gain (d - dmw) - (t - tmw)
+      }
+      anchorHuberSums(samples_.data(), c, static_cast<float>(r_gain), static_cast<float>(r_level - c), k, a.t.data(), a.gx.data(),
+                      a.gy.data(), xs_.data(), ys_.data(), inside_.data(), padded, b);
+      r_scale = 1.25 * b[6] / static_cast<double>(n);
+    } else {
+      double sums[9];
+      anchorSums(samples_.data(), c, a.t.data(), a.gx.data(), a.gy.data(), xs_.data(), ys_.data(), padded, sums);
+      const double dm = sums[0] / static_cast<double>(n), ss = sums[1] - sums[0] * dm;
+      if (!(ss > 0)) return AnchorResult::Singular;
+      const double gain = a.t_norm / std::sqrt(ss);
+      ncc = sums[2] / (std::sqrt(ss) * a.t_norm);
+      // b = sum SD e = gain (sum SD d - (mean - c) sum SD) - sum SD t.
+      for (int k = 0; k < 6; ++k) b[k] = gain * (sums[3 + k] - dm * a.sd_sum[k]) - a.sd_t[k];
+    }
     double d[6];
     detail::solveCholesky6(a.L, b, d);
     // W <- W o W(d)^-1 (inverse compositional).

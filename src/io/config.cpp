@@ -67,6 +67,7 @@ void Config::validate() const {
   check(f.lk_affine_iterations >= 0, "frontend.lk_affine_iterations", "must not be negative");
   check(f.anchor_window >= 5 && f.anchor_window % 2 == 1, "frontend.anchor_window", "must be odd and at least 5");
   check(f.anchor_max_shift_px > 0, "frontend.anchor_max_shift_px", "must be positive");
+  check(f.anchor_huber_scale >= 0, "frontend.anchor_huber_scale", "must not be negative (0 turns the robust weights off)");
   const auto& e = estimator;
   check(e.window_size >= 4, "estimator.window_size", "must be at least 4");
   check(e.keyframe_parallax_px > 0, "estimator.keyframe_parallax_px", "must be positive");
@@ -153,6 +154,7 @@ void frontendFields(O& f, V&& v) {
   v("anchor_refinement", f.anchor_refinement);
   v("anchor_window", f.anchor_window);
   v("anchor_max_shift_px", f.anchor_max_shift_px);
+  v("anchor_huber_scale", f.anchor_huber_scale);
   v("lk_epsilon_px", f.lk_epsilon_px);
   v("fb_threshold_px", f.fb_threshold_px);
   v("ransac_threshold_px", f.ransac_threshold_px);

@@ -625,6 +625,69 @@ TEST_CASE("anchor: a track's error does not accumulate over 30 frames of biased 
   CHECK_MSG(worst < 0.1, "worst " << worst << " px");
 }
 
+TEST_CASE("anchor: a highlight in the window neither sets the gain nor pulls the point (Huber weights)") {
+  // The new view is the old one moved by (2.3, -1.4) px with a 3 x 3 spot 40 grey levels
+  // brighter 4-6 px right of and 2-4 px below each point: 9 of the 15-px window's 225 samples.
+  // Least squares takes the spot into the gain (it widens the samples' spread) and lets it
+  // pull the point with its full residual, ten times the others': 0.38 px off on average over
+  // these points. Huber (threshold 2 x the residuals' scale) caps the spot's pull and leaves
+  // it out of the gain and offset: 0.10 px. Without the spot both are within the resampling
+  // error of the first anchor test (0.08 px).
+  const Texture t(21);
+  const ImageU8 a = identity(t, 320, 240);
+  const std::vector<Point2f> pts = cornersToTrack(a, 20, 40);
+  CHECK(pts.size() >= 15);
+  const double dx = 2.3, dy = -1.4;
+  const ImageU8 moved = render(t, 320, 240, [&](double x, double y, double& u, double& v) {
+    u = x - dx;
+    v = y - dy;
+  });
+  AnchorOptions robust, plain;
+  plain.huber_scale = 0;
+  robust.max_iterations = plain.max_iterations = 30;
+  robust.epsilon = plain.epsilon = 0.001f;
+  CHECK(robust.huber_scale == 2.0f);
+  double sum_robust = 0, sum_plain = 0, worst_clean = 0;
+  int compared = 0;
+  for (const auto& p : pts) {
+    const Point2f truth{static_cast<float>(p.x + dx), static_cast<float>(p.y + dy)};
+    ImageU8 spot = moved;
+    const int x0 = static_cast<int>(std::ceil(truth.x + 4)), y0 = static_cast<int>(std::ceil(truth.y + 2));
+    for (int y = y0; y < y0 + 3; ++y)
+      for (int x = x0; x < x0 + 3; ++x) {
+        auto& px = spot.pixels[static_cast<std::size_t>(y) * 320 + x];
+        px = static_cast<std::uint8_t>(std::min(255, px + 40));
+      }
+    double err[2] = {};
+    bool ok = true;
+    for (int k = 0; k < 2; ++k) {
+      const AnchorRefiner r(k == 0 ? robust : plain);
+      for (const ImageU8* view : {static_cast<const ImageU8*>(&spot), static_cast<const ImageU8*>(&moved)}) {
+        Anchor an;
+        r.makeAnchor(grayView(a), p, an);
+        Point2f q{truth.x + 0.4f, truth.y - 0.3f};
+        const bool refined = an.valid && r.refine(grayView(*view), an, q) == AnchorResult::Refined;
+        const double e = std::hypot(q.x - truth.x, q.y - truth.y);
+        if (view == &spot) {
+          ok = ok && refined;
+          err[k] = e;
+        } else if (refined) {
+          worst_clean = std::max(worst_clean, e);
+        }
+      }
+    }
+    if (!ok) continue;
+    ++compared;
+    sum_robust += err[0];
+    sum_plain += err[1];
+  }
+  CHECK_MSG(compared >= 15, compared << " of " << pts.size());
+  const double mean_robust = sum_robust / compared, mean_plain = sum_plain / compared;
+  CHECK_MSG(mean_robust < 0.15, "Huber: mean " << mean_robust << " px");
+  CHECK_MSG(mean_plain > 0.25, "least squares: mean " << mean_plain << " px (the test must tell the two apart)");
+  CHECK_MSG(worst_clean < 0.08, "without the spot: worst " << worst_clean << " px");
+}
+
 TEST_CASE("anchor: warped samples, vectorised and scalar, equal the double-precision bilinear") {
   // Random bytes (the worst case for rounding: every neighbour differs) under random affine
   // warps, anywhere in the image including its last rows, where the gathers would read past

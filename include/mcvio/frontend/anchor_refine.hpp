@@ -27,6 +27,10 @@ struct AnchorOptions {
   float min_eigen = 1.0f;      ///< texture an anchor needs: smallest eigenvalue of the translation
                                ///< block per pixel [grey^2/px^2] (LK's threshold)
   float max_deformation = 0.5f;  ///< renew the anchor when |A - I| (sum of entries) exceeds it
+  /// Huber threshold in units of the residuals' scale (0 = plain least squares): samples that
+  /// no longer fit — a highlight, the far side of an occluding edge — pull the point with a
+  /// capped force and are down-weighted in the gain and offset.
+  float huber_scale = 2.0f;
   bool simd = true;              ///< vectorised sampling where the CPU has AVX2 (the scalar path is the reference)
 };
 
@@ -74,6 +78,7 @@ class AnchorRefiner {
  private:
   AnchorOptions o_;
   std::vector<float> xs_, ys_;           // window offsets, flat and padded to whole lanes
+  std::vector<float> inside_;            // 1 for the window's samples, 0 for the padding
   std::vector<float> rim_xs_, rim_ys_;   // the same for the window with a one-pixel rim
   mutable std::vector<float> samples_;
 };
