@@ -6,8 +6,10 @@
 // end up more than 5 px from the true projection of the point they started on, although one
 // step's error is 0.17 px (median). Here each track keeps its first patch (the anchor) and,
 // every frame, the frame-to-frame result is refined against it with an affine warp and a
-// gain/offset for the exposure: the error no longer accumulates, it is bounded by how well an
-// affine warp describes the patch's change of view. When the refinement fails or moves the
+// gain/offset for the exposure, every sample weighted by Huber so that the few that no longer
+// fit (a highlight, foreign texture) neither set the gain nor pull the point: the error no
+// longer accumulates, it is bounded by how well an affine warp describes the patch's change
+// of view. When the refinement fails or moves the
 // point too far from the frame-to-frame result, the track is re-anchored on its current patch.
 //
 // Dependency-free (raw 8-bit images), so the front-end core keeps building on its own.
