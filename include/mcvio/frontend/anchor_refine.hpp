@@ -9,8 +9,8 @@
 // gain/offset for the exposure, every sample weighted by Huber so that the few that no longer
 // fit (a highlight, foreign texture) neither set the gain nor pull the point: the error no
 // longer accumulates, it is bounded by how well an affine warp describes the patch's change
-// of view. When the refinement fails or moves the
-// point too far from the frame-to-frame result, the track is re-anchored on its current patch.
+// of view. When the refinement fails or moves the point too far from the frame-to-frame
+// result, the track is re-anchored on its current patch.
 //
 // Dependency-free (raw 8-bit images), so the front-end core keeps building on its own.
 #include <cstdint>

@@ -22,8 +22,8 @@ struct FrontendOptions {
   int anchor_window = 21;           ///< side of the anchored patch [px] (odd); 21 against 15: step error
                                     ///< p95 -15 %, drift p95 -25 % on euroc-like (docs/benchmarks.md)
   double anchor_max_shift_px = 1.5; ///< re-anchor when the refinement moves a point farther
-  double anchor_huber_scale = 2.0;  ///< Huber weights in the anchored refinement, threshold in units of the
-                                    ///< window's residual RMS (0 = least squares); see docs/benchmarks.md
+  double anchor_huber_scale = 2.0;  ///< Huber weights in the anchored refinement (and its gain), threshold in
+                                    ///< units of the residuals' scale (0 = least squares); docs/frontend.md
   double lk_epsilon_px = 0.01;      ///< LK stops when an update is shorter than this
   double fb_threshold_px = 1.0;     ///< forward-backward check; <= 0 disables it
   double ransac_threshold_px = 1.0; ///< essential-matrix RANSAC, on bearings at focal length
