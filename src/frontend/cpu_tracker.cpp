@@ -179,6 +179,7 @@ class EngineTracker final : public CameraTracker {
     a.window = o.anchor_window;
     a.max_shift_px = static_cast<float>(o.anchor_max_shift_px);
     a.huber_scale = static_cast<float>(o.anchor_huber_scale);
+    a.min_ncc = static_cast<float>(o.anchor_min_ncc);
     return a;
   }
   static fe::GrayView view(const ImageU8& image) { return {image.pixels.data(), image.width, image.height, image.width}; }

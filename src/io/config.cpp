@@ -68,6 +68,7 @@ void Config::validate() const {
   check(f.anchor_window >= 5 && f.anchor_window % 2 == 1, "frontend.anchor_window", "must be odd and at least 5");
   check(f.anchor_max_shift_px > 0, "frontend.anchor_max_shift_px", "must be positive");
   check(f.anchor_huber_scale >= 0, "frontend.anchor_huber_scale", "must not be negative (0 turns the robust weights off)");
+  check(f.anchor_min_ncc >= -1 && f.anchor_min_ncc < 1, "frontend.anchor_min_ncc", "must lie in [-1, 1) (-1 accepts every refinement)");
   const auto& e = estimator;
   check(e.window_size >= 4, "estimator.window_size", "must be at least 4");
   check(e.keyframe_parallax_px > 0, "estimator.keyframe_parallax_px", "must be positive");
@@ -155,6 +156,7 @@ void frontendFields(O& f, V&& v) {
   v("anchor_window", f.anchor_window);
   v("anchor_max_shift_px", f.anchor_max_shift_px);
   v("anchor_huber_scale", f.anchor_huber_scale);
+  v("anchor_min_ncc", f.anchor_min_ncc);
   v("lk_epsilon_px", f.lk_epsilon_px);
   v("fb_threshold_px", f.fb_threshold_px);
   v("ransac_threshold_px", f.ransac_threshold_px);

@@ -2,6 +2,7 @@
 // here (the GPU machines have no data files).
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <string>
 
@@ -688,6 +689,69 @@ TEST_CASE("anchor: a highlight in the window neither sets the gain nor pulls the
   CHECK_MSG(worst_clean < 0.08, "without the spot: worst " << worst_clean << " px");
 }
 
+TEST_CASE("anchor: sensor noise alone keeps a faint patch's NCC below 0.8; its refinement is kept and as good as the noise allows") {
+  // A faint texture (a sixth of the contrast, around grey 100) with Gaussian noise of 2.5 grey
+  // levels (the simulated helmet's), drawn independently into the anchor's image and into
+  // the new one, which is the old moved by (1.7, -0.9) px. With signal variance s2 and noise
+  // n2 in both images the NCC of a perfect match is about s2 / (s2 + n2): below 0.8 for
+  // patches of less than 2 n of contrast, which still carry a usable gradient. The old
+  // acceptance (0.8) refused most of these refinements, and a refused one re-anchors the
+  // track where the frame-to-frame step left it; 0.5 keeps them. Their error is what the
+  // noise dictates: per axis var = 2 n2 / sum g^2 (noise in both patches; g the clean
+  // template's gradient), summed over the two axes from the 2x2 normal matrix's inverse.
+  // The affine and photometric parameters cost some degrees of freedom, and ~20 points
+  // estimate the RMS to about +-20 %: the bound is twice the prediction (measured: 0.38 px
+  // against 0.35 predicted, 18 of 25 refused at 0.8). A refused result stays at the 0.64 px
+  // start.
+  const Texture t(31);
+  const double dx = 1.7, dy = -0.9, sigma = 2.5;
+  auto faint = [](const ImageU8& img, double noise, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> n(0, noise);
+    ImageU8 out = img;
+    for (auto& px : out.pixels) px = static_cast<std::uint8_t>(std::clamp(std::lround(100 + (px - 128) / 6.0 + n(rng)), 0L, 255L));
+    return out;
+  };
+  const ImageU8 clean = faint(identity(t, 320, 240), 0, 0);
+  const ImageU8 a = faint(identity(t, 320, 240), sigma, 1);
+  const ImageU8 b = faint(render(t, 320, 240, [&](double x, double y, double& u, double& v) { u = x - dx; v = y - dy; }), sigma, 2);
+  const std::vector<Point2f> pts = cornersToTrack(clean, 25, 40);
+  CHECK(pts.size() >= 20);
+  AnchorOptions kept, strict;
+  kept.window = strict.window = 21;  // the tracker's anchor_window
+  strict.min_ncc = 0.8f;
+  CHECK(kept.min_ncc == 0.5f);
+  int refined = 0, refused_strict = 0;
+  double sum_e2 = 0, sum_pred = 0;
+  for (const auto& p : pts) {
+    const Point2f truth{static_cast<float>(p.x + dx), static_cast<float>(p.y + dy)};
+    Anchor an, an_strict;
+    AnchorRefiner(kept).makeAnchor(grayView(a), p, an);
+    AnchorRefiner(strict).makeAnchor(grayView(a), p, an_strict);
+    if (!an.valid) continue;
+    Point2f q{truth.x + 0.5f, truth.y - 0.4f}, q_strict = q;
+    refused_strict += AnchorRefiner(strict).refine(grayView(b), an_strict, q_strict) == AnchorResult::Rejected;
+    if (AnchorRefiner(kept).refine(grayView(b), an, q) != AnchorResult::Refined) continue;
+    ++refined;
+    sum_e2 += (q.x - truth.x) * (q.x - truth.x) + (q.y - truth.y) * (q.y - truth.y);
+    double gxx = 0, gxy = 0, gyy = 0;
+    const int cx = static_cast<int>(std::lround(p.x)), cy = static_cast<int>(std::lround(p.y));
+    for (int y = cy - 10; y <= cy + 10; ++y)
+      for (int x = cx - 10; x <= cx + 10; ++x) {
+        const double gx = 0.5 * (clean.at(x + 1, y) - clean.at(x - 1, y)), gy = 0.5 * (clean.at(x, y + 1) - clean.at(x, y - 1));
+        gxx += gx * gx, gxy += gx * gy, gyy += gy * gy;
+      }
+    sum_pred += 2 * sigma * sigma * (gxx + gyy) / (gxx * gyy - gxy * gxy);
+  }
+  CHECK_MSG(refined + 1 >= static_cast<int>(pts.size()), refined << " of " << pts.size() << " refined");
+  CHECK_MSG(2 * refused_strict >= static_cast<int>(pts.size()), refused_strict << " of " << pts.size() << " refused at NCC 0.8");
+  const double rms = std::sqrt(sum_e2 / refined), predicted = std::sqrt(sum_pred / refined);
+  CHECK_MSG(rms < 2 * predicted, "error RMS " << rms << " px, predicted " << predicted << " px");
+  CHECK_MSG(rms < 0.5, "error RMS " << rms << " px, against 0.64 px at the start");
+  std::printf("  faint patches: error RMS %.3f px (predicted %.3f), %d of %zu refused at NCC 0.8\n", rms, predicted, refused_strict,
+              pts.size());
+}
+
 TEST_CASE("anchor: warped samples, vectorised and scalar, equal the double-precision bilinear") {
   // Random bytes (the worst case for rounding: every neighbour differs) under random affine
   // warps, anywhere in the image including its last rows, where the gathers would read past
@@ -729,7 +793,7 @@ TEST_CASE("anchor: warped samples, vectorised and scalar, equal the double-preci
   CHECK_MSG(worst < 5e-3, "worst " << worst << " grey");
 }
 
-TEST_CASE("anchor: another place, a uniform patch and the border are refused") {
+TEST_CASE("anchor: another place is not pulled back and mostly refused; a uniform patch and the border are refused") {
   const Texture t(3);
   const ImageU8 a = identity(t, 320, 240);
   AnchorRefiner r;
@@ -740,17 +804,22 @@ TEST_CASE("anchor: another place, a uniform patch and the border are refused") {
     r.makeAnchor(grayView(a), p, an);
     if (!an.valid) continue;
     // 9 px away the texture is another: the refinement must not pull the point back (it is
-    // more than max_shift_px away) nor accept the wrong patch.
+    // more than max_shift_px away), and the NCC test refuses the wrong patch in most cases.
+    // Not in all: over 580 such starts on five textures (5-10 px off) 4 % converged within
+    // max_shift_px on a patch that passes NCC 0.5 (3 % at 0.8) — the forward-backward check
+    // and RANSAC, not this test, are what keep a track on its point.
     Point2f q{p.x + 9, p.y};
     const Point2f before = q;
     ++tried;
     if (r.refine(grayView(a), an, q) != AnchorResult::Refined) {
       ++refused;
       CHECK(q.x == before.x && q.y == before.y);
+    } else {
+      CHECK_MSG(std::hypot(q.x - before.x, q.y - before.y) <= r.options().max_shift_px, "moved " << q.x - before.x);
     }
   }
   CHECK(tried >= 5);
-  CHECK_MSG(refused == tried, refused << " of " << tried << " refused");
+  CHECK_MSG(10 * refused >= 8 * tried, refused << " of " << tried << " refused");
   const ImageU8 flat(200, 200, 90);
   Anchor an;
   r.makeAnchor(grayView(flat), {100, 100}, an);

@@ -117,6 +117,9 @@ TEST(Config, WrongTypesAndValues) {
   EXPECT_NE(msg.find("not finite"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "accelerometer_random_walk: 3.0e-3", "accelerometer_random_walk: -3.0e-3"));
   EXPECT_NE(msg.find("imu.accelerometer_random_walk"), std::string::npos) << msg;
+  msg = errorOf(replace(kValid, "  max_features: 120", "  max_features: 120\n  anchor_min_ncc: 1.2"));
+  EXPECT_NE(msg.find("frontend.anchor_min_ncc"), std::string::npos) << msg;
+  EXPECT_EQ(parseConfig(replace(kValid, "  max_features: 120", "  max_features: 120\n  anchor_min_ncc: 0.7"), "test.yaml").frontend.anchor_min_ncc, 0.7);
   msg = errorOf(replace(kValid, "window_size: 8", "window_size: 2"));
   EXPECT_NE(msg.find("estimator.window_size"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "name: back", "name: front"));

@@ -25,7 +25,8 @@ struct AnchorOptions {
   int max_iterations = 8;     ///< Gauss-Newton steps of the affine + photometric warp
   float epsilon = 0.01f;      ///< stop when the translation update is shorter [px]
   float max_shift_px = 1.5f;  ///< largest accepted move from the frame-to-frame result [px]
-  float min_ncc = 0.8f;       ///< normalised cross-correlation with the anchor to accept
+  float min_ncc = 0.5f;       ///< normalised cross-correlation with the anchor to accept (the tracker passes
+                              ///< frontend.anchor_min_ncc: sensor noise alone keeps faint patches below 0.8)
   float min_eigen = 1.0f;      ///< texture an anchor needs: smallest eigenvalue of the translation
                                ///< block per pixel [grey^2/px^2] (LK's threshold)
   float max_deformation = 0.5f;  ///< renew the anchor when |A - I| (sum of entries) exceeds it

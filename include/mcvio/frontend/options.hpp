@@ -24,6 +24,9 @@ struct FrontendOptions {
   double anchor_max_shift_px = 1.5; ///< re-anchor when the refinement moves a point farther
   double anchor_huber_scale = 2.0;  ///< Huber weights in the anchored refinement (and its gain), threshold in
                                     ///< units of the residuals' scale (0 = least squares); docs/frontend.md
+  double anchor_min_ncc = 0.5;      ///< a refinement whose NCC with the anchor is lower is refused and the track
+                                    ///< re-anchored; 0.5, not 0.8: sensor noise alone keeps low-contrast patches
+                                    ///< below 0.8, and those refinements drift less (docs/benchmarks.md)
   double lk_epsilon_px = 0.01;      ///< LK stops when an update is shorter than this
   double fb_threshold_px = 1.0;     ///< forward-backward check; <= 0 disables it
   double ransac_threshold_px = 1.0; ///< essential-matrix RANSAC, on bearings at focal length
