@@ -1,7 +1,7 @@
 // `mcvio bench frontend`: the front-end alone over a dataset, per camera and frame: wall and
 // thread-CPU time, feature counts, track lengths, spread, and (simulated data) track error
 // against the true correspondence. Several backends in one call run over the same data side
-// by side, so their ratios come from one run.
+// by side — interleaved frame by frame — so their ratios come from one run.
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
@@ -51,64 +51,25 @@ nlohmann::json summaryJson(const Summary& s, bool mean, bool median, bool p95) {
   return j;
 }
 
-nlohmann::json runBackend(const BenchArgs& a, const Config& cfg, const EurocDataset& ds, const std::string& backend) {
-  // One thread: the CPU figures are per camera, as the targets are stated.
-  Frontend fe(cfg, ds.cameras(), backend, 1, a.dataset);
-  const auto events = ds.events();
-  std::vector<TrackQuality> quality(ds.cameras().size());
-  std::vector<std::optional<CameraFeatures>> last(ds.cameras().size());
-  std::vector<RangeImage> last_range(ds.cameras().size());
+// One backend's state over the run.
+struct BackendRun {
+  BackendRun(const Config& cfg, const EurocDataset& ds, const std::string& backend, const std::filesystem::path& dataset)
+      : fe(cfg, ds.cameras(), backend, 1, dataset), quality(ds.cameras().size()), last(ds.cameras().size()) {}
+  Frontend fe;  // one thread: the CPU figures are per camera, as the targets are stated
+  std::vector<TrackQuality> quality;
+  std::vector<std::optional<CameraFeatures>> last;
   std::vector<double> wall, cpu;
-  std::vector<CameraModelPtr> models;
-  for (int c : ds.cameras()) models.push_back(cfg.cameras[static_cast<std::size_t>(c)].makeModel());
-  const bool truth = ds.hasGroundTruth();
-  std::size_t frames = 0, total = a.frames > 0 ? std::min<std::size_t>(a.frames, ds.frames().size()) : ds.frames().size();
-  Progress progress("bench frontend " + backend, total, !a.json);
-  for (const auto& e : events) {
-    if (const auto* imu = std::get_if<ImuSample>(&e)) {
-      fe.addImu(*imu);
-      continue;
-    }
-    if (frames >= total) break;
-    const auto& frame = std::get<MultiCameraFrame>(e);
-    const FrontendFrame out = fe.process(frame);
-    for (const auto& cf : out.cameras) {
-      const std::size_t slot = static_cast<std::size_t>(
-          std::find(ds.cameras().begin(), ds.cameras().end(), cf.camera) - ds.cameras().begin());
-      const CameraConfig& cc = cfg.cameras[static_cast<std::size_t>(cf.camera)];
-      if (frames >= static_cast<std::size_t>(a.warmup)) {
-        wall.push_back(cf.wall_ms);
-        cpu.push_back(cf.cpu_ms);
-      }
-      quality[slot].addFrame(cf, cc.width, cc.height);
-      const std::filesystem::path depth = ds.root() / cc.folder / "depth" / (std::to_string(cf.t) + ".png");
-      RangeImage range;
-      if (truth && std::filesystem::exists(depth)) {
-        range.mm = readPng16(depth, range.width, range.height);
-        const Timestamp t_imu = cf.t;  // stamps are already in the IMU clock (reader applies offsets)
-        if (last[slot] && !last_range[slot].mm.empty()) {
-          const auto Tp = poseAt(ds.groundTruth(), last[slot]->t), Tc = poseAt(ds.groundTruth(), t_imu);
-          if (Tp && Tc)
-            quality[slot].addTrackErrors(*last[slot], cf, last_range[slot], *Tp * cc.T_body_cam, *Tc * cc.T_body_cam,
-                                         *models[slot]);
-        }
-      }
-      last[slot] = cf;
-      last_range[slot] = std::move(range);
-    }
-    for (const auto& im : frame.images)
-      if (im) im->image.release();
-    progress.update(++frames);
-  }
-  progress.finish();
-  for (auto& q : quality) q.finish();
+};
 
+// The figures of one backend over the run.
+nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t frames) {
+  for (auto& q : r.quality) q.finish();
   nlohmann::json j;
-  j["frontend"] = fe.backend();
+  j["frontend"] = r.fe.backend();
   j["cameras"] = ds.cameras();
   j["frames"] = frames;
-  j["wall_ms"] = summaryJson(summarize(wall), false, true, true);
-  j["cpu_ms"] = summaryJson(summarize(cpu), false, true, true);
+  j["wall_ms"] = summaryJson(summarize(r.wall), false, true, true);
+  j["cpu_ms"] = summaryJson(summarize(r.cpu), false, true, true);
   // Overall figures over all cameras, and per camera.
   TrackQuality all;
   std::vector<double> feat, newf, occ;
@@ -116,8 +77,8 @@ nlohmann::json runBackend(const BenchArgs& a, const Config& cfg, const EurocData
   double err_median = 0, err_p95 = 0, outliers = 0, drift_median = 0, drift_p95 = 0;
   std::size_t err_count = 0, drift_count = 0;
   std::vector<double> lengths;
-  for (std::size_t s = 0; s < quality.size(); ++s) {
-    const auto& q = quality[s];
+  for (std::size_t s = 0; s < r.quality.size(); ++s) {
+    const auto& q = r.quality[s];
     nlohmann::json pc;
     pc["camera"] = ds.cameras()[s];
     pc["features"] = {{"mean", q.features().mean}};
@@ -152,7 +113,7 @@ nlohmann::json runBackend(const BenchArgs& a, const Config& cfg, const EurocData
   j["new_features"] = {{"mean", mean(newf)}};
   {
     std::vector<double> tl_mean, tl_median;
-    for (const auto& q : quality) tl_mean.push_back(q.trackLength().mean), tl_median.push_back(q.trackLength().median);
+    for (const auto& q : r.quality) tl_mean.push_back(q.trackLength().mean), tl_median.push_back(q.trackLength().median);
     j["track_length"] = {{"mean", mean(tl_mean)}, {"median", mean(tl_median)}};
   }
   j["grid_occupancy"] = mean(occ);
@@ -164,6 +125,78 @@ nlohmann::json runBackend(const BenchArgs& a, const Config& cfg, const EurocData
   if (drift_count > 0) j["track_drift_px"] = {{"median", drift_median / drift_count}, {"p95", drift_p95 / drift_count}};
   j["per_camera"] = per;
   return j;
+}
+
+// All backends over the same data, interleaved frame by frame (the order alternating), so
+// that each sees the machine in the same state: on these VMs the same code run twice in a row
+// differed by 20 % in CPU time, which a run of one backend after the other takes for a
+// difference between them.
+std::vector<nlohmann::json> runBackends(const BenchArgs& a, const Config& cfg, const EurocDataset& ds,
+                                        const std::vector<std::string>& backends) {
+  std::vector<std::unique_ptr<BackendRun>> runs;
+  for (const auto& b : backends) runs.push_back(std::make_unique<BackendRun>(cfg, ds, b, a.dataset));
+  const auto events = ds.events();
+  std::vector<RangeImage> last_range(ds.cameras().size());
+  std::vector<CameraModelPtr> models;
+  for (int c : ds.cameras()) models.push_back(cfg.cameras[static_cast<std::size_t>(c)].makeModel());
+  const bool truth = ds.hasGroundTruth();
+  std::size_t frames = 0, total = a.frames > 0 ? std::min<std::size_t>(a.frames, ds.frames().size()) : ds.frames().size();
+  std::string names;
+  for (const auto& b : backends) names += (names.empty() ? "" : ",") + b;
+  Progress progress("bench frontend " + names, total, !a.json);
+  std::vector<RangeImage> range(ds.cameras().size());
+  std::vector<FrontendFrame> out(runs.size());
+  for (const auto& e : events) {
+    if (const auto* imu = std::get_if<ImuSample>(&e)) {
+      for (auto& r : runs) r->fe.addImu(*imu);
+      continue;
+    }
+    if (frames >= total) break;
+    const auto& frame = std::get<MultiCameraFrame>(e);
+    for (std::size_t k = 0; k < runs.size(); ++k) {
+      const std::size_t i = frames % 2 == 0 ? k : runs.size() - 1 - k;
+      out[i] = runs[i]->fe.process(frame);
+    }
+    // The simulator's range images, read once for all backends.
+    for (std::size_t slot = 0; slot < ds.cameras().size(); ++slot) {
+      range[slot] = RangeImage();
+      if (!truth) continue;
+      const CameraConfig& cc = cfg.cameras[static_cast<std::size_t>(ds.cameras()[slot])];
+      const auto it = std::find_if(out[0].cameras.begin(), out[0].cameras.end(), [&](const CameraFeatures& cf) { return cf.camera == ds.cameras()[slot]; });
+      if (it == out[0].cameras.end()) continue;
+      const std::filesystem::path depth = ds.root() / cc.folder / "depth" / (std::to_string(it->t) + ".png");
+      if (std::filesystem::exists(depth)) range[slot].mm = readPng16(depth, range[slot].width, range[slot].height);
+    }
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      BackendRun& r = *runs[i];
+      for (const auto& cf : out[i].cameras) {
+        const std::size_t slot = static_cast<std::size_t>(
+            std::find(ds.cameras().begin(), ds.cameras().end(), cf.camera) - ds.cameras().begin());
+        const CameraConfig& cc = cfg.cameras[static_cast<std::size_t>(cf.camera)];
+        if (frames >= static_cast<std::size_t>(a.warmup)) {
+          r.wall.push_back(cf.wall_ms);
+          r.cpu.push_back(cf.cpu_ms);
+        }
+        r.quality[slot].addFrame(cf, cc.width, cc.height);
+        if (!range[slot].mm.empty() && r.last[slot] && !last_range[slot].mm.empty()) {
+          // Stamps are already in the IMU clock (the reader applies the offsets).
+          const auto Tp = poseAt(ds.groundTruth(), r.last[slot]->t), Tc = poseAt(ds.groundTruth(), cf.t);
+          if (Tp && Tc)
+            r.quality[slot].addTrackErrors(*r.last[slot], cf, last_range[slot], *Tp * cc.T_body_cam, *Tc * cc.T_body_cam,
+                                           *models[slot]);
+        }
+        r.last[slot] = cf;
+      }
+    }
+    for (std::size_t slot = 0; slot < range.size(); ++slot) last_range[slot] = std::move(range[slot]);
+    for (const auto& im : frame.images)
+      if (im) im->image.release();
+    progress.update(++frames);
+  }
+  progress.finish();
+  std::vector<nlohmann::json> result;
+  for (auto& r : runs) result.push_back(summarizeRun(ds, *r, frames));
+  return result;
 }
 
 int runBenchFrontend(const BenchArgs& a) {
@@ -188,8 +221,7 @@ int runBenchFrontend(const BenchArgs& a) {
                                   {"warmup_frames_excluded", a.warmup},
                                   {"malloc", "glibc, mmap threshold 64 MiB, trim threshold 256 MiB (freed memory kept)"},
                                   {"clock", "CLOCK_THREAD_CPUTIME_ID for cpu_ms, CLOCK_MONOTONIC for wall_ms"}};
-  for (const auto& b : backends) {
-    auto j = runBackend(a, cfg, ds, b);
+  for (auto& j : runBackends(a, cfg, ds, backends)) {
     j["machine"] = machine;
     runs.push_back(j);
   }

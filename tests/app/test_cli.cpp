@@ -3,6 +3,7 @@
 #include <array>
 #include <cstdio>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include "test_support.hpp"
 
@@ -75,4 +76,39 @@ TEST(Cli, BadConfigExitsNonZeroNamingTheKey) {
   EXPECT_NE(r.out.find("cameras[0].colour"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("line 6"), std::string::npos) << r.out;
   std::filesystem::remove_all(dir);
+}
+
+TEST(Cli, BenchFrontendRunsBackendsSideBySide) {
+  // Two seconds of the simulated euroc-like rig (with range images), benched with the same
+  // backend twice: interleaved frame by frame, both runs must see the same frames and report
+  // the same tracking figures (the tracker is deterministic), and every key issue #4 lists.
+  const auto dir = mcvio::test::tempDir("cli_bench_frontend");
+  const auto sim = run("simulate --scenario euroc-like --duration 2 --out " + (dir / "ds").string());
+  ASSERT_EQ(sim.status, 0) << sim.out;
+  const auto r = run("bench frontend --dataset " + (dir / "ds").string() + " --frontend cpu,cpu --json", false);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_TRUE(j.is_array());
+  ASSERT_EQ(j.size(), 2u);
+  for (const auto& b : j) {
+    for (const char* key : {"frontend", "cameras", "frames", "wall_ms", "cpu_ms", "features", "new_features", "track_length",
+                            "grid_occupancy", "track_error_px", "outlier_rate", "machine"})
+      EXPECT_TRUE(b.contains(key)) << key;
+    EXPECT_EQ(b["frontend"], "cpu");
+    EXPECT_EQ(b["cameras"].size(), 2u);
+    EXPECT_GT(b["cpu_ms"]["median"].get<double>(), 0);
+    EXPECT_LE(b["cpu_ms"]["median"].get<double>(), b["cpu_ms"]["p95"].get<double>());
+    // 150-feature budget, 752x480: the budget is filled and the 8x8 grid mostly covered.
+    EXPECT_GT(b["features"]["mean"].get<double>(), 100);
+    EXPECT_GT(b["grid_occupancy"].get<double>(), 0.5);
+    // Against the simulator's truth: sub-pixel steps (measured 0.16 px median on 60 s).
+    EXPECT_LT(b["track_error_px"]["median"].get<double>(), 0.5);
+  }
+  EXPECT_EQ(j[0]["frames"], j[1]["frames"]);
+  EXPECT_EQ(j[0]["features"], j[1]["features"]);
+  EXPECT_EQ(j[0]["track_error_px"], j[1]["track_error_px"]);
+  EXPECT_EQ(j[0]["grid_occupancy"], j[1]["grid_occupancy"]);
+  const auto bad = run("bench frontend --dataset " + (dir / "ds").string() + " --frontend cpu,nonsense");
+  EXPECT_NE(bad.status, 0);
+  EXPECT_NE(bad.out.find("nonsense"), std::string::npos) << bad.out;
 }
