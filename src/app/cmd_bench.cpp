@@ -71,12 +71,10 @@ nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t f
   j["wall_ms"] = summaryJson(summarize(r.wall), false, true, true);
   j["cpu_ms"] = summaryJson(summarize(r.cpu), false, true, true);
   // Overall figures over all cameras, and per camera.
-  TrackQuality all;
   std::vector<double> feat, newf, occ;
   nlohmann::json per = nlohmann::json::array();
   double err_median = 0, err_p95 = 0, outliers = 0, drift_median = 0, drift_p95 = 0;
   std::size_t err_count = 0, drift_count = 0;
-  std::vector<double> lengths;
   for (std::size_t s = 0; s < r.quality.size(); ++s) {
     const auto& q = r.quality[s];
     nlohmann::json pc;
@@ -141,9 +139,7 @@ std::vector<nlohmann::json> runBackends(const BenchArgs& a, const Config& cfg, c
   for (int c : ds.cameras()) models.push_back(cfg.cameras[static_cast<std::size_t>(c)].makeModel());
   const bool truth = ds.hasGroundTruth();
   std::size_t frames = 0, total = a.frames > 0 ? std::min<std::size_t>(a.frames, ds.frames().size()) : ds.frames().size();
-  std::string names;
-  for (const auto& b : backends) names += (names.empty() ? "" : ",") + b;
-  Progress progress("bench frontend " + names, total, !a.json);
+  Progress progress(fmt::format("bench frontend {}", fmt::join(backends, ",")), total, !a.json);
   std::vector<RangeImage> range(ds.cameras().size());
   std::vector<FrontendFrame> out(runs.size());
   for (const auto& e : events) {

@@ -712,8 +712,9 @@ TEST_CASE("anchor: sensor noise alone keeps a faint patch's NCC below 0.8; its r
     for (auto& px : out.pixels) px = static_cast<std::uint8_t>(std::clamp(std::lround(100 + (px - 128) / 6.0 + n(rng)), 0L, 255L));
     return out;
   };
-  const ImageU8 clean = faint(identity(t, 320, 240), 0, 0);
-  const ImageU8 a = faint(identity(t, 320, 240), sigma, 1);
+  const ImageU8 base = identity(t, 320, 240);
+  const ImageU8 clean = faint(base, 0, 0);
+  const ImageU8 a = faint(base, sigma, 1);
   const ImageU8 b = faint(render(t, 320, 240, [&](double x, double y, double& u, double& v) { u = x - dx; v = y - dy; }), sigma, 2);
   const std::vector<Point2f> pts = cornersToTrack(clean, 25, 40);
   CHECK(pts.size() >= 20);
@@ -721,17 +722,18 @@ TEST_CASE("anchor: sensor noise alone keeps a faint patch's NCC below 0.8; its r
   kept.window = strict.window = 21;  // the tracker's anchor_window
   strict.min_ncc = 0.8f;
   CHECK(kept.min_ncc == 0.5f);
+  const AnchorRefiner refiner(kept), strict_refiner(strict);
   int refined = 0, refused_strict = 0;
   double sum_e2 = 0, sum_pred = 0;
   for (const auto& p : pts) {
     const Point2f truth{static_cast<float>(p.x + dx), static_cast<float>(p.y + dy)};
     Anchor an, an_strict;
-    AnchorRefiner(kept).makeAnchor(grayView(a), p, an);
-    AnchorRefiner(strict).makeAnchor(grayView(a), p, an_strict);
+    refiner.makeAnchor(grayView(a), p, an);
+    strict_refiner.makeAnchor(grayView(a), p, an_strict);
     if (!an.valid) continue;
     Point2f q{truth.x + 0.5f, truth.y - 0.4f}, q_strict = q;
-    refused_strict += AnchorRefiner(strict).refine(grayView(b), an_strict, q_strict) == AnchorResult::Rejected;
-    if (AnchorRefiner(kept).refine(grayView(b), an, q) != AnchorResult::Refined) continue;
+    refused_strict += strict_refiner.refine(grayView(b), an_strict, q_strict) == AnchorResult::Rejected;
+    if (refiner.refine(grayView(b), an, q) != AnchorResult::Refined) continue;
     ++refined;
     sum_e2 += (q.x - truth.x) * (q.x - truth.x) + (q.y - truth.y) * (q.y - truth.y);
     double gxx = 0, gxy = 0, gyy = 0;
