@@ -14,101 +14,137 @@ namespace {
 using simd::kLanes;
 using simd::Lanes;
 
-// The image-wide passes, written as plain loops over a row that the compiler vectorises
-// (and compiles for AVX2 as well, see simd.hpp). Sobel sums are integers and their products
-// below 2^21, so every box sum of up to 7x7 of them is exact in float: the order of
-// summation cannot change a response.
+// One pass down the image: the Sobel products of each row go into a ring of 2r + 1 rows, and
+// each output row's box sums and response are computed while those rows are still in cache;
+// a second pass does the non-maximum suppression the same way. Sobel sums are integers and
+// their products below 2^21, so the box sums of a 3 x 3 block are exact in float: the order
+// of summation cannot change a response (whose expression is harrisResponse's, kernels.hpp,
+// as in the CUDA engine).
 
+// The products of one row from the level's float copy (PaddedImage::values; the padded
+// border lets the stencil read rows y - 1 and y + 1 and the columns either side). Integer
+// Sobel sums are exact in float.
 MCVIO_SIMD_CLONES
-void gradientProducts(const std::uint8_t* img, int stride, int w, int h, float* xx, float* xy, float* yy) {
-  for (int y = 0; y < h; ++y) {
-    const std::uint8_t* r0 = img + (y - 1) * stride;
-    const std::uint8_t* r1 = r0 + stride;
-    const std::uint8_t* r2 = r1 + stride;
-    float* pxx = xx + static_cast<std::size_t>(y) * w;
-    float* pxy = xy + static_cast<std::size_t>(y) * w;
-    float* pyy = yy + static_cast<std::size_t>(y) * w;
-    for (int x = 0; x < w; ++x) {
-      // The Sobel stencil of kernels.hpp's sobel(), unrolled over the row.
-      const int gxi = (r0[x + 1] - r0[x - 1]) + 2 * (r1[x + 1] - r1[x - 1]) + (r2[x + 1] - r2[x - 1]);
-      const int gyi = (r2[x - 1] - r0[x - 1]) + 2 * (r2[x] - r0[x]) + (r2[x + 1] - r0[x + 1]);
-      const float gx = static_cast<float>(gxi), gy = static_cast<float>(gyi);
-      pxx[x] = gx * gx;
-      pxy[x] = gx * gy;
-      pyy[x] = gy * gy;
-    }
+void gradientProductsRow(const float* r1, int stride, int w, float* xx, float* xy, float* yy) {
+  const float* r0 = r1 - stride;
+  const float* r2 = r1 + stride;
+  using simd::load;
+  const Lanes two = simd::splat(2.f);
+  int x = 0;
+  for (; x + kLanes <= w; x += kLanes) {
+    const Lanes a00 = load(r0 + x - 1), a01 = load(r0 + x), a02 = load(r0 + x + 1);
+    const Lanes a10 = load(r1 + x - 1), a12 = load(r1 + x + 1);
+    const Lanes a20 = load(r2 + x - 1), a21 = load(r2 + x), a22 = load(r2 + x + 1);
+    // The Sobel stencil of kernels.hpp's sobel().
+    const Lanes gx = (a02 - a00) + two * (a12 - a10) + (a22 - a20);
+    const Lanes gy = (a20 - a00) + two * (a21 - a01) + (a22 - a02);
+    simd::store(xx + x, gx * gx);
+    simd::store(xy + x, gx * gy);
+    simd::store(yy + x, gy * gy);
+  }
+  for (; x < w; ++x) {
+    const float gx = (r0[x + 1] - r0[x - 1]) + 2 * (r1[x + 1] - r1[x - 1]) + (r2[x + 1] - r2[x - 1]);
+    const float gy = (r2[x - 1] - r0[x - 1]) + 2 * (r2[x] - r0[x]) + (r2[x + 1] - r0[x + 1]);
+    xx[x] = gx * gx;
+    xy[x] = gx * gy;
+    yy[x] = gy * gy;
   }
 }
 
-// Box sum of radius r over rows [r, h - r) and columns [r, w - r), in place (tmp: scratch).
+// Column sums of the ring's `n` rows (rows[k] points at row k's three components, each w
+// floats apart: xx, xy, yy), then the horizontal box of radius r and the responses of columns
+// [b, w - b) into `out`; returns their largest.
 MCVIO_SIMD_CLONES
-void boxSum(float* a, float* tmp, int w, int h, int r) {
-  for (int y = r; y < h - r; ++y) {
-    float* t = tmp + static_cast<std::size_t>(y) * w;
-    const float* src = a + static_cast<std::size_t>(y - r) * w;
-    for (int x = 0; x < w; ++x) t[x] = src[x];
-    for (int k = 1; k <= 2 * r; ++k) {
-      const float* row = src + static_cast<std::size_t>(k) * w;
-      for (int x = 0; x < w; ++x) t[x] += row[x];
+float responseRow(const float* const* rows, int n, int w, int r, int b, float k, float* col, float* out) {
+  for (int c = 0; c < 3; ++c) {
+    float* dst = col + static_cast<std::size_t>(c) * w;
+    const float* first = rows[0] + static_cast<std::size_t>(c) * w;
+    for (int x = 0; x < w; ++x) dst[x] = first[x];
+    for (int j = 1; j < n; ++j) {
+      const float* src = rows[j] + static_cast<std::size_t>(c) * w;
+      for (int x = 0; x < w; ++x) dst[x] += src[x];
     }
   }
-  for (int y = r; y < h - r; ++y) {
-    const float* t = tmp + static_cast<std::size_t>(y) * w;
-    float* dst = a + static_cast<std::size_t>(y) * w;
-    for (int x = r; x < w - r; ++x) dst[x] = t[x - r];
-    for (int k = -r + 1; k <= r; ++k)
-      for (int x = r; x < w - r; ++x) dst[x] += t[x + k];
-  }
-}
-
-// Responses in rows and columns [b, size - b), zero elsewhere; returns the largest.
-MCVIO_SIMD_CLONES
-float responses(const float* xx, const float* xy, const float* yy, float* out, int w, int h, int b, float k) {
+  const float* cxx = col;
+  const float* cxy = col + w;
+  const float* cyy = col + 2 * static_cast<std::size_t>(w);
   Lanes best = {};
   float best_tail = 0.f;
-  for (int y = b; y < h - b; ++y) {
-    const std::size_t row = static_cast<std::size_t>(y) * w;
-    int x = b;
-    for (; x + kLanes <= w - b; x += kLanes) {
-      const Lanes a = simd::load(xx + row + x), c = simd::load(yy + row + x), bb = simd::load(xy + row + x);
-      const Lanes tr = a + c;
-      const Lanes v = (a * c - bb * bb) - k * tr * tr;
-      simd::store(out + row + x, v);
-      best = simd::max(best, v);
-    }
-    for (; x < w - b; ++x) {
-      const float v = harrisResponse(xx[row + x], xy[row + x], yy[row + x], k);
-      out[row + x] = v;
-      best_tail = std::max(best_tail, v);
-    }
+  const Lanes kv = simd::splat(k);
+  int x = b;
+  for (; x + kLanes <= w - b; x += kLanes) {
+    Lanes a = simd::load(cxx + x - r), bb = simd::load(cxy + x - r), c = simd::load(cyy + x - r);
+    for (int d = -r + 1; d <= r; ++d) a += simd::load(cxx + x + d), bb += simd::load(cxy + x + d), c += simd::load(cyy + x + d);
+    const Lanes tr = a + c;
+    const Lanes v = (a * c - bb * bb) - kv * tr * tr;
+    simd::store(out + x, v);
+    best = simd::max(best, v);
+  }
+  for (; x < w - b; ++x) {
+    float a = cxx[x - r], bb = cxy[x - r], c = cyy[x - r];
+    for (int d = -r + 1; d <= r; ++d) a += cxx[x + d], bb += cxy[x + d], c += cyy[x + d];
+    const float v = harrisResponse(a, bb, c, k);
+    out[x] = v;
+    best_tail = std::max(best_tail, v);
   }
   for (int i = 0; i < kLanes; ++i) best_tail = std::max(best_tail, best[i]);
   return best_tail;
 }
 
-// Max over a (2r+1)^2 neighbourhood clipped to [b, size - b) (tmp: scratch).
+// Max of each column x in [b, w - b) over columns [x - r, x + r] clipped to [b, w - b).
 MCVIO_SIMD_CLONES
-void maxFilter(const float* in, float* tmp, float* out, int w, int h, int b, int r) {
-  for (int y = b; y < h - b; ++y) {
-    const float* src = in + static_cast<std::size_t>(y) * w;
-    float* m = tmp + static_cast<std::size_t>(y) * w;
-    for (int x = b; x < w - b; ++x) m[x] = src[x];
-    for (int k = 1; k <= r; ++k) {
-      // Neighbours k to the right and k to the left, where they are inside the valid area.
-      for (int x = b; x < w - b - k; ++x) m[x] = std::max(m[x], src[x + k]);
-      for (int x = b + k; x < w - b; ++x) m[x] = std::max(m[x], src[x - k]);
-    }
+void rowMax(const float* in, int w, int b, int r, float* out) {
+  const int lo = b, hi = w - b;  // the valid columns [lo, hi)
+  int x = lo;
+  // Near the edges the window is clipped; in between, whole lanes of unclipped windows.
+  for (; x < std::min(hi, lo + r); ++x) {
+    float m = in[x];
+    for (int k = std::max(lo, x - r); k <= std::min(hi - 1, x + r); ++k) m = std::max(m, in[k]);
+    out[x] = m;
   }
-  for (int y = b; y < h - b; ++y) {
-    float* d = out + static_cast<std::size_t>(y) * w;
-    const int y0 = std::max(b, y - r), y1 = std::min(h - b - 1, y + r);
-    const float* first = tmp + static_cast<std::size_t>(y0) * w;
-    for (int x = b; x < w - b; ++x) d[x] = first[x];
-    for (int yy = y0 + 1; yy <= y1; ++yy) {
-      const float* m = tmp + static_cast<std::size_t>(yy) * w;
-      for (int x = b; x < w - b; ++x) d[x] = std::max(d[x], m[x]);
-    }
+  for (; x + kLanes + r <= hi; x += kLanes) {
+    Lanes m = simd::load(in + x - r);
+    for (int k = -r + 1; k <= r; ++k) m = simd::max(m, simd::load(in + x + k));
+    simd::store(out + x, m);
   }
+  for (; x < hi; ++x) {
+    float m = in[x];
+    for (int k = std::max(lo, x - r); k <= std::min(hi - 1, x + r); ++k) m = std::max(m, in[k]);
+    out[x] = m;
+  }
+}
+
+// Corners of row y among columns [x0, x1): at least the threshold, equal to their
+// neighbourhood's maximum `dil`, inside the mask (may be null). Whole lanes are tested first:
+// most pixels are neither.
+MCVIO_SIMD_CLONES
+void candidatesInRow(const float* row, const float* dil, const std::uint8_t* mask, int y, int x0, int x1, int nr,
+                     float threshold, std::vector<Corner>& out) {
+  const Lanes thr = simd::splat(threshold);
+  auto consider = [&](int x) {
+    const float v = row[x];
+    if (v < threshold || v < dil[x]) return;
+    if (mask && !mask[x]) return;
+    // A plateau would give several maxima; keep the first in scan order.
+    if (!out.empty() && out.back().score == v && out.back().y == static_cast<float>(y) && x - static_cast<int>(out.back().x) <= nr)
+      return;
+    out.push_back({static_cast<float>(x), static_cast<float>(y), v});
+  };
+  int x = x0;
+  for (; x + kLanes <= x1; x += kLanes) {
+    const Lanes v = simd::load(row + x);
+    if (simd::none((v >= thr) & (v >= simd::load(dil + x)))) continue;
+    for (int i = 0; i < kLanes; ++i) consider(x + i);
+  }
+  for (; x < x1; ++x) consider(x);
+}
+
+// Column max of `n` rows into out, over columns [b, w - b).
+MCVIO_SIMD_CLONES
+void columnMax(const float* const* rows, int n, int w, int b, float* out) {
+  for (int x = b; x < w - b; ++x) out[x] = rows[0][x];
+  for (int j = 1; j < n; ++j)
+    for (int x = b; x < w - b; ++x) out[x] = std::max(out[x], rows[j][x]);
 }
 
 }  // namespace
@@ -116,42 +152,56 @@ void maxFilter(const float* in, float* tmp, float* out, int w, int h, int b, int
 void HarrisDetector::detect(const PaddedImage& img, const std::uint8_t* mask, const HarrisOptions& o, std::vector<Corner>& out) {
   out.clear();
   const int w = img.width, h = img.height;
-  const std::size_t n = static_cast<std::size_t>(w) * h;
-  // Buffers keep their size between frames; nothing here needs them zeroed except the
-  // response border, cleared below.
-  gxx_.resize(n);
-  gxy_.resize(n);
-  gyy_.resize(n);
-  response_.resize(n);
-  tmp_.resize(n);
-  // Gradient products; the padded border lets the Sobel stencil run on every pixel.
-  gradientProducts(img.origin(), img.stride, w, h, gxx_.data(), gxy_.data(), gyy_.data());
-  const int r = o.block_size / 2;
-  boxSum(gxx_.data(), tmp_.data(), w, h, r);
-  boxSum(gxy_.data(), tmp_.data(), w, h, r);
-  boxSum(gyy_.data(), tmp_.data(), w, h, r);
+  const int r = o.block_size / 2, n_rows = 2 * r + 1;
   const int b = std::max(o.border, r + 1);
-  std::fill(response_.begin(), response_.end(), 0.f);
-  const float max_response = responses(gxx_.data(), gxy_.data(), gyy_.data(), response_.data(), w, h, b, o.k);
+  const std::size_t n = static_cast<std::size_t>(w) * h, row3 = 3 * static_cast<std::size_t>(w);
+  // Buffers keep their size between frames; of the response image only the border outside
+  // the valid area needs clearing (the rest is written below).
+  response_.resize(n);
+  if (w <= 2 * b || h <= 2 * b) {
+    std::fill(response_.begin(), response_.end(), 0.f);
+    return;
+  }
+  ring_.resize(row3 * static_cast<std::size_t>(n_rows));
+  col_.resize(row3);
+  std::fill(response_.begin(), response_.begin() + static_cast<std::ptrdiff_t>(b) * w, 0.f);
+  std::fill(response_.end() - static_cast<std::ptrdiff_t>(b) * w, response_.end(), 0.f);
+  auto ringRow = [&](int y) { return ring_.data() + row3 * static_cast<std::size_t>(y % n_rows); };
+  auto products = [&](int y) {
+    float* dst = ringRow(y);
+    gradientProductsRow(img.valuesOrigin() + static_cast<std::ptrdiff_t>(y) * img.stride, img.stride, w, dst, dst + w,
+                        dst + 2 * static_cast<std::size_t>(w));
+  };
+  for (int y = b - r; y < b + r; ++y) products(y);
+  rows_.resize(static_cast<std::size_t>(n_rows));
+  const float** rows = rows_.data();
+  float max_response = 0.f;
+  for (int y = b; y < h - b; ++y) {
+    products(y + r);
+    for (int j = 0; j < n_rows; ++j) rows[j] = ringRow(y - r + j);
+    float* resp = response_.data() + static_cast<std::size_t>(y) * w;
+    std::fill(resp, resp + b, 0.f);
+    std::fill(resp + w - b, resp + w, 0.f);
+    max_response = std::max(max_response, responseRow(rows, n_rows, w, r, b, o.k, col_.data(), resp));
+  }
   if (max_response <= 0.f) return;
   const float threshold = o.quality * max_response;
-  // Non-maximum suppression by a separable max filter of radius nms_radius: a corner is a
-  // pixel equal to the maximum of its (2r+1)^2 neighbourhood (gxx_ is reused as scratch).
-  const int nr = o.nms_radius;
-  float* dilated = gxx_.data();
-  maxFilter(response_.data(), tmp_.data(), dilated, w, h, b, nr);
+  // Non-maximum suppression by a separable max filter of radius nms_radius, clipped to the
+  // valid area: a corner is a pixel above the threshold equal to the maximum of its
+  // (2r+1)^2 neighbourhood. Row maxima go into a ring of 2r + 1 rows.
+  const int nr = o.nms_radius, n_max = 2 * nr + 1;
+  hmax_.resize(static_cast<std::size_t>(w) * n_max);
+  dilated_.resize(static_cast<std::size_t>(w));
+  rows_.resize(static_cast<std::size_t>(n_max));
+  auto hmaxRow = [&](int y) { return hmax_.data() + static_cast<std::size_t>(w) * (y % n_max); };
+  for (int y = b; y < std::min(h - b, b + nr); ++y) rowMax(response_.data() + static_cast<std::size_t>(y) * w, w, b, nr, hmaxRow(y));
   for (int y = b; y < h - b; ++y) {
-    const std::size_t row = static_cast<std::size_t>(y) * w;
-    for (int x = b; x < w - b; ++x) {
-      const float v = response_[row + x];
-      if (v < threshold || v < dilated[row + x]) continue;
-      if (mask && !mask[row + x]) continue;
-      // A plateau would give several maxima; keep the first in scan order.
-      if (!out.empty() && out.back().score == v && out.back().y == static_cast<float>(y) &&
-          x - static_cast<int>(out.back().x) <= nr)
-        continue;
-      out.push_back({static_cast<float>(x), static_cast<float>(y), v});
-    }
+    if (y + nr < h - b) rowMax(response_.data() + static_cast<std::size_t>(y + nr) * w, w, b, nr, hmaxRow(y + nr));
+    const int y0 = std::max(b, y - nr), y1 = std::min(h - b - 1, y + nr);
+    for (int yy = y0; yy <= y1; ++yy) rows_[static_cast<std::size_t>(yy - y0)] = hmaxRow(yy);
+    columnMax(rows_.data(), y1 - y0 + 1, w, b, dilated_.data());
+    candidatesInRow(response_.data() + static_cast<std::size_t>(y) * w, dilated_.data(),
+                    mask ? mask + static_cast<std::size_t>(y) * w : nullptr, y, b, w - b, nr, threshold, out);
   }
 }
 

@@ -4,8 +4,18 @@
 #include <cstring>
 
 #include "mcvio/frontend/kernels.hpp"
+#include "simd.hpp"
 
 namespace mcvio::fe {
+
+namespace {
+MCVIO_SIMD_CLONES
+void toFloat(const std::uint8_t* in, std::size_t n, float* out) {
+  std::size_t i = 0;
+  for (; i + simd::kLanes <= n; i += simd::kLanes) simd::store(out + i, simd::load8(in + i));
+  for (; i < n; ++i) out[i] = in[i];
+}
+}  // namespace
 
 void PaddedImage::resize(int w, int h) {
   if (w == width && h == height) return;
@@ -14,6 +24,7 @@ void PaddedImage::resize(int w, int h) {
   stride = w + 2 * kPyramidBorder;
   // Slack after the last row: vectorised window loops may read a few pixels past a row end.
   buffer.assign(static_cast<std::size_t>(stride) * (h + 2 * kPyramidBorder) + kBufferSlack, 0);
+  values.assign(buffer.size(), 0.f);
 }
 
 void PaddedImage::fillBorder() {
@@ -28,6 +39,7 @@ void PaddedImage::fillBorder() {
     std::memcpy(const_cast<std::uint8_t*>(first) - b * stride, first, static_cast<std::size_t>(stride));
     std::memcpy(const_cast<std::uint8_t*>(last) + b * stride, last, static_cast<std::size_t>(stride));
   }
+  toFloat(buffer.data(), buffer.size(), values.data());
 }
 
 void ImagePyramid::build(const ImageU8& image, int levels) {

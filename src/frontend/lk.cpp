@@ -25,23 +25,23 @@ using simd::Lanes;
 // The iteration loop: per window row, bilinear samples v of the new image, d = v - m_t, and
 // the sums lkOffsetError needs (sum d, gx d, gy d), with the mean absolute residual under the
 // previous iteration's offset. Rows are padded to a multiple of 8 lanes whose gradients,
-// weights and template are zero, so the padding reads pixels but adds nothing.
+// weights and template are zero, so the padding reads pixels but adds nothing. `img` is the
+// level's float copy (PaddedImage::values).
 MCVIO_SIMD_CLONES
-void lkErrorSums(const std::uint8_t* img, int stride, const BilinearWeights& w, int W, int chunks, const float* tmpl,
+void lkErrorSums(const float* img, int stride, const BilinearWeights& w, int W, int chunks, const float* tmpl,
                  const float* gx, const float* gy, const float* weight, float t_mean, float md, float out[4]) {
   Lanes sd = {}, sx = {}, sy = {}, abs_sum = {};
   using simd::load;
-  using simd::load8;
   const Lanes w00 = simd::splat(w.w00), w01 = simd::splat(w.w01), w10 = simd::splat(w.w10), w11 = simd::splat(w.w11);
   const Lanes mt = simd::splat(t_mean), mdv = simd::splat(md);
   const int row_len = chunks * kLanes;
   for (int j = 0; j < W; ++j) {
-    const std::uint8_t* r0 = img + (w.y0 + j) * stride + w.x0;
-    const std::uint8_t* r1 = r0 + stride;
+    const float* r0 = img + static_cast<std::ptrdiff_t>(w.y0 + j) * stride + w.x0;
+    const float* r1 = r0 + stride;
     const std::size_t o = static_cast<std::size_t>(j) * row_len;
     for (int c = 0; c < chunks; ++c) {
       const int i = c * kLanes;
-      const Lanes v = w00 * load8(r0 + i) + w01 * load8(r0 + i + 1) + w10 * load8(r1 + i) + w11 * load8(r1 + i + 1);
+      const Lanes v = w00 * load(r0 + i) + w01 * load(r0 + i + 1) + w10 * load(r1 + i) + w11 * load(r1 + i + 1);
       const Lanes wt = load(weight + o + i);
       const Lanes d = (v - mt) * wt;
       sd += d;
@@ -60,18 +60,17 @@ void lkErrorSums(const std::uint8_t* img, int stride, const BilinearWeights& w, 
 // sums for lkOffsetError. Outputs use the padded row layout of lkErrorSums; `weight` (1 inside
 // the window, 0 in the padding) zeroes the padded lanes' gradients and template.
 MCVIO_SIMD_CLONES
-void lkTemplate(const std::uint8_t* img, int stride, const BilinearWeights& w, int W, int chunks, int rim_len, float* rim,
+void lkTemplate(const float* img, int stride, const BilinearWeights& w, int W, int chunks, int rim_len, float* rim,
                 const float* weight, float* t, float* gx, float* gy, float& a_out, float& b_out, float& c_out,
                 LkPhotometry& ph, float& t_mean) {
   using simd::load;
-  using simd::load8;
   const Lanes w00 = simd::splat(w.w00), w01 = simd::splat(w.w01), w10 = simd::splat(w.w10), w11 = simd::splat(w.w11);
   for (int j = 0; j < W + 2; ++j) {
-    const std::uint8_t* r0 = img + (w.y0 + j) * stride + w.x0;
-    const std::uint8_t* r1 = r0 + stride;
+    const float* r0 = img + static_cast<std::ptrdiff_t>(w.y0 + j) * stride + w.x0;
+    const float* r1 = r0 + stride;
     float* out = rim + static_cast<std::size_t>(j) * rim_len;
     for (int i = 0; i < rim_len; i += kLanes)
-      simd::store(out + i, w00 * load8(r0 + i) + w01 * load8(r0 + i + 1) + w10 * load8(r1 + i) + w11 * load8(r1 + i + 1));
+      simd::store(out + i, w00 * load(r0 + i) + w01 * load(r0 + i + 1) + w10 * load(r1 + i) + w11 * load(r1 + i + 1));
   }
   const Lanes half = simd::splat(0.5f);
   Lanes a = {}, b = {}, c = {}, st = {};
@@ -133,7 +132,7 @@ LkStatus LkTracker::trackLevel(const PaddedImage& prev, const PaddedImage& next,
   }
   float a, b, c, t_mean;
   LkPhotometry ph;
-  lkTemplate(prev.origin(), prev.stride, bilinearWeights(p.x - half - 1, p.y - half - 1), W, chunks, rim_len, rim_.data(),
+  lkTemplate(prev.valuesOrigin(), prev.stride, bilinearWeights(p.x - half - 1, p.y - half - 1), W, chunks, rim_len, rim_.data(),
              wv_.data(), tv_.data(), gx_.data(), gy_.data(), a, b, c, ph, t_mean);
   const float n = static_cast<float>(W * W);
   float mean_abs = 0, md = 0;
@@ -143,7 +142,7 @@ LkStatus LkTracker::trackLevel(const PaddedImage& prev, const PaddedImage& next,
     if (!windowFits(next, q.x, q.y, half)) return LkStatus::LeftImage;
     const BilinearWeights w = bilinearWeights(q.x - half, q.y - half);
     float sums[4], ex, ey;
-    lkErrorSums(next.origin(), next.stride, w, W, chunks, tv_.data(), gx_.data(), gy_.data(), wv_.data(), t_mean, md, sums);
+    lkErrorSums(next.valuesOrigin(), next.stride, w, W, chunks, tv_.data(), gx_.data(), gy_.data(), wv_.data(), t_mean, md, sums);
     mean_abs = sums[3] / n;
     lkOffsetError(ph, n, sums[0], sums[1], sums[2], ex, ey, md);
     float dx, dy;

@@ -40,5 +40,11 @@ inline float sum(Lanes v) {
   return s;
 }
 inline Lanes max(Lanes a, Lanes b) { return a > b ? a : b; }
+/// Whether no lane of a comparison's result is set.
+inline bool none(Ints8 m) {
+  std::uint64_t q[4];
+  std::memcpy(q, &m, sizeof q);
+  return (q[0] | q[1] | q[2] | q[3]) == 0;
+}
 
 }  // namespace mcvio::fe::simd

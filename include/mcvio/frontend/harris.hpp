@@ -39,7 +39,9 @@ class HarrisDetector {
   const std::vector<float>& response() const { return response_; }
 
  private:
-  std::vector<float> gxx_, gxy_, gyy_, response_, tmp_;
+  // The response image; rings of rows: Sobel products, row maxima; a row of column sums or maxima.
+  std::vector<float> response_, ring_, col_, hmax_, dilated_;
+  std::vector<const float*> rows_;
 };
 
 }  // namespace mcvio::fe

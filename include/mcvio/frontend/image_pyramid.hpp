@@ -13,15 +13,20 @@ constexpr int kPyramidBorder = 16;
 /// Bytes after the last row, so SIMD loops may read up to this far past a row end.
 constexpr int kBufferSlack = 32;
 
-/// One level: width x height pixels inside a buffer padded by kPyramidBorder on every side.
+/// One level: width x height pixels inside a buffer padded by kPyramidBorder on every side,
+/// and the same pixels as floats in the same layout (`values`), which LK's window loops read:
+/// widening bytes to floats in every iteration cost more than the arithmetic (GCC 12 has no
+/// single-instruction byte-to-float path for vector types), once per frame it costs little.
 struct PaddedImage {
   int width = 0, height = 0, stride = 0;
   std::vector<std::uint8_t> buffer;
+  std::vector<float> values;
   const std::uint8_t* origin() const { return buffer.data() + kPyramidBorder * stride + kPyramidBorder; }
   std::uint8_t* origin() { return buffer.data() + kPyramidBorder * stride + kPyramidBorder; }
+  const float* valuesOrigin() const { return values.data() + kPyramidBorder * stride + kPyramidBorder; }
   std::uint8_t at(int x, int y) const { return origin()[y * stride + x]; }
   void resize(int w, int h);
-  /// Replicates the outermost pixels into the border.
+  /// Replicates the outermost pixels into the border, then refreshes `values`.
   void fillBorder();
 };
 
