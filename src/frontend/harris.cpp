@@ -95,23 +95,20 @@ float responseRow(const float* const* rows, int n, int w, int r, int b, float k,
 MCVIO_SIMD_CLONES
 void rowMax(const float* in, int w, int b, int r, float* out) {
   const int lo = b, hi = w - b;  // the valid columns [lo, hi)
-  int x = lo;
-  // Near the edges the window is clipped; in between, whole lanes of unclipped windows.
-  for (; x < std::min(hi, lo + r); ++x) {
+  auto clipped = [&](int x) {
     float m = in[x];
     for (int k = std::max(lo, x - r); k <= std::min(hi - 1, x + r); ++k) m = std::max(m, in[k]);
     out[x] = m;
-  }
+  };
+  int x = lo;
+  // Near the edges the window is clipped; in between, whole lanes of unclipped windows.
+  for (; x < std::min(hi, lo + r); ++x) clipped(x);
   for (; x + kLanes + r <= hi; x += kLanes) {
     Lanes m = simd::load(in + x - r);
     for (int k = -r + 1; k <= r; ++k) m = simd::max(m, simd::load(in + x + k));
     simd::store(out + x, m);
   }
-  for (; x < hi; ++x) {
-    float m = in[x];
-    for (int k = std::max(lo, x - r); k <= std::min(hi - 1, x + r); ++k) m = std::max(m, in[k]);
-    out[x] = m;
-  }
+  for (; x < hi; ++x) clipped(x);
 }
 
 // Corners of row y among columns [x0, x1): at least the threshold, equal to their

@@ -39,8 +39,9 @@ void PaddedImage::fillBorder() {
     std::memcpy(const_cast<std::uint8_t*>(first) - b * stride, first, static_cast<std::size_t>(stride));
     std::memcpy(const_cast<std::uint8_t*>(last) + b * stride, last, static_cast<std::size_t>(stride));
   }
-  toFloat(buffer.data(), buffer.size(), values.data());
 }
+
+void PaddedImage::updateValues() { toFloat(buffer.data(), buffer.size(), values.data()); }
 
 void ImagePyramid::build(const ImageU8& image, int levels) {
   levels_.resize(static_cast<std::size_t>(levels) + 1);
@@ -49,6 +50,7 @@ void ImagePyramid::build(const ImageU8& image, int levels) {
   for (int y = 0; y < image.height; ++y)
     std::memcpy(base.origin() + y * base.stride, image.row(y), static_cast<std::size_t>(image.width));
   base.fillBorder();
+  base.updateValues();
   for (int l = 1; l <= levels; ++l) {
     const PaddedImage& src = levels_[static_cast<std::size_t>(l - 1)];
     PaddedImage& dst = levels_[static_cast<std::size_t>(l)];
@@ -69,6 +71,7 @@ void ImagePyramid::build(const ImageU8& image, int levels) {
       }
     }
     dst.fillBorder();
+    dst.updateValues();
   }
 }
 

@@ -26,8 +26,10 @@ struct PaddedImage {
   const float* valuesOrigin() const { return values.data() + kPyramidBorder * stride + kPyramidBorder; }
   std::uint8_t at(int x, int y) const { return origin()[y * stride + x]; }
   void resize(int w, int h);
-  /// Replicates the outermost pixels into the border, then refreshes `values`.
+  /// Replicates the outermost pixels into the border.
   void fillBorder();
+  /// Copies the whole buffer, border included, into `values`.
+  void updateValues();
 };
 
 class ImagePyramid {
