@@ -1,10 +1,12 @@
 // Front-end engine benchmark on generated images, dependency-free (it runs on the GPU
 // machines, which have only a compiler and the CUDA toolkit): for 1, 2 and 4 cameras at
 // 752x480 and 1280x1024, per frame set — pyramid, LK of 150 points with the
-// forward-backward check, Harris + NMS at level 1 — it measures the latency from handing
-// over the images to having the feature lists on the host (median, p95) and the host CPU
-// time (process CPU clock) per frame set, for the cpu engine and, when a device is usable,
-// the cuda engine. Cameras run in their own threads (one CUDA stream each).
+// forward-backward check, Harris + NMS at level 1, and optionally the anchored refinement of
+// every point (21x21 affine + gain, up to 8 iterations) with 15 anchors renewed per frame, as
+// the tracker does — it measures the latency from handing over the images to having the
+// feature lists on the host (median, p95) and the host CPU time (process CPU clock) per
+// frame set, for the cpu engine and, when a device is usable, the cuda engine. Cameras run in
+// their own threads (one CUDA stream each).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -37,7 +39,7 @@ struct Result {
   double median_ms, p95_ms, cpu_ms;
 };
 
-Result run(const std::string& kind, int cams, int w, int h, int frames) {
+Result run(const std::string& kind, int cams, int w, int h, int frames, bool anchors) {
   // A few distinct images per camera, shifted a little each frame.
   std::vector<std::vector<ImageU8>> images(static_cast<std::size_t>(cams));
   for (int c = 0; c < cams; ++c)
@@ -46,12 +48,20 @@ Result run(const std::string& kind, int cams, int w, int h, int frames) {
   std::vector<std::unique_ptr<TrackerEngine>> engines;
   for (int c = 0; c < cams; ++c) engines.push_back(kind == "cuda" ? makeCudaEngine() : makeCpuEngine());
   std::vector<std::vector<Point2f>> pts(static_cast<std::size_t>(cams));
+  std::vector<int> slots;
+  AnchorOptions ao;
+  ao.window = 21;
   for (int c = 0; c < cams; ++c) {
     auto& e = *engines[static_cast<std::size_t>(c)];
+    e.setAnchorOptions(ao);
     e.pushImage(images[static_cast<std::size_t>(c)][0], 3);
     std::vector<Corner> corners;
     e.detect(0, nullptr, HarrisOptions{}, corners);
     for (auto i : quadTreeSelect(corners, 150, w, h)) pts[static_cast<std::size_t>(c)].push_back({corners[i].x, corners[i].y});
+    slots.resize(pts[static_cast<std::size_t>(c)].size());
+    for (std::size_t k = 0; k < slots.size(); ++k) slots[k] = static_cast<int>(k);
+    std::vector<std::uint8_t> valid;
+    if (anchors) e.makeAnchors(slots, pts[static_cast<std::size_t>(c)], valid);
   }
   LkOptions lk;
   lk.window = 15;
@@ -64,6 +74,26 @@ Result run(const std::string& kind, int cams, int w, int h, int frames) {
       std::vector<Point2f> est = pts[static_cast<std::size_t>(c)];
       std::vector<LkStatus> st;
       e.track(pts[static_cast<std::size_t>(c)], est, st, lk, 3, 1.0f);
+      if (anchors) {
+        // Each frame's image is the first one shifted: the anchors of the first image hold.
+        const auto& p = pts[static_cast<std::size_t>(c)];
+        const int k = (f + 1) % 4;
+        std::vector<int> use;
+        std::vector<Point2f> q;
+        for (std::size_t i = 0; i < p.size(); ++i) use.push_back(static_cast<int>(i)), q.push_back({p[i].x + 1.5f * k, p[i].y - 0.75f * k});
+        std::vector<AnchorResult> res;
+        std::vector<std::uint8_t> spent, valid;
+        e.refineAnchors(use, q, res, spent);
+        // 15 renewals, as a tracker has from lost and new tracks (taken from the first
+        // image's positions, so that the anchors stay true to it).
+        std::vector<int> renew;
+        std::vector<Point2f> at;
+        for (int i = 0; i < 15 && i < static_cast<int>(p.size()); ++i) {
+          const std::size_t j = static_cast<std::size_t>((f * 15 + i) % static_cast<int>(p.size()));
+          renew.push_back(static_cast<int>(j)), at.push_back({p[j].x + 1.5f * k, p[j].y - 0.75f * k});
+        }
+        e.makeAnchors(renew, at, valid);
+      }
       std::vector<Corner> corners;
       HarrisOptions ho;
       ho.quality = 1e-4f;
@@ -91,15 +121,18 @@ int main(int argc, char** argv) {
   std::string why;
   const bool gpu = cudaEngineAvailable(&why);
   if (!gpu) std::printf("cuda engine unavailable: %s (cpu engine only)\n", why.c_str());
-  std::printf("engine benchmark: %d frame sets per case after 5 warm-up sets; 150 points, LK 15x15 x 4 levels + FB, Harris at level 1\n", frames);
-  std::printf("%-6s %-10s %5s %14s %12s %16s\n", "engine", "resolution", "cams", "latency med ms", "p95 ms", "host cpu ms/set");
+  std::printf("engine benchmark: %d frame sets per case after 5 warm-up sets; 150 points, LK 15x15 x 4 levels + FB, Harris at level 1;\n"
+              "anchors: + anchored refinement of the 150 points (21x21) and 15 anchors renewed per frame\n", frames);
+  std::printf("%-6s %-10s %5s %7s %14s %12s %16s\n", "engine", "resolution", "cams", "anchors", "latency med ms", "p95 ms",
+              "host cpu ms/set");
   for (const auto& res : {std::pair{752, 480}, std::pair{1280, 1024}})
     for (int cams : {1, 2, 4})
-      for (const std::string kind : {"cpu", "cuda"}) {
-        if (kind == "cuda" && !gpu) continue;
-        const Result r = run(kind, cams, res.first, res.second, frames);
-        std::printf("%-6s %4dx%-5d %5d %14.3f %12.3f %16.3f\n", kind.c_str(), res.first, res.second, cams, r.median_ms, r.p95_ms,
-                    r.cpu_ms);
-      }
+      for (bool anchors : {false, true})
+        for (const std::string kind : {"cpu", "cuda"}) {
+          if (kind == "cuda" && !gpu) continue;
+          const Result r = run(kind, cams, res.first, res.second, frames, anchors);
+          std::printf("%-6s %4dx%-5d %5d %7s %14.3f %12.3f %16.3f\n", kind.c_str(), res.first, res.second, cams, anchors ? "yes" : "no",
+                      r.median_ms, r.p95_ms, r.cpu_ms);
+        }
   return 0;
 }

@@ -3,8 +3,9 @@
 # Debian libraries): builds the standalone front-end core with the CUDA engine
 # (MCVIO_FRONTEND_ONLY=ON, OpenCV/Ceres/Eigen/yaml-cpp disabled), runs the core and GPU
 # tests (under compute-sanitizer memcheck and racecheck where the tool exists), runs the
-# engine benchmark (cpu beside cuda, 1/2/4 cameras, 752x480 and 1280x1024), and prints a
-# short table last. Full logs go to the folder given as $1 (default: ./gpu-check-logs).
+# engine benchmark (cpu beside cuda, 1/2/4 cameras, 752x480 and 1280x1024, with and without
+# the anchored refinement) and prints its table last. Full logs go to the folder given as $1
+# (default: ./gpu-check-logs).
 # Usage: bash scripts/gpu-check.sh [LOG_DIR] [FRAMES]
 set -uo pipefail
 cd "$(dirname "$0")/.."

@@ -7,7 +7,6 @@
 #include <immintrin.h>
 #endif
 
-#include "cholesky6.hpp"
 #include "mcvio/frontend/kernels.hpp"
 #include "simd.hpp"
 
@@ -20,16 +19,8 @@ float bilinear(const GrayView& img, float x, float y) {
   return sampleBilinear(img.data, img.stride, bilinearWeights(x, y), 0, 0);
 }
 
-// Whether the warp t + A x of the window [-r, r]^2 stays where bilinear samples exist, with
-// `rows_below` image rows below every sample's top-left pixel (1: its bilinear neighbour).
 bool warpInside(const GrayView& img, float tx, float ty, const float A[4], float r, int rows_below = 1) {
-  for (int sy = -1; sy <= 1; sy += 2)
-    for (int sx = -1; sx <= 1; sx += 2) {
-      const float u = tx + A[0] * r * sx + A[1] * r * sy, v = ty + A[2] * r * sx + A[3] * r * sy;
-      if (!(u >= 0 && v >= 0 && u < static_cast<float>(img.width - 1) && v < static_cast<float>(img.height - rows_below)))
-        return false;
-    }
-  return true;
+  return fe::warpInside(img.width, img.height, tx, ty, A, r, rows_below);
 }
 
 using simd::kLanes;
@@ -255,7 +246,7 @@ void AnchorRefiner::makeAnchor(const GrayView& img, Point2f p, Anchor& a) const 
   // eigenvalue per pixel above min_eigen.
   const double tr = H[4][4] + H[5][5], det = H[4][4] * H[5][5] - H[4][5] * H[4][5];
   const double min_eig = 0.5 * (tr - std::sqrt(std::max(0.0, tr * tr - 4 * det)));
-  if (!(min_eig > o_.min_eigen * static_cast<double>(n)) || !detail::cholesky6(H, a.L)) return;
+  if (!(min_eig > o_.min_eigen * static_cast<double>(n)) || !cholesky6(H, a.L)) return;
   a.t_norm = static_cast<float>(std::sqrt(tt));
   a.valid = a.t_norm > 0;
 }
@@ -264,88 +255,59 @@ AnchorResult AnchorRefiner::refine(const GrayView& img, Anchor& a, Point2f& q) c
   if (!a.valid) return AnchorResult::Singular;
   const int W = o_.window, half = W / 2;
   const std::size_t n = static_cast<std::size_t>(W) * W, padded = paddedSize(W);
-  double a11 = a.A[0], a12 = a.A[1], a21 = a.A[2], a22 = a.A[3], tx = q.x, ty = q.y;
-  double ncc = 0, r_gain = 1, r_level = 0, r_scale = 1;  // the robust iteration's state
+  const double nd = static_cast<double>(n);
+  AffineWarp w{a.A[0], a.A[1], a.A[2], a.A[3], q.x, q.y};
+  double ncc = 0;
+  AnchorPhotometry ph;  // the robust iteration's gain, level and residual scale
   for (int it = 0; it < o_.max_iterations; ++it) {
-    const float A[4] = {static_cast<float>(a11), static_cast<float>(a12), static_cast<float>(a21), static_cast<float>(a22)};
-    if (!warpInside(img, static_cast<float>(tx), static_cast<float>(ty), A, static_cast<float>(half))) return AnchorResult::OutOfImage;
+    const float A[4] = {static_cast<float>(w.a11), static_cast<float>(w.a12), static_cast<float>(w.a21), static_cast<float>(w.a22)};
+    const float tx = static_cast<float>(w.tx), ty = static_cast<float>(w.ty);
+    if (!warpInside(img, tx, ty, A, static_cast<float>(half))) return AnchorResult::OutOfImage;
     // Samples of the new image under the current warp; the padded entries are set to the
     // centre sample, the sums' reference, so that they add nothing.
-    sampleAffine(img, static_cast<float>(tx), static_cast<float>(ty), A, xs_.data(), ys_.data(), padded, static_cast<float>(half),
-                 samples_.data(), o_.simd);
+    sampleAffine(img, tx, ty, A, xs_.data(), ys_.data(), padded, static_cast<float>(half), samples_.data(), o_.simd);
     const float c = samples_[n / 2];
     std::fill(samples_.begin() + static_cast<std::ptrdiff_t>(n), samples_.begin() + static_cast<std::ptrdiff_t>(padded), c);
-    // The gain matches the samples' spread to the template's; e = gain (s - mean) - t.
+    // The gain matches the samples' spread to the template's; e = gain (s - level) - t.
     double b[7];
     if (o_.huber_scale > 0) {
       // Robust (Huber): the gain and offset from the weighted samples under the previous
       // iteration's estimate, so that samples which no longer fit (an occluder, a highlight)
-      // neither set the gain nor pull the point with more than k each. k = huber_scale x
-      // the residuals' scale: from the NCC at first (sum e^2 = 2 |t|^2 (1 - NCC)), then 1.25
-      // x their mean absolute value (sigma for Gaussian residuals), which outliers inflate far
-      // less than the RMS. The normal matrix stays the unweighted, precomputed one: steps are
-      // shorter where weights drop below 1, and the iteration stops where sum w SD e = 0.
+      // neither set the gain nor pull the point with more than k each; k = huber_scale x the
+      // residuals' scale (kernels.hpp). The normal matrix stays the unweighted, precomputed
+      // one: steps are shorter where weights drop below 1, and the iteration stops where
+      // sum w SD e = 0.
       if (it == 0) {
         double s3[3];
         anchorStats(samples_.data(), c, a.t.data(), padded, s3);
-        const double dm0 = s3[0] / static_cast<double>(n), ss0 = s3[1] - s3[0] * dm0;
-        if (!(ss0 > 0)) return AnchorResult::Singular;
-        r_gain = a.t_norm / std::sqrt(ss0);
-        r_level = c + dm0;
-        const double ncc0 = s3[2] / (std::sqrt(ss0) * a.t_norm), tt = static_cast<double>(a.t_norm) * a.t_norm;
-        r_scale = std::sqrt(std::max(2 * tt * (1 - ncc0) / static_cast<double>(n), 1e-6));
+        if (!anchorStartPhotometry(s3, nd, c, a.t_norm, ph)) return AnchorResult::Singular;
       }
-      const float k = static_cast<float>(std::max(1e-3, o_.huber_scale * r_scale));
+      const float k = anchorHuberThreshold(o_.huber_scale, ph);
       double ws[8];
       // The offset is kept as an absolute level: c, the sums' reference, moves with the warp.
-      anchorWeightedStats(samples_.data(), c, static_cast<float>(r_gain), static_cast<float>(r_level - c), k, a.t.data(), inside_.data(),
-                          padded, ws);
-      const double dm = ws[0] / static_cast<double>(n), ss = ws[1] - ws[0] * dm;
-      if (!(ss > 0) || !(ws[3] > 0)) return AnchorResult::Singular;
-      ncc = ws[2] / (std::sqrt(ss) * a.t_norm);
-      const double dmw = ws[4] / ws[3], tmw = ws[6] / ws[3];
-      const double ssw = ws[5] / ws[3] - dmw * dmw, ttw = ws[7] / ws[3] - tmw * tmw;
-      if (ssw > 0 && ttw > 0) {
-        r_gain = std::sqrt(ttw / ssw);
-        r_level = c + dmw - tmw / r_gain;  // e = gain (d - dmw) - (t - tmw)
-      }
-      anchorHuberSums(samples_.data(), c, static_cast<float>(r_gain), static_cast<float>(r_level - c), k, a.t.data(), a.gx.data(),
+      anchorWeightedStats(samples_.data(), c, static_cast<float>(ph.gain), static_cast<float>(ph.level - c), k, a.t.data(),
+                          inside_.data(), padded, ws);
+      if (!anchorUpdatePhotometry(ws, nd, c, a.t_norm, ph, ncc)) return AnchorResult::Singular;
+      anchorHuberSums(samples_.data(), c, static_cast<float>(ph.gain), static_cast<float>(ph.level - c), k, a.t.data(), a.gx.data(),
                       a.gy.data(), xs_.data(), ys_.data(), inside_.data(), padded, b);
-      r_scale = 1.25 * b[6] / static_cast<double>(n);
+      anchorUpdateScale(b[6], nd, ph);
     } else {
       double sums[9];
       anchorSums(samples_.data(), c, a.t.data(), a.gx.data(), a.gy.data(), xs_.data(), ys_.data(), padded, sums);
-      const double dm = sums[0] / static_cast<double>(n), ss = sums[1] - sums[0] * dm;
-      if (!(ss > 0)) return AnchorResult::Singular;
-      const double gain = a.t_norm / std::sqrt(ss);
-      ncc = sums[2] / (std::sqrt(ss) * a.t_norm);
-      // b = sum SD e = gain (sum SD d - (mean - c) sum SD) - sum SD t.
-      for (int k = 0; k < 6; ++k) b[k] = gain * (sums[3 + k] - dm * a.sd_sum[k]) - a.sd_t[k];
+      if (!anchorPlainError(sums, nd, a.t_norm, a.sd_sum, a.sd_t, ncc, b)) return AnchorResult::Singular;
     }
     double d[6];
-    detail::solveCholesky6(a.L, b, d);
-    // W <- W o W(d)^-1 (inverse compositional).
-    const double m11 = 1 + d[0], m12 = d[1], m21 = d[2], m22 = 1 + d[3];
-    const double det = m11 * m22 - m12 * m21;
-    if (!(std::abs(det) > 1e-6)) return AnchorResult::Singular;
-    const double i11 = m22 / det, i12 = -m12 / det, i21 = -m21 / det, i22 = m11 / det;
-    const double itx = -(i11 * d[4] + i12 * d[5]), ity = -(i21 * d[4] + i22 * d[5]);
-    tx += a11 * itx + a12 * ity;
-    ty += a21 * itx + a22 * ity;
-    const double n11 = a11 * i11 + a12 * i21, n12 = a11 * i12 + a12 * i22;
-    const double n21 = a21 * i11 + a22 * i21, n22 = a21 * i12 + a22 * i22;
-    a11 = n11, a12 = n12, a21 = n21, a22 = n22;
-    if (!std::isfinite(tx) || !std::isfinite(ty)) return AnchorResult::Singular;
+    solveCholesky6(a.L, b, d);
+    if (!anchorComposeInverse(d, w)) return AnchorResult::Singular;
     if (d[4] * d[4] + d[5] * d[5] < static_cast<double>(o_.epsilon * o_.epsilon)) break;
   }
-  const double shift = std::hypot(tx - q.x, ty - q.y);
-  const double deform = std::abs(a11 - 1) + std::abs(a12) + std::abs(a21) + std::abs(a22 - 1);
-  if (shift > o_.max_shift_px || ncc < o_.min_ncc) return AnchorResult::Rejected;
+  bool spent = false;
+  if (!anchorAccepted(w, q.x, q.y, ncc, o_.max_shift_px, o_.min_ncc, o_.max_deformation, spent)) return AnchorResult::Rejected;
   // Past the deformation limit the anchor no longer looks like the patch it is matched to:
   // this refinement is kept, and the anchor is spent (renewed from the current image).
-  if (deform > o_.max_deformation) a.valid = false;
-  q = {static_cast<float>(tx), static_cast<float>(ty)};
-  a.A[0] = static_cast<float>(a11), a.A[1] = static_cast<float>(a12), a.A[2] = static_cast<float>(a21), a.A[3] = static_cast<float>(a22);
+  if (spent) a.valid = false;
+  q = {static_cast<float>(w.tx), static_cast<float>(w.ty)};
+  a.A[0] = static_cast<float>(w.a11), a.A[1] = static_cast<float>(w.a12), a.A[2] = static_cast<float>(w.a21), a.A[3] = static_cast<float>(w.a22);
   return AnchorResult::Refined;
 }
 

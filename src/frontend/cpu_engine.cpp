@@ -38,9 +38,45 @@ class CpuEngine final : public TrackerEngine {
     harris_.detect(curr_.level(level), mask, o, out);
   }
 
+  void setAnchorOptions(const AnchorOptions& o) override { refiner_ = AnchorRefiner(o); }
+
+  void makeAnchors(const std::vector<int>& slots, const std::vector<Point2f>& points, std::vector<std::uint8_t>& valid) override {
+    const GrayView img = current();
+    valid.assign(slots.size(), 0);
+    for (std::size_t k = 0; k < slots.size(); ++k) {
+      const auto slot = static_cast<std::size_t>(slots[k]);
+      if (slot >= anchors_.size()) anchors_.resize(slot + 1);
+      refiner_.makeAnchor(img, points[k], anchors_[slot]);
+      valid[k] = anchors_[slot].valid;
+    }
+  }
+
+  void refineAnchors(const std::vector<int>& slots, std::vector<Point2f>& points, std::vector<AnchorResult>& results,
+                     std::vector<std::uint8_t>& spent) override {
+    const GrayView img = current();
+    results.assign(slots.size(), AnchorResult::Singular);
+    spent.assign(slots.size(), 0);
+    for (std::size_t k = 0; k < slots.size(); ++k) {
+      const auto slot = static_cast<std::size_t>(slots[k]);
+      if (slot >= anchors_.size()) continue;
+      Anchor& a = anchors_[slot];
+      Point2f q = points[k];
+      results[k] = refiner_.refine(img, a, q);
+      if (results[k] == AnchorResult::Refined) points[k] = q, spent[k] = !a.valid;
+    }
+  }
+
  private:
+  // The base level of the current pyramid: the same pixels as the image pushed.
+  GrayView current() const {
+    const PaddedImage& l = curr_.level(0);
+    return {l.origin(), l.width, l.height, l.stride};
+  }
+
   ImagePyramid prev_, curr_;
   LkTracker lk_;
+  AnchorRefiner refiner_;
+  std::vector<Anchor> anchors_;  // by slot
   HarrisDetector harris_;
   std::vector<Point2f> back_;
   std::vector<LkStatus> back_status_;

@@ -33,8 +33,9 @@ class EngineTracker final : public CameraTracker {
  public:
   EngineTracker(TrackerSetup setup, std::unique_ptr<fe::TrackerEngine> engine)
       : setup_(std::move(setup)), mask_(frontend_detail::combinedMask(setup_)), engine_(std::move(engine)),
-        backend_(engine_->name()), refiner_(anchorOptions(setup_.options)) {
+        backend_(engine_->name()) {
     const auto& o = setup_.options;
+    engine_->setAnchorOptions(anchorOptions(o));
     lk_.window = o.lk_window;
     lk_.max_iterations = o.lk_max_iterations;
     lk_.epsilon = static_cast<float>(o.lk_epsilon_px);
@@ -98,7 +99,7 @@ class EngineTracker final : public CameraTracker {
       engine_->track(pts_, est_, status_, lk_, o.pyramid_levels, static_cast<float>(o.fb_threshold_px));
       // 1b. Against each track's first patch, so that the steps' errors do not accumulate.
       refined_ = est_;
-      if (o.anchor_refinement) refineAgainstAnchors(image);
+      if (o.anchor_refinement) refineAgainstAnchors();
       // 2. Keep tracks inside the image and the mask; bearings; 3. RANSAC on bearings. RANSAC
       // judges the frame-to-frame step (previous pixel -> LK result), the track keeps its
       // anchored pixel: that pixel may also remove drift accumulated earlier, which is no
@@ -165,7 +166,7 @@ class EngineTracker final : public CameraTracker {
     } else {
       ++frames_since_detection_;
     }
-    if (o.anchor_refinement) updateAnchors(image);
+    if (o.anchor_refinement) updateAnchors();
     have_prev_ = true;
     prev_t_ = t;
     out.features = features_;
@@ -182,49 +183,60 @@ class EngineTracker final : public CameraTracker {
     a.min_ncc = static_cast<float>(o.anchor_min_ncc);
     return a;
   }
-  static fe::GrayView view(const ImageU8& image) { return {image.pixels.data(), image.width, image.height, image.width}; }
 
-  // Slot of a feature's anchor in pool_, or -1 (anchors_ is sorted by id: ids only grow).
+  // Slot of a feature's anchor (in the engine), or -1 (anchors_ is sorted by id: ids only grow).
   int anchorSlot(std::uint64_t id) const {
     const auto it = std::lower_bound(anchors_.begin(), anchors_.end(), id, [](const auto& a, std::uint64_t v) { return a.first < v; });
     return it != anchors_.end() && it->first == id ? it->second : -1;
   }
 
-  void refineAgainstAnchors(const ImageU8& image) {
-    const fe::GrayView v = view(image);
+  void refineAgainstAnchors() {
+    slots_.clear();
+    points_.clear();
+    which_.clear();
     for (std::size_t i = 0; i < features_.size(); ++i) {
       if (status_[i] != fe::LkStatus::Tracked) continue;
       const int slot = anchorSlot(features_[i].id);
-      if (slot < 0) continue;
-      fe::Anchor& a = pool_[static_cast<std::size_t>(slot)];
-      fe::Point2f q = est_[i];
-      if (refiner_.refine(v, a, q) == fe::AnchorResult::Refined)
-        refined_[i] = q;  // a spent anchor (warp too far from the identity) is renewed below
-      else
-        a.valid = false;  // re-anchored on its current patch once the frame is done
+      if (slot < 0 || !anchor_valid_[static_cast<std::size_t>(slot)]) continue;
+      slots_.push_back(slot);
+      points_.push_back(est_[i]);
+      which_.push_back(i);
+    }
+    engine_->refineAnchors(slots_, points_, results_, spent_);
+    for (std::size_t k = 0; k < slots_.size(); ++k) {
+      const bool refined = results_[k] == fe::AnchorResult::Refined;
+      if (refined) refined_[which_[k]] = points_[k];
+      // A failed refinement re-anchors the track on its current patch once the frame is
+      // done; so does a spent anchor (warp too far from the identity).
+      if (!refined || spent_[k]) anchor_valid_[static_cast<std::size_t>(slots_[k])] = 0;
     }
   }
 
   // Anchors for the features as they leave this frame: kept where valid, taken from the
   // current image for new tracks and for those whose refinement failed; the rest freed.
-  void updateAnchors(const ImageU8& image) {
-    const fe::GrayView v = view(image);
+  void updateAnchors() {
     next_anchors_.clear();
+    slots_.clear();
+    points_.clear();
     for (const auto& f : features_) {
       int slot = anchorSlot(f.id);
       if (slot < 0) {
         if (free_.empty()) {
-          free_.push_back(static_cast<int>(pool_.size()));
-          pool_.emplace_back();
+          free_.push_back(static_cast<int>(anchor_valid_.size()));
+          anchor_valid_.push_back(0);
         }
         slot = free_.back();
         free_.pop_back();
-        pool_[static_cast<std::size_t>(slot)].valid = false;
+        anchor_valid_[static_cast<std::size_t>(slot)] = 0;
       }
-      fe::Anchor& a = pool_[static_cast<std::size_t>(slot)];
-      if (!a.valid) refiner_.makeAnchor(v, {static_cast<float>(f.pixel.x()), static_cast<float>(f.pixel.y())}, a);
+      if (!anchor_valid_[static_cast<std::size_t>(slot)]) {
+        slots_.push_back(slot);
+        points_.push_back({static_cast<float>(f.pixel.x()), static_cast<float>(f.pixel.y())});
+      }
       next_anchors_.emplace_back(f.id, slot);
     }
+    engine_->makeAnchors(slots_, points_, made_);
+    for (std::size_t k = 0; k < slots_.size(); ++k) anchor_valid_[static_cast<std::size_t>(slots_[k])] = made_[k];
     std::sort(next_anchors_.begin(), next_anchors_.end());
     for (const auto& [id, slot] : anchors_)
       if (!std::binary_search(next_anchors_.begin(), next_anchors_.end(), std::make_pair(id, slot))) free_.push_back(slot);
@@ -237,8 +249,7 @@ class EngineTracker final : public CameraTracker {
   std::string backend_;
   fe::LkOptions lk_;
   fe::HarrisOptions harris_;
-  fe::AnchorRefiner refiner_;
-  std::vector<fe::Anchor> pool_;  // anchors' storage, reused
+  std::vector<std::uint8_t> anchor_valid_;  // by slot: whether the engine's anchor there is usable
   std::vector<int> free_;
   std::vector<std::pair<std::uint64_t, int>> anchors_, next_anchors_;
   bool have_prev_ = false;
@@ -251,6 +262,11 @@ class EngineTracker final : public CameraTracker {
   std::vector<fe::LkStatus> status_;
   std::vector<Vec3> prev_b_, curr_b_;
   std::vector<fe::Corner> corners_, candidates_;
+  std::vector<int> slots_;
+  std::vector<fe::Point2f> points_;
+  std::vector<std::size_t> which_;
+  std::vector<fe::AnchorResult> results_;
+  std::vector<std::uint8_t> spent_, made_;
 };
 
 }  // namespace

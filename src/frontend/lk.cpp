@@ -4,7 +4,6 @@
 #include <cstring>
 
 #include "mcvio/frontend/kernels.hpp"
-#include "cholesky6.hpp"
 #include "simd.hpp"
 
 namespace mcvio::fe {
@@ -161,8 +160,8 @@ namespace {
 // Solves the symmetric positive definite 6x6 system H x = b; false if not SPD.
 bool solve6(double H[6][6], double b[6], double x[6]) {
   double L[6][6] = {};
-  if (!detail::cholesky6(H, L)) return false;
-  detail::solveCholesky6(L, b, x);
+  if (!cholesky6(H, L)) return false;
+  solveCholesky6(L, b, x);
   return true;
 }
 }  // namespace

@@ -86,6 +86,62 @@ TEST_CASE("cuda: LK tracks within 0.05 px of the CPU path, outputs fully written
   CHECK_MSG(worst < 0.05, "worst difference " << worst << " px");
 }
 
+TEST_CASE("cuda: anchored refinement within 0.05 px of the CPU engine, outputs fully written") {
+  std::string why;
+  if (!deviceOrSkip(why)) SKIP(why);
+  const ImageU8 a = test_images::textured(752, 480, 6);
+  const ImageU8 b = test_images::textured(752, 480, 6, 1.3, -0.6);
+  auto cpu = makeCpuEngine();
+  auto gpu = makeCudaEngine();
+  AnchorOptions ao;
+  ao.window = 21;
+  std::vector<Corner> corners;
+  cpu->pushImage(a, 3);
+  cpu->detect(0, nullptr, HarrisOptions{}, corners);
+  std::vector<Point2f> pts;
+  for (auto i : quadTreeSelect(corners, 150, 752, 480)) pts.push_back({corners[i].x, corners[i].y});
+  std::vector<int> slots;
+  for (std::size_t k = 0; k < pts.size(); ++k) slots.push_back(static_cast<int>(pts.size() - 1 - k));  // any order
+  std::vector<std::uint8_t> vc, vg(pts.size(), 77);
+  cpu->setAnchorOptions(ao);
+  gpu->setAnchorOptions(ao);
+  gpu->pushImage(a, 3);
+  cpu->makeAnchors(slots, pts, vc);
+  gpu->makeAnchors(slots, pts, vg);
+  std::size_t valid_agree = 0;
+  std::vector<int> used;
+  std::vector<Point2f> start;
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    CHECK(vg[k] <= 1);
+    valid_agree += vc[k] == vg[k];
+    if (vc[k] && vg[k]) used.push_back(slots[k]), start.push_back({pts[k].x + 1.3f + 0.4f, pts[k].y - 0.6f - 0.3f});
+  }
+  CHECK_MSG(valid_agree + 2 >= pts.size(), valid_agree << " of " << pts.size() << " validities agree");
+  CHECK(used.size() >= 100);
+  cpu->pushImage(b, 3);
+  gpu->pushImage(b, 3);
+  std::vector<Point2f> qc = start, qg = start;
+  std::vector<AnchorResult> rc, rg(used.size(), static_cast<AnchorResult>(77));
+  std::vector<std::uint8_t> sc, sg(used.size(), 77);
+  cpu->refineAnchors(used, qc, rc, sc);
+  gpu->refineAnchors(used, qg, rg, sg);
+  std::size_t agree = 0, both = 0;
+  double worst = 0, worst_truth = 0;
+  for (std::size_t k = 0; k < used.size(); ++k) {
+    CHECK(static_cast<int>(rg[k]) <= 3 && sg[k] <= 1);  // every result written
+    agree += rc[k] == rg[k];
+    if (rc[k] != AnchorResult::Refined || rg[k] != AnchorResult::Refined) continue;
+    ++both;
+    worst = std::max(worst, static_cast<double>(std::hypot(qc[k].x - qg[k].x, qc[k].y - qg[k].y)));
+    const float tx = start[k].x - 0.4f, ty = start[k].y + 0.3f;
+    worst_truth = std::max(worst_truth, static_cast<double>(std::hypot(qg[k].x - tx, qg[k].y - ty)));
+  }
+  CHECK_MSG(agree + 2 >= used.size(), agree << " of " << used.size() << " results agree");
+  CHECK_MSG(both + 5 >= used.size(), both << " refined by both");
+  CHECK_MSG(worst < 0.05, "worst difference " << worst << " px");
+  CHECK_MSG(worst_truth < 0.1, "worst error " << worst_truth << " px");
+}
+
 TEST_CASE("cuda: availability is reported") {
   std::string why;
   const bool ok = cudaEngineAvailable(&why);

@@ -596,6 +596,121 @@ TEST_CASE("anchor: recovers a rotated, scaled, re-exposed view to 0.08 px from a
   CHECK_MSG(worst_a < 0.02, "worst warp coefficient error " << worst_a);
 }
 
+TEST_CASE("engine: the cpu engine's anchors, made in one image and refined in the next, recover the view's change") {
+  // The engine holds the anchors in the slots the tracker names; the refinement starts 0.7 px
+  // off and must land within the 0.08 px the refiner reaches on its own (test above).
+  const Texture t(12);
+  const ImageU8 a = identity(t, 320, 240);
+  const double th = 1 * M_PI / 180, s = 1.02;
+  const ImageU8 b = warped(t, 320, 240, th, s, 2.7, -1.4, 0.9, 6);
+  auto engine = makeCpuEngine();
+  AnchorOptions ao;
+  ao.window = 21;
+  ao.max_iterations = 30;
+  ao.epsilon = 0.001f;
+  engine->setAnchorOptions(ao);
+  engine->pushImage(a, 3);
+  const std::vector<Point2f> pts = cornersToTrack(a, 30, 40);
+  std::vector<int> slots;
+  for (std::size_t k = 0; k < pts.size(); ++k) slots.push_back(static_cast<int>(2 * k + 1));  // sparse slots
+  std::vector<std::uint8_t> valid;
+  engine->makeAnchors(slots, pts, valid);
+  CHECK(valid.size() == pts.size());
+  engine->pushImage(b, 3);
+  std::vector<int> used;
+  std::vector<Point2f> q, truth;
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    if (!valid[k]) continue;
+    used.push_back(slots[k]);
+    truth.push_back(mapped(pts[k], th, s, 2.7, -1.4));
+    q.push_back({truth.back().x - 0.5f, truth.back().y + 0.5f});
+  }
+  CHECK_MSG(used.size() + 2 >= pts.size(), used.size() << " of " << pts.size() << " anchors valid");
+  std::vector<AnchorResult> res(used.size(), static_cast<AnchorResult>(77));  // poisoned: must be written
+  std::vector<std::uint8_t> spent;
+  engine->refineAnchors(used, q, res, spent);
+  int refined = 0;
+  double worst = 0;
+  for (std::size_t k = 0; k < used.size(); ++k) {
+    CHECK(static_cast<int>(res[k]) <= 3);
+    if (res[k] != AnchorResult::Refined) continue;
+    ++refined;
+    CHECK(!spent[k]);  // a 4 % change is far from the 0.5 renewal limit
+    worst = std::max(worst, static_cast<double>(std::hypot(q[k].x - truth[k].x, q[k].y - truth[k].y)));
+  }
+  CHECK_MSG(refined + 1 >= static_cast<int>(used.size()), refined << " of " << used.size() << " refined");
+  CHECK_MSG(worst < 0.08, "worst " << worst << " px");
+}
+
+TEST_CASE("kernels: the anchored refinement's warp update and photometry equal direct double-precision formulas") {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(-0.2, 0.2);
+  // W o W(d)^-1 as 3x3 homogeneous matrices.
+  for (int trial = 0; trial < 50; ++trial) {
+    AffineWarp w{1 + u(rng), u(rng), u(rng), 1 + u(rng), 100 + 50 * u(rng), 80 + 50 * u(rng)};
+    const double d[6] = {u(rng), u(rng), u(rng), u(rng), 5 * u(rng), 5 * u(rng)};
+    const double M[3][3] = {{w.a11, w.a12, w.tx}, {w.a21, w.a22, w.ty}, {0, 0, 1}};
+    const double D[3][3] = {{1 + d[0], d[1], d[4]}, {d[2], 1 + d[3], d[5]}, {0, 0, 1}};
+    // Inverse of D by its adjugate (a 2x2 block and a translation).
+    const double det = D[0][0] * D[1][1] - D[0][1] * D[1][0];
+    const double Di[3][3] = {{D[1][1] / det, -D[0][1] / det, 0}, {-D[1][0] / det, D[0][0] / det, 0}, {0, 0, 1}};
+    double Dinv[3][3] = {{Di[0][0], Di[0][1], -(Di[0][0] * D[0][2] + Di[0][1] * D[1][2])},
+                         {Di[1][0], Di[1][1], -(Di[1][0] * D[0][2] + Di[1][1] * D[1][2])},
+                         {0, 0, 1}};
+    double R[3][3] = {};
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c)
+        for (int k = 0; k < 3; ++k) R[r][c] += M[r][k] * Dinv[k][c];
+    CHECK(anchorComposeInverse(d, w));
+    CHECK_NEAR(w.a11, R[0][0], 1e-12);
+    CHECK_NEAR(w.a12, R[0][1], 1e-12);
+    CHECK_NEAR(w.a21, R[1][0], 1e-12);
+    CHECK_NEAR(w.a22, R[1][1], 1e-12);
+    CHECK_NEAR(w.tx, R[0][2], 1e-9);
+    CHECK_NEAR(w.ty, R[1][2], 1e-9);
+  }
+  const double singular[6] = {-1, 0, 0, -1, 0, 0};
+  AffineWarp w0;
+  CHECK(!anchorComposeInverse(singular, w0));
+  // Photometry on explicit samples: s = 40 + 0.5 (t + 10) for a zero-mean template t (gain 2
+  // back to the template, NCC 1), then weights w in (0, 1] and the weighted gain and level.
+  std::vector<double> t(200), smp(200), wt(200);
+  double mean = 0;
+  for (auto& v : t) v = 30 * u(rng), mean += v;
+  mean /= static_cast<double>(t.size());
+  double tt = 0;
+  for (auto& v : t) v -= mean, tt += v * v;
+  const double c = 43.0;  // the sums' reference
+  double s3[3] = {}, ws[8] = {};
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    smp[k] = 40 + 0.5 * (t[k] + 10);
+    wt[k] = 0.5 + 0.5 * std::abs(std::sin(static_cast<double>(k)));
+    const double d = smp[k] - c;
+    s3[0] += d, s3[1] += d * d, s3[2] += d * t[k];
+    ws[0] += d, ws[1] += d * d, ws[2] += d * t[k], ws[3] += wt[k], ws[4] += wt[k] * d, ws[5] += wt[k] * d * d, ws[6] += wt[k] * t[k],
+        ws[7] += wt[k] * t[k] * t[k];
+  }
+  const double n = static_cast<double>(t.size());
+  AnchorPhotometry ph;
+  CHECK(anchorStartPhotometry(s3, n, c, static_cast<float>(std::sqrt(tt)), ph));
+  CHECK_NEAR(ph.gain, 2.0, 1e-6);
+  CHECK_NEAR(ph.level, 45.0, 1e-9);      // the samples' mean: 40 + 0.5 * 10
+  CHECK_NEAR(ph.scale, 1e-3, 1e-4);      // NCC 1: the floor sqrt(1e-6)
+  double ncc = 0;
+  CHECK(anchorUpdatePhotometry(ws, n, c, static_cast<float>(std::sqrt(tt)), ph, ncc));
+  CHECK_NEAR(ncc, 1.0, 1e-6);
+  CHECK_NEAR(ph.gain, 2.0, 1e-9);        // an exact linear relation survives any weights
+  // e = gain (s - level) - t vanishes for every sample.
+  for (std::size_t k = 0; k < t.size(); k += 37) CHECK_NEAR(ph.gain * (smp[k] - ph.level) - t[k], 0.0, 1e-9);
+  CHECK_NEAR(anchorHuberThreshold(2.0f, AnchorPhotometry{1, 0, 0.25}), 0.5, 1e-7);
+  CHECK_NEAR(anchorHuberThreshold(2.0f, AnchorPhotometry{1, 0, 0.0}), 1e-3, 1e-9);  // never zero
+  bool spent = false;
+  CHECK(anchorAccepted(AffineWarp{1.3, 0.1, 0, 1.2, 10.5, 20}, 10, 20, 0.9, 1.5f, 0.5f, 0.5f, spent));
+  CHECK(spent);  // |A - I| = 0.6
+  CHECK(!anchorAccepted(AffineWarp{1, 0, 0, 1, 12, 20}, 10, 20, 0.9, 1.5f, 0.5f, 0.5f, spent));   // moved 2 px
+  CHECK(!anchorAccepted(AffineWarp{1, 0, 0, 1, 10, 20}, 10, 20, 0.4, 1.5f, 0.5f, 0.5f, spent));   // NCC too low
+}
+
 TEST_CASE("anchor: a track's error does not accumulate over 30 frames of biased steps") {
   // Each frame the view turns 0.1 degrees, grows 0.3 % and moves 2 px; the step fed to the
   // refinement carries a 0.1 px bias that a frame-to-frame tracker would add up to 3 px.

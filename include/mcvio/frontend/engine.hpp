@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "mcvio/core/image.hpp"
+#include "mcvio/frontend/anchor_refine.hpp"
 #include "mcvio/frontend/harris.hpp"
 #include "mcvio/frontend/lk.hpp"
 
@@ -28,6 +29,20 @@ class TrackerEngine {
                      const LkOptions& options, int levels, float fb_threshold) = 0;
   /// Harris corners of the current image at pyramid level `level`, in row-major scan order.
   virtual void detect(int level, const std::uint8_t* mask, const HarrisOptions& options, std::vector<Corner>& out) = 0;
+
+  // The anchored refinement (anchor_refine.hpp) of the current image's points against each
+  // track's first patch. Anchors live in the engine, in numbered slots the caller allocates
+  // (0, 1, ...; a slot is overwritten by the next makeAnchors naming it).
+  virtual void setAnchorOptions(const AnchorOptions& options) = 0;
+  /// The patch around points[k] in the current image becomes slot slots[k]'s anchor; valid[k]
+  /// says whether it can be used (inside the image, enough texture).
+  virtual void makeAnchors(const std::vector<int>& slots, const std::vector<Point2f>& points, std::vector<std::uint8_t>& valid) = 0;
+  /// Refines points[k] (level-0 pixels of the current image, typically the LK results)
+  /// against slot slots[k], whose anchor must be valid. Where results[k] is Refined, points[k]
+  /// is the refined pixel and spent[k] says whether the anchor must be renewed (its warp has
+  /// strayed past max_deformation); any other result leaves points[k] as it was.
+  virtual void refineAnchors(const std::vector<int>& slots, std::vector<Point2f>& points, std::vector<AnchorResult>& results,
+                             std::vector<std::uint8_t>& spent) = 0;
 };
 
 std::unique_ptr<TrackerEngine> makeCpuEngine();

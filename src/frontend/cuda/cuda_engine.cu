@@ -9,6 +9,7 @@
 #include <cstring>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -218,6 +219,205 @@ __global__ void finishKernel(const Point2f* points, const Point2f* est, const Po
   }
 }
 
+// ---- The anchored refinement (anchor_refine.hpp): one warp per track ------------------------
+
+struct AnchorParams {
+  int window, max_iterations;
+  float epsilon, max_shift, min_ncc, min_eigen, max_deformation, huber_scale;
+};
+
+// Anchors by slot, structure of arrays: per slot `stride` floats of the zero-mean template
+// and of its gradients (window side W, W * W used), the Cholesky factor of the 6x6 normal
+// matrix, the sums the unweighted iteration needs, the current warp and |t|.
+struct AnchorStore {
+  int stride = 0;
+  float *t = nullptr, *gx = nullptr, *gy = nullptr, *A = nullptr, *t_norm = nullptr;
+  double *L = nullptr, *sd = nullptr;  // L: 36 per slot; sd: sum SD (6) then sum SD t (6)
+};
+
+__device__ float bilinearAt(const DeviceLevel& img, float x, float y) {
+  return sampleBilinear(const_cast<DeviceLevel&>(img).origin(), img.stride, bilinearWeights(x, y), 0, 0);
+}
+
+__global__ void makeAnchorKernel(DeviceLevel img, const int* slots, const Point2f* points, int n, AnchorParams p, AnchorStore st,
+                                 std::uint8_t* valid) {
+  const int warp = threadIdx.x / 32, lane = threadIdx.x % 32;
+  const int i = blockIdx.x * kWarpsPerBlock + warp;
+  if (i >= n) return;
+  const int W = p.window, half = W / 2, NW = W * W, slot = slots[i];
+  const Point2f q = points[i];
+  const float identity[4] = {1, 0, 0, 1};
+  if (lane < 4) st.A[slot * 4 + lane] = identity[lane];
+  if (!warpInside(img.width, img.height, q.x, q.y, identity, static_cast<float>(half + 1), 1)) {
+    if (lane == 0) valid[i] = 0;
+    return;
+  }
+  float* T = st.t + static_cast<std::size_t>(slot) * st.stride;
+  float* GX = st.gx + static_cast<std::size_t>(slot) * st.stride;
+  float* GY = st.gy + static_cast<std::size_t>(slot) * st.stride;
+  // Samples at whole-pixel offsets from the point, central differences for the gradients.
+  float mean = 0;
+  for (int k = lane; k < NW; k += 32) {
+    const float x = q.x + static_cast<float>(k % W - half), y = q.y + static_cast<float>(k / W - half);
+    const float c = bilinearAt(img, x, y);
+    T[k] = c;
+    GX[k] = 0.5f * (bilinearAt(img, x + 1, y) - bilinearAt(img, x - 1, y));
+    GY[k] = 0.5f * (bilinearAt(img, x, y + 1) - bilinearAt(img, x, y - 1));
+    mean += c;
+  }
+  mean = warpSum(mean) / static_cast<float>(NW);
+  float tt = 0, h[21] = {}, s[6] = {}, stv[6] = {};
+  for (int k = lane; k < NW; k += 32) {
+    const float tz = T[k] - mean, u = GX[k], v = GY[k], x = static_cast<float>(k % W - half), y = static_cast<float>(k / W - half);
+    T[k] = tz;
+    tt += tz * tz;
+    const float sd[6] = {u * x, u * y, v * x, v * y, u, v};
+    int e = 0;
+    for (int r = 0; r < 6; ++r) {
+      s[r] += sd[r];
+      stv[r] += sd[r] * tz;
+      for (int c = 0; c <= r; ++c) h[e++] += sd[r] * sd[c];
+    }
+  }
+  tt = warpSum(tt);
+  double H[6][6];
+  int e = 0;
+  for (int r = 0; r < 6; ++r) {
+    s[r] = warpSum(s[r]);
+    stv[r] = warpSum(stv[r]);
+    for (int c = 0; c <= r; ++c) {
+      const double v = warpSum(h[e++]);
+      H[r][c] = H[c][r] = v;
+    }
+  }
+  if (lane != 0) return;
+  // The translation block must be well conditioned (a corner, not an edge).
+  const double tr = H[4][4] + H[5][5], det = H[4][4] * H[5][5] - H[4][5] * H[4][5];
+  const double disc = tr * tr - 4 * det;
+  const double min_eig = 0.5 * (tr - sqrt(disc > 0 ? disc : 0.0));
+  double L[6][6] = {};
+  bool ok = min_eig > p.min_eigen * static_cast<double>(NW) && cholesky6(H, L) && tt > 0;
+  for (int r = 0; r < 6; ++r)
+    for (int c = 0; c < 6; ++c) st.L[slot * 36 + r * 6 + c] = L[r][c];
+  for (int r = 0; r < 6; ++r) st.sd[slot * 12 + r] = s[r], st.sd[slot * 12 + 6 + r] = stv[r];
+  st.t_norm[slot] = sqrtf(tt);
+  valid[i] = ok ? 1 : 0;
+}
+
+// The iteration of AnchorRefiner::refine, its sums taken by the warp's lanes and its
+// arithmetic from kernels.hpp (every lane computes the same scalars).
+__global__ void refineAnchorKernel(DeviceLevel img, const int* slots, Point2f* points, int n, AnchorParams p, AnchorStore st,
+                                   AnchorResult* results, std::uint8_t* spent) {
+  extern __shared__ float shm[];
+  const int warp = threadIdx.x / 32, lane = threadIdx.x % 32;
+  const int i = blockIdx.x * kWarpsPerBlock + warp;
+  if (i >= n) return;
+  const int W = p.window, half = W / 2, NW = W * W, slot = slots[i];
+  float* S = shm + warp * kMaxWindow * kMaxWindow;
+  const float* T = st.t + static_cast<std::size_t>(slot) * st.stride;
+  const float* GX = st.gx + static_cast<std::size_t>(slot) * st.stride;
+  const float* GY = st.gy + static_cast<std::size_t>(slot) * st.stride;
+  double L[6][6];
+  for (int r = 0; r < 6; ++r)
+    for (int c = 0; c < 6; ++c) L[r][c] = st.L[slot * 36 + r * 6 + c];
+  const float t_norm = st.t_norm[slot];
+  const Point2f q = points[i];
+  AffineWarp w{st.A[slot * 4], st.A[slot * 4 + 1], st.A[slot * 4 + 2], st.A[slot * 4 + 3], q.x, q.y};
+  const double nd = static_cast<double>(NW);
+  double ncc = 0;
+  AnchorPhotometry ph;
+  AnchorResult result = AnchorResult::Refined;
+  for (int it = 0; it < p.max_iterations; ++it) {
+    const float A[4] = {static_cast<float>(w.a11), static_cast<float>(w.a12), static_cast<float>(w.a21), static_cast<float>(w.a22)};
+    const float tx = static_cast<float>(w.tx), ty = static_cast<float>(w.ty);
+    if (!warpInside(img.width, img.height, tx, ty, A, static_cast<float>(half), 1)) {
+      result = AnchorResult::OutOfImage;
+      break;
+    }
+    __syncwarp();
+    for (int k = lane; k < NW; k += 32) {
+      const float x = static_cast<float>(k % W - half), y = static_cast<float>(k / W - half);
+      S[k] = bilinearAt(img, tx + A[0] * x + A[1] * y, ty + A[2] * x + A[3] * y);
+    }
+    __syncwarp();
+    const float c = S[NW / 2];
+    double b[7];
+    if (p.huber_scale > 0) {
+      if (it == 0) {
+        float sd = 0, sdd = 0, sdt = 0;
+        for (int k = lane; k < NW; k += 32) {
+          const float d = S[k] - c;
+          sd += d, sdd += d * d, sdt += d * T[k];
+        }
+        const double s3[3] = {warpSum(sd), warpSum(sdd), warpSum(sdt)};
+        if (!anchorStartPhotometry(s3, nd, c, t_norm, ph)) {
+          result = AnchorResult::Singular;
+          break;
+        }
+      }
+      const float kh = anchorHuberThreshold(p.huber_scale, ph);
+      float gain = static_cast<float>(ph.gain), dm = static_cast<float>(ph.level - c);
+      float acc[8] = {};
+      for (int k = lane; k < NW; k += 32) {
+        const float d = S[k] - c, tv = T[k];
+        const float ae = fabsf(gain * (d - dm) - tv);
+        const float wt = kh / fmaxf(ae, kh);  // min(1, k / |e|)
+        acc[0] += d, acc[1] += d * d, acc[2] += d * tv;
+        acc[3] += wt, acc[4] += wt * d, acc[5] += wt * d * d, acc[6] += wt * tv, acc[7] += wt * tv * tv;
+      }
+      double ws[8];
+      for (int m = 0; m < 8; ++m) ws[m] = warpSum(acc[m]);
+      if (!anchorUpdatePhotometry(ws, nd, c, t_norm, ph, ncc)) {
+        result = AnchorResult::Singular;
+        break;
+      }
+      gain = static_cast<float>(ph.gain), dm = static_cast<float>(ph.level - c);
+      const float cv = c + dm;
+      float hb[7] = {};
+      for (int k = lane; k < NW; k += 32) {
+        const float e = gain * (S[k] - cv) - T[k], ae = fabsf(e);
+        hb[6] += ae;
+        const float we = ae > kh ? (e < 0 ? -kh : kh) : e;
+        const float ex = GX[k] * we, ey = GY[k] * we, x = static_cast<float>(k % W - half), y = static_cast<float>(k / W - half);
+        hb[0] += ex * x, hb[1] += ex * y, hb[2] += ey * x, hb[3] += ey * y, hb[4] += ex, hb[5] += ey;
+      }
+      for (int m = 0; m < 7; ++m) b[m] = warpSum(hb[m]);
+      anchorUpdateScale(b[6], nd, ph);
+    } else {
+      float acc[9] = {};
+      for (int k = lane; k < NW; k += 32) {
+        const float d = S[k] - c, tv = T[k];
+        const float ex = GX[k] * d, ey = GY[k] * d, x = static_cast<float>(k % W - half), y = static_cast<float>(k / W - half);
+        acc[0] += d, acc[1] += d * d, acc[2] += d * tv;
+        acc[3] += ex * x, acc[4] += ex * y, acc[5] += ey * x, acc[6] += ey * y, acc[7] += ex, acc[8] += ey;
+      }
+      double sums[9];
+      for (int m = 0; m < 9; ++m) sums[m] = warpSum(acc[m]);
+      if (!anchorPlainError(sums, nd, t_norm, st.sd + slot * 12, st.sd + slot * 12 + 6, ncc, b)) {
+        result = AnchorResult::Singular;
+        break;
+      }
+    }
+    double d[6];
+    solveCholesky6(L, b, d);
+    if (!anchorComposeInverse(d, w)) {
+      result = AnchorResult::Singular;
+      break;
+    }
+    if (d[4] * d[4] + d[5] * d[5] < static_cast<double>(p.epsilon * p.epsilon)) break;
+  }
+  bool is_spent = false;
+  if (result == AnchorResult::Refined && !anchorAccepted(w, q.x, q.y, ncc, p.max_shift, p.min_ncc, p.max_deformation, is_spent))
+    result = AnchorResult::Rejected;
+  if (lane != 0) return;
+  results[i] = result;
+  spent[i] = result == AnchorResult::Refined && is_spent;
+  if (result != AnchorResult::Refined) return;
+  points[i] = Point2f{static_cast<float>(w.tx), static_cast<float>(w.ty)};
+  st.A[slot * 4] = static_cast<float>(w.a11), st.A[slot * 4 + 1] = static_cast<float>(w.a12);
+  st.A[slot * 4 + 2] = static_cast<float>(w.a21), st.A[slot * 4 + 3] = static_cast<float>(w.a22);
+}
+
 template <typename T>
 struct DeviceBuffer {
   T* ptr = nullptr;
@@ -258,6 +458,7 @@ class CudaEngine final : public TrackerEngine {
     check(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking), "cudaStreamCreate");
   }
   ~CudaEngine() override {
+    freeStore();
     for (auto* pyr : {&pyr_[0], &pyr_[1]})
       for (auto& l : *pyr)
         if (l.data) cudaFree(l.data);
@@ -383,7 +584,119 @@ class CudaEngine final : public TrackerEngine {
     std::sort(out.begin(), out.end(), [](const Corner& p, const Corner& q) { return p.y != q.y ? p.y < q.y : p.x < q.x; });
   }
 
+  void setAnchorOptions(const AnchorOptions& o) override {
+    if (o.window > kMaxWindow || o.window < 3 || o.window % 2 == 0)
+      throw std::runtime_error("CUDA engine: the anchor window must be odd, 3 to 31 px");
+    anchor_ = AnchorParams{o.window, o.max_iterations, o.epsilon, o.max_shift_px, o.min_ncc, o.min_eigen, o.max_deformation,
+                           o.huber_scale};
+  }
+
+  void makeAnchors(const std::vector<int>& slots, const std::vector<Point2f>& points, std::vector<std::uint8_t>& valid) override {
+    const int n = static_cast<int>(slots.size());
+    valid.assign(slots.size(), 0);
+    if (n == 0) return;
+    reserveSlots(*std::max_element(slots.begin(), slots.end()) + 1);
+    uploadAnchorJobs(slots, points);
+    const int blocks = (n + kWarpsPerBlock - 1) / kWarpsPerBlock;
+    makeAnchorKernel<<<blocks, 32 * kWarpsPerBlock, 0, stream_>>>(pyr_[cur_][0], job_slots_.ptr, job_pts_.ptr, n, anchor_, store_,
+                                                                  job_flags_.ptr);
+    check(cudaGetLastError(), "anchor kernel");
+    host_flags_.reserve(slots.size());
+    check(cudaMemcpyAsync(host_flags_.ptr, job_flags_.ptr, slots.size(), cudaMemcpyDeviceToHost, stream_), "download");
+    check(cudaStreamSynchronize(stream_), "anchors");
+    valid.assign(host_flags_.ptr, host_flags_.ptr + n);
+  }
+
+  void refineAnchors(const std::vector<int>& slots, std::vector<Point2f>& points, std::vector<AnchorResult>& results,
+                     std::vector<std::uint8_t>& spent) override {
+    const int n = static_cast<int>(slots.size());
+    results.assign(slots.size(), AnchorResult::Singular);
+    spent.assign(slots.size(), 0);
+    if (n == 0) return;
+    if (*std::max_element(slots.begin(), slots.end()) >= slot_capacity_) throw std::runtime_error("CUDA engine: anchor slot never made");
+    uploadAnchorJobs(slots, points);
+    job_results_.reserve(slots.size());
+    const int blocks = (n + kWarpsPerBlock - 1) / kWarpsPerBlock;
+    const std::size_t shm = kWarpsPerBlock * kMaxWindow * kMaxWindow * sizeof(float);
+    refineAnchorKernel<<<blocks, 32 * kWarpsPerBlock, shm, stream_>>>(pyr_[cur_][0], job_slots_.ptr, job_pts_.ptr, n, anchor_, store_,
+                                                                      job_results_.ptr, job_flags_.ptr);
+    check(cudaGetLastError(), "anchor kernel");
+    host_flags_.reserve(slots.size());
+    host_results_.reserve(slots.size());
+    check(cudaMemcpyAsync(host_pts_.ptr, job_pts_.ptr, slots.size() * sizeof(Point2f), cudaMemcpyDeviceToHost, stream_), "download");
+    check(cudaMemcpyAsync(host_results_.ptr, job_results_.ptr, slots.size() * sizeof(AnchorResult), cudaMemcpyDeviceToHost, stream_),
+          "download");
+    check(cudaMemcpyAsync(host_flags_.ptr, job_flags_.ptr, slots.size(), cudaMemcpyDeviceToHost, stream_), "download");
+    check(cudaStreamSynchronize(stream_), "anchors");
+    for (int k = 0; k < n; ++k) {
+      results[static_cast<std::size_t>(k)] = host_results_.ptr[k];
+      if (host_results_.ptr[k] == AnchorResult::Refined) {
+        points[static_cast<std::size_t>(k)] = host_pts_.ptr[k];
+        spent[static_cast<std::size_t>(k)] = host_flags_.ptr[k];
+      }
+    }
+  }
+
  private:
+  // Slots and points of one anchor call, up through pinned memory.
+  void uploadAnchorJobs(const std::vector<int>& slots, const std::vector<Point2f>& points) {
+    const std::size_t n = slots.size();
+    host_slots_.reserve(n);
+    host_pts_.reserve(3 * n);
+    std::copy(slots.begin(), slots.end(), host_slots_.ptr);
+    std::copy(points.begin(), points.begin() + static_cast<std::ptrdiff_t>(n), host_pts_.ptr);
+    job_slots_.reserve(n);
+    job_pts_.reserve(n);
+    job_flags_.reserve(n);
+    check(cudaMemcpyAsync(job_slots_.ptr, host_slots_.ptr, n * sizeof(int), cudaMemcpyHostToDevice, stream_), "upload slots");
+    check(cudaMemcpyAsync(job_pts_.ptr, host_pts_.ptr, n * sizeof(Point2f), cudaMemcpyHostToDevice, stream_), "upload points");
+  }
+
+  // Grows the anchor store to `needed` slots, keeping the anchors it holds.
+  void reserveSlots(int needed) {
+    if (needed <= slot_capacity_) return;
+    const int cap = std::max(needed, 2 * slot_capacity_);
+    const int stride = kMaxWindow * kMaxWindow;
+    AnchorStore next;
+    next.stride = stride;
+    auto grow = [&](auto*& dst, auto* src, std::size_t per_slot) {
+      using T = std::remove_pointer_t<std::remove_reference_t<decltype(dst)>>;
+      check(cudaMalloc(&dst, static_cast<std::size_t>(cap) * per_slot * sizeof(T)), "cudaMalloc anchors");
+      if (src) {
+        check(cudaMemcpyAsync(dst, src, static_cast<std::size_t>(slot_capacity_) * per_slot * sizeof(T), cudaMemcpyDeviceToDevice, stream_),
+              "copy anchors");
+      }
+    };
+    grow(next.t, store_.t, stride);
+    grow(next.gx, store_.gx, stride);
+    grow(next.gy, store_.gy, stride);
+    grow(next.A, store_.A, 4);
+    grow(next.t_norm, store_.t_norm, 1);
+    grow(next.L, store_.L, 36);
+    grow(next.sd, store_.sd, 12);
+    check(cudaStreamSynchronize(stream_), "copy anchors");
+    freeStore();
+    store_ = next;
+    slot_capacity_ = cap;
+  }
+
+  void freeStore() {
+    for (void* p : {static_cast<void*>(store_.t), static_cast<void*>(store_.gx), static_cast<void*>(store_.gy), static_cast<void*>(store_.A),
+                    static_cast<void*>(store_.t_norm), static_cast<void*>(store_.L), static_cast<void*>(store_.sd)})
+      if (p) cudaFree(p);
+    store_ = AnchorStore{};
+  }
+
+  AnchorParams anchor_{21, 8, 0.01f, 1.5f, 0.5f, 1.0f, 0.5f, 2.0f};
+  AnchorStore store_;
+  int slot_capacity_ = 0;
+  PinnedBuffer<int> host_slots_;
+  PinnedBuffer<std::uint8_t> host_flags_;
+  PinnedBuffer<AnchorResult> host_results_;
+  DeviceBuffer<int> job_slots_;
+  DeviceBuffer<Point2f> job_pts_;
+  DeviceBuffer<std::uint8_t> job_flags_;
+  DeviceBuffer<AnchorResult> job_results_;
   cudaStream_t stream_{};
   std::vector<DeviceLevel> pyr_[2];
   int cur_ = 0;
