@@ -8,7 +8,8 @@ struct EstimatorOptions {
   double keyframe_parallax_px = 10.0;   ///< rotation-compensated mean parallax for a new keyframe
   int keyframe_min_tracked = 20;        ///< fewer tracked features than this forces a keyframe
   double cauchy_scale_px = 1.0;         ///< Cauchy loss scale, in pixels at the focal length
-  double pixel_noise_px = 1.5;          ///< reprojection standard deviation (VINS: f/1.5)
+  double pixel_noise_px = 1.0;          ///< reprojection standard deviation [px at the focal length]; 1.0, not
+                                        ///< VINS's 1.5: better ATE on euroc-like and helmet (docs/benchmarks.md)
   bool camera_weights = true;           ///< the paper's alpha_i = (N_i / N_max)^2
   bool estimate_extrinsics = false;
   bool estimate_time_offset = false;
