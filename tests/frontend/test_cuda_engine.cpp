@@ -2,6 +2,7 @@
 // where no device is usable.
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <string>
 
 #include "mcvio/frontend/engine.hpp"
@@ -14,6 +15,27 @@ using namespace mcvio::fe;
 
 namespace {
 bool deviceOrSkip(std::string& why) { return cudaEngineAvailable(&why); }
+
+// A generated image, the same image shifted, and a CPU and a CUDA engine.
+struct EnginePair {
+  ImageU8 a, b;
+  std::unique_ptr<TrackerEngine> cpu, gpu;
+};
+EnginePair enginePair(unsigned seed, double shift_x, double shift_y) {
+  return {test_images::textured(752, 480, seed), test_images::textured(752, 480, seed, shift_x, shift_y), makeCpuEngine(),
+          makeCudaEngine()};
+}
+
+// 150 Harris corners of `img` spread by the quad-tree, found by an engine of its own.
+std::vector<Point2f> cornersOf(const ImageU8& img) {
+  auto ref = makeCpuEngine();
+  ref->pushImage(img, 3);
+  std::vector<Corner> corners;
+  ref->detect(0, nullptr, HarrisOptions{}, corners);
+  std::vector<Point2f> pts;
+  for (auto i : quadTreeSelect(corners, 150, img.width, img.height)) pts.push_back({corners[i].x, corners[i].y});
+  return pts;
+}
 }  // namespace
 
 TEST_CASE("cuda: Harris corners equal the CPU's") {
@@ -48,21 +70,12 @@ TEST_CASE("cuda: Harris corners equal the CPU's") {
 TEST_CASE("cuda: LK tracks within 0.05 px of the CPU path, outputs fully written") {
   std::string why;
   if (!deviceOrSkip(why)) SKIP(why);
-  const ImageU8 a = test_images::textured(752, 480, 4);
-  const ImageU8 b = test_images::textured(752, 480, 4, 3.5, -2.25);
-  auto cpu = makeCpuEngine();
-  auto gpu = makeCudaEngine();
+  auto [a, b, cpu, gpu] = enginePair(4, 3.5, -2.25);
   for (auto* e : {cpu.get(), gpu.get()}) {
     e->pushImage(a, 3);
     e->pushImage(b, 3);
   }
-  // Corners of the first image, found by a third engine that holds only that image.
-  std::vector<Corner> corners;
-  auto ref = makeCpuEngine();
-  ref->pushImage(a, 3);
-  ref->detect(0, nullptr, HarrisOptions{}, corners);
-  std::vector<Point2f> pts;
-  for (auto i : quadTreeSelect(corners, 150, 752, 480)) pts.push_back({corners[i].x, corners[i].y});
+  const std::vector<Point2f> pts = cornersOf(a);
   CHECK(pts.size() >= 100);
   std::vector<Point2f> ec = pts, eg = pts;
   std::vector<LkStatus> sc, sg(pts.size(), static_cast<LkStatus>(77));  // poisoned
@@ -89,17 +102,11 @@ TEST_CASE("cuda: LK tracks within 0.05 px of the CPU path, outputs fully written
 TEST_CASE("cuda: anchored refinement within 0.05 px of the CPU engine, outputs fully written") {
   std::string why;
   if (!deviceOrSkip(why)) SKIP(why);
-  const ImageU8 a = test_images::textured(752, 480, 6);
-  const ImageU8 b = test_images::textured(752, 480, 6, 1.3, -0.6);
-  auto cpu = makeCpuEngine();
-  auto gpu = makeCudaEngine();
+  auto [a, b, cpu, gpu] = enginePair(6, 1.3, -0.6);
   AnchorOptions ao;
   ao.window = 21;
-  std::vector<Corner> corners;
+  const std::vector<Point2f> pts = cornersOf(a);
   cpu->pushImage(a, 3);
-  cpu->detect(0, nullptr, HarrisOptions{}, corners);
-  std::vector<Point2f> pts;
-  for (auto i : quadTreeSelect(corners, 150, 752, 480)) pts.push_back({corners[i].x, corners[i].y});
   std::vector<int> slots;
   for (std::size_t k = 0; k < pts.size(); ++k) slots.push_back(static_cast<int>(pts.size() - 1 - k));  // any order
   std::vector<std::uint8_t> vc, vg(pts.size(), 77);
