@@ -242,11 +242,7 @@ void AnchorRefiner::makeAnchor(const GrayView& img, Point2f p, Anchor& a) const 
   }
   double H[6][6];
   anchorNormalSums(a.t.data(), a.gx.data(), a.gy.data(), xs_.data(), ys_.data(), padded, H, a.sd_sum, a.sd_t);
-  // The translation block must be well conditioned (a corner, not an edge): its smallest
-  // eigenvalue per pixel above min_eigen.
-  const double tr = H[4][4] + H[5][5], det = H[4][4] * H[5][5] - H[4][5] * H[4][5];
-  const double min_eig = 0.5 * (tr - std::sqrt(std::max(0.0, tr * tr - 4 * det)));
-  if (!(min_eig > o_.min_eigen * static_cast<double>(n)) || !cholesky6(H, a.L)) return;
+  if (!anchorTextured(H, static_cast<double>(n), o_.min_eigen) || !cholesky6(H, a.L)) return;
   a.t_norm = static_cast<float>(std::sqrt(tt));
   a.valid = a.t_norm > 0;
 }

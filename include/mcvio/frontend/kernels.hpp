@@ -126,6 +126,15 @@ MCVIO_HD bool warpInside(int width, int height, float tx, float ty, const float 
   return true;
 }
 
+/// Whether an anchor's normal matrix H (over n samples) has a well-conditioned translation
+/// block — a corner, not an edge: its smallest eigenvalue per sample above min_eigen.
+MCVIO_HD bool anchorTextured(const double H[6][6], double n, double min_eigen) {
+  const double tr = H[4][4] + H[5][5], det = H[4][4] * H[5][5] - H[4][5] * H[4][5];
+  const double disc = tr * tr - 4 * det;
+  const double min_eig = 0.5 * (tr - sqrt(disc > 0 ? disc : 0.0));
+  return min_eig > min_eigen * n;
+}
+
 /// The robust iteration's photometric state: e = gain (s - level) - t.
 struct AnchorPhotometry {
   double gain = 1, level = 0, scale = 1;  ///< scale: the residuals' (sets Huber's threshold)

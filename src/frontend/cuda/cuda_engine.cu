@@ -291,12 +291,8 @@ __global__ void makeAnchorKernel(DeviceLevel img, const int* slots, const Point2
     }
   }
   if (lane != 0) return;
-  // The translation block must be well conditioned (a corner, not an edge).
-  const double tr = H[4][4] + H[5][5], det = H[4][4] * H[5][5] - H[4][5] * H[4][5];
-  const double disc = tr * tr - 4 * det;
-  const double min_eig = 0.5 * (tr - sqrt(disc > 0 ? disc : 0.0));
   double L[6][6] = {};
-  bool ok = min_eig > p.min_eigen * static_cast<double>(NW) && cholesky6(H, L) && tt > 0;
+  const bool ok = anchorTextured(H, static_cast<double>(NW), p.min_eigen) && cholesky6(H, L) && tt > 0;
   for (int r = 0; r < 6; ++r)
     for (int c = 0; c < 6; ++c) st.L[slot * 36 + r * 6 + c] = L[r][c];
   for (int r = 0; r < 6; ++r) st.sd[slot * 12 + r] = s[r], st.sd[slot * 12 + 6 + r] = stv[r];
