@@ -58,7 +58,7 @@ struct BackendRun {
   Frontend fe;  // one thread: the CPU figures are per camera, as the targets are stated
   std::vector<TrackQuality> quality;
   std::vector<std::optional<CameraFeatures>> last;
-  std::vector<double> wall, cpu;
+  std::vector<double> wall, cpu, host;  // host: time outside the image engine's calls (engine backends)
 };
 
 // The figures of one backend over the run.
@@ -70,6 +70,7 @@ nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t f
   j["frames"] = frames;
   j["wall_ms"] = summaryJson(summarize(r.wall), false, true, true);
   j["cpu_ms"] = summaryJson(summarize(r.cpu), false, true, true);
+  if (!r.host.empty()) j["host_decisions_ms"] = summaryJson(summarize(r.host), false, true, true);
   // Overall figures over all cameras, and per camera.
   std::vector<double> feat, newf, occ;
   nlohmann::json per = nlohmann::json::array();
@@ -172,6 +173,7 @@ std::vector<nlohmann::json> runBackends(const BenchArgs& a, const Config& cfg, c
         if (frames >= static_cast<std::size_t>(a.warmup)) {
           r.wall.push_back(cf.wall_ms);
           r.cpu.push_back(cf.cpu_ms);
+          if (cf.engine_wall_ms >= 0) r.host.push_back(cf.wall_ms - cf.engine_wall_ms);
         }
         r.quality[slot].addFrame(cf, cc.width, cc.height);
         if (!range[slot].mm.empty() && r.last[slot] && !last_range[slot].mm.empty()) {
@@ -242,6 +244,10 @@ int runBenchFrontend(const BenchArgs& a) {
                drift ? fmt::format("{:.3f}/{:.3f}", r["track_drift_px"]["median"].get<double>(), r["track_drift_px"]["p95"].get<double>())
                      : std::string("-"));
   }
+  for (const auto& r : runs)
+    if (r.contains("host_decisions_ms"))
+      fmt::print("{}: time outside the image engine (the tracker's decisions, on the host with any engine): median {:.3f} ms, p95 {:.3f} ms\n",
+                 r["frontend"].get<std::string>(), r["host_decisions_ms"]["median"].get<double>(), r["host_decisions_ms"]["p95"].get<double>());
   if (runs.size() > 1)
     for (std::size_t i = 1; i < runs.size(); ++i)
       fmt::print("cpu time ratio {}/{}: {:.3f}\n", runs[0]["frontend"].get<std::string>(), runs[i]["frontend"].get<std::string>(),

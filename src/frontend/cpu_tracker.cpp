@@ -33,7 +33,8 @@ class EngineTracker final : public CameraTracker {
  public:
   EngineTracker(TrackerSetup setup, std::unique_ptr<fe::TrackerEngine> engine)
       : setup_(std::move(setup)), mask_(frontend_detail::combinedMask(setup_)), engine_(std::move(engine)),
-        backend_(engine_->name()) {
+        backend_(engine_->name()),
+        grid_(setup_.options.min_distance_px, setup_.model->width(), setup_.model->height()) {
     const auto& o = setup_.options;
     engine_->setAnchorOptions(anchorOptions(o));
     lk_.window = o.lk_window;
@@ -79,7 +80,8 @@ class EngineTracker final : public CameraTracker {
       throw Error("camera " + std::to_string(setup_.camera),
                   "image is " + std::to_string(image.width) + "x" + std::to_string(image.height) + ", calibration says " +
                       std::to_string(cam.width()) + "x" + std::to_string(cam.height()));
-    engine_->pushImage(image, o.pyramid_levels);
+    engine_ms_ = 0;
+    inEngine([&] { engine_->pushImage(image, o.pyramid_levels); });
     CameraFeatures out;
     out.camera = setup_.camera;
     out.t = t;
@@ -96,7 +98,7 @@ class EngineTracker final : public CameraTracker {
           if (auto p = cam.project(R_prev_curr->transpose() * f.bearing); p && cam.inImage(*p)) guess = *p;
         est_.push_back({static_cast<float>(guess.x()), static_cast<float>(guess.y())});
       }
-      engine_->track(pts_, est_, status_, lk_, o.pyramid_levels, static_cast<float>(o.fb_threshold_px));
+      inEngine([&] { engine_->track(pts_, est_, status_, lk_, o.pyramid_levels, static_cast<float>(o.fb_threshold_px)); });
       // 1b. Against each track's first patch, so that the steps' errors do not accumulate.
       refined_ = est_;
       if (o.anchor_refinement) refineAgainstAnchors();
@@ -129,7 +131,7 @@ class EngineTracker final : public CameraTracker {
         if (inliers[i]) features_.push_back(kept_[i]);
 
       // Longest tracks first; drop tracks crowding a longer one (VINS' min-distance rule).
-      frontend_detail::thinByDistance(features_, o.min_distance_px, cam.width(), cam.height());
+      if (o.min_distance_px > 0) frontend_detail::thinByDistance(features_, grid_, order_, kept_);
     } else if (!have_prev_) {
       features_.clear();
     }
@@ -142,20 +144,27 @@ class EngineTracker final : public CameraTracker {
     if (wanted > 0 && (!detection_exhausted_ || stale)) {
       frames_since_detection_ = 0;
       const int L = o.detection_level;
-      engine_->detect(L, det_mask_.data(), harris_, corners_);
+      inEngine([&] { engine_->detect(L, det_mask_.data(), harris_, corners_); });
       const float s = static_cast<float>(1 << L);
       // Corners far enough from existing tracks and from each other (strongest first, as
-      // goodFeaturesToTrack does), then the quad-tree spreads the ones to keep.
-      frontend_detail::DistanceGrid grid(o.min_distance_px, cam.width(), cam.height());
-      for (const auto& f : features_) grid.add(f.pixel);
-      std::sort(corners_.begin(), corners_.end(), [](const fe::Corner& a, const fe::Corner& b) { return a.score > b.score; });
+      // goodFeaturesToTrack does), then the quad-tree spreads the ones to keep. Those near a
+      // track go first, whatever their order, so only the rest are sorted.
+      grid_.clear();
+      for (const auto& f : features_) grid_.add(f.pixel);
       candidates_.clear();
-      for (const auto& c : corners_) {
-        const Vec2 px(c.x * s, c.y * s);  // level-L pixel x sits on base pixel 2^L x
-        if (grid.near(px)) continue;
-        grid.add(px);
-        candidates_.push_back({static_cast<float>(px.x()), static_cast<float>(px.y()), c.score});
+      for (const auto& c : corners_)
+        if (!grid_.near(Vec2(c.x * s, c.y * s))) candidates_.push_back({c.x * s, c.y * s, c.score});  // level-L pixel x sits on base pixel 2^L x
+      std::sort(candidates_.begin(), candidates_.end(), [](const fe::Corner& a, const fe::Corner& b) {
+        return a.score != b.score ? a.score > b.score : a.y != b.y ? a.y < b.y : a.x < b.x;
+      });
+      std::size_t n = 0;
+      for (const auto& c : candidates_) {
+        const Vec2 px(c.x, c.y);
+        if (grid_.near(px)) continue;
+        grid_.add(px);
+        candidates_[n++] = c;
       }
+      candidates_.resize(n);
       for (std::size_t i : fe::quadTreeSelect(candidates_, static_cast<std::size_t>(wanted), cam.width(), cam.height())) {
         float x = candidates_[i].x, y = candidates_[i].y;
         if (L > 0) fe::refineCorner(image.pixels.data(), image.width, image.height, image.width, 1 << L, harris_, x, y);
@@ -170,11 +179,23 @@ class EngineTracker final : public CameraTracker {
     have_prev_ = true;
     prev_t_ = t;
     out.features = features_;
+    out.engine_wall_ms = engine_ms_;
     timer.stamp(out);
     return out;
   }
 
  private:
+  // One engine call, its wall time added to engine_ms_: the benchmark tells the image work
+  // from the decisions made here, which the cuda backend also makes on the host. Wall time,
+  // not thread-CPU time: that clock is a system call on these VMs (1.4 us a reading, ten
+  // readings a frame), and the decisions never wait, so outside the engine wall is CPU.
+  template <class Call>
+  void inEngine(Call&& call) {
+    const double t0 = wallMs();
+    call();
+    engine_ms_ += wallMs() - t0;
+  }
+
   static fe::AnchorOptions anchorOptions(const FrontendOptions& o) {
     fe::AnchorOptions a;
     a.window = o.anchor_window;
@@ -202,7 +223,7 @@ class EngineTracker final : public CameraTracker {
       points_.push_back(est_[i]);
       which_.push_back(i);
     }
-    engine_->refineAnchors(slots_, points_, results_, spent_);
+    inEngine([&] { engine_->refineAnchors(slots_, points_, results_, spent_); });
     for (std::size_t k = 0; k < slots_.size(); ++k) {
       const bool refined = results_[k] == fe::AnchorResult::Refined;
       if (refined) refined_[which_[k]] = points_[k];
@@ -235,7 +256,7 @@ class EngineTracker final : public CameraTracker {
       }
       next_anchors_.emplace_back(f.id, slot);
     }
-    engine_->makeAnchors(slots_, points_, made_);
+    inEngine([&] { engine_->makeAnchors(slots_, points_, made_); });
     for (std::size_t k = 0; k < slots_.size(); ++k) anchor_valid_[static_cast<std::size_t>(slots_[k])] = made_[k];
     std::sort(next_anchors_.begin(), next_anchors_.end());
     for (const auto& [id, slot] : anchors_)
@@ -247,6 +268,7 @@ class EngineTracker final : public CameraTracker {
   std::vector<std::uint8_t> mask_, det_mask_;
   std::unique_ptr<fe::TrackerEngine> engine_;
   std::string backend_;
+  double engine_ms_ = 0;
   fe::LkOptions lk_;
   fe::HarrisOptions harris_;
   std::vector<std::uint8_t> anchor_valid_;  // by slot: whether the engine's anchor there is usable
@@ -257,6 +279,8 @@ class EngineTracker final : public CameraTracker {
   bool detection_exhausted_ = false;
   int frames_since_detection_ = 0, after_detection_ = 0;
   std::vector<Feature> features_, kept_;
+  frontend_detail::DistanceGrid grid_;  // minimum-distance tests, reused every frame
+  std::vector<std::uint32_t> order_;
   // Scratch reused every frame (no allocation in the steady state).
   std::vector<fe::Point2f> pts_, est_, refined_;
   std::vector<fe::LkStatus> status_;

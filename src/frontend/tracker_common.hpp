@@ -2,6 +2,7 @@
 // Pieces shared by the tracker backends (private to the front-end).
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include "mcvio/frontend/tracker.hpp"
@@ -54,43 +55,82 @@ inline bool addNewFeature(std::vector<Feature>& features, CameraFeatures& out, F
 }
 
 /// Points bucketed in cells of the minimum distance, to ask "is any point closer than d?".
+/// Flat storage, a few slots per cell (points kept d apart fit two to a cell) and a shared
+/// overflow list for the rest; `clear()` frees nothing, so a grid kept by a tracker allocates
+/// nothing once warm.
 class DistanceGrid {
  public:
   DistanceGrid(double d, int width, int height)
-      : d_(std::max(d, 1.0)), cols_(static_cast<int>(width / d_) + 1), rows_(static_cast<int>(height / d_) + 1),
-        cells_(static_cast<std::size_t>(cols_) * rows_) {}
-  void add(const Vec2& p) { cells_[index(cell(p.x(), cols_), cell(p.y(), rows_))].push_back(p); }
+      : d_(std::max(d, 1.0)), d2_(d_ * d_), inv_d_(1.0 / d_), cols_(static_cast<int>(width / d_) + 1),
+        rows_(static_cast<int>(height / d_) + 1), count_(static_cast<std::size_t>(cols_) * rows_, 0),
+        slots_(count_.size() * kSlots) {}
+  void clear() {
+    std::fill(count_.begin(), count_.end(), 0);
+    overflow_.clear();
+  }
+  void add(const Vec2& p) {
+    const std::size_t c = index(cell(p.x(), cols_), cell(p.y(), rows_));
+    if (count_[c] < kSlots)
+      slots_[c * kSlots + static_cast<std::size_t>(count_[c])] = p;
+    else
+      overflow_.push_back(p);
+    ++count_[c];
+  }
   bool near(const Vec2& p) const {
     const int cx = cell(p.x(), cols_), cy = cell(p.y(), rows_);
+    bool overflowed = false;
     for (int y = std::max(0, cy - 1); y <= std::min(rows_ - 1, cy + 1); ++y)
-      for (int x = std::max(0, cx - 1); x <= std::min(cols_ - 1, cx + 1); ++x)
-        for (const Vec2& q : cells_[index(x, y)])
-          if ((q - p).squaredNorm() < d_ * d_) return true;
+      for (int x = std::max(0, cx - 1); x <= std::min(cols_ - 1, cx + 1); ++x) {
+        const std::size_t c = index(x, y);
+        const int n = std::min(count_[c], kSlots);
+        for (int k = 0; k < n; ++k)
+          if ((slots_[c * kSlots + static_cast<std::size_t>(k)] - p).squaredNorm() < d2_) return true;
+        overflowed |= count_[c] > kSlots;
+      }
+    if (overflowed)
+      for (const Vec2& q : overflow_)
+        if ((q - p).squaredNorm() < d2_) return true;
     return false;
   }
 
  private:
-  int cell(double v, int n) const { return std::clamp(static_cast<int>(v / d_), 0, n - 1); }
+  static constexpr int kSlots = 4;
+  int cell(double v, int n) const { return std::clamp(static_cast<int>(v * inv_d_), 0, n - 1); }
   std::size_t index(int x, int y) const { return static_cast<std::size_t>(y) * cols_ + x; }
-  double d_;
+  double d_, d2_, inv_d_;
   int cols_, rows_;
-  std::vector<std::vector<Vec2>> cells_;
+  std::vector<int> count_;  // points in each cell, overflow included
+  std::vector<Vec2> slots_;
+  std::vector<Vec2> overflow_;
 };
 
-/// Longest tracks first; a track within `min_distance` of a longer one is dropped.
-inline void thinByDistance(std::vector<Feature>& features, double min_distance, int width, int height) {
-  if (min_distance <= 0) return;
-  std::stable_sort(features.begin(), features.end(),
-                   [](const Feature& a, const Feature& b) { return a.track_length > b.track_length; });
-  DistanceGrid grid(min_distance, width, height);
-  std::vector<Feature> kept;
-  kept.reserve(features.size());
-  for (const auto& f : features) {
+/// Longest tracks first (ties in their order); a track within the grid's distance of a longer
+/// one is dropped. `grid` is cleared first; `order` and `kept` are scratch.
+inline void thinByDistance(std::vector<Feature>& features, DistanceGrid& grid, std::vector<std::uint32_t>& order,
+                           std::vector<Feature>& kept) {
+  order.resize(features.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<std::uint32_t>(i);
+  // std::sort with the index as tie-break is the stable order without stable_sort's buffer.
+  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return features[a].track_length != features[b].track_length ? features[a].track_length > features[b].track_length : a < b;
+  });
+  grid.clear();
+  kept.clear();
+  for (const std::uint32_t i : order) {
+    const Feature& f = features[i];
     if (grid.near(f.pixel)) continue;
     grid.add(f.pixel);
     kept.push_back(f);
   }
   features.swap(kept);
+}
+
+inline void thinByDistance(std::vector<Feature>& features, double min_distance, int width, int height) {
+  if (min_distance <= 0) return;
+  DistanceGrid grid(min_distance, width, height);
+  std::vector<std::uint32_t> order;
+  std::vector<Feature> kept;
+  thinByDistance(features, grid, order, kept);
 }
 
 }  // namespace mcvio::frontend_detail

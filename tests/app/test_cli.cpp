@@ -98,6 +98,10 @@ TEST(Cli, BenchFrontendRunsBackendsSideBySide) {
     EXPECT_EQ(b["cameras"].size(), 2u);
     EXPECT_GT(b["cpu_ms"]["median"].get<double>(), 0);
     EXPECT_LE(b["cpu_ms"]["median"].get<double>(), b["cpu_ms"]["p95"].get<double>());
+    // The tracker's own decisions, outside the image engine: part of the frame's time.
+    ASSERT_TRUE(b.contains("host_decisions_ms"));
+    EXPECT_GT(b["host_decisions_ms"]["median"].get<double>(), 0);
+    EXPECT_LT(b["host_decisions_ms"]["median"].get<double>(), b["wall_ms"]["median"].get<double>());
     // 150-feature budget, 752x480: the budget is filled and the 8x8 grid mostly covered.
     EXPECT_GT(b["features"]["mean"].get<double>(), 100);
     EXPECT_GT(b["grid_occupancy"].get<double>(), 0.5);

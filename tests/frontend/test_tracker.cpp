@@ -16,6 +16,7 @@
 #include "mcvio/io/trajectory_io.hpp"
 #include "mcvio/sim/scenario.hpp"
 #include "test_support.hpp"
+#include "../../src/frontend/tracker_common.hpp"
 
 using namespace mcvio;
 namespace fs = std::filesystem;
@@ -112,6 +113,81 @@ TEST(Ransac, RejectsOutliersOnA200DegreeFisheye) {
     int behind = 0;
     for (std::size_t i = 0; i < inl.size(); ++i) behind += inl[i] && !v.outlier[i] && v.prev[i].z() < 0;
     EXPECT_GT(behind, 5) << "prior " << prior;
+  }
+}
+
+TEST(Ransac, SameSeedSameVerdictAndEverySeedRejectsTheOutliers) {
+  const TwoViews v = fisheyeViews(0.3, 7);
+  RansacOptions o;
+  o.threshold_rad = 1.0 / 300;
+  o.max_iterations = 2000;
+  const auto a = ransacBearings(v.prev, v.curr, std::nullopt, o), b = ransacBearings(v.prev, v.curr, std::nullopt, o);
+  EXPECT_EQ(a, b);
+  for (std::uint64_t seed = 2; seed < 12; ++seed) {
+    o.seed = seed;
+    const auto inl = ransacBearings(v.prev, v.curr, std::nullopt, o);
+    int kept_outliers = 0, lost_inliers = 0;
+    for (std::size_t i = 0; i < inl.size(); ++i) {
+      if (v.outlier[i])
+        kept_outliers += inl[i];
+      else
+        lost_inliers += !inl[i];
+    }
+    // As above: ~2/300 of the 90 random bearings pass by chance; 0.3 px noise against 1 px.
+    EXPECT_LE(kept_outliers, 4) << "seed " << seed;
+    EXPECT_LE(lost_inliers, 210 / 20) << "seed " << seed;
+  }
+}
+
+// The minimum-distance grid against a brute-force search: random points, a cluster that
+// overflows a cell's slots, queries inside, on and outside the image.
+TEST(DistanceGrid, AnswersLikeABruteForceSearch) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> ux(-40, 792), uy(-40, 520), cluster(100, 110);
+  const double d = 30;
+  frontend_detail::DistanceGrid grid(d, 752, 480);
+  for (int round = 0; round < 2; ++round) {
+    grid.clear();
+    std::vector<Vec2> pts;
+    for (int i = 0; i < 120; ++i) pts.push_back({ux(rng), uy(rng)});
+    for (int i = 0; i < 9; ++i) pts.push_back({cluster(rng), cluster(rng)});  // 9 points in one 30-px cell
+    for (const auto& p : pts) grid.add(p);
+    int near = 0;
+    for (int q = 0; q < 4000; ++q) {
+      const Vec2 p = q % 4 == 0 ? Vec2(cluster(rng) + 25, cluster(rng) - 20) : Vec2(ux(rng), uy(rng));
+      bool truth = false;
+      for (const auto& x : pts) truth |= (x - p).norm() < d;
+      ASSERT_EQ(grid.near(p), truth) << "round " << round << " query " << p.transpose();
+      near += truth;
+    }
+    EXPECT_GT(near, 400);  // both answers were exercised
+  }
+  grid.clear();
+  EXPECT_FALSE(grid.near(Vec2(105, 105)));
+}
+
+TEST(DistanceGrid, ThinningKeepsLongerTracksFirstInTheirOrder) {
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> ux(0, 752), uy(0, 480);
+  std::uniform_int_distribution<int> len(1, 6);
+  std::vector<Feature> f(300);
+  for (std::size_t i = 0; i < f.size(); ++i) f[i].id = i, f[i].pixel = Vec2(ux(rng), uy(rng)), f[i].track_length = len(rng);
+  std::vector<Feature> ref = f;
+  std::stable_sort(ref.begin(), ref.end(), [](const Feature& a, const Feature& b) { return a.track_length > b.track_length; });
+  std::vector<Feature> expect;
+  for (const auto& x : ref) {
+    bool close = false;
+    for (const auto& k : expect) close |= (k.pixel - x.pixel).norm() < 30;
+    if (!close) expect.push_back(x);
+  }
+  frontend_detail::DistanceGrid grid(30, 752, 480);
+  std::vector<std::uint32_t> order;
+  std::vector<Feature> scratch;
+  for (int twice = 0; twice < 2; ++twice) {  // a reused grid gives the same answer
+    std::vector<Feature> got = f;
+    frontend_detail::thinByDistance(got, grid, order, scratch);
+    ASSERT_EQ(got.size(), expect.size());
+    for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i].id, expect[i].id) << i;
   }
 }
 

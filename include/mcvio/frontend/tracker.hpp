@@ -35,6 +35,9 @@ struct CameraFeatures {
   std::vector<Feature> features;
   int new_features = 0;
   double wall_ms = 0, cpu_ms = 0;  ///< time spent in track() (thread CPU clock)
+  /// Of wall_ms, the part spent in the image engine's calls (cpu / cuda backends; < 0 for
+  /// the others): the rest is the tracker's decisions, which run on the host either way.
+  double engine_wall_ms = -1;
 };
 
 /// Hands out feature ids, unique over all the cameras that share it and the same in every
