@@ -118,24 +118,27 @@ std::unique_ptr<CameraModel> makeCameraModel(CameraModelType type, const std::ve
 namespace detail {
 
 std::optional<Vec2> radtanUndistort(const std::array<double, 5>& k, const Vec2& md) {
-  using Jet = ceres::Jet<double, 2>;
-  Vec2 m = md;
+  // Newton with the distortion's Jacobian written out (it is symmetric: d xd / dy = d yd / dx).
+  double x = md.x(), y = md.y();
   for (int it = 0; it < 30; ++it) {
-    Jet xd, yd;
-    radtanDistort(k, Jet(m.x(), 0), Jet(m.y(), 1), xd, yd);
-    const Vec2 r(xd.a - md.x(), yd.a - md.y());
-    if (r.squaredNorm() < 1e-26) return m;
-    Eigen::Matrix2d J;
-    J.row(0) = xd.v.transpose();
-    J.row(1) = yd.v.transpose();
-    const double det = J.determinant();
+    const double x2 = x * x, y2 = y * y, xy = x * y, r2 = x2 + y2;
+    const double radial = 1.0 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]));
+    const double q = k[0] + r2 * (2.0 * k[1] + r2 * 3.0 * k[4]);  // d radial / d r2
+    const double rx = x * radial + 2.0 * k[2] * xy + k[3] * (r2 + 2.0 * x2) - md.x();
+    const double ry = y * radial + k[2] * (r2 + 2.0 * y2) + 2.0 * k[3] * xy - md.y();
+    if (rx * rx + ry * ry < 1e-26) return Vec2(x, y);
+    const double jxx = radial + 2.0 * x2 * q + 2.0 * k[2] * y + 6.0 * k[3] * x;
+    const double jyy = radial + 2.0 * y2 * q + 6.0 * k[2] * y + 2.0 * k[3] * x;
+    const double jxy = 2.0 * xy * q + 2.0 * k[2] * x + 2.0 * k[3] * y;
+    const double det = jxx * jyy - jxy * jxy;
     if (!(det > 1e-12)) return std::nullopt;  // folded region: no unique inverse
-    m -= J.inverse() * r;
-    if (!m.allFinite()) return std::nullopt;
+    x -= (jyy * rx - jxy * ry) / det;
+    y -= (jxx * ry - jxy * rx) / det;
+    if (!std::isfinite(x) || !std::isfinite(y)) return std::nullopt;
   }
   Vec2 check;
-  radtanDistort(k, m.x(), m.y(), check.x(), check.y());
-  if ((check - md).norm() < 1e-11) return m;
+  radtanDistort(k, x, y, check.x(), check.y());
+  if ((check - md).norm() < 1e-11) return Vec2(x, y);
   return std::nullopt;
 }
 
@@ -226,16 +229,20 @@ std::optional<Vec3> KannalaBrandtCamera::unproject(const Vec2& px) const {
     return t * (1.0 + t2 * (k_[0] + t2 * (k_[1] + t2 * (k_[2] + t2 * k_[3]))));
   };
   if (theta_d >= f(theta_max_)) return std::nullopt;
-  // Newton from theta = theta_d, safeguarded by the bracket [0, theta_max].
+  // Newton from theta = theta_d, safeguarded by the bracket [0, theta_max]; it stops on the
+  // residual (a few ulps of theta_d). Stopping on the step instead let a converged iterate that
+  // rounding put on a bracket's end fall back to bisection: 10 iterations on average, up to 48.
   double lo = 0.0, hi = theta_max_, t = std::min(theta_d, theta_max_ * 0.999);
-  for (int it = 0; it < 50; ++it) {
-    const double t2 = t * t;
+  const double tolerance = 1e-15 * std::max(1.0, theta_d);
+  for (int it = 0; it < 60; ++it) {
     const double e = f(t) - theta_d;
+    if (std::abs(e) <= tolerance) break;
     if (e > 0) hi = t; else lo = t;
+    const double t2 = t * t;
     const double df = 1.0 + t2 * (3 * k_[0] + t2 * (5 * k_[1] + t2 * (7 * k_[2] + t2 * 9 * k_[3])));
     double next = t - e / df;
-    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-    if (std::abs(next - t) < 1e-15) { t = next; break; }
+    if (!(next >= lo && next <= hi)) next = 0.5 * (lo + hi);
+    if (next == t) break;
     t = next;
   }
   const double s = std::sin(t) / theta_d;

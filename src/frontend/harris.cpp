@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include <algorithm>
 
@@ -207,6 +208,16 @@ void refineCorner(const std::uint8_t* image, int width, int height, int stride, 
   const int cx = static_cast<int>(std::lround(x)), cy = static_cast<int>(std::lround(y));
   const int h = o.block_size / 2, margin = radius + h + 1;
   if (cx < margin || cy < margin || cx >= width - margin || cy >= height - margin) return;
+  // Gradients once over the search area and its block margin (the sums below add them in the
+  // order the direct loop did, so the result is the same; 9 Sobel evaluations per position
+  // made this a tenth of the tracker's host time).
+  const int side = 2 * (radius + h) + 1, x0 = cx - radius - h, y0 = cy - radius - h;
+  static thread_local std::vector<float> grad;  // gx then gy, side x side each
+  grad.resize(2 * static_cast<std::size_t>(side) * side);
+  float* gxs = grad.data();
+  float* gys = gxs + static_cast<std::ptrdiff_t>(side) * side;
+  for (int v = 0; v < side; ++v)
+    for (int u = 0; u < side; ++u) sobel(image, stride, x0 + u, y0 + v, gxs[v * side + u], gys[v * side + u]);
   float best = -std::numeric_limits<float>::infinity();
   int bx = cx, by = cy;
   for (int py = cy - radius; py <= cy + radius; ++py)
@@ -214,11 +225,10 @@ void refineCorner(const std::uint8_t* image, int width, int height, int stride, 
       float a = 0, b = 0, c = 0;
       for (int v = -h; v <= h; ++v)
         for (int u = -h; u <= h; ++u) {
-          float gx, gy;
-          sobel(image, stride, px + u, py + v, gx, gy);
-          a += gx * gx;
-          b += gx * gy;
-          c += gy * gy;
+          const int k = (py + v - y0) * side + (px + u - x0);
+          a += gxs[k] * gxs[k];
+          b += gxs[k] * gys[k];
+          c += gys[k] * gys[k];
         }
       const float r = harrisResponse(a, b, c, o.k);
       if (r > best) best = r, bx = px, by = py;
