@@ -74,8 +74,8 @@ nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t f
   // Overall figures over all cameras, and per camera.
   std::vector<double> feat, newf, occ;
   nlohmann::json per = nlohmann::json::array();
-  double err_median = 0, err_p95 = 0, outliers = 0, drift_median = 0, drift_p95 = 0;
-  std::size_t err_count = 0, drift_count = 0;
+  double err_median = 0, err_p95 = 0, outliers = 0, drift_median = 0, drift_p95 = 0, lag_mean = 0, lag_behind = 0, lag_ahead = 0;
+  std::size_t err_count = 0, drift_count = 0, lag_count = 0;
   for (std::size_t s = 0; s < r.quality.size(); ++s) {
     const auto& q = r.quality[s];
     nlohmann::json pc;
@@ -88,6 +88,14 @@ nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t f
       pc["track_error_px"] = summaryJson(q.trackError(), false, true, true);
       pc["outlier_rate"] = q.outlierRate();
       pc["track_drift_px"] = summaryJson(q.trackDrift(), false, true, true);
+      const auto lag = q.trackLag();
+      if (lag.count > 0) {
+        pc["track_lag"] = {{"mean_fraction", lag.mean_fraction}, {"behind_share", lag.behind_share}, {"ahead_share", lag.ahead_share}};
+        lag_mean += lag.mean_fraction * static_cast<double>(lag.count);
+        lag_behind += lag.behind_share * static_cast<double>(lag.count);
+        lag_ahead += lag.ahead_share * static_cast<double>(lag.count);
+        lag_count += lag.count;
+      }
       const auto td = q.trackDrift();
       drift_median += td.median * td.count;
       drift_p95 += td.p95 * td.count;
@@ -122,6 +130,10 @@ nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t f
     j["outlier_rate"] = outliers / err_count;
   }
   if (drift_count > 0) j["track_drift_px"] = {{"median", drift_median / drift_count}, {"p95", drift_p95 / drift_count}};
+  if (lag_count > 0) {
+    const double n = static_cast<double>(lag_count);
+    j["track_lag"] = {{"mean_fraction", lag_mean / n}, {"behind_share", lag_behind / n}, {"ahead_share", lag_ahead / n}};
+  }
   j["per_camera"] = per;
   return j;
 }
@@ -244,6 +256,11 @@ int runBenchFrontend(const BenchArgs& a) {
                drift ? fmt::format("{:.3f}/{:.3f}", r["track_drift_px"]["median"].get<double>(), r["track_drift_px"]["p95"].get<double>())
                      : std::string("-"));
   }
+  for (const auto& r : runs)
+    if (r.contains("track_lag"))
+      fmt::print("{}: drift along the true motion {:+.2e} of the displacement (mean); {:.2f} % of samples > 10 % behind, {:.2f} % ahead\n",
+                 r["frontend"].get<std::string>(), r["track_lag"]["mean_fraction"].get<double>(),
+                 100 * r["track_lag"]["behind_share"].get<double>(), 100 * r["track_lag"]["ahead_share"].get<double>());
   for (const auto& r : runs)
     if (r.contains("host_decisions_ms"))
       fmt::print("{}: time outside the image engine (the tracker's decisions, on the host with any engine): median {:.3f} ms, p95 {:.3f} ms\n",

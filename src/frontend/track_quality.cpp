@@ -72,24 +72,27 @@ void TrackQuality::addTrackErrors(const CameraFeatures& prev, const CameraFeatur
   for (const auto& f : prev.features) before[f.id] = &f;
   const Pose T_curr_prev = T_wc_curr.inverse() * T_wc_prev;
   const Pose T_curr_world = T_wc_curr.inverse();
-  std::map<std::uint64_t, Vec3> anchors;  // the tracks still alive keep theirs
+  std::map<std::uint64_t, Start> anchors;  // the tracks still alive keep theirs
   for (const auto& f : curr.features) {
     const auto it = before.find(f.id);
     if (it == before.end()) continue;
     const Feature& p = *it->second;
     // Drift: against the true point under the track's first observation (tracks whose first
     // pixel has no unambiguous range are left out).
-    std::optional<Vec3> anchor;
+    std::optional<Start> start;
     if (auto a = anchors_.find(f.id); a != anchors_.end()) {
-      anchor = a->second;
+      start = a->second;
     } else if (p.track_length <= 1) {
       if (const auto r0 = range.at(p.pixel))
-        if (const auto b0 = model.unproject(p.pixel)) anchor = T_wc_prev * (*b0 * *r0);
+        if (const auto b0 = model.unproject(p.pixel)) start = Start{T_wc_prev * (*b0 * *r0), p.pixel};
     }
-    if (anchor) {
-      anchors[f.id] = *anchor;
-      if (const auto truth = model.project(T_curr_world * *anchor); truth && model.inImage(*truth))
-        drift_.push_back((f.pixel - *truth).norm());
+    if (start) {
+      anchors[f.id] = *start;
+      if (const auto truth = model.project(T_curr_world * start->world); truth && model.inImage(*truth)) {
+        const Vec2 e = f.pixel - *truth, moved = *truth - start->truth0;
+        drift_.push_back(e.norm());
+        if (moved.norm() > 5.0) lag_.push_back(e.dot(moved) / moved.squaredNorm());
+      }
     }
     const auto r = range.at(p.pixel);
     if (!r) continue;
@@ -100,6 +103,22 @@ void TrackQuality::addTrackErrors(const CameraFeatures& prev, const CameraFeatur
     errors_.push_back((f.pixel - *truth).norm());
   }
   anchors_ = std::move(anchors);
+}
+
+TrackQuality::Lag TrackQuality::trackLag() const {
+  Lag l;
+  l.count = lag_.size();
+  if (lag_.empty()) return l;
+  for (double v : lag_) {
+    l.mean_fraction += v;
+    l.behind_share += v < -0.1;
+    l.ahead_share += v > 0.1;
+  }
+  const double n = static_cast<double>(lag_.size());
+  l.mean_fraction /= n;
+  l.behind_share /= n;
+  l.ahead_share /= n;
+  return l;
 }
 
 double TrackQuality::outlierRate(double threshold_px) const {

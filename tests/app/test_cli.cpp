@@ -98,6 +98,11 @@ TEST(Cli, BenchFrontendRunsBackendsSideBySide) {
     EXPECT_EQ(b["cameras"].size(), 2u);
     EXPECT_GT(b["cpu_ms"]["median"].get<double>(), 0);
     EXPECT_LE(b["cpu_ms"]["median"].get<double>(), b["cpu_ms"]["p95"].get<double>());
+    // Euroc-like tracks neither fall behind their points nor run ahead (this 2 s: -2.4e-4 of
+    // the displacement on average, 15 s: 2e-5; the helmet's fisheye tracks lag by 2.3e-3).
+    ASSERT_TRUE(b.contains("track_lag"));
+    EXPECT_LT(std::abs(b["track_lag"]["mean_fraction"].get<double>()), 2e-3);
+    EXPECT_LT(b["track_lag"]["behind_share"].get<double>(), 0.02);
     // The tracker's own decisions, outside the image engine: part of the frame's time.
     ASSERT_TRUE(b.contains("host_decisions_ms"));
     EXPECT_GT(b["host_decisions_ms"]["median"].get<double>(), 0);

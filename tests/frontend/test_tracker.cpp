@@ -5,6 +5,7 @@
 #include <random>
 #include <set>
 
+#include "mcvio/camera/models.hpp"
 #include "mcvio/core/error.hpp"
 #include "mcvio/core/thread_pool.hpp"
 #include "mcvio/frontend/frontend.hpp"
@@ -189,6 +190,49 @@ TEST(DistanceGrid, ThinningKeepsLongerTracksFirstInTheirOrder) {
     ASSERT_EQ(got.size(), expect.size());
     for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i].id, expect[i].id) << i;
   }
+}
+
+// Tracks on a wall 2 m ahead while the camera slides 0.12 m a frame along it (6 px a frame at
+// f = 100): half of them follow their points exactly, half fall behind by a fifth of the
+// distance their point moved. Their drift and the lag figures follow from that by hand.
+TEST(TrackQuality, LagOfTracksThatFallBehindTheirPoints) {
+  const PinholeRadtanCamera cam(200, 200, 100, 100, 100, 100);
+  RangeImage range;
+  range.width = range.height = 200;
+  range.mm.resize(200 * 200);
+  for (int y = 0; y < 200; ++y)
+    for (int x = 0; x < 200; ++x) {
+      const Vec3 b = *cam.unproject(Vec2(x, y));
+      range.mm[static_cast<std::size_t>(y) * 200 + x] = static_cast<std::uint16_t>(std::lround(2000.0 / b.z()));
+    }
+  const std::vector<Vec2> starts = {{60, 60}, {80, 120}, {100, 90}, {120, 140}, {70, 150}, {140, 70}};
+  TrackQuality q;
+  CameraFeatures prev;
+  for (int k = 0; k < 6; ++k) {
+    CameraFeatures cf;
+    for (std::size_t i = 0; i < starts.size(); ++i) {
+      Feature f;
+      f.id = i + 1;
+      f.track_length = k + 1;
+      const Vec2 truth = starts[i] - Vec2(6.0 * k, 0);  // the camera moves +x: the wall moves -x
+      f.pixel = i % 2 == 0 ? truth : Vec2(starts[i] + 0.8 * (truth - starts[i]));
+      cf.features.push_back(f);
+    }
+    if (k > 0)
+      q.addTrackErrors(prev, cf, range, Pose(Mat3::Identity(), Vec3(0.12 * (k - 1), 0, 0)), Pose(Mat3::Identity(), Vec3(0.12 * k, 0, 0)),
+                       cam);
+    prev = cf;
+  }
+  // Every continued observation has moved more than 5 px (6 to 30 px): 5 frames x 6 tracks.
+  const auto lag = q.trackLag();
+  ASSERT_EQ(lag.count, 30u);
+  // Range in whole millimetres: the true point is off by < 0.5 mm of 2 m, 2.5e-4 of the motion.
+  EXPECT_NEAR(lag.mean_fraction, -0.1, 1e-3);
+  EXPECT_DOUBLE_EQ(lag.behind_share, 0.5);
+  EXPECT_DOUBLE_EQ(lag.ahead_share, 0.0);
+  // Drift: 0 for the exact half, a fifth of 6k px for the others (k = 1..5: 1.2 ... 6 px).
+  EXPECT_LT(q.trackDrift().median, 1.25);
+  EXPECT_NEAR(q.trackDrift().p95, 6.0, 0.01);
 }
 
 TEST(Ransac, EpipolarAngleIsZeroForTrueCorrespondences) {

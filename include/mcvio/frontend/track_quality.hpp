@@ -50,12 +50,27 @@ class TrackQuality {
   double outlierRate(double threshold_px = 2.0) const;
   /// Drift of every continued track (all ages) against its first true point.
   Summary trackDrift() const { return summarize(drift_); }
+  /// The drift's component along the point's true image displacement since the track began,
+  /// as a fraction of that displacement (tracks moved more than 5 px): negative = the track
+  /// falls behind its point. A systematic lag makes the scene look farther and the motion
+  /// smaller to the back-end, whatever the drift's size.
+  struct Lag {
+    double mean_fraction = 0;   ///< mean of the signed fractions
+    double behind_share = 0;    ///< share of samples more than 10 % of the displacement behind
+    double ahead_share = 0;     ///< ... and ahead
+    std::size_t count = 0;
+  };
+  Lag trackLag() const;
 
  private:
   std::vector<double> features_, new_features_, track_lengths_, occupancy_, errors_;
   std::map<std::uint64_t, int> alive_;  // id -> length, of the last frame's features
-  std::vector<double> drift_;
-  std::map<std::uint64_t, Vec3> anchors_;  // id -> world point of the track's first observation
+  std::vector<double> drift_, lag_;
+  struct Start {
+    Vec3 world;     // the true point under the track's first observation
+    Vec2 truth0;    // its true pixel then (the first observation's pixel)
+  };
+  std::map<std::uint64_t, Start> anchors_;  // by track id
 };
 
 }  // namespace mcvio
