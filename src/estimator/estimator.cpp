@@ -177,10 +177,15 @@ struct Estimator::Impl {
     ++resets;
   }
 
+  // Rotation-compensated parallax between two frames, in pixels at each camera's focal
+  // length: the mean over each camera's landmarks seen in both, and the largest of those
+  // means (cameras with at least 8 such landmarks). The largest, not the mean over all:
+  // with a camera facing a far wall beside one facing a near scene, the mean over all would
+  // space keyframes by the far one and leave the near one's parallax unused.
   double parallaxPx(const Frame& key, const Frame& cur) {
     const Pose Tk = fromBlock(key.pose), Tc = fromBlock(cur.pose);
-    double sum = 0;
-    int n = 0;
+    std::vector<double> sum(cameras.size(), 0.0);
+    std::vector<int> n(cameras.size(), 0);
     for (const auto& [id, l] : features.landmarks()) {
       const Observation* ok = nullptr;
       const Observation* oc = nullptr;
@@ -189,14 +194,23 @@ struct Estimator::Impl {
         if (o.frame == cur.id) oc = &o;
       }
       if (!ok || !oc) continue;
-      const Quat q_bc = fromBlock(ext[static_cast<std::size_t>(l.camera)]).q();
+      const auto c = static_cast<std::size_t>(l.camera);
+      const Quat q_bc = fromBlock(ext[c]).q();
       // The current bearing rotated into the key camera's orientation: only translation
       // leaves parallax.
       const Vec3 b = (Tk.q() * q_bc).conjugate() * ((Tc.q() * q_bc) * oc->bearing);
-      sum += focal[static_cast<std::size_t>(l.camera)] * (b - ok->bearing).norm();
-      ++n;
+      sum[c] += focal[c] * (b - ok->bearing).norm();
+      ++n[c];
     }
-    return n > 0 ? sum / n : 0.0;
+    double best = 0.0, all = 0.0;
+    int total = 0;
+    for (std::size_t c = 0; c < sum.size(); ++c) {
+      all += sum[c];
+      total += n[c];
+      if (n[c] >= 8) best = std::max(best, sum[c] / n[c]);
+    }
+    if (best == 0.0 && total > 0) best = all / total;  // no camera with enough: all together
+    return best;
   }
 
   // Per camera slot: landmarks tracked into frame f (seen before it), optionally only those

@@ -34,6 +34,9 @@ struct SyntheticVioOptions {
   std::uint64_t seed = 3;
   /// Whether camera c delivers an image at t seconds from the start (default: always).
   std::function<bool(int camera, double t)> camera_on;
+  /// A camera that sees the points as if they were infinitely far (their directions from
+  /// where the rig started): its tracks turn with the rig but have no parallax. -1: none.
+  int camera_at_infinity = -1;
 };
 
 inline SyntheticVio makeSyntheticVio(const SyntheticVioOptions& o) {
@@ -92,9 +95,11 @@ inline SyntheticVio makeSyntheticVio(const SyntheticVioOptions& o) {
       }
       const Pose T_wc = traj.pose(t + fromSeconds(o.time_offset_s)) * out.config.cameras[c].T_body_cam;
       const Pose T_cw = T_wc.inverse();
+      const bool infinite = static_cast<int>(c) == o.camera_at_infinity;
+      const Vec3 start = traj.pose(t0).p();
       std::map<int, Vec2> visible;
       for (std::size_t i = 0; i < out.points.size(); ++i) {
-        const Vec3 x = T_cw * out.points[i];
+        const Vec3 x = infinite ? Vec3(T_cw.q() * (out.points[i] - start)) : Vec3(T_cw * out.points[i]);
         if (x.z() < 0.2 || x.norm() > 15.0) continue;
         const auto px = models[c]->project(x);
         if (px && models[c]->inImage(*px, 8.0)) visible[static_cast<int>(i)] = *px;

@@ -90,6 +90,26 @@ TEST(FeatureManager, RehostingKeepsTheWorldPoint) {
   EXPECT_TRUE(fm.landmarks().empty());
 }
 
+// Keyframes are spaced by the camera with the most parallax: a second camera whose scene is
+// infinitely far (no parallax at all) must not hold them back. With the mean over all
+// landmarks it halved the parallax and so the keyframes.
+TEST(Estimator, KeyframesFollowTheCameraWithTheMostParallax) {
+  auto keyframes = [](int camera_at_infinity) {
+    test::SyntheticVioOptions o;
+    o.duration_s = 12.0;
+    o.camera_at_infinity = camera_at_infinity;
+    const auto data = test::makeSyntheticVio(o);
+    Estimator est(data.config, {});
+    const auto r = run(data, est);
+    int n = 0;
+    for (const auto& f : r.frames) n += f.keyframe;
+    return n;
+  };
+  const int both = keyframes(-1), one_far = keyframes(1);
+  EXPECT_GT(both, 15);
+  EXPECT_GE(one_far, 0.8 * both) << both << " keyframes with both cameras near, " << one_far << " with camera 1's scene at infinity";
+}
+
 TEST(Estimator, FollowsTheTruthWithTwoCamerasFromAGroundTruthStart) {
   test::SyntheticVioOptions o;
   const auto data = test::makeSyntheticVio(o);
