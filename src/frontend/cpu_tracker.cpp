@@ -152,8 +152,10 @@ class EngineTracker final : public CameraTracker {
       grid_.clear();
       for (const auto& f : features_) grid_.add(f.pixel);
       candidates_.clear();
-      for (const auto& c : corners_)
-        if (!grid_.near(Vec2(c.x * s, c.y * s))) candidates_.push_back({c.x * s, c.y * s, c.score});  // level-L pixel x sits on base pixel 2^L x
+      for (const auto& c : corners_) {
+        const fe::Corner base{c.x * s, c.y * s, c.score};  // level-L pixel x sits on base pixel 2^L x
+        if (!grid_.near(Vec2(base.x, base.y))) candidates_.push_back(base);
+      }
       std::sort(candidates_.begin(), candidates_.end(), [](const fe::Corner& a, const fe::Corner& b) {
         return a.score != b.score ? a.score > b.score : a.y != b.y ? a.y < b.y : a.x < b.x;
       });

@@ -5,7 +5,7 @@ namespace mcvio {
 
 struct EstimatorOptions {
   int window_size = 10;                 ///< keyframes in the sliding window (plus the newest frame)
-  double keyframe_parallax_px = 10.0;   ///< rotation-compensated mean parallax for a new keyframe
+  double keyframe_parallax_px = 10.0;   ///< rotation-compensated parallax for a new keyframe (the largest camera mean)
   int keyframe_min_tracked = 20;        ///< fewer tracked features than this forces a keyframe
   double cauchy_scale_px = 1.0;         ///< Cauchy loss scale, in pixels at the focal length
   double pixel_noise_px = 1.0;          ///< reprojection standard deviation [px at the focal length]; 1.0, not
