@@ -1,7 +1,8 @@
 name: helmet-fisheye
 description: >
-  The paper's helmet rig: two fisheye cameras (Kannala-Brandt, ~190 degrees) facing front
-  and back, 816x686 at 24.5 Hz, IMU at 200 Hz, carried on a walk through a room and down a
+  The paper's helmet rig: two fisheye cameras (Kannala-Brandt, 190-degree lenses: the image
+  circle ends 95 degrees off the axis, cut by the sensor's top and bottom edges, black
+  beyond) facing front and back, 816x686 at 24.5 Hz, IMU at 200 Hz, carried on a walk through a room and down a
   corridor and back.
 duration_s: 60
 seed: 2
@@ -29,6 +30,7 @@ cameras:
     intrinsics: [220.0, 220.0, 408.0, 343.0]
     distortion: [0.01, -0.004, 0.0008, -0.0001]
     resolution: [816, 686]
+    fov_deg: 190
     rate_hz: 24.5
     T_body_cam: [[0, 0, 1, 0.10], [-1, 0, 0, 0.0], [0, -1, 0, 0.10], [0, 0, 0, 1]]
   - name: back
@@ -36,6 +38,7 @@ cameras:
     intrinsics: [221.0, 220.5, 407.0, 344.0]
     distortion: [0.011, -0.0045, 0.0009, -0.0001]
     resolution: [816, 686]
+    fov_deg: 190
     rate_hz: 24.5
     T_body_cam: [[0, 0, -1, -0.10], [1, 0, 0, 0.0], [0, -1, 0, 0.10], [0, 0, 0, 1]]
 rendering:

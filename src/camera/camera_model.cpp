@@ -56,7 +56,46 @@ std::string CameraModel::describe() const {
   const auto d = distortion();
   for (std::size_t i = 0; i < d.size(); ++i) os << (i ? " " : "") << d[i];
   os << ']';
+  if (fieldOfViewDeg() > 0) os << " fov " << fieldOfViewDeg() << " deg";
   return os.str();
+}
+
+namespace {
+
+// Any model behind a lens's field of view: the model's mapping inside the image circle,
+// nothing outside it.
+class FovLimitedCamera final : public CameraModel {
+ public:
+  FovLimitedCamera(std::unique_ptr<CameraModel> inner, double fov_deg)
+      : CameraModel(inner->width(), inner->height()), inner_(std::move(inner)), fov_deg_(fov_deg),
+        cos_half_(std::cos(fov_deg * M_PI / 360.0)) {}
+  CameraModelType type() const override { return inner_->type(); }
+  std::optional<Vec2> project(const Vec3& p, Mat23* J) const override {
+    if (!(p.z() >= cos_half_ * p.norm())) return std::nullopt;  // also rejects NaN
+    return inner_->project(p, J);
+  }
+  std::optional<Vec3> unproject(const Vec2& px) const override {
+    auto b = inner_->unproject(px);
+    if (b && b->z() < cos_half_) return std::nullopt;
+    return b;
+  }
+  std::vector<double> intrinsics() const override { return inner_->intrinsics(); }
+  std::vector<double> distortion() const override { return inner_->distortion(); }
+  double focalLength() const override { return inner_->focalLength(); }
+  std::unique_ptr<CameraModel> clone() const override { return std::make_unique<FovLimitedCamera>(inner_->clone(), fov_deg_); }
+  double fieldOfViewDeg() const override { return fov_deg_; }
+
+ private:
+  std::unique_ptr<CameraModel> inner_;
+  double fov_deg_, cos_half_;
+};
+
+}  // namespace
+
+std::unique_ptr<CameraModel> limitFieldOfView(std::unique_ptr<CameraModel> model, double fov_deg) {
+  if (!(fov_deg > 0.0 && fov_deg <= 360.0))
+    throw Error(std::string(model->name()), "field of view " + std::to_string(fov_deg) + " deg is not in (0, 360]");
+  return std::make_unique<FovLimitedCamera>(std::move(model), fov_deg);
 }
 
 std::unique_ptr<CameraModel> makeCameraModel(CameraModelType type, const std::vector<double>& in,

@@ -36,6 +36,12 @@ class EngineTracker final : public CameraTracker {
         backend_(engine_->name()),
         grid_(setup_.options.min_distance_px, setup_.model->width(), setup_.model->height()) {
     const auto& o = setup_.options;
+    // Masked pixels (the black ring around a fisheye's image circle, the rig's body) do not
+    // move with the scene: a patch that holds them lags behind its point. Tracks end before
+    // their patch reaches the mask; new corners keep a wider margin (detection_margin_px).
+    const int w = setup_.model->width(), h = setup_.model->height();
+    const std::vector<std::uint8_t> detection_area = frontend_detail::erodedMask(mask_, w, h, o.detection_margin_px);
+    mask_ = frontend_detail::erodedMask(std::move(mask_), w, h, patchRadius(o));
     engine_->setAnchorOptions(anchorOptions(o));
     lk_.window = o.lk_window;
     lk_.max_iterations = o.lk_max_iterations;
@@ -48,11 +54,10 @@ class EngineTracker final : public CameraTracker {
     harris_.nms_radius = o.nms_radius_px;
     // Detection may run on a pyramid level above the base: the mask is decimated to match.
     const int L = o.detection_level;
-    const int w = setup_.model->width(), h = setup_.model->height();
     int det_w = w, det_h = h;
     for (int l = 0; l < L; ++l) det_w = (det_w + 1) / 2, det_h = (det_h + 1) / 2;
     det_mask_.assign(static_cast<std::size_t>(det_w) * det_h, 255);
-    if (!mask_.empty()) {
+    if (!detection_area.empty()) {
       const int s = 1 << L;
       for (int y = 0; y < det_h; ++y)
         for (int x = 0; x < det_w; ++x) {
@@ -61,7 +66,7 @@ class EngineTracker final : public CameraTracker {
           for (int dy = 0; dy < s && ok; ++dy)
             for (int dx = 0; dx < s && ok; ++dx) {
               const int bx = std::min(w - 1, x * s + dx), by = std::min(h - 1, y * s + dy);
-              ok = mask_[static_cast<std::size_t>(by) * w + bx] != 0;
+              ok = detection_area[static_cast<std::size_t>(by) * w + bx] != 0;
             }
           det_mask_[static_cast<std::size_t>(y) * det_w + x] = ok ? 255 : 0;
         }
@@ -196,6 +201,12 @@ class EngineTracker final : public CameraTracker {
     const double t0 = wallMs();
     call();
     engine_ms_ += wallMs() - t0;
+  }
+
+  // The farthest a tracked patch reaches from its centre at the base level: LK's window or
+  // the anchor's, and the pixel beyond that bilinear samples and gradients read.
+  static int patchRadius(const FrontendOptions& o) {
+    return std::max(o.lk_window, o.anchor_refinement ? o.anchor_window : 0) / 2 + 2;
   }
 
   static fe::AnchorOptions anchorOptions(const FrontendOptions& o) {

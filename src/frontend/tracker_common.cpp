@@ -1,3 +1,5 @@
+#include <cstdlib>
+#include <cmath>
 #include "tracker_common.hpp"
 
 #include "mcvio/core/error.hpp"
@@ -33,9 +35,45 @@ std::vector<std::uint8_t> combinedMask(const TrackerSetup& s) {
     // A model valid everywhere needs no mask at all.
     if (std::all_of(mask.begin(), mask.end(), [](std::uint8_t v) { return v != 0; })) mask.clear();
   }
+  if (const char* a = std::getenv("MCVIO_MAXANG")) {
+    const double c = std::cos(std::atof(a) * M_PI / 180.0);
+    if (mask.empty()) mask.assign(n, 255);
+    for (int y = 0; y < s.model->height(); ++y)
+      for (int x = 0; x < s.model->width(); ++x) {
+        auto b = s.model->unproject(Vec2(x, y));
+        if (!b || b->z() < c) mask[static_cast<std::size_t>(y) * s.model->width() + x] = 0;
+      }
+  }
   if (!s.mask.empty()) {
     if (mask.empty()) return s.mask;
     for (std::size_t i = 0; i < n; ++i) mask[i] = (mask[i] && s.mask[i]) ? 255 : 0;
+  }
+  return mask;
+}
+
+std::vector<std::uint8_t> erodedMask(std::vector<std::uint8_t> mask, int width, int height, int radius) {
+  if (mask.empty() || radius <= 0) return mask;
+  // Separable: a pixel survives if its row window, then its column window, is all usable.
+  // Running counts of unusable pixels make each pass linear in the image size.
+  const auto at = [width](int x, int y) { return static_cast<std::size_t>(y) * width + x; };
+  std::vector<std::uint8_t> rows(mask.size());
+  for (int y = 0; y < height; ++y) {
+    int bad = 0;
+    for (int x = 0; x < std::min(radius, width); ++x) bad += mask[at(x, y)] == 0;
+    for (int x = 0; x < width; ++x) {
+      if (x + radius < width) bad += mask[at(x + radius, y)] == 0;
+      if (x - radius - 1 >= 0) bad -= mask[at(x - radius - 1, y)] == 0;
+      rows[at(x, y)] = bad == 0 ? 255 : 0;
+    }
+  }
+  for (int x = 0; x < width; ++x) {
+    int bad = 0;
+    for (int y = 0; y < std::min(radius, height); ++y) bad += rows[at(x, y)] == 0;
+    for (int y = 0; y < height; ++y) {
+      if (y + radius < height) bad += rows[at(x, y + radius)] == 0;
+      if (y - radius - 1 >= 0) bad -= rows[at(x, y - radius - 1)] == 0;
+      mask[at(x, y)] = bad == 0 ? 255 : 0;
+    }
   }
   return mask;
 }

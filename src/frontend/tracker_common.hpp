@@ -13,6 +13,14 @@ namespace mcvio::frontend_detail {
 /// every pixel is usable.
 std::vector<std::uint8_t> combinedMask(const TrackerSetup& setup);
 
+/// `mask` (width x height, empty = all usable) with every pixel within `radius` (Chebyshev)
+/// of an unusable one made unusable: a patch that reaches into masked pixels (the black
+/// ring outside a fisheye's image circle, the rig's own body) holds content that does not
+/// move with the scene, and a tracker matching it lags behind the point. Pixels outside the
+/// image count as usable (the image border has its own checks).
+std::vector<std::uint8_t> erodedMask(std::vector<std::uint8_t> mask, int width, int height, int radius);
+
+
 /// Inside the image (1 px margin) and on a usable mask pixel.
 inline bool usable(const std::vector<std::uint8_t>& mask, const CameraModel& cam, const Vec2& px) {
   if (!cam.inImage(px, 1.0)) return false;

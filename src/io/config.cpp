@@ -16,7 +16,9 @@ namespace mcvio {
 
 CameraModelPtr CameraConfig::makeModel() const {
   try {
-    return makeCameraModel(model, intrinsics, distortion, width, height);
+    auto m = makeCameraModel(model, intrinsics, distortion, width, height);
+    if (fov_deg != 0.0) return limitFieldOfView(std::move(m), fov_deg);
+    return m;
   } catch (const Error& e) {
     throw Error("camera '" + name + "'", e.what());
   }
@@ -51,6 +53,7 @@ void Config::validate() const {
         "frontend.backend", "must be cpu, opencv, cuda, auto or groundtruth, got '" + f.backend + "'");
   check(f.max_features > 0, "frontend.max_features", "must be positive");
   check(f.min_distance_px >= 0, "frontend.min_distance_px", "must not be negative");
+  check(f.detection_margin_px >= 0, "frontend.detection_margin_px", "must not be negative");
   check(f.pyramid_levels >= 0 && f.pyramid_levels <= 8, "frontend.pyramid_levels", "must be in 0..8");
   check(f.lk_window >= 3 && f.lk_window % 2 == 1, "frontend.lk_window", "must be odd and at least 3");
   check(f.lk_max_iterations > 0, "frontend.lk_max_iterations", "must be positive");
@@ -118,6 +121,9 @@ CameraConfig parseCameraConfig(yaml::Map m, std::size_t index) {
   c.rate_hz = m.get<double>("rate_hz", 0.0);
   c.T_body_cam = m.transform("T_body_cam");
   c.time_offset_s = m.get<double>("time_offset_s", 0.0);
+  c.fov_deg = m.get<double>("fov_deg", 0.0);
+  if (c.fov_deg != 0.0 && !(c.fov_deg > 0.0 && c.fov_deg <= 360.0))
+    throw Error(m.where("fov_deg"), "must lie in (0, 360] degrees (or be left out), got " + std::to_string(c.fov_deg));
   c.mask = m.get<std::string>("mask", "");
   c.topic = m.get<std::string>("topic", "");
   c.folder = m.get<std::string>("folder", c.name);
@@ -167,6 +173,7 @@ void frontendFields(O& f, V&& v) {
   v("detection_level", f.detection_level);
   v("gyro_prediction", f.gyro_prediction);
   v("use_model_mask", f.use_model_mask);
+  v("detection_margin_px", f.detection_margin_px);
   v("groundtruth_noise_px", f.groundtruth_noise_px);
   v("groundtruth_noise_correlation", f.groundtruth_noise_correlation);
 }
@@ -322,6 +329,7 @@ std::string configToYaml(const Config& cfg, bool all_options) {
     }
     out << YAML::EndSeq;
     out << YAML::Key << "time_offset_s" << YAML::Value << c.time_offset_s;
+    if (c.fov_deg != 0.0) out << YAML::Key << "fov_deg" << YAML::Value << c.fov_deg;
     if (!c.mask.empty()) out << YAML::Key << "mask" << YAML::Value << c.mask;
     if (!c.topic.empty()) out << YAML::Key << "topic" << YAML::Value << c.topic;
     out << YAML::Key << "folder" << YAML::Value << c.folder;

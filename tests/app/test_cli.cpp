@@ -99,7 +99,8 @@ TEST(Cli, BenchFrontendRunsBackendsSideBySide) {
     EXPECT_GT(b["cpu_ms"]["median"].get<double>(), 0);
     EXPECT_LE(b["cpu_ms"]["median"].get<double>(), b["cpu_ms"]["p95"].get<double>());
     // Euroc-like tracks neither fall behind their points nor run ahead (this 2 s: -2.4e-4 of
-    // the displacement on average, 15 s: 2e-5; the helmet's fisheye tracks lag by 2.3e-3).
+    // the displacement on average, 15 s: 2e-5; the helmet's fisheye tracks lagged by 2.3e-3 until
+    // their lenses ended at 95 degrees and new corners kept clear of the image circle: 0.9e-3).
     ASSERT_TRUE(b.contains("track_lag"));
     EXPECT_LT(std::abs(b["track_lag"]["mean_fraction"].get<double>()), 2e-3);
     EXPECT_LT(b["track_lag"]["behind_share"].get<double>(), 0.02);

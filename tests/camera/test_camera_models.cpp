@@ -291,6 +291,56 @@ TEST(CameraModels, ValidMaskMarksFisheyeBorder) {
   EXPECT_EQ(mask[200 * 400 + 200 + 153], 0);
 }
 
+TEST(CameraModels, FieldOfViewLimitIsTheLensImageCircle) {
+  // An equidistant fisheye behind a 190-degree lens: the model maps rays up to 180 degrees
+  // off the axis, the lens only up to 95; f * theta = radius, so the circle's radius is
+  // 200 * 95 deg = 331.6 px.
+  const auto lens = limitFieldOfView(makeCameraModel(CameraModelType::KannalaBrandt, {200, 200, 400, 400}, {0, 0, 0, 0}, 800, 800), 190);
+  EXPECT_DOUBLE_EQ(lens->fieldOfViewDeg(), 190.0);
+  EXPECT_EQ(lens->type(), CameraModelType::KannalaBrandt);
+  EXPECT_NE(lens->describe().find("fov 190 deg"), std::string::npos) << lens->describe();
+  auto ray = [](double deg, double azimuth) {
+    const double t = deg * M_PI / 180.0;
+    return Vec3(std::sin(t) * std::cos(azimuth), std::sin(t) * std::sin(azimuth), std::cos(t));
+  };
+  for (double az : {0.0, 1.0, 2.5, 4.0}) {
+    // Inside: the model's own mapping, with its Jacobian; outside: no pixel.
+    Mat23 J;
+    const auto px = lens->project(ray(94.9, az), &J);
+    ASSERT_TRUE(px);
+    EXPECT_NEAR((*px - Vec2(400, 400)).norm(), 200 * 94.9 * M_PI / 180.0, 1e-9);
+    const auto back = lens->unproject(*px);
+    ASSERT_TRUE(back);
+    EXPECT_LT((*back - ray(94.9, az)).norm(), 1e-12);
+    EXPECT_FALSE(lens->project(ray(95.1, az)));
+    EXPECT_FALSE(lens->project(3.0 * ray(120, az)));  // any distance
+    // A pixel 1 px outside the circle has no ray.
+    EXPECT_FALSE(lens->unproject(Vec2(400, 400) + (200 * 95 * M_PI / 180.0 + 1) * Vec2(std::cos(az), std::sin(az))));
+  }
+  EXPECT_FALSE(lens->project(Vec3(NAN, 0, 1)));
+  // The valid mask is the circle: count the pixels within its radius.
+  const auto mask = lens->validMask();
+  const double r = 200 * 95 * M_PI / 180.0;
+  std::size_t inside = 0, marked = 0, wrong = 0;
+  for (int y = 0; y < 800; ++y)
+    for (int x = 0; x < 800; ++x) {
+      const double d = std::hypot(x - 400.0, y - 400.0);
+      const bool in = d <= r, on = mask[static_cast<std::size_t>(y) * 800 + x] != 0;
+      inside += in, marked += on;
+      if (std::abs(d - r) > 0.01 && in != on) ++wrong;
+    }
+  EXPECT_EQ(wrong, 0u);
+  EXPECT_NEAR(static_cast<double>(marked), static_cast<double>(inside), 10.0);
+  // A clone keeps the limit; 360 degrees limits nothing; out-of-range fields of view are errors.
+  EXPECT_DOUBLE_EQ(lens->clone()->fieldOfViewDeg(), 190.0);
+  EXPECT_FALSE(lens->clone()->project(ray(100, 0.3)));
+  const auto all = limitFieldOfView(makeCameraModel(CameraModelType::KannalaBrandt, {200, 200, 400, 400}, {0, 0, 0, 0}, 800, 800), 360);
+  EXPECT_TRUE(all->project(ray(150, 0.3)));
+  EXPECT_THROW(limitFieldOfView(euroc()->clone(), 0), Error);
+  EXPECT_THROW(limitFieldOfView(euroc()->clone(), 361), Error);
+  EXPECT_THROW(limitFieldOfView(euroc()->clone(), NAN), Error);
+}
+
 TEST(CameraModels, FactoryRejectsBadParameters) {
   EXPECT_THROW(makeCameraModel(CameraModelType::PinholeRadtan, {1, 2, 3}, {}, 10, 10), Error);
   EXPECT_THROW(makeCameraModel(CameraModelType::KannalaBrandt, {1, 1, 1, 1}, {0, 0}, 10, 10), Error);

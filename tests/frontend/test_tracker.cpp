@@ -167,6 +167,29 @@ TEST(DistanceGrid, AnswersLikeABruteForceSearch) {
   EXPECT_FALSE(grid.near(Vec2(105, 105)));
 }
 
+TEST(MaskErosion, EqualsABruteForceMinimumFilter) {
+  // Random blobs of masked pixels; pixels outside the image count as usable.
+  const int w = 53, h = 37;
+  std::mt19937 rng(4);
+  std::vector<std::uint8_t> mask(static_cast<std::size_t>(w) * h, 255);
+  for (int k = 0; k < 12; ++k) {
+    const int cx = static_cast<int>(rng() % w), cy = static_cast<int>(rng() % h), r = static_cast<int>(rng() % 3);
+    for (int y = std::max(0, cy - r); y <= std::min(h - 1, cy + r); ++y)
+      for (int x = std::max(0, cx - r); x <= std::min(w - 1, cx + r); ++x) mask[static_cast<std::size_t>(y) * w + x] = 0;
+  }
+  for (int radius : {0, 1, 4, 11}) {
+    const auto eroded = frontend_detail::erodedMask(mask, w, h, radius);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        bool ok = true;
+        for (int v = std::max(0, y - radius); v <= std::min(h - 1, y + radius); ++v)
+          for (int u = std::max(0, x - radius); u <= std::min(w - 1, x + radius); ++u) ok = ok && mask[static_cast<std::size_t>(v) * w + u];
+        ASSERT_EQ(eroded[static_cast<std::size_t>(y) * w + x] != 0, ok) << "radius " << radius << " at " << x << "," << y;
+      }
+  }
+  EXPECT_TRUE(frontend_detail::erodedMask({}, w, h, 5).empty());  // no mask stays none
+}
+
 TEST(DistanceGrid, ThinningKeepsLongerTracksFirstInTheirOrder) {
   std::mt19937 rng(9);
   std::uniform_real_distribution<double> ux(0, 752), uy(0, 480);
@@ -362,32 +385,80 @@ TEST(Frontend, AnchoredTracksDoNotAccumulateTheirSteps) {
 }
 
 TEST(Frontend, FisheyeMaskKeepsFeaturesInsideTheImageCircle) {
-  // A MEI camera whose image circle leaves the corners black: no feature may sit there.
+  // A 180-degree fisheye lens whose image circle (radius 150 px x 90 deg = 236 px) leaves the
+  // sides and corners black: no feature may sit there, nor its patch reach there.
   sim::Scenario sc = sim::loadScenario("euroc-like");
   sc.duration_s = 0.5;
   sc.scene.texture_size = 256;
   sc.map_density = 1;
   sc.write_depth = false;
   sc.cameras.resize(1);
-  sc.cameras[0].model = CameraModelType::Mei;
-  sc.cameras[0].intrinsics = {1.2, 300, 300, 376, 240};
+  sc.cameras[0].model = CameraModelType::KannalaBrandt;
+  sc.cameras[0].intrinsics = {150, 150, 376, 240};
   sc.cameras[0].distortion = {0, 0, 0, 0};
+  sc.cameras[0].fov_deg = 180;
   const auto dir = test::tempDir("frontend_mask");
   sim::simulate(sc, dir);
   const Config cfg = configForDataset(dir, std::nullopt);
   const auto model = cfg.cameras[0].makeModel();
   const auto mask = model->validMask();
+  // Distance of a pixel to the nearest black one (Chebyshev, brute force over the image).
+  std::vector<std::pair<int, int>> black;
+  for (int y = 0; y < 480; ++y)
+    for (int x = 0; x < 752; ++x)
+      if (!mask[static_cast<std::size_t>(y) * 752 + x]) black.emplace_back(x, y);
+  ASSERT_FALSE(black.empty());
+  auto distance = [&](int x, int y) {
+    int d = 1 << 20;
+    for (const auto& [bx, by] : black) d = std::min(d, std::max(std::abs(bx - x), std::abs(by - y)));
+    return d;
+  };
+  const FrontendOptions o;
+  const int patch = std::max(o.lk_window, o.anchor_window) / 2 + 2;  // the tracker's patch reach
   Frontend fe(cfg, {}, "cpu", 1);
   const EurocDataset ds = EurocDataset::open(dir, cfg);
-  std::size_t seen = 0;
+  std::size_t seen = 0, born = 0;
   for (const auto& f : ds.frames())
     for (const auto& cf : fe.process(f).cameras)
       for (const auto& feat : cf.features) {
         ++seen;
         const int x = static_cast<int>(std::lround(feat.pixel.x())), y = static_cast<int>(std::lround(feat.pixel.y()));
         ASSERT_NE(mask[static_cast<std::size_t>(y) * 752 + x], 0) << feat.pixel.transpose();
+        // No patch reaches into the black ring (its static edge would hold the track back);
+        // new corners keep the wider detection margin (level-1 cells: up to 2 px nearer).
+        const int d = distance(x, y);
+        EXPECT_GE(d, patch) << feat.pixel.transpose();
+        if (feat.track_length == 1) {
+          ++born;
+          EXPECT_GE(d, o.detection_margin_px - 2) << feat.pixel.transpose();
+        }
       }
   EXPECT_GT(seen, 100u);
+  EXPECT_GT(born, 50u);
+  fs::remove_all(dir);
+}
+
+TEST(Frontend, FisheyeTracksKeepUpWithTheirPointsNearTheImageCircle) {
+  // The helmet rig's 190-degree lenses: the image ends at a black ring whose edge does not
+  // move. Patches that reached it held their tracks back (15 s: the back camera's tracks fell
+  // behind their points by 2.3 % of their motion, 2.4 % of steps > 2 px off); with the mask
+  // eroded by the patch's reach and new corners 30 px clear, by 0.09 % (true tracks with
+  // their noise: 0.01-0.02 %). On these 3 s the mean lag is +0.06 % (907 samples), with new
+  // corners allowed up to the patch margin -0.33 %: it must stay within 0.3 %, outliers rare.
+  sim::Scenario sc = sim::loadScenario("helmet-fisheye");
+  sc.duration_s = 3.0;
+  sc.scene.texture_size = 512;
+  sc.map_density = 1;
+  const auto dir = test::tempDir("frontend_fisheye_lag");
+  sim::simulate(sc, dir);
+  const Config cfg = configForDataset(dir, std::nullopt);
+  const EurocDataset ds = EurocDataset::open(dir, cfg);
+  Frontend fe(cfg, {}, "cpu", 2);
+  const TrackQuality q = measureTracks(fe, ds, cfg, dir, [](const CameraFeatures&) {});
+  const auto lag = q.trackLag();
+  EXPECT_GT(lag.count, 500u);
+  EXPECT_LT(std::abs(lag.mean_fraction), 3e-3);
+  EXPECT_LT(q.outlierRate(), 0.01);
   fs::remove_all(dir);
 }
 

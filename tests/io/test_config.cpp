@@ -79,6 +79,12 @@ TEST(Config, WriteReadRoundTrip) {
   }
   EXPECT_EQ(a.imu.gyro_noise_density, b.imu.gyro_noise_density);
   EXPECT_EQ(b.frontend.max_features, 120);
+  // A lens's field of view is written only where set, and read back.
+  const Config c = parseConfig(replace(kValid, "    rate_hz: 20", "    rate_hz: 20\n    fov_deg: 190"), "fov.yaml");
+  EXPECT_DOUBLE_EQ(c.cameras[0].fov_deg, 190.0);
+  EXPECT_DOUBLE_EQ(c.cameras[0].makeModel()->fieldOfViewDeg(), 190.0);
+  EXPECT_EQ(configToYaml(a).find("fov_deg"), std::string::npos);
+  EXPECT_DOUBLE_EQ(parseConfig(configToYaml(c), "roundtrip.yaml").cameras[0].fov_deg, 190.0);
   EXPECT_EQ(b.estimator.window_size, 8);
 }
 
@@ -120,6 +126,11 @@ TEST(Config, WrongTypesAndValues) {
   msg = errorOf(replace(kValid, "  max_features: 120", "  max_features: 120\n  anchor_min_ncc: 1.2"));
   EXPECT_NE(msg.find("frontend.anchor_min_ncc"), std::string::npos) << msg;
   EXPECT_EQ(parseConfig(replace(kValid, "  max_features: 120", "  max_features: 120\n  anchor_min_ncc: 0.7"), "test.yaml").frontend.anchor_min_ncc, 0.7);
+  msg = errorOf(replace(kValid, "    rate_hz: 20", "    rate_hz: 20\n    fov_deg: 400"));
+  EXPECT_NE(msg.find("cameras[0].fov_deg"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("(0, 360]"), std::string::npos) << msg;
+  msg = errorOf(replace(kValid, "  max_features: 120", "  max_features: 120\n  detection_margin_px: -1"));
+  EXPECT_NE(msg.find("frontend.detection_margin_px"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "window_size: 8", "window_size: 2"));
   EXPECT_NE(msg.find("estimator.window_size"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "name: back", "name: front"));

@@ -283,6 +283,54 @@ TEST(Simulator, DatasetReadsBackThroughTheEurocReader) {
   fs::remove_all(dir);
 }
 
+TEST(Renderer, NothingOutsideTheLensImageCircle) {
+  // A 190-degree lens on an equidistant fisheye, inside a textured box that surrounds it:
+  // every pixel within the image circle sees a surface, every pixel outside it is black with
+  // no range — as a real fisheye's image ends at its circle.
+  ImageU8 tex(64, 64, 180);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x) tex.at(x, y) = static_cast<std::uint8_t>(120 + 60 * ((x / 8 + y / 8) % 2));
+  Scene scene;
+  const int m = scene.addMaterial({scene.addTexture(Texture(tex, 0.02)), 1.0f, 0.5f});
+  const double L = 3.0;  // walls of a 6 m cube around the camera
+  for (int axis = 0; axis < 3; ++axis)
+    for (double sign : {-1.0, 1.0}) {
+      Vec3 o = Vec3::Constant(-L), u = Vec3::Zero(), v = Vec3::Zero();
+      o[axis] = sign * L;
+      u[(axis + 1) % 3] = 2 * L;
+      v[(axis + 2) % 3] = 2 * L;
+      scene.addQuad(o, u, v, m);
+    }
+  scene.build();
+  const auto lens = limitFieldOfView(makeCameraModel(CameraModelType::KannalaBrandt, {120, 120, 200, 150}, {0, 0, 0, 0}, 400, 300), 190);
+  RenderOptions ro;
+  ro.noise_std = 0;
+  const CameraRenderer renderer(*lens);
+  ImageU8 img;
+  std::vector<std::uint16_t> range;
+  renderer.render(scene, {Pose(so3::exp(Vec3(0.1, 0.2, 0.05)), Vec3(0.2, -0.1, 0.3))}, 1.0, ro, 1, img, &range);
+  const double r = 120 * 95 * M_PI / 180.0;  // 199 px: cut by the top and bottom edges
+  std::size_t inside = 0, outside = 0;
+  for (int y = 0; y < 300; ++y)
+    for (int x = 0; x < 400; ++x) {
+      const double d = std::hypot(x - 200.0, y - 150.0);
+      const std::size_t i = static_cast<std::size_t>(y) * 400 + x;
+      if (d < r - 0.5) {
+        ++inside;
+        ASSERT_GT(img.pixels[i], 0) << x << "," << y;
+        ASSERT_GT(range[i], 0) << x << "," << y;
+      } else if (d > r + 0.5) {
+        ++outside;
+        ASSERT_EQ(img.pixels[i], 0) << x << "," << y;
+        ASSERT_EQ(range[i], 0) << x << "," << y;
+      }
+    }
+  EXPECT_GT(outside, 12000u);  // the sides and corners: the clipped circle covers 107,000 of 120,000 pixels
+  EXPECT_GT(inside, 105000u);
+  // The built-in helmet rig has such lenses.
+  for (const auto& c : loadScenario("helmet-fisheye").cameras) EXPECT_DOUBLE_EQ(c.fov_deg, 190.0);
+}
+
 TEST(Simulator, EveryBuiltinScenarioParses) {
   const auto names = builtinScenarioNames();
   for (const char* n : {"euroc-like", "helmet-fisheye", "corridor", "quad", "mono", "euroc-v101-real-imu"})

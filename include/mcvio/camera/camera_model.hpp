@@ -48,6 +48,9 @@ class CameraModel {
   /// Mean focal length in pixels: converts angles on the bearing sphere to "pixels".
   virtual double focalLength() const = 0;
   virtual std::unique_ptr<CameraModel> clone() const = 0;
+  /// The lens's field of view [deg] when one limits the model (limitFieldOfView), else 0: the
+  /// model's whole domain.
+  virtual double fieldOfViewDeg() const { return 0.0; }
 
   bool inImage(const Vec2& pixel, double border = 0.0) const {
     return pixel.x() >= border && pixel.y() >= border && pixel.x() <= width_ - 1 - border &&
@@ -74,5 +77,13 @@ using CameraModelPtr = std::shared_ptr<const CameraModel>;
 /// a non-positive focal length / image size (the message names the model and the list).
 std::unique_ptr<CameraModel> makeCameraModel(CameraModelType type, const std::vector<double>& intrinsics,
                                              const std::vector<double>& distortion, int width, int height);
+
+/// `model` restricted to rays within fov_deg / 2 of its optical axis (+z): the image circle of
+/// the lens. A projection model is valid far past what a lens delivers (Kannala-Brandt's
+/// polynomial up to 180 degrees off the axis, i.e. a 360-degree view, on every pixel of the
+/// sensor); a 190-degree fisheye's image ends at 95 degrees, and pixels beyond it are black.
+/// Rays outside have no pixel, pixels outside no ray, so validMask() excludes them. Throws
+/// mcvio::Error unless 0 < fov_deg <= 360.
+std::unique_ptr<CameraModel> limitFieldOfView(std::unique_ptr<CameraModel> model, double fov_deg);
 
 }  // namespace mcvio

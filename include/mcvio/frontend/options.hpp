@@ -38,6 +38,10 @@ struct FrontendOptions {
   int detection_level = 1;          ///< pyramid level Harris runs on (1 = half resolution, 4x cheaper)
   bool gyro_prediction = true;      ///< start LK from the IMU-rotated position
   bool use_model_mask = true;       ///< mask the model's invalid region (fisheye border)
+  int detection_margin_px = 30;     ///< new corners keep this far from masked pixels (cpu / cuda): tracks
+                                    ///< born nearer a 190-degree lens's image circle lagged their points
+                                    ///< (docs/benchmarks.md); tracks themselves end when their patch
+                                    ///< would reach the mask
   double groundtruth_noise_px = 0.5; ///< groundtruth backend: pixel noise added to the true projections
   double groundtruth_noise_correlation = 0.0; ///< groundtruth backend: frame-to-frame correlation of a
                                               ///< track's noise, in [0, 1) (0 = white)

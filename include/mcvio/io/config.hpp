@@ -23,6 +23,7 @@ struct CameraConfig {
   double rate_hz = 0.0;              ///< 0 = unknown
   Pose T_body_cam;                   ///< camera pose in the body (IMU) frame
   double time_offset_s = 0.0;        ///< t_imu = t_cam + time_offset_s (Kalibr's timeshift_cam_imu)
+  double fov_deg = 0.0;              ///< the lens's field of view (image circle); 0 = the model's whole domain
   std::string mask;                  ///< optional mask image (non-zero = usable), relative to the config
   std::string topic;                 ///< ROS topic, optional
   std::string folder;                ///< dataset folder under mav0/, default = name
