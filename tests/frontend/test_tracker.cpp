@@ -62,6 +62,23 @@ TwoViews fisheyeViews(double outlier_share, unsigned seed) {
 // Runs a front-end over a simulated dataset (IMU included) and measures every frame-to-frame
 // track against the true correspondence (range images + ground truth); `each` sees every
 // camera's output.
+// A built-in scenario cut short: its duration, texture size (texels) and map density, so that
+// a test renders in seconds.
+sim::Scenario shortScenario(const char* name, double duration_s, int texture_size, double map_density) {
+  sim::Scenario sc = sim::loadScenario(name);
+  sc.duration_s = duration_s;
+  sc.scene.texture_size = texture_size;
+  sc.map_density = map_density;
+  return sc;
+}
+
+// Renders `sc` into a fresh temporary folder named after `tag`.
+fs::path simulated(const sim::Scenario& sc, const char* tag) {
+  const auto dir = test::tempDir(tag);
+  sim::simulate(sc, dir);
+  return dir;
+}
+
 TrackQuality measureTracks(Frontend& fe, const EurocDataset& ds, const Config& cfg, const fs::path& dir,
                            const std::function<void(const CameraFeatures&)>& each = {}) {
   std::map<int, CameraFeatures> last;
@@ -330,12 +347,8 @@ TEST(Frontend, SimulatedSequenceTracksWithSubpixelError) {
   // A short simulated two-camera sequence: the cpu backend's frame-to-frame tracks against
   // the true correspondences (range images + ground truth). At 752x480 a correct track is
   // within a few tenths of a pixel; the median must be below 0.3 px and outliers rare.
-  sim::Scenario sc = sim::loadScenario("euroc-like");
-  sc.duration_s = 1.5;
-  sc.scene.texture_size = 512;
-  sc.map_density = 1;
-  const auto dir = test::tempDir("frontend_sim");
-  sim::simulate(sc, dir);
+  sim::Scenario sc = shortScenario("euroc-like", 1.5, 512, 1);
+  const auto dir = simulated(sc, "frontend_sim");
   const Config cfg = configForDataset(dir, std::nullopt);
   const EurocDataset ds = EurocDataset::open(dir, cfg);
   Frontend fe(cfg, {}, "cpu", 2);
@@ -360,13 +373,9 @@ TEST(Frontend, AnchoredTracksDoNotAccumulateTheirSteps) {
   // euroc-like the medians were 1.04 and 0.32 px, the p95s 5.4 and 2.3 px. On this shorter
   // sequence (shorter tracks, less to accumulate) the anchored median must be below 0.7x the
   // other and its p95 lower, while the step error stays as small.
-  sim::Scenario sc = sim::loadScenario("euroc-like");
-  sc.duration_s = 3;
-  sc.scene.texture_size = 512;
-  sc.map_density = 1;
+  sim::Scenario sc = shortScenario("euroc-like", 3, 512, 1);
   sc.cameras.resize(1);
-  const auto dir = test::tempDir("frontend_anchor");
-  sim::simulate(sc, dir);
+  const auto dir = simulated(sc, "frontend_anchor");
   Config cfg = configForDataset(dir, std::nullopt);
   const EurocDataset ds = EurocDataset::open(dir, cfg);
   Summary drift[2], step[2];
@@ -387,18 +396,14 @@ TEST(Frontend, AnchoredTracksDoNotAccumulateTheirSteps) {
 TEST(Frontend, FisheyeMaskKeepsFeaturesInsideTheImageCircle) {
   // A 180-degree fisheye lens whose image circle (radius 150 px x 90 deg = 236 px) leaves the
   // sides and corners black: no feature may sit there, nor its patch reach there.
-  sim::Scenario sc = sim::loadScenario("euroc-like");
-  sc.duration_s = 0.5;
-  sc.scene.texture_size = 256;
-  sc.map_density = 1;
+  sim::Scenario sc = shortScenario("euroc-like", 0.5, 256, 1);
   sc.write_depth = false;
   sc.cameras.resize(1);
   sc.cameras[0].model = CameraModelType::KannalaBrandt;
   sc.cameras[0].intrinsics = {150, 150, 376, 240};
   sc.cameras[0].distortion = {0, 0, 0, 0};
   sc.cameras[0].fov_deg = 180;
-  const auto dir = test::tempDir("frontend_mask");
-  sim::simulate(sc, dir);
+  const auto dir = simulated(sc, "frontend_mask");
   const Config cfg = configForDataset(dir, std::nullopt);
   const auto model = cfg.cameras[0].makeModel();
   const auto mask = model->validMask();
@@ -445,12 +450,8 @@ TEST(Frontend, FisheyeTracksKeepUpWithTheirPointsNearTheImageCircle) {
   // eroded by the patch's reach and new corners 30 px clear, by 0.09 % (true tracks with
   // their noise: 0.01-0.02 %). On these 3 s the mean lag is +0.06 % (907 samples), with new
   // corners allowed up to the patch margin -0.33 %: it must stay within 0.3 %, outliers rare.
-  sim::Scenario sc = sim::loadScenario("helmet-fisheye");
-  sc.duration_s = 3.0;
-  sc.scene.texture_size = 512;
-  sc.map_density = 1;
-  const auto dir = test::tempDir("frontend_fisheye_lag");
-  sim::simulate(sc, dir);
+  sim::Scenario sc = shortScenario("helmet-fisheye", 3.0, 512, 1);
+  const auto dir = simulated(sc, "frontend_fisheye_lag");
   const Config cfg = configForDataset(dir, std::nullopt);
   const EurocDataset ds = EurocDataset::open(dir, cfg);
   Frontend fe(cfg, {}, "cpu", 2);
@@ -463,12 +464,8 @@ TEST(Frontend, FisheyeTracksKeepUpWithTheirPointsNearTheImageCircle) {
 }
 
 TEST(Frontend, GroundTruthBackendGivesTheTrueTracksWithItsNoise) {
-  sim::Scenario sc = sim::loadScenario("euroc-like");
-  sc.duration_s = 0.6;
-  sc.scene.texture_size = 128;
-  sc.map_density = 300;
-  const auto dir = test::tempDir("frontend_gt");
-  sim::simulate(sc, dir);
+  sim::Scenario sc = shortScenario("euroc-like", 0.6, 128, 300);
+  const auto dir = simulated(sc, "frontend_gt");
   Config cfg = configForDataset(dir, std::nullopt);
   const EurocDataset ds = EurocDataset::open(dir, cfg);
   for (const double sigma : {0.0, 0.5}) {
