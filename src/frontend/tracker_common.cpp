@@ -1,5 +1,3 @@
-#include <cstdlib>
-#include <cmath>
 #include "tracker_common.hpp"
 
 #include "mcvio/core/error.hpp"
@@ -34,15 +32,6 @@ std::vector<std::uint8_t> combinedMask(const TrackerSetup& s) {
     mask = s.model->validMask();
     // A model valid everywhere needs no mask at all.
     if (std::all_of(mask.begin(), mask.end(), [](std::uint8_t v) { return v != 0; })) mask.clear();
-  }
-  if (const char* a = std::getenv("MCVIO_MAXANG")) {
-    const double c = std::cos(std::atof(a) * M_PI / 180.0);
-    if (mask.empty()) mask.assign(n, 255);
-    for (int y = 0; y < s.model->height(); ++y)
-      for (int x = 0; x < s.model->width(); ++x) {
-        auto b = s.model->unproject(Vec2(x, y));
-        if (!b || b->z() < c) mask[static_cast<std::size_t>(y) * s.model->width() + x] = 0;
-      }
   }
   if (!s.mask.empty()) {
     if (mask.empty()) return s.mask;

@@ -20,7 +20,6 @@ std::vector<std::uint8_t> combinedMask(const TrackerSetup& setup);
 /// image count as usable (the image border has its own checks).
 std::vector<std::uint8_t> erodedMask(std::vector<std::uint8_t> mask, int width, int height, int radius);
 
-
 /// Inside the image (1 px margin) and on a usable mask pixel.
 inline bool usable(const std::vector<std::uint8_t>& mask, const CameraModel& cam, const Vec2& px) {
   if (!cam.inImage(px, 1.0)) return false;
