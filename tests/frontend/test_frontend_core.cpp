@@ -110,29 +110,45 @@ std::vector<Point2f> cornersToTrack(const ImageU8& img, std::size_t n, int margi
 
 }  // namespace
 
-TEST_CASE("pyramid: level 1 equals the 5-tap binomial reference, borders replicated") {
+TEST_CASE("pyramid: every level equals the 5-tap binomial of the one below, rounded as integers; borders replicated") {
   const Texture t(1);
-  const ImageU8 img = identity(t, 161, 121);
+  const ImageU8 img = identity(t, 161, 121);  // odd sizes: the last column and row are the border's
   ImagePyramid pyr;
   pyr.build(img, 3);
   CHECK(pyr.levels() == 4);
   CHECK(pyr.level(1).width == 81 && pyr.level(1).height == 61);
-  CHECK(pyr.level(3).width == 21);
+  CHECK(pyr.level(3).width == 21 && pyr.level(3).height == 16);
+  // Reference: integer sums of the level below with clamped (replicated) edges, (s + 128) >> 8
+  // as the CUDA engine's binomial5 computes it. The float path must agree exactly: its sums
+  // are integers below 2^16.
   const int k[5] = {1, 4, 6, 4, 1};
-  int worst = 0;
-  for (int y = 0; y < pyr.level(1).height; ++y)
-    for (int x = 0; x < pyr.level(1).width; ++x) {
-      double s = 0;
-      for (int j = 0; j < 5; ++j)
-        for (int i = 0; i < 5; ++i) {
-          const int sx = std::clamp(2 * x + i - 2, 0, img.width - 1), sy = std::clamp(2 * y + j - 2, 0, img.height - 1);
-          s += k[i] * k[j] * img.at(sx, sy);
-        }
-      worst = std::max(worst, std::abs(static_cast<int>(std::lround(s / 256)) - pyr.level(1).at(x, y)));
-    }
-  CHECK_MSG(worst <= 1, "worst " << worst);  // integer rounding: at most one grey level
+  for (int l = 1; l < pyr.levels(); ++l) {
+    const PaddedImage& src = pyr.level(l - 1);
+    const PaddedImage& dst = pyr.level(l);
+    int mismatches = 0;
+    for (int y = 0; y < dst.height; ++y)
+      for (int x = 0; x < dst.width; ++x) {
+        int s = 0;
+        for (int j = 0; j < 5; ++j)
+          for (int i = 0; i < 5; ++i) {
+            const int sx = std::clamp(2 * x + i - 2, 0, src.width - 1), sy = std::clamp(2 * y + j - 2, 0, src.height - 1);
+            s += k[i] * k[j] * static_cast<int>(src.at(sx, sy));
+          }
+        mismatches += dst.at(x, y) != static_cast<float>((s + 128) >> 8);
+      }
+    CHECK_MSG(mismatches == 0, "level " << l << ": " << mismatches << " pixels differ");
+    // Every border pixel is its nearest image pixel.
+    int bad_border = 0;
+    for (int y = -kPyramidBorder; y < dst.height + kPyramidBorder; ++y)
+      for (int x = -kPyramidBorder; x < dst.width + kPyramidBorder; ++x)
+        bad_border += dst.at(x, y) != dst.at(std::clamp(x, 0, dst.width - 1), std::clamp(y, 0, dst.height - 1));
+    CHECK_MSG(bad_border == 0, "level " << l << ": " << bad_border << " border pixels differ");
+  }
+  // The base keeps the bytes and their floats, border replicated.
   CHECK(pyr.level(0).at(-5, -5) == img.at(0, 0));
   CHECK(pyr.level(0).at(170, 130) == img.at(160, 120));
+  CHECK(pyr.level(0).origin()[-5 * pyr.level(0).stride - 5] == img.at(0, 0));
+  CHECK(pyr.level(1).buffer.empty());
 }
 
 TEST_CASE("harris: responses equal a double-precision reference") {

@@ -13,10 +13,12 @@ constexpr int kPyramidBorder = 16;
 /// Bytes after the last row, so SIMD loops may read up to this far past a row end.
 constexpr int kBufferSlack = 32;
 
-/// One level: width x height pixels inside a buffer padded by kPyramidBorder on every side,
-/// and the same pixels as floats in the same layout (`values`), which LK's window loops read:
-/// widening bytes to floats in every iteration cost more than the arithmetic (GCC 12 has no
-/// single-instruction byte-to-float path for vector types), once per frame it costs little.
+/// One level: width x height pixels as floats (`values`) padded by kPyramidBorder on every
+/// side, which LK's window loops and Harris read: widening bytes to floats in every iteration
+/// cost more than the arithmetic (GCC 12 has no single-instruction byte-to-float path for
+/// vector types), once per frame it costs little. The base level also keeps its bytes in the
+/// same layout (`buffer`), which the anchored refinement's gathers and the affine LK read;
+/// the levels above are computed from the floats and have no bytes (`buffer` empty).
 struct PaddedImage {
   int width = 0, height = 0, stride = 0;
   std::vector<std::uint8_t> buffer;
@@ -24,12 +26,10 @@ struct PaddedImage {
   const std::uint8_t* origin() const { return buffer.data() + kPyramidBorder * stride + kPyramidBorder; }
   std::uint8_t* origin() { return buffer.data() + kPyramidBorder * stride + kPyramidBorder; }
   const float* valuesOrigin() const { return values.data() + kPyramidBorder * stride + kPyramidBorder; }
-  std::uint8_t at(int x, int y) const { return origin()[y * stride + x]; }
-  void resize(int w, int h);
-  /// Replicates the outermost pixels into the border.
-  void fillBorder();
-  /// Copies the whole buffer, border included, into `values`.
-  void updateValues();
+  float* valuesOrigin() { return values.data() + kPyramidBorder * stride + kPyramidBorder; }
+  /// Pixel (x, y), border included (every level).
+  float at(int x, int y) const { return valuesOrigin()[y * stride + x]; }
+  void resize(int w, int h, bool with_bytes);
 };
 
 class ImagePyramid {
@@ -41,7 +41,7 @@ class ImagePyramid {
 
  private:
   std::vector<PaddedImage> levels_;
-  std::vector<int> row_tmp_;
+  std::vector<float> even_, odd_;  // one row's vertical sums, de-interleaved (build)
 };
 
 }  // namespace mcvio::fe
