@@ -29,7 +29,7 @@ namespace mcvio::app {
 namespace {
 
 struct BenchArgs {
-  std::string dataset, config, frontend = "cpu,opencv";
+  std::string dataset, config, frontend = "cpu,opencv", gyro_bias = "auto";
   std::vector<int> cameras;
   int max_features = 0, frames = 0, warmup = 5;
   bool json = false;
@@ -138,6 +138,12 @@ nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t f
   return j;
 }
 
+// The ground truth's gyro bias at t (the state at or before it; the bias moves slowly).
+Vec3 gyroBiasAt(const std::vector<GroundTruthState>& states, Timestamp t) {
+  const auto it = std::upper_bound(states.begin(), states.end(), t, [](Timestamp v, const GroundTruthState& s) { return v < s.t; });
+  return it == states.begin() ? states.front().bias_gyro : std::prev(it)->bias_gyro;
+}
+
 // All backends over the same data, interleaved frame by frame (the order alternating), so
 // that each sees the machine in the same state: on these VMs the same code run twice in a row
 // differed by 20 % in CPU time, which a run of one backend after the other takes for a
@@ -162,6 +168,10 @@ std::vector<nlohmann::json> runBackends(const BenchArgs& a, const Config& cfg, c
     }
     if (frames >= total) break;
     const auto& frame = std::get<MultiCameraFrame>(e);
+    // As `mcvio run` once initialised: rotations corrected by the estimator's bias, here the
+    // ground truth's, and trusted (RANSAC on bearings then fits only the translation).
+    if (a.gyro_bias == "groundtruth")
+      for (auto& r : runs) r->fe.setGyroBias(gyroBiasAt(ds.groundTruth(), frame.t));
     for (std::size_t k = 0; k < runs.size(); ++k) {
       const std::size_t i = frames % 2 == 0 ? k : runs.size() - 1 - k;
       out[i] = runs[i]->fe.process(frame);
@@ -215,6 +225,10 @@ int runBenchFrontend(const BenchArgs& a) {
   EurocReaderOptions ro;
   ro.cameras = a.cameras;
   const EurocDataset ds = EurocDataset::open(a.dataset, cfg, ro);
+  BenchArgs args = a;
+  if (args.gyro_bias == "auto") args.gyro_bias = ds.hasGroundTruth() ? "groundtruth" : "none";
+  if (args.gyro_bias == "groundtruth" && !ds.hasGroundTruth())
+    throw Error("--gyro-bias", "groundtruth needs the dataset's state_groundtruth_estimate0/data.csv, which " + a.dataset + " lacks");
   std::vector<std::string> backends;
   std::stringstream ss(a.frontend);
   for (std::string b; std::getline(ss, b, ',');) backends.push_back(b);
@@ -230,8 +244,9 @@ int runBenchFrontend(const BenchArgs& a) {
                                   {"threads_per_camera", 1},
                                   {"warmup_frames_excluded", a.warmup},
                                   {"malloc", "glibc, mmap threshold 64 MiB, trim threshold 256 MiB (freed memory kept)"},
-                                  {"clock", "CLOCK_THREAD_CPUTIME_ID for cpu_ms, CLOCK_MONOTONIC for wall_ms"}};
-  for (auto& j : runBackends(a, cfg, ds, backends)) {
+                                  {"clock", "CLOCK_THREAD_CPUTIME_ID for cpu_ms, CLOCK_MONOTONIC for wall_ms"},
+                                  {"gyro_bias", args.gyro_bias}};
+  for (auto& j : runBackends(args, cfg, ds, backends)) {
     j["machine"] = machine;
     runs.push_back(j);
   }
@@ -239,8 +254,9 @@ int runBenchFrontend(const BenchArgs& a) {
     fmt::print("{}\n", runs.size() == 1 ? runs[0].dump(2) : runs.dump(2));
     return 0;
   }
-  fmt::print("front-end benchmark: {} ({} frames, cameras {}), {} / {} cores, one thread per camera, freed memory kept (mallopt)\n", a.dataset,
-             runs[0]["frames"].get<std::size_t>(), fmt::join(ds.cameras(), ","), cpuModel(), std::thread::hardware_concurrency());
+  fmt::print("front-end benchmark: {} ({} frames, cameras {}), {} / {} cores, one thread per camera, freed memory kept (mallopt), "
+             "gyro bias {}\n", a.dataset, runs[0]["frames"].get<std::size_t>(), fmt::join(ds.cameras(), ","), cpuModel(),
+             std::thread::hardware_concurrency(), args.gyro_bias == "groundtruth" ? "from the ground truth" : "none (rotations not trusted)");
   fmt::print("{:<8} {:>12} {:>12} {:>12} {:>12} {:>9} {:>7} {:>10} {:>10} {:>13} {:>8} {:>15}\n", "backend", "cpu ms med", "cpu ms p95",
              "wall ms med", "wall ms p95", "features", "new", "track len", "occupancy", "err px med/95", "outliers", "drift px med/95");
   for (const auto& r : runs) {
@@ -321,6 +337,11 @@ void addBenchCommand(CLI::App& app, Commands& commands) {
   fe->add_option("--max-features", args->max_features, "feature budget per camera (default: the config's)");
   fe->add_option("--frames", args->frames, "stop after this many frames (default: all)");
   fe->add_option("--warmup", args->warmup, "frames left out of the timing statistics")->capture_default_str();
+  fe->add_option("--gyro-bias", args->gyro_bias,
+                 "gyro rotations corrected by the ground truth's bias and trusted, as in a running system (groundtruth), or "
+                 "raw (none); auto: groundtruth where the dataset has it")
+      ->check(CLI::IsMember({"auto", "groundtruth", "none"}))
+      ->capture_default_str();
   fe->add_flag("--json", args->json, "print JSON on stdout (one object per backend; an array for several)");
   commands.push_back({fe, [args] { return runBenchFrontend(*args); }});
 

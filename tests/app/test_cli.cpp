@@ -118,7 +118,18 @@ TEST(Cli, BenchFrontendRunsBackendsSideBySide) {
   EXPECT_EQ(j[0]["features"], j[1]["features"]);
   EXPECT_EQ(j[0]["track_error_px"], j[1]["track_error_px"]);
   EXPECT_EQ(j[0]["grid_occupancy"], j[1]["grid_occupancy"]);
+  // With ground truth the rotations are bias-corrected by default, as in a running system.
+  EXPECT_EQ(j[0]["machine"]["gyro_bias"], "groundtruth");
   const auto bad = run("bench frontend --dataset " + (dir / "ds").string() + " --frontend cpu,nonsense");
   EXPECT_NE(bad.status, 0);
   EXPECT_NE(bad.out.find("nonsense"), std::string::npos) << bad.out;
+  // Without ground truth: auto runs on raw rotations, an explicit groundtruth is refused.
+  std::filesystem::remove_all(dir / "ds" / "mav0" / "state_groundtruth_estimate0");
+  const auto raw = run("bench frontend --dataset " + (dir / "ds").string() + " --frontend cpu --frames 10 --json", false);
+  ASSERT_EQ(raw.status, 0) << raw.out;
+  EXPECT_EQ(nlohmann::json::parse(raw.out)["machine"]["gyro_bias"], "none");
+  const auto no_truth = run("bench frontend --dataset " + (dir / "ds").string() + " --frontend cpu --gyro-bias groundtruth");
+  EXPECT_NE(no_truth.status, 0);
+  EXPECT_NE(no_truth.out.find("--gyro-bias"), std::string::npos) << no_truth.out;
+  EXPECT_NE(no_truth.out.find("state_groundtruth_estimate0"), std::string::npos) << no_truth.out;
 }
