@@ -16,7 +16,7 @@ namespace {
 struct InitRateArgs {
   std::string dataset, config, cameras = "", frontend = "cpu";
   int starts = 30;
-  double timeout = 4.0;
+  double timeout = 4.0, excited_accel = 0.2;
   bool json = false;
 };
 
@@ -27,6 +27,7 @@ int runInitRateCmd(const InitRateArgs& a) {
   o.frontend = a.frontend;
   o.starts = a.starts;
   o.timeout_s = a.timeout;
+  o.excited_accel_mps2 = a.excited_accel;
   if (!a.cameras.empty() && a.cameras != "default") {
     const Config cfg = configForDataset(a.dataset, a.config.empty() ? std::nullopt : std::optional<std::filesystem::path>(a.config));
     std::vector<int> all;
@@ -55,12 +56,16 @@ int runInitRateCmd(const InitRateArgs& a) {
     fmt::print("{}\n", r.json());
     return 0;
   }
-  fmt::print("{:<20} {:>6} {:>9} {:>7} {:>13} {:>11} {:>12}\n", "cameras", "starts", "successes", "rate", "rate_correct",
-             "false_inits", "median_time");
+  fmt::print("{:<20} {:>6} {:>9} {:>7} {:>13} {:>11} {:>12} {:>8} {:>17}\n", "cameras", "starts", "successes", "rate", "rate_correct",
+             "false_inits", "median_time", "excited", "correct of those");
   for (const auto& s : r.subsets)
-    fmt::print("{:<20} {:>6} {:>9} {:>6.0f}% {:>12.0f}% {:>11} {:>10.2f} s\n", fmt::format("{}", fmt::join(s.cameras, "+")),
+    fmt::print("{:<20} {:>6} {:>9} {:>6.0f}% {:>12.0f}% {:>11} {:>10.2f} s {:>8} {:>17}\n", fmt::format("{}", fmt::join(s.cameras, "+")),
                s.starts, s.successes, 100 * s.rate, 100 * s.rate_correct, r.has_groundtruth ? std::to_string(s.false_inits) : "-",
-               s.median_time_s);
+               s.median_time_s, s.excited_starts >= 0 ? std::to_string(s.excited_starts) : "-",
+               s.excited_starts > 0 ? fmt::format("{:.0f}%", 100 * s.rate_correct_excited) : "-");
+  if (r.has_groundtruth)
+    fmt::print("excited: starts whose true motion accelerates by at least {} m/s^2 (gravity excluded) within the timeout\n",
+               a.excited_accel);
   return 0;
 }
 
@@ -75,6 +80,9 @@ void addInitRateCommand(CLI::App& app, Commands& commands) {
   sub->add_option("--starts", args->starts, "evenly spaced starts")->capture_default_str();
   sub->add_option("--timeout", args->timeout, "seconds of data a start may take")->capture_default_str();
   sub->add_option("--frontend", args->frontend, "front-end backend")->capture_default_str();
+  sub->add_option("--excited-accel", args->excited_accel,
+                  "m/s^2: a start counts as excited when its true motion accelerates this much within the timeout")
+      ->capture_default_str();
   sub->add_flag("--json", args->json, "print JSON on stdout");
   commands.push_back({sub, [args] { return runInitRateCmd(*args); }});
 }

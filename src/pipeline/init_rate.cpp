@@ -24,6 +24,10 @@ std::string InitRateResult::json() const {
     nlohmann::json o{{"cameras", s.cameras},   {"starts", s.starts},         {"successes", s.successes},
                      {"rate", s.rate},         {"median_time_s", s.median_time_s}, {"false_inits", s.false_inits},
                      {"rate_correct", s.rate_correct}};
+    if (s.excited_starts >= 0) {
+      o["excited_starts"] = s.excited_starts;
+      o["rate_correct_excited"] = s.rate_correct_excited;
+    }
     nlohmann::json runs = nlohmann::json::array();
     for (const auto& r : s.runs)
       runs.push_back({{"start_s", r.start_s},
@@ -33,6 +37,7 @@ std::string InitRateResult::json() const {
                       {"gravity_error_deg", r.gravity_error_deg},
                       {"scale_error", r.scale_error},
                       {"scale_rel_sigma", r.scale_rel_sigma},
+                      {"motion_accel_mps2", r.motion_accel_mps2},
                       {"correct", r.correct},
                       {"last_failure", r.last_failure}});
     o["runs"] = runs;
@@ -41,6 +46,23 @@ std::string InitRateResult::json() const {
   return j.dump(2);
 }
 
+namespace {
+// The largest acceleration of the true motion in [t0, t1], gravity excluded: second
+// differences of the ground truth's positions 0.25 s apart (mocap noise of 1 mm gives
+// 0.03 m/s^2), every 50 ms; -1 where the ground truth does not cover the window.
+double trueMotionAccel(const std::vector<GroundTruthState>& gt, Timestamp t0, Timestamp t1) {
+  const double h = 0.25;
+  const Duration dh = fromSeconds(h), step = fromSeconds(0.05);
+  double best = -1;
+  for (Timestamp t = t0 + dh; t + dh <= t1; t += step) {
+    const auto a = groundTruthAt(gt, t - dh), b = groundTruthAt(gt, t), c = groundTruthAt(gt, t + dh);
+    if (!a || !b || !c) continue;
+    best = std::max(best, (a->T_world_body.p() - 2 * b->T_world_body.p() + c->T_world_body.p()).norm() / (h * h));
+  }
+  return best;
+}
+}  // namespace
+
 InitRateResult runInitRate(const InitRateOptions& o) {
   Config cfg = configForDataset(o.dataset, o.config.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.config));
   cfg.estimator = offlineOptions(cfg.estimator);  // the same verdicts on any machine, under any load
@@ -48,6 +70,7 @@ InitRateResult runInitRate(const InitRateOptions& o) {
   const std::vector<int> all = ds.cameras();
   if (o.starts < 1) throw Error("--starts", "must be at least 1");
   if (!(o.timeout_s > 0)) throw Error("--timeout", "must be positive");
+  if (!(o.excited_accel_mps2 >= 0)) throw Error("--excited-accel", "must be zero or positive");
 
   // The front-end once over the sequence.
   Frontend frontend(cfg, all, o.frontend, 0, o.dataset);
@@ -84,6 +107,7 @@ InitRateResult runInitRate(const InitRateOptions& o) {
       InitStartResult run;
       run.start_s = o.starts == 1 ? 0.0 : span * k / (o.starts - 1);
       const Timestamp t0 = t_first + fromSeconds(run.start_s), t_end = t0 + fromSeconds(o.timeout_s);
+      if (result.has_groundtruth) run.motion_accel_mps2 = trueMotionAccel(ds.groundTruth(), t0, t_end);
       Initializer init(cfg, cams);
       const CameraRig rig = CameraRig::fromConfig(cfg, cams);
       std::deque<ImuSample> buf;
@@ -156,6 +180,12 @@ InitRateResult runInitRate(const InitRateOptions& o) {
       if (r.success) times.push_back(r.time_s);
       if (r.success && result.has_groundtruth && !r.correct) ++sub.false_inits;
       sub.correct += r.success && r.correct;
+    }
+    if (result.has_groundtruth) {
+      sub.excited_starts = 0;
+      for (const auto& r : sub.runs)
+        if (r.motion_accel_mps2 >= o.excited_accel_mps2) ++sub.excited_starts, sub.excited_correct += r.success && r.correct;
+      sub.rate_correct_excited = sub.excited_starts > 0 ? static_cast<double>(sub.excited_correct) / sub.excited_starts : 0.0;
     }
     sub.rate = static_cast<double>(sub.successes) / sub.starts;
     sub.rate_correct = static_cast<double>(sub.correct) / sub.starts;

@@ -74,7 +74,9 @@ std::optional<NavState> groundTruthAt(const std::vector<GroundTruthState>& gt, T
     s.v_world = it->v_world;
   } else {
     const auto& a = *(it - 1);
-    if (toSeconds(it->t - a.t) > 0.05) return std::nullopt;
+    // Interpolate across at most two rows of a 20 Hz ground truth (EuRoC's recomputed one has
+    // rows 50.0001 ms apart), not across a gap in it.
+    if (toSeconds(it->t - a.t) > 0.1) return std::nullopt;
     const double f = static_cast<double>(t - a.t) / static_cast<double>(it->t - a.t);
     s.T_world_body = interpolate(a.T_world_body, it->T_world_body, f);
     s.v_world = a.v_world + f * (it->v_world - a.v_world);

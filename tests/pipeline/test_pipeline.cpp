@@ -13,6 +13,7 @@
 #include "mcvio/io/euroc_reader.hpp"
 #include "mcvio/io/trajectory_io.hpp"
 #include "mcvio/pipeline/backend_bench.hpp"
+#include "mcvio/pipeline/init_rate.hpp"
 #include "mcvio/pipeline/pipeline.hpp"
 #include "mcvio/report/report.hpp"
 #include "mcvio/sim/scenario.hpp"
@@ -229,6 +230,71 @@ TEST(Pipeline, RealEurocStandingStartInitialisesFromTheAccelerometer) {
   EXPECT_LT(std::acos(std::clamp(ge.dot(gg), -1.0, 1.0)) * 180 / M_PI, 1.0);
   // Standing still: the estimate stays put (no runaway from the unobservable directions).
   EXPECT_LT((est.back().pose.p() - est.front().pose.p()).norm(), 0.10);
+}
+
+// The largest |dv| / dt over 0.5 s steps of the ground truth's velocities in [t0, t1]: an
+// independent reference for init-rate's acceleration, which differentiates positions twice.
+double velocityAccel(const std::vector<GroundTruthState>& gt, Timestamp t0, Timestamp t1) {
+  double best = 0;
+  for (Timestamp t = t0 + fromSeconds(0.25); t + fromSeconds(0.25) <= t1; t += fromSeconds(0.01)) {
+    const auto a = groundTruthAt(gt, t - fromSeconds(0.25)), b = groundTruthAt(gt, t + fromSeconds(0.25));
+    if (a && b) best = std::max(best, (b->v_world - a->v_world).norm() / 0.5);
+  }
+  return best;
+}
+
+TEST(InitRate, FlyingStartsAreExcitedAndInitialise) {
+  // Three starts on the 13 s euroc-like sequence, both cameras: the figure-eight accelerates
+  // by ~1.7 m/s^2 in every 4 s window, so each start counts as excited, and each initialises
+  // correctly (30 starts of 60 s: 100 %, docs/benchmarks.md).
+  InitRateOptions o;
+  o.dataset = dataset();
+  o.subsets = {{0, 1}};
+  o.starts = 3;
+  const InitRateResult r = runInitRate(o);
+  ASSERT_TRUE(r.has_groundtruth);
+  ASSERT_EQ(r.subsets.size(), 1u);
+  const auto& s = r.subsets[0];
+  EXPECT_EQ(s.starts, 3);
+  EXPECT_EQ(s.successes, 3);
+  EXPECT_EQ(s.false_inits, 0);
+  EXPECT_EQ(s.excited_starts, 3);
+  EXPECT_DOUBLE_EQ(s.rate_correct_excited, s.rate_correct);
+  const EurocDataset ds = EurocDataset::open(o.dataset, configForDataset(o.dataset, std::nullopt));
+  const Timestamp t_first = ds.frames().front().t;
+  for (const auto& run : s.runs) {
+    EXPECT_GT(run.motion_accel_mps2, 1.0) << run.start_s;
+    // Second differences of positions against first differences of velocities, both over
+    // 0.5 s and sampled on different grids (50 vs 10 ms): within 5 %.
+    const Timestamp t0 = t_first + fromSeconds(run.start_s);
+    const double ref = velocityAccel(ds.groundTruth(), t0, t0 + fromSeconds(o.timeout_s));
+    EXPECT_NEAR(run.motion_accel_mps2, ref, 0.05 * ref) << run.start_s;
+  }
+  const auto j = nlohmann::json::parse(r.json());
+  EXPECT_EQ(j["subsets"][0]["excited_starts"], 3);
+  EXPECT_TRUE(j["subsets"][0]["runs"][0].contains("motion_accel_mps2"));
+}
+
+TEST(InitRate, TheStandingRealRigIsNotExcitedAndStartsStatic) {
+  // V1_01's first 4.7 s on the ground: the true motion's acceleration is the ground truth's
+  // noise (its 20 Hz states are fused with the IMU, well under 0.1 m/s^2), so no start is
+  // excited, and each initialises by the static path.
+  MCVIO_REQUIRE_SHARED(dir, "euroc/V1_01_micro");
+  InitRateOptions o;
+  o.dataset = dir;
+  o.subsets = {{0, 1}};
+  o.starts = 2;
+  const InitRateResult r = runInitRate(o);
+  ASSERT_TRUE(r.has_groundtruth);
+  const auto& s = r.subsets.at(0);
+  EXPECT_EQ(s.excited_starts, 0);
+  EXPECT_EQ(s.successes, 2);
+  for (const auto& run : s.runs) {
+    EXPECT_GE(run.motion_accel_mps2, 0.0) << "the ground truth covers the window";
+    EXPECT_LT(run.motion_accel_mps2, 0.1);
+    EXPECT_EQ(run.method, "static");
+    EXPECT_TRUE(run.correct);
+  }
 }
 
 TEST(Pipeline, BuiltInInitialisationOnTheSimulatedSequence) {

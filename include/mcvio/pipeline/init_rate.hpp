@@ -25,6 +25,10 @@ struct InitRateOptions {
   double timeout_s = 4.0;
   double max_gravity_error_deg = 3.0;
   double max_scale_error = 0.10;
+  /// A start is "excited" when its true motion accelerates at least this much (gravity
+  /// excluded) somewhere in its timeout window: below it the IMU cannot give the scale, and
+  /// cameras without overlap moving in pure translation cannot either.
+  double excited_accel_mps2 = 0.2;
   std::function<void(std::size_t done, std::size_t total)> progress;
 };
 
@@ -36,6 +40,7 @@ struct InitStartResult {
   double gravity_error_deg = -1;    ///< -1 without ground truth
   double scale_error = -1;          ///< |s - 1|; -1 where not measurable (static start)
   double scale_rel_sigma = 0;       ///< the alignment's own scale uncertainty (relative)
+  double motion_accel_mps2 = -1;    ///< the true motion's largest acceleration in the timeout window; -1 without ground truth
   bool correct = false;
   std::string last_failure;         ///< for a start that never initialised
 };
@@ -44,6 +49,8 @@ struct InitRateSubset {
   std::vector<std::string> cameras;
   int starts = 0, successes = 0, false_inits = 0, correct = 0;
   double rate = 0, rate_correct = 0, median_time_s = 0;
+  int excited_starts = -1, excited_correct = 0;  ///< -1 without ground truth
+  double rate_correct_excited = 0;               ///< correct among the excited starts
   std::vector<InitStartResult> runs;
 };
 
