@@ -152,7 +152,7 @@ std::vector<nlohmann::json> runBackends(const BenchArgs& a, const Config& cfg, c
                                         const std::vector<std::string>& backends) {
   std::vector<std::unique_ptr<BackendRun>> runs;
   for (const auto& b : backends) runs.push_back(std::make_unique<BackendRun>(cfg, ds, b, a.dataset));
-  const auto events = ds.events();
+  const auto events = ds.events(EurocDataset::EventOrder::ImuCoversFrames);  // gyro up to each image, as in mcvio run
   std::vector<RangeImage> last_range(ds.cameras().size());
   std::vector<CameraModelPtr> models;
   for (int c : ds.cameras()) models.push_back(cfg.cameras[static_cast<std::size_t>(c)].makeModel());

@@ -120,12 +120,18 @@ EurocDataset EurocDataset::open(const fs::path& dir, const Config& config, const
   return ds;
 }
 
-std::vector<SensorEvent> EurocDataset::events() const {
+std::vector<SensorEvent> EurocDataset::events(EventOrder order) const {
   std::vector<SensorEvent> out;
   out.reserve(imu_.size() + frames_.size());
   std::size_t i = 0, f = 0;
   while (i < imu_.size() || f < frames_.size()) {
-    if (f >= frames_.size() || (i < imu_.size() && imu_[i].t <= frames_[f].t)) out.emplace_back(imu_[i++]);
+    bool imu_next;
+    if (f >= frames_.size()) imu_next = true;
+    else if (i >= imu_.size()) imu_next = false;
+    else if (imu_[i].t <= frames_[f].t) imu_next = true;
+    // The sample after the frame's time, before the frame, unless one at or after it was sent.
+    else imu_next = order == EventOrder::ImuCoversFrames && (i == 0 || imu_[i - 1].t < frames_[f].t);
+    if (imu_next) out.emplace_back(imu_[i++]);
     else out.emplace_back(frames_[f++]);
   }
   return out;

@@ -76,7 +76,7 @@ InitRateResult runInitRate(const InitRateOptions& o) {
   Frontend frontend(cfg, all, o.frontend, 0, o.dataset);
   std::vector<FrontendFrame> frames;
   std::vector<ImuSample> imu;
-  const auto events = ds.events();
+  const auto events = ds.events(EurocDataset::EventOrder::ImuCoversFrames);  // gyro up to each image, as in mcvio run
   std::size_t done = 0;
   for (const auto& e : events) {
     if (const auto* s = std::get_if<ImuSample>(&e)) {

@@ -84,7 +84,7 @@ TrackQuality measureTracks(Frontend& fe, const EurocDataset& ds, const Config& c
   std::map<int, CameraFeatures> last;
   std::map<int, RangeImage> last_range;
   TrackQuality q;
-  for (const auto& e : ds.events()) {
+  for (const auto& e : ds.events(EurocDataset::EventOrder::ImuCoversFrames)) {
     if (const auto* s = std::get_if<ImuSample>(&e)) {
       fe.addImu(*s);
       continue;
@@ -322,7 +322,7 @@ TEST(CpuTracker, RealStandingEurocFrames) {
     Frontend fe(cfg, {0}, backend, 1);
     std::map<std::uint64_t, Vec2> first;
     FrontendFrame last;
-    for (const auto& e : ds.events()) {
+    for (const auto& e : ds.events(EurocDataset::EventOrder::ImuCoversFrames)) {
       if (const auto* s = std::get_if<ImuSample>(&e)) {
         fe.addImu(*s);
         continue;

@@ -89,6 +89,51 @@ TEST(EurocReader, RealV101PairsStereoAndNamesMissingFiles) {
   for (std::size_t i = 1; i < events.size(); ++i) ASSERT_LE(eventTime(events[i - 1]), eventTime(events[i]));
 }
 
+TEST(EurocReader, FramesOffTheImuGridWaitForTheSampleThatCoversThem) {
+  // The IMU 2 ms off the cameras' grid (samples at 1.002, 1.007, ... s; frames at 1.000,
+  // 1.050, ...): in time order a frame follows the sample before it, and no gyro integration
+  // reaches the image; held back, it follows the first sample at or after its time.
+  TinyDataset d("euroc_offgrid");
+  std::string imu = "#timestamp [ns],w_x,w_y,w_z,a_x,a_y,a_z\n";
+  for (int i = 0; i <= 40; ++i) imu += std::to_string(1002000000LL + i * 5000000LL) + ",0,0,0,0,0,9.81\n";
+  d.rewrite("mav0/imu0/data.csv", imu);
+  const EurocDataset ds = EurocDataset::open(d.root, d.config());
+  ASSERT_EQ(ds.frames().size(), 4u);
+  for (const auto order : {EurocDataset::EventOrder::Time, EurocDataset::EventOrder::ImuCoversFrames}) {
+    const auto events = ds.events(order);
+    ASSERT_EQ(events.size(), 41u + 4u);
+    Timestamp last_imu = 0;
+    std::size_t frames = 0, samples = 0;
+    for (const auto& e : events) {
+      if (const auto* s = std::get_if<ImuSample>(&e)) {
+        EXPECT_GT(s->t, last_imu);  // each source keeps its own order
+        last_imu = s->t;
+        ++samples;
+        continue;
+      }
+      const Timestamp t = std::get<MultiCameraFrame>(e).t;
+      EXPECT_EQ(t, ds.frames()[frames++].t);
+      if (order == EurocDataset::EventOrder::Time) {
+        EXPECT_LT(last_imu, t);  // the sample before it (none before the first frame)
+        if (last_imu > 0) {
+          EXPECT_LT(t - last_imu, fromMillis(5));
+        }
+      } else {
+        EXPECT_GE(last_imu, t);  // the sample that covers it, no later one
+        EXPECT_LT(last_imu - t, fromMillis(5));
+      }
+    }
+    EXPECT_EQ(frames, 4u);
+    EXPECT_EQ(samples, 41u);
+  }
+  // On the grid (the tiny dataset as written) both orders are the same.
+  TinyDataset g("euroc_ongrid");
+  const EurocDataset on = EurocDataset::open(g.root, g.config());
+  const auto a = on.events(), b = on.events(EurocDataset::EventOrder::ImuCoversFrames);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].index(), b[i].index()) << i;
+}
+
 TEST(EurocReader, CameraSubset) {
   MCVIO_REQUIRE_SHARED(dir, "euroc/V1_01_micro");
   EurocReaderOptions opt;

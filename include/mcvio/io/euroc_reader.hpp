@@ -40,9 +40,14 @@ class EurocDataset {
   const std::vector<std::string>& missingImages() const { return missing_; }
   const std::vector<std::string>& warnings() const { return warnings_; }
 
-  /// IMU samples and frames merged in time order (at equal stamps the IMU sample comes first,
-  /// so a frame always has the IMU data up to its time).
-  std::vector<SensorEvent> events() const;
+  /// How frames and IMU samples are merged: `Time` in time order (at equal stamps the IMU
+  /// sample first), what a live system receives; `ImuCoversFrames` holds each frame back until
+  /// the first IMU sample at or after its time, so that whoever processes the events in order
+  /// can integrate the gyro up to the image — what `mcvio run` waits for before it tracks a
+  /// frame. They differ where the camera's clock is off the IMU's grid (a 24.5 Hz camera with a
+  /// 200 Hz IMU): in time order such a frame has no rotation from its last frame.
+  enum class EventOrder { Time, ImuCoversFrames };
+  std::vector<SensorEvent> events(EventOrder order = EventOrder::Time) const;
   double durationSeconds() const;
 
  private:
