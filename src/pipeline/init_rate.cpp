@@ -122,7 +122,9 @@ InitRateResult runInitRate(const InitRateOptions& o) {
           if (std::find(cams.begin(), cams.end(), cf.camera) != cams.end()) sub_frame.cameras.push_back(cf);
         if (sub_frame.cameras.empty()) continue;
         const Timestamp ts = rig.stateTime(sub_frame);
-        while (ii < imu.size() && imu[ii].t <= ts) buf.push_back(imu[ii++]);
+        // Up to the first sample at or after the frame, as mcvio run hands the estimator a frame
+        // once the IMU has reached it (the interval's end is then interpolated, not held).
+        while (ii < imu.size() && (buf.empty() || buf.back().t < ts)) buf.push_back(imu[ii++]);
         if (buf.empty()) continue;
         auto r = init.addFrame(ts, sub_frame, buf);
         if (!r) continue;
