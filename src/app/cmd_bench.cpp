@@ -59,6 +59,7 @@ struct BackendRun {
   std::vector<TrackQuality> quality;
   std::vector<std::optional<CameraFeatures>> last;
   std::vector<double> wall, cpu, host;  // host: time outside the image engine's calls (engine backends)
+  std::size_t camera_frames = 0, with_rotation = 0;
 };
 
 // The figures of one backend over the run.
@@ -71,6 +72,9 @@ nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t f
   j["wall_ms"] = summaryJson(summarize(r.wall), false, true, true);
   j["cpu_ms"] = summaryJson(summarize(r.cpu), false, true, true);
   if (!r.host.empty()) j["host_decisions_ms"] = summaryJson(summarize(r.host), false, true, true);
+  // Share of camera frames tracked with the gyro's rotation (all but each camera's first,
+  // unless the IMU fails to reach the images).
+  j["gyro_rotation_share"] = r.camera_frames ? static_cast<double>(r.with_rotation) / static_cast<double>(r.camera_frames) : 0.0;
   // Overall figures over all cameras, and per camera.
   std::vector<double> feat, newf, occ;
   nlohmann::json per = nlohmann::json::array();
@@ -197,6 +201,8 @@ std::vector<nlohmann::json> runBackends(const BenchArgs& a, const Config& cfg, c
           r.cpu.push_back(cf.cpu_ms);
           if (cf.engine_wall_ms >= 0) r.host.push_back(cf.wall_ms - cf.engine_wall_ms);
         }
+        ++r.camera_frames;
+        r.with_rotation += cf.gyro_rotation;
         r.quality[slot].addFrame(cf, cc.width, cc.height);
         if (!range[slot].mm.empty() && r.last[slot] && !last_range[slot].mm.empty()) {
           // Stamps are already in the IMU clock (the reader applies the offsets).
@@ -277,6 +283,7 @@ int runBenchFrontend(const BenchArgs& a) {
       fmt::print("{}: drift along the true motion {:+.2e} of the displacement (mean); {:.2f} % of samples > 10 % behind, {:.2f} % ahead\n",
                  r["frontend"].get<std::string>(), r["track_lag"]["mean_fraction"].get<double>(),
                  100 * r["track_lag"]["behind_share"].get<double>(), 100 * r["track_lag"]["ahead_share"].get<double>());
+  fmt::print("camera frames tracked with the gyro's rotation: {:.1f} %\n", 100 * runs[0]["gyro_rotation_share"].get<double>());
   for (const auto& r : runs)
     if (r.contains("host_decisions_ms"))
       fmt::print("{}: time outside the image engine (the tracker's decisions, on the host with any engine): median {:.3f} ms, p95 {:.3f} ms\n",

@@ -131,7 +131,9 @@ FrontendFrame Frontend::process(const MultiCameraFrame& frame) {
   std::vector<CameraFeatures> results(jobs.size());
   pool_->parallelFor(jobs.size(), [&](std::size_t i) {
     const Job& j = jobs[i];
-    results[i] = trackers_[j.slot]->track(*j.image, j.t, cameraRotation(j.slot, j.t), gyro_bias_.has_value());
+    const auto R = cameraRotation(j.slot, j.t);
+    results[i] = trackers_[j.slot]->track(*j.image, j.t, R, gyro_bias_.has_value());
+    results[i].gyro_rotation = R.has_value();
   });
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     last_t_[jobs[i].slot] = jobs[i].t;

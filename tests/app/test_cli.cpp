@@ -118,8 +118,10 @@ TEST(Cli, BenchFrontendRunsBackendsSideBySide) {
   EXPECT_EQ(j[0]["features"], j[1]["features"]);
   EXPECT_EQ(j[0]["track_error_px"], j[1]["track_error_px"]);
   EXPECT_EQ(j[0]["grid_occupancy"], j[1]["grid_occupancy"]);
-  // With ground truth the rotations are bias-corrected by default, as in a running system.
+  // With ground truth the rotations are bias-corrected by default, as in a running system,
+  // and every camera frame but the first of each camera (1 of 41) has one.
   EXPECT_EQ(j[0]["machine"]["gyro_bias"], "groundtruth");
+  EXPECT_NEAR(j[0]["gyro_rotation_share"].get<double>(), 40.0 / 41.0, 1e-9);
   const auto bad = run("bench frontend --dataset " + (dir / "ds").string() + " --frontend cpu,nonsense");
   EXPECT_NE(bad.status, 0);
   EXPECT_NE(bad.out.find("nonsense"), std::string::npos) << bad.out;

@@ -455,11 +455,28 @@ TEST(Frontend, FisheyeTracksKeepUpWithTheirPointsNearTheImageCircle) {
   const Config cfg = configForDataset(dir, std::nullopt);
   const EurocDataset ds = EurocDataset::open(dir, cfg);
   Frontend fe(cfg, {}, "cpu", 2);
-  const TrackQuality q = measureTracks(fe, ds, cfg, dir, [](const CameraFeatures&) {});
+  std::size_t frames = 0, rotated = 0;
+  const TrackQuality q = measureTracks(fe, ds, cfg, dir, [&](const CameraFeatures& cf) { ++frames, rotated += cf.gyro_rotation; });
   const auto lag = q.trackLag();
   EXPECT_GT(lag.count, 500u);
   EXPECT_LT(std::abs(lag.mean_fraction), 3e-3);
   EXPECT_LT(q.outlierRate(), 0.01);
+  // The 24.5 Hz frames lie between the 200 Hz IMU's samples (on its grid once every 49
+  // frames): held until the IMU covers them, every frame but each camera's first has the
+  // gyro's rotation; fed in plain time order, none of the first ten has.
+  EXPECT_EQ(rotated, frames - 2);
+  Frontend plain(cfg, {}, "cpu", 2);
+  std::size_t plain_frames = 0, plain_rotated = 0;
+  for (const auto& e : ds.events()) {
+    if (const auto* s = std::get_if<ImuSample>(&e)) {
+      plain.addImu(*s);
+      continue;
+    }
+    if (plain_frames >= 20) break;
+    for (const auto& cf : plain.process(std::get<MultiCameraFrame>(e)).cameras) ++plain_frames, plain_rotated += cf.gyro_rotation;
+  }
+  EXPECT_EQ(plain_frames, 20u);
+  EXPECT_EQ(plain_rotated, 0u);
   fs::remove_all(dir);
 }
 

@@ -38,6 +38,10 @@ struct CameraFeatures {
   /// Of wall_ms, the part spent in the image engine's calls (cpu / cuda backends; < 0 for
   /// the others): the rest is the tracker's decisions, which run on the host either way.
   double engine_wall_ms = -1;
+  /// Whether the frame came with the gyro's rotation since this camera's previous frame (set
+  /// by Frontend): without it LK starts from the old pixels and RANSAC fits an essential
+  /// matrix. Missing on a first frame, or where the IMU did not reach the image's time.
+  bool gyro_rotation = false;
 };
 
 /// Hands out feature ids, unique over all the cameras that share it and the same in every
