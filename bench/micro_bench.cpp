@@ -64,7 +64,7 @@ void BM_Pyramid(benchmark::State& state) {
   ImagePyramid p;
   for (auto _ : state) {
     p.build(f.a, 3);
-    benchmark::DoNotOptimize(p.level(3).origin());
+    benchmark::DoNotOptimize(p.level(3).valuesOrigin());  // the levels above the base hold floats only
   }
 }
 BENCHMARK(BM_Pyramid)->Unit(benchmark::kMicrosecond);

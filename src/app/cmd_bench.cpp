@@ -22,6 +22,7 @@
 #include "mcvio/io/image_io.hpp"
 #include "mcvio/io/trajectory_io.hpp"
 #include "mcvio/pipeline/backend_bench.hpp"
+#include "mcvio/pipeline/pipeline.hpp"
 #include "progress.hpp"
 
 namespace mcvio::app {
@@ -142,12 +143,6 @@ nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t f
   return j;
 }
 
-// The ground truth's gyro bias at t (the state at or before it; the bias moves slowly).
-Vec3 gyroBiasAt(const std::vector<GroundTruthState>& states, Timestamp t) {
-  const auto it = std::upper_bound(states.begin(), states.end(), t, [](Timestamp v, const GroundTruthState& s) { return v < s.t; });
-  return it == states.begin() ? states.front().bias_gyro : std::prev(it)->bias_gyro;
-}
-
 // All backends over the same data, interleaved frame by frame (the order alternating), so
 // that each sees the machine in the same state: on these VMs the same code run twice in a row
 // differed by 20 % in CPU time, which a run of one backend after the other takes for a
@@ -175,7 +170,8 @@ std::vector<nlohmann::json> runBackends(const BenchArgs& a, const Config& cfg, c
     // As `mcvio run` once initialised: rotations corrected by the estimator's bias, here the
     // ground truth's, and trusted (RANSAC on bearings then fits only the translation).
     if (a.gyro_bias == "groundtruth")
-      for (auto& r : runs) r->fe.setGyroBias(gyroBiasAt(ds.groundTruth(), frame.t));
+      if (const auto gt = groundTruthAt(ds.groundTruth(), frame.t))
+        for (auto& r : runs) r->fe.setGyroBias(gt->bias_gyro);
     for (std::size_t k = 0; k < runs.size(); ++k) {
       const std::size_t i = frames % 2 == 0 ? k : runs.size() - 1 - k;
       out[i] = runs[i]->fe.process(frame);
