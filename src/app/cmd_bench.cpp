@@ -77,7 +77,7 @@ nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t f
   // unless the IMU fails to reach the images).
   j["gyro_rotation_share"] = r.camera_frames ? static_cast<double>(r.with_rotation) / static_cast<double>(r.camera_frames) : 0.0;
   // Overall figures over all cameras, and per camera.
-  std::vector<double> feat, newf, occ;
+  std::vector<double> feat, newf, occ, occ_tracked;
   nlohmann::json per = nlohmann::json::array();
   double err_median = 0, err_p95 = 0, outliers = 0, drift_median = 0, drift_p95 = 0, lag_mean = 0, lag_behind = 0, lag_ahead = 0;
   std::size_t err_count = 0, drift_count = 0, lag_count = 0;
@@ -89,6 +89,15 @@ nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t f
     pc["new_features"] = {{"mean", q.newFeatures().mean}};
     pc["track_length"] = summaryJson(q.trackLength(), true, true, false);
     pc["grid_occupancy"] = q.gridOccupancy();
+    pc["grid_occupancy_tracked"] = q.gridOccupancyTracked();
+    {
+      // Where the features are: per cell of the 8x8 grid, the share of frames it held one.
+      const auto cells = q.cellOccupancy();
+      nlohmann::json rows = nlohmann::json::array();
+      for (int y = 0; y < TrackQuality::kGrid; ++y)
+        rows.push_back(std::vector<double>(cells.begin() + y * TrackQuality::kGrid, cells.begin() + (y + 1) * TrackQuality::kGrid));
+      pc["grid_cells"] = rows;
+    }
     if (q.hasTrackErrors()) {
       pc["track_error_px"] = summaryJson(q.trackError(), false, true, true);
       pc["outlier_rate"] = q.outlierRate();
@@ -114,6 +123,7 @@ nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t f
     feat.push_back(q.features().mean);
     newf.push_back(q.newFeatures().mean);
     occ.push_back(q.gridOccupancy());
+    occ_tracked.push_back(q.gridOccupancyTracked());
     per.push_back(pc);
   }
   auto mean = [](const std::vector<double>& v) {
@@ -129,6 +139,7 @@ nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t f
     j["track_length"] = {{"mean", mean(tl_mean)}, {"median", mean(tl_median)}};
   }
   j["grid_occupancy"] = mean(occ);
+  j["grid_occupancy_tracked"] = mean(occ_tracked);
   if (err_count > 0) {
     // Count-weighted over cameras.
     j["track_error_px"] = {{"median", err_median / err_count}, {"p95", err_p95 / err_count}};
@@ -279,6 +290,9 @@ int runBenchFrontend(const BenchArgs& a) {
       fmt::print("{}: drift along the true motion {:+.2e} of the displacement (mean); {:.2f} % of samples > 10 % behind, {:.2f} % ahead\n",
                  r["frontend"].get<std::string>(), r["track_lag"]["mean_fraction"].get<double>(),
                  100 * r["track_lag"]["behind_share"].get<double>(), 100 * r["track_lag"]["ahead_share"].get<double>());
+  fmt::print("grid occupancy by tracked features (seen in an earlier frame too):");
+  for (const auto& r : runs) fmt::print(" {} {:.3f}", r["frontend"].get<std::string>(), r["grid_occupancy_tracked"].get<double>());
+  fmt::print("\n");
   fmt::print("camera frames tracked with the gyro's rotation: {:.1f} %\n", 100 * runs[0]["gyro_rotation_share"].get<double>());
   for (const auto& r : runs)
     if (r.contains("host_decisions_ms"))

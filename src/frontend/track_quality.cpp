@@ -40,21 +40,36 @@ std::optional<double> RangeImage::at(const Vec2& px) const {
   return v * 1e-3;
 }
 
+std::vector<double> TrackQuality::cellOccupancy() const {
+  std::vector<double> share(cell_frames_.size(), 0.0);
+  if (occupancy_.empty()) return share;
+  for (std::size_t k = 0; k < share.size(); ++k) share[k] = cell_frames_[k] / static_cast<double>(occupancy_.size());
+  return share;
+}
+
 void TrackQuality::addFrame(const CameraFeatures& cf, int width, int height) {
   features_.push_back(static_cast<double>(cf.features.size()));
   new_features_.push_back(cf.new_features);
-  bool cell[8][8] = {};
+  // Cells holding any feature, and cells holding a tracked one (seen in an earlier frame too:
+  // a corner detected and lost at once gives the estimator nothing).
+  bool cell[kGrid][kGrid] = {}, tracked[kGrid][kGrid] = {};
   std::map<std::uint64_t, int> now;
   for (const auto& f : cf.features) {
-    const int cx = std::clamp(static_cast<int>(f.pixel.x() * 8 / width), 0, 7);
-    const int cy = std::clamp(static_cast<int>(f.pixel.y() * 8 / height), 0, 7);
+    const int cx = std::clamp(static_cast<int>(f.pixel.x() * kGrid / width), 0, kGrid - 1);
+    const int cy = std::clamp(static_cast<int>(f.pixel.y() * kGrid / height), 0, kGrid - 1);
     cell[cy][cx] = true;
+    if (f.track_length >= 2) tracked[cy][cx] = true;
     now[f.id] = f.track_length;
   }
-  int n = 0;
-  for (auto& r : cell)
-    for (bool b : r) n += b;
-  occupancy_.push_back(n / 64.0);
+  int n = 0, n_tracked = 0;
+  for (int y = 0; y < kGrid; ++y)
+    for (int x = 0; x < kGrid; ++x) {
+      n += cell[y][x];
+      n_tracked += tracked[y][x];
+      cell_frames_[static_cast<std::size_t>(y) * kGrid + x] += cell[y][x];
+    }
+  occupancy_.push_back(n / static_cast<double>(kGrid * kGrid));
+  occupancy_tracked_.push_back(n_tracked / static_cast<double>(kGrid * kGrid));
   // Tracks that ended: their last length.
   for (const auto& [id, len] : alive_)
     if (!now.count(id)) track_lengths_.push_back(len);

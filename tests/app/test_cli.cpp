@@ -111,6 +111,23 @@ TEST(Cli, BenchFrontendRunsBackendsSideBySide) {
     // 150-feature budget, 752x480: the budget is filled and the 8x8 grid mostly covered.
     EXPECT_GT(b["features"]["mean"].get<double>(), 100);
     EXPECT_GT(b["grid_occupancy"].get<double>(), 0.5);
+    // Tracked features are some of all features: their cells are a subset.
+    EXPECT_GT(b["grid_occupancy_tracked"].get<double>(), 0.5);
+    EXPECT_LE(b["grid_occupancy_tracked"].get<double>(), b["grid_occupancy"].get<double>());
+    // Per camera, the 8x8 map of where the features were; its mean is the camera's occupancy.
+    for (const auto& pc : b["per_camera"]) {
+      ASSERT_EQ(pc["grid_cells"].size(), 8u);
+      double sum = 0;
+      for (const auto& row : pc["grid_cells"]) {
+        ASSERT_EQ(row.size(), 8u);
+        for (const auto& c : row) {
+          EXPECT_GE(c.get<double>(), 0.0);
+          EXPECT_LE(c.get<double>(), 1.0);
+          sum += c.get<double>();
+        }
+      }
+      EXPECT_NEAR(sum / 64.0, pc["grid_occupancy"].get<double>(), 1e-12);
+    }
     // Against the simulator's truth: sub-pixel steps (measured 0.16 px median on 60 s).
     EXPECT_LT(b["track_error_px"]["median"].get<double>(), 0.5);
   }

@@ -275,6 +275,35 @@ TEST(TrackQuality, LagOfTracksThatFallBehindTheirPoints) {
   EXPECT_NEAR(q.trackDrift().p95, 6.0, 0.01);
 }
 
+// Occupancy by hand on a 160 x 80 image (cells 20 x 10 px): frame 1 has two new corners in
+// cells (0,0) and (7,7); in frame 2 the first is tracked (length 2) and a new one appears in
+// cell (3,2), the second is gone. Any feature: 2 and 2 of 64 cells; tracked ones: 0 and 1.
+TEST(TrackQuality, OccupancyOfAllAndOfTrackedFeatures) {
+  auto feature = [](std::uint64_t id, double x, double y, int length) {
+    Feature f;
+    f.id = id;
+    f.pixel = Vec2(x, y);
+    f.track_length = length;
+    return f;
+  };
+  TrackQuality q;
+  CameraFeatures f1, f2;
+  f1.features = {feature(1, 5, 5, 1), feature(2, 155, 75, 1)};
+  f2.features = {feature(1, 7, 6, 2), feature(3, 65, 25, 1)};
+  q.addFrame(f1, 160, 80);
+  q.addFrame(f2, 160, 80);
+  EXPECT_DOUBLE_EQ(q.gridOccupancy(), 2.0 / 64.0);
+  EXPECT_DOUBLE_EQ(q.gridOccupancyTracked(), 0.5 / 64.0);
+  const auto cells = q.cellOccupancy();
+  ASSERT_EQ(cells.size(), 64u);
+  EXPECT_DOUBLE_EQ(cells[0], 1.0);            // (0,0) both frames
+  EXPECT_DOUBLE_EQ(cells[7 * 8 + 7], 0.5);    // (7,7) first frame only
+  EXPECT_DOUBLE_EQ(cells[2 * 8 + 3], 0.5);    // (3,2) second frame only
+  double sum = 0;
+  for (double c : cells) sum += c;
+  EXPECT_DOUBLE_EQ(sum / 64.0, q.gridOccupancy());  // the mean over cells is the mean over frames
+}
+
 TEST(Ransac, EpipolarAngleIsZeroForTrueCorrespondences) {
   const Pose T(so3::expQuat(Vec3(0.1, 0.2, -0.1)), Vec3(0.5, 0.1, -0.2));
   const Vec3 X(1, -2, 4);

@@ -44,7 +44,15 @@ class TrackQuality {
   Summary features() const { return summarize(features_); }
   Summary newFeatures() const { return summarize(new_features_); }
   Summary trackLength() const { return summarize(track_lengths_); }
+  /// Side of the occupancy grid (cells of width/8 x height/8).
+  static constexpr int kGrid = 8;
+  /// Mean share of the grid's cells holding a feature.
   double gridOccupancy() const { return summarize(occupancy_).mean; }
+  /// The same counting only tracked features (seen in an earlier frame as well): corners that
+  /// are detected and lost at once — on a fisheye's image-circle edge, say — do not count.
+  double gridOccupancyTracked() const { return summarize(occupancy_tracked_).mean; }
+  /// Per cell, row by row (kGrid x kGrid), the share of frames in which it held a feature.
+  std::vector<double> cellOccupancy() const;
   bool hasTrackErrors() const { return !errors_.empty(); }
   Summary trackError() const { return summarize(errors_); }
   double outlierRate(double threshold_px = 2.0) const;
@@ -63,7 +71,8 @@ class TrackQuality {
   Lag trackLag() const;
 
  private:
-  std::vector<double> features_, new_features_, track_lengths_, occupancy_, errors_;
+  std::vector<double> features_, new_features_, track_lengths_, occupancy_, occupancy_tracked_, errors_;
+  std::vector<int> cell_frames_ = std::vector<int>(kGrid * kGrid, 0);  // frames each cell held a feature
   std::map<std::uint64_t, int> alive_;  // id -> length, of the last frame's features
   std::vector<double> drift_, lag_;
   struct Start {
