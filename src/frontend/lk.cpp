@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <cstring>
+#include <stdexcept>
+#include <string>
 
 #include "mcvio/frontend/kernels.hpp"
 #include "simd.hpp"
@@ -23,16 +25,17 @@ using simd::Lanes;
 
 // The iteration loop: per window row, bilinear samples v of the new image, d = v - m_t, and
 // the sums lkOffsetError needs (sum d, gx d, gy d), with the mean absolute residual under the
-// previous iteration's offset. Rows are padded to a multiple of 8 lanes whose gradients,
-// weights and template are zero, so the padding reads pixels but adds nothing. `img` is the
-// level's float copy (PaddedImage::values).
+// previous iteration's offset md: e = (v - m_t) - md - (t - m_t) = d + (m_t - md) - t, the
+// template as sampled. Rows are padded to a multiple of 8 lanes whose gradients, weights and
+// template are zero, so the padding reads pixels but adds nothing. `img` is the level's float
+// copy (PaddedImage::values).
 MCVIO_SIMD_CLONES
 void lkErrorSums(const float* img, int stride, const BilinearWeights& w, int W, int chunks, const float* tmpl,
                  const float* gx, const float* gy, const float* weight, float t_mean, float md, float out[4]) {
   Lanes sd = {}, sx = {}, sy = {}, abs_sum = {};
   using simd::load;
   const Lanes w00 = simd::splat(w.w00), w01 = simd::splat(w.w01), w10 = simd::splat(w.w10), w11 = simd::splat(w.w11);
-  const Lanes mt = simd::splat(t_mean), mdv = simd::splat(md);
+  const Lanes mt = simd::splat(t_mean), mdv = simd::splat(t_mean - md);
   const int row_len = chunks * kLanes;
   for (int j = 0; j < W; ++j) {
     const float* r0 = img + static_cast<std::ptrdiff_t>(w.y0 + j) * stride + w.x0;
@@ -46,7 +49,7 @@ void lkErrorSums(const float* img, int stride, const BilinearWeights& w, int W, 
       sd += d;
       sx += load(gx + o + i) * d;
       sy += load(gy + o + i) * d;
-      const Lanes e = d - mdv * wt - load(tmpl + o + i);
+      const Lanes e = d + mdv * wt - load(tmpl + o + i);
       abs_sum += e < 0 ? -e : e;
     }
   }
@@ -55,24 +58,32 @@ void lkErrorSums(const float* img, int stride, const BilinearWeights& w, int W, 
 
 // The template of one level: bilinear samples of the previous image over the window plus a
 // one-pixel rim (rows of `rim_len` floats), then central-difference gradients, the normal
-// matrix [a b; b c], the template's mean t_mean and the zero-mean template t - t_mean with its
-// sums for lkOffsetError. Outputs use the padded row layout of lkErrorSums; `weight` (1 inside
-// the window, 0 in the padding) zeroes the padded lanes' gradients and template.
+// matrix [a b; b c], the template's mean t_mean and the sums lkOffsetError needs; the template
+// is kept as sampled (lkErrorSums takes its mean out) and sum g (t - m_t) comes from the same
+// pass as sum g t - m_t sum g. Outputs use the padded row layout of lkErrorSums; `weight` (1
+// inside the window, 0 in the padding) zeroes the padded lanes' gradients and template.
 MCVIO_SIMD_CLONES
 void lkTemplate(const float* img, int stride, const BilinearWeights& w, int W, int chunks, int rim_len, float* rim,
                 const float* weight, float* t, float* gx, float* gy, float& a_out, float& b_out, float& c_out,
                 LkPhotometry& ph, float& t_mean) {
   using simd::load;
-  const Lanes w00 = simd::splat(w.w00), w01 = simd::splat(w.w01), w10 = simd::splat(w.w10), w11 = simd::splat(w.w11);
-  for (int j = 0; j < W + 2; ++j) {
-    const float* r0 = img + static_cast<std::ptrdiff_t>(w.y0 + j) * stride + w.x0;
-    const float* r1 = r0 + stride;
-    float* out = rim + static_cast<std::size_t>(j) * rim_len;
-    for (int i = 0; i < rim_len; i += kLanes)
-      simd::store(out + i, w00 * load(r0 + i) + w01 * load(r0 + i + 1) + w10 * load(r1 + i) + w11 * load(r1 + i + 1));
+  // Bilinear in two passes: each image row is blended horizontally once and used by the two
+  // rim rows it lies between (half the loads of the four-tap form, the same weights).
+  const float fx = w.w01 + w.w11, fy = w.w10 + w.w11;
+  const Lanes fxv = simd::splat(fx), fyv = simd::splat(fy);
+  Lanes above[kMaxLkWindow / kLanes + 2];  // one per chunk of a rim row (row_len + 8 floats)
+  const int rim_chunks = rim_len / kLanes;
+  for (int j = 0; j <= W + 2; ++j) {
+    const float* r = img + static_cast<std::ptrdiff_t>(w.y0 + j) * stride + w.x0;
+    float* out = rim + static_cast<std::size_t>(j > 0 ? j - 1 : 0) * rim_len;
+    for (int c = 0; c < rim_chunks; ++c) {
+      const Lanes a = load(r + c * kLanes), h = a + fxv * (load(r + c * kLanes + 1) - a);
+      if (j > 0) simd::store(out + c * kLanes, above[c] + fyv * (h - above[c]));
+      above[c] = h;
+    }
   }
   const Lanes half = simd::splat(0.5f);
-  Lanes a = {}, b = {}, c = {}, st = {};
+  Lanes a = {}, b = {}, c = {}, st = {}, sgx = {}, sgy = {}, sgxt = {}, sgyt = {};
   const int row_len = chunks * kLanes;
   for (int j = 0; j < W; ++j) {
     const float* up = rim + static_cast<std::size_t>(j) * rim_len + 1;
@@ -91,21 +102,15 @@ void lkTemplate(const float* img, int stride, const BilinearWeights& w, int W, i
       a += gxv * gxv;
       b += gxv * gyv;
       c += gyv * gyv;
+      sgx += gxv, sgy += gyv, sgxt += gxv * tv, sgyt += gyv * tv;
     }
   }
   a_out = simd::sum(a);
   b_out = simd::sum(b);
   c_out = simd::sum(c);
-  // The template made zero-mean (inside the window), and its photometric sums.
   t_mean = simd::sum(st) / static_cast<float>(W * W);
-  const Lanes mt = simd::splat(t_mean);
-  Lanes sgx = {}, sgy = {}, sgxt = {}, sgyt = {};
-  for (std::size_t k = 0; k < static_cast<std::size_t>(W) * row_len; k += kLanes) {
-    const Lanes tz = (load(t + k) - mt) * load(weight + k), u = load(gx + k), v = load(gy + k);
-    simd::store(t + k, tz);
-    sgx += u, sgy += v, sgxt += u * tz, sgyt += v * tz;
-  }
-  ph.gx_sum = simd::sum(sgx), ph.gy_sum = simd::sum(sgy), ph.gx_t = simd::sum(sgxt), ph.gy_t = simd::sum(sgyt);
+  ph.gx_sum = simd::sum(sgx), ph.gy_sum = simd::sum(sgy);
+  ph.gx_t = simd::sum(sgxt) - t_mean * ph.gx_sum, ph.gy_t = simd::sum(sgyt) - t_mean * ph.gy_sum;
 }
 }  // namespace
 
@@ -116,6 +121,7 @@ LkStatus LkTracker::trackLevel(const PaddedImage& prev, const PaddedImage& next,
   const float min_eigen = o.min_eigen / static_cast<float>(1 << (2 * level));
   const int W = o.window, half = W / 2, P = W + 2;
   const int chunks = (W + kLanes - 1) / kLanes, row_len = chunks * kLanes;
+  if (W > kMaxLkWindow) throw std::invalid_argument("LK window larger than " + std::to_string(kMaxLkWindow) + " px");
   if (!windowFits(prev, p.x, p.y, half)) return LkStatus::LeftImage;
   // Rim rows one chunk wider than the window rows, so the gradient loads at +-1 stay inside.
   const int rim_len = row_len + kLanes;

@@ -131,6 +131,11 @@ TEST(Config, WrongTypesAndValues) {
   EXPECT_NE(msg.find("(0, 360]"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "  max_features: 120", "  max_features: 120\n  detection_margin_px: -1"));
   EXPECT_NE(msg.find("frontend.detection_margin_px"), std::string::npos) << msg;
+  msg = errorOf(replace(kValid, "  max_features: 120", "  max_features: 120\n  lk_window: 33"));
+  EXPECT_NE(msg.find("frontend.lk_window"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("3 to 31"), std::string::npos) << msg;
+  msg = errorOf(replace(kValid, "  max_features: 120", "  max_features: 120\n  anchor_window: 20"));
+  EXPECT_NE(msg.find("frontend.anchor_window"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "window_size: 8", "window_size: 2"));
   EXPECT_NE(msg.find("estimator.window_size"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "name: back", "name: front"));

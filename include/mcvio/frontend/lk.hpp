@@ -13,6 +13,9 @@ struct Point2f {
   float x = 0, y = 0;
 };
 
+/// The largest LK window the trackers take (the config's bound; the CUDA engine's shared memory).
+constexpr int kMaxLkWindow = 31;
+
 struct LkOptions {
   int window = 21;           ///< odd window side [px], the same at every level
   int max_iterations = 30;   ///< per level

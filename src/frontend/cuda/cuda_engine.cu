@@ -26,7 +26,7 @@ void check(cudaError_t e, const char* what) {
 }
 
 constexpr int kB = kPyramidBorder;
-constexpr int kMaxWindow = 31;
+constexpr int kMaxWindow = kMaxLkWindow;  // LK and anchor windows (config: 3 to 31)
 constexpr int kWarpsPerBlock = 2;
 constexpr int kMaxCorners = 1 << 15;
 
