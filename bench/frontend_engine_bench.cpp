@@ -73,7 +73,7 @@ Result run(const std::string& kind, int cams, int w, int h, int frames, bool anc
       e.pushImage(images[static_cast<std::size_t>(c)][static_cast<std::size_t>((f + 1) % 4)], 3);
       std::vector<Point2f> est = pts[static_cast<std::size_t>(c)];
       std::vector<LkStatus> st;
-      e.track(pts[static_cast<std::size_t>(c)], est, st, lk, 3, 1.0f);
+      e.track(pts[static_cast<std::size_t>(c)], est, st, lk, 3, 1.0f, 1);
       if (anchors) {
         // Each frame's image is the first one shifted: the anchors of the first image hold.
         const auto& p = pts[static_cast<std::size_t>(c)];

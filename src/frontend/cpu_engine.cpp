@@ -19,13 +19,12 @@ class CpuEngine final : public TrackerEngine {
   }
 
   void track(const std::vector<Point2f>& points, std::vector<Point2f>& estimates, std::vector<LkStatus>& status,
-             const LkOptions& o, int levels, float fb_threshold) override {
+             const LkOptions& o, int levels, float fb_threshold, int fb_level) override {
     lk_.track(prev_, curr_, points, estimates, status, o, levels);
     if (fb_threshold <= 0) return;
-    // Backwards the answer is known to within the forward error: start at the original
-    // point and use only the two finest levels.
     back_ = points;
-    lk_.track(curr_, prev_, estimates, back_, back_status_, o, std::min(1, levels));
+    lk_.track(curr_, prev_, estimates, back_, back_status_, o, backTopLevel(levels, fb_level), nullptr,
+              backFinestLevel(levels, fb_level));
     const float thr2 = fb_threshold * fb_threshold;
     for (std::size_t i = 0; i < points.size(); ++i) {
       const float dx = back_[i].x - points[i].x, dy = back_[i].y - points[i].y;

@@ -236,7 +236,7 @@ bool LkTracker::refineAffine(const PaddedImage& prev, const PaddedImage& next, P
 
 void LkTracker::track(const ImagePyramid& prev, const ImagePyramid& next, const std::vector<Point2f>& points,
                       std::vector<Point2f>& estimates, std::vector<LkStatus>& status, const LkOptions& o, int top_level,
-                      std::vector<float>* residual) {
+                      std::vector<float>* residual, int finest_level) {
   status.assign(points.size(), LkStatus::Tracked);
   if (residual) residual->assign(points.size(), 0.f);
   for (std::size_t k = 0; k < points.size(); ++k) {
@@ -244,13 +244,14 @@ void LkTracker::track(const ImagePyramid& prev, const ImagePyramid& next, const 
     Point2f q{estimates[k].x * top_scale, estimates[k].y * top_scale};
     LkStatus s = LkStatus::Tracked;
     float res = 0;
-    for (int L = top_level; L >= 0; --L) {
+    for (int L = top_level; L >= finest_level; --L) {
       const float scale = 1.0f / static_cast<float>(1 << L);
       s = trackLevel(prev.level(L), next.level(L), {points[k].x * scale, points[k].y * scale}, q, o, &res, L);
       if (s != LkStatus::Tracked) break;
       if (L > 0) q = {2.0f * q.x, 2.0f * q.y};
     }
-    if (s == LkStatus::Tracked && o.affine_iterations > 0) {
+    if (finest_level > 1) q = {q.x * static_cast<float>(1 << (finest_level - 1)), q.y * static_cast<float>(1 << (finest_level - 1))};
+    if (s == LkStatus::Tracked && o.affine_iterations > 0 && finest_level == 0) {
       float A[4] = {1, 0, 0, 1};
       Point2f refined = q;
       if (refineAffine(prev.level(0), next.level(0), points[k], refined, A, o)) q = refined;

@@ -55,6 +55,7 @@ void Config::validate() const {
   check(f.min_distance_px >= 0, "frontend.min_distance_px", "must not be negative");
   check(f.detection_margin_px >= 0, "frontend.detection_margin_px", "must not be negative");
   check(f.pyramid_levels >= 0 && f.pyramid_levels <= 8, "frontend.pyramid_levels", "must be in 0..8");
+  check(f.fb_level >= 0 && f.fb_level <= f.pyramid_levels, "frontend.fb_level", "must be in 0..pyramid_levels");
   // Both engines hold a window's samples in fixed-size buffers (the CUDA engine's shared memory).
   check(f.lk_window >= 3 && f.lk_window <= 31 && f.lk_window % 2 == 1, "frontend.lk_window", "must be odd, 3 to 31");
   check(f.lk_max_iterations > 0, "frontend.lk_max_iterations", "must be positive");
@@ -166,6 +167,7 @@ void frontendFields(O& f, V&& v) {
   v("anchor_min_ncc", f.anchor_min_ncc);
   v("lk_epsilon_px", f.lk_epsilon_px);
   v("fb_threshold_px", f.fb_threshold_px);
+  v("fb_level", f.fb_level);
   v("ransac_threshold_px", f.ransac_threshold_px);
   v("harris_block_size", f.harris_block_size);
   v("harris_k", f.harris_k);

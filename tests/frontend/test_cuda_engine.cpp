@@ -81,8 +81,8 @@ TEST_CASE("cuda: LK tracks within 0.05 px of the CPU path, outputs fully written
   std::vector<LkStatus> sc, sg(pts.size(), static_cast<LkStatus>(77));  // poisoned
   LkOptions o;
   o.window = 15;
-  cpu->track(pts, ec, sc, o, 3, 1.0f);
-  gpu->track(pts, eg, sg, o, 3, 1.0f);
+  cpu->track(pts, ec, sc, o, 3, 1.0f, 1);
+  gpu->track(pts, eg, sg, o, 3, 1.0f, 1);
   std::size_t both = 0, agree = 0;
   double worst = 0;
   for (std::size_t i = 0; i < pts.size(); ++i) {

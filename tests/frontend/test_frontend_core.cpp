@@ -340,6 +340,21 @@ TEST_CASE("lk: recovers sub-pixel shifts to 0.05 px, and a 30 px shift with the 
     CHECK(pts.size() >= 20);
     CHECK_MSG(ok + 1 >= static_cast<int>(pts.size()), "shift " << shift.first << "," << shift.second << ": " << ok << " of " << pts.size() << " tracked");
     CHECK_MSG(worst < 0.05, "shift " << shift.first << "," << shift.second << ": worst " << worst);
+    // Stopping at level 1 or 2 (the forward-backward check's pass): level-0 pixels, as precise
+    // as that level's stop (coarse_epsilon, 0.04 px there) scaled up, with its 2x or 4x coarser
+    // resampling: within 0.1 px and 0.25 px. (Level 2 of this 320 x 240 image is 80 x 60 px, a
+    // 15-px window a fifth of its width: the 30 px shift takes one point 22 px astray there,
+    // which levels 1 and 0 then refuse; so level 2 alone is checked on the smaller shifts.)
+    for (int finest : {1, 2}) {
+      if (finest == 2 && std::abs(shift.first) > 10) continue;
+      std::vector<Point2f> coarse = pts;
+      lk.track(pa, pb, pts, coarse, st, o, 3, nullptr, finest);
+      double worst_coarse = 0;
+      for (std::size_t k = 0; k < pts.size(); ++k)
+        if (st[k] == LkStatus::Tracked)
+          worst_coarse = std::max(worst_coarse, std::hypot(coarse[k].x - (pts[k].x + shift.first), coarse[k].y - (pts[k].y + shift.second)));
+      CHECK_MSG(worst_coarse < (finest == 1 ? 0.1 : 0.25), "shift " << shift.first << " finest level " << finest << ": worst " << worst_coarse);
+    }
   }
 }
 
@@ -493,17 +508,27 @@ TEST_CASE("engine: the cpu engine tracks and detects like its parts") {
   engine->pushImage(a, 3);
   engine->pushImage(b, 3);
   const std::vector<Point2f> pts = cornersToTrack(a, 30, 40);
-  std::vector<Point2f> est = pts;
-  std::vector<LkStatus> st;
-  engine->track(pts, est, st, LkOptions{}, 3, 1.0f);
-  int ok = 0;
-  for (std::size_t k = 0; k < pts.size(); ++k) {
-    if (st[k] != LkStatus::Tracked) continue;
-    ++ok;
-    CHECK_NEAR(est[k].x, pts[k].x + 2.25, 0.05);
-    CHECK_NEAR(est[k].y, pts[k].y - 1.5, 0.05);
+  // The forward-backward check on level 1 alone and on levels 1 and 0 (the default): a true
+  // shift passes both.
+  for (int fb_level : {1, 0}) {
+    std::vector<Point2f> est = pts;
+    std::vector<LkStatus> st;
+    engine->track(pts, est, st, LkOptions{}, 3, 1.0f, fb_level);
+    int ok = 0;
+    for (std::size_t k = 0; k < pts.size(); ++k) {
+      if (st[k] != LkStatus::Tracked) continue;
+      ++ok;
+      CHECK_NEAR(est[k].x, pts[k].x + 2.25, 0.05);
+      CHECK_NEAR(est[k].y, pts[k].y - 1.5, 0.05);
+    }
+    CHECK_MSG(ok + 1 >= static_cast<int>(pts.size()), "fb_level " << fb_level << ": " << ok << " of " << pts.size());
   }
-  CHECK(ok + 1 >= static_cast<int>(pts.size()));
+  // The backward pass's levels: one level (fb_level, at most the top), or 1 and 0.
+  CHECK(backFinestLevel(3, 1) == 1 && backTopLevel(3, 1) == 1);
+  CHECK(backFinestLevel(3, 0) == 0 && backTopLevel(3, 0) == 1);
+  CHECK(backFinestLevel(3, 2) == 2 && backTopLevel(3, 2) == 2);
+  CHECK(backFinestLevel(0, 1) == 0 && backTopLevel(0, 1) == 0);  // no pyramid: the base
+  CHECK(backFinestLevel(3, 5) == 3 && backTopLevel(3, 5) == 3);
   std::vector<Corner> corners;
   engine->detect(1, nullptr, HarrisOptions{}, corners);
   CHECK(!corners.empty());

@@ -136,6 +136,8 @@ TEST(Config, WrongTypesAndValues) {
   EXPECT_NE(msg.find("3 to 31"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "  max_features: 120", "  max_features: 120\n  anchor_window: 20"));
   EXPECT_NE(msg.find("frontend.anchor_window"), std::string::npos) << msg;
+  msg = errorOf(replace(kValid, "  max_features: 120", "  max_features: 120\n  fb_level: 4"));
+  EXPECT_NE(msg.find("frontend.fb_level"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "window_size: 8", "window_size: 2"));
   EXPECT_NE(msg.find("estimator.window_size"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "name: back", "name: front"));

@@ -24,9 +24,10 @@ class TrackerEngine {
   virtual void pushImage(const ImageU8& image, int levels) = 0;
   /// LK from the previous into the current image: `estimates` holds the start positions
   /// and receives the results. With fb_threshold > 0 every tracked point is tracked back
-  /// (two finest levels, from the original point) and lost if the round trip is longer.
+  /// from the original point and lost if the round trip is longer: on pyramid level
+  /// `fb_level` alone (backFinestLevel / backTopLevel), or with fb_level 0 on levels 1 and 0.
   virtual void track(const std::vector<Point2f>& points, std::vector<Point2f>& estimates, std::vector<LkStatus>& status,
-                     const LkOptions& options, int levels, float fb_threshold) = 0;
+                     const LkOptions& options, int levels, float fb_threshold, int fb_level) = 0;
   /// Harris corners of the current image at pyramid level `level`, in row-major scan order.
   virtual void detect(int level, const std::uint8_t* mask, const HarrisOptions& options, std::vector<Corner>& out) = 0;
 
@@ -44,6 +45,15 @@ class TrackerEngine {
   virtual void refineAnchors(const std::vector<int>& slots, std::vector<Point2f>& points, std::vector<AnchorResult>& results,
                              std::vector<std::uint8_t>& spent) = 0;
 };
+
+/// The levels the backward pass of the forward-backward check runs on, for a forward pass
+/// starting at `top`: from backTopLevel down to backFinestLevel. Backwards the answer is known
+/// to within the forward error, so it starts at the original point one level up at most.
+inline int backFinestLevel(int top, int fb_level) { return fb_level < top ? (fb_level > 0 ? fb_level : 0) : top; }
+inline int backTopLevel(int top, int fb_level) {
+  const int finest = backFinestLevel(top, fb_level), one_up = top < 1 ? top : 1;
+  return finest > one_up ? finest : one_up;
+}
 
 std::unique_ptr<TrackerEngine> makeCpuEngine();
 

@@ -40,10 +40,12 @@ class LkTracker {
  public:
   /// Tracks `points` of `prev` into `next`. `estimates` holds the initial guesses (level-0
   /// coordinates; typically the points themselves or a gyro prediction) and receives the
-  /// results. `top_level` <= min(prev.levels(), next.levels()) - 1 is where tracking starts.
+  /// results. `top_level` <= min(prev.levels(), next.levels()) - 1 is where tracking starts,
+  /// `finest_level` (<= top_level) where it stops: above 0 the result is that level's, scaled
+  /// to level-0 pixels (a check that needs no more precision than that level's).
   void track(const ImagePyramid& prev, const ImagePyramid& next, const std::vector<Point2f>& points,
              std::vector<Point2f>& estimates, std::vector<LkStatus>& status, const LkOptions& options, int top_level,
-             std::vector<float>* residual = nullptr);
+             std::vector<float>* residual = nullptr, int finest_level = 0);
 
   /// Affine refinement at one level: refines `q` and the 2x2 patch deformation `A` (row-major,
   /// start from identity). Returns false if the normal equations are singular.

@@ -29,6 +29,9 @@ struct FrontendOptions {
                                     ///< below 0.8, and those refinements drift less (docs/benchmarks.md)
   double lk_epsilon_px = 0.01;      ///< LK stops when an update is shorter than this
   double fb_threshold_px = 1.0;     ///< forward-backward check; <= 0 disables it
+  int fb_level = 0;                 ///< pyramid level the backward pass runs on alone (cpu / cuda; 0: levels 1 and
+                                    ///< 0). 1 costs less and drops more steps: fewer outliers, but the helmet's
+                                    ///< back-end lost accuracy with the tracks (docs/benchmarks.md, session 15)
   double ransac_threshold_px = 1.0; ///< essential-matrix RANSAC, on bearings at focal length
   int harris_block_size = 3;        ///< structure-tensor window
   double harris_k = 0.04;

@@ -199,9 +199,11 @@ __global__ void lkLevelKernel(DeviceLevel prev, DeviceLevel next, const Point2f*
 }
 
 // Final checks at level 0 (inside the image, residual) and the forward-backward test.
+// `back_scale` takes the backward results to level 0 (the level kernel leaves them on the
+// level below the finest one it ran).
 __global__ void finishKernel(const Point2f* points, const Point2f* est, const Point2f* back, LkStatus* status,
                              const LkStatus* back_status, const float* residual, int n, int width, int height,
-                             float max_residual, float fb2) {
+                             float max_residual, float fb2, float back_scale) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= n || status[i] != LkStatus::Tracked) return;
   const Point2f q = est[i];
@@ -214,7 +216,7 @@ __global__ void finishKernel(const Point2f* points, const Point2f* est, const Po
     return;
   }
   if (fb2 > 0) {
-    const float dx = back[i].x - points[i].x, dy = back[i].y - points[i].y;
+    const float dx = back_scale * back[i].x - points[i].x, dy = back_scale * back[i].y - points[i].y;
     if (back_status[i] != LkStatus::Tracked || dx * dx + dy * dy > fb2) status[i] = LkStatus::Diverged;
   }
 }
@@ -492,7 +494,7 @@ class CudaEngine final : public TrackerEngine {
   }
 
   void track(const std::vector<Point2f>& points, std::vector<Point2f>& estimates, std::vector<LkStatus>& status,
-             const LkOptions& o, int levels, float fb_threshold) override {
+             const LkOptions& o, int levels, float fb_threshold, int fb_level) override {
     const int n = static_cast<int>(points.size());
     status.assign(points.size(), LkStatus::Tracked);
     if (n == 0) return;
@@ -500,11 +502,11 @@ class CudaEngine final : public TrackerEngine {
     const auto& prev = pyr_[cur_ ^ 1];
     const auto& curr = pyr_[cur_];
     const int top = std::min(levels, static_cast<int>(std::min(prev.size(), curr.size())) - 1);
-    // Host side: initial estimates at the top level, back estimates at level 1.
+    // Host side: initial estimates at the top level, back estimates at the backward pass's top.
     host_pts_.reserve(3 * points.size());
     Point2f* hp = host_pts_.ptr;
     const float s_top = 1.0f / static_cast<float>(1 << top);
-    const int back_top = std::min(1, top);
+    const int back_top = backTopLevel(top, fb_level), back_finest = backFinestLevel(top, fb_level);
     const float s_back = 1.0f / static_cast<float>(1 << back_top);
     for (int i = 0; i < n; ++i) {
       hp[i] = points[static_cast<std::size_t>(i)];
@@ -526,12 +528,13 @@ class CudaEngine final : public TrackerEngine {
       lkLevelKernel<<<blocks, 32 * kWarpsPerBlock, shm, stream_>>>(prev[static_cast<std::size_t>(l)], curr[static_cast<std::size_t>(l)],
                                                                    d_pts, d_est, st_.ptr, res_.ptr, n, l, p);
     if (fb_threshold > 0)
-      for (int l = back_top; l >= 0; --l)
+      for (int l = back_top; l >= back_finest; --l)
         lkLevelKernel<<<blocks, 32 * kWarpsPerBlock, shm, stream_>>>(curr[static_cast<std::size_t>(l)], prev[static_cast<std::size_t>(l)],
                                                                      d_est, d_back, st_.ptr + n, res_.ptr + n, n, l, p);
     finishKernel<<<(n + 127) / 128, 128, 0, stream_>>>(d_pts, d_est, d_back, st_.ptr, st_.ptr + n, res_.ptr, n, curr[0].width,
                                                       curr[0].height, o.max_residual,
-                                                      fb_threshold > 0 ? fb_threshold * fb_threshold : 0.f);
+                                                      fb_threshold > 0 ? fb_threshold * fb_threshold : 0.f,
+                                                      static_cast<float>(1 << (back_finest > 1 ? back_finest - 1 : 0)));
     check(cudaGetLastError(), "LK kernels");
     host_status_.reserve(points.size());
     check(cudaMemcpyAsync(hp + n, d_est, points.size() * sizeof(Point2f), cudaMemcpyDeviceToHost, stream_), "download");
