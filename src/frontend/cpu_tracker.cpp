@@ -103,7 +103,8 @@ class EngineTracker final : public CameraTracker {
           if (auto p = cam.project(R_prev_curr->transpose() * f.bearing); p && cam.inImage(*p)) guess = *p;
         est_.push_back({static_cast<float>(guess.x()), static_cast<float>(guess.y())});
       }
-      inEngine([&] { engine_->track(pts_, est_, status_, lk_, o.pyramid_levels, static_cast<float>(o.fb_threshold_px), o.fb_level);
+      inEngine([&] {
+        engine_->track(pts_, est_, status_, lk_, o.pyramid_levels, static_cast<float>(o.fb_threshold_px), o.fb_level);
       });
       // 1b. Against each track's first patch, so that the steps' errors do not accumulate.
       refined_ = est_;

@@ -73,12 +73,17 @@ void lkTemplate(const float* img, int stride, const BilinearWeights& w, int W, i
   const Lanes fxv = simd::splat(fx), fyv = simd::splat(fy);
   Lanes above[kMaxLkWindow / kLanes + 2];  // one per chunk of a rim row (row_len + 8 floats)
   const int rim_chunks = rim_len / kLanes;
-  for (int j = 0; j <= W + 2; ++j) {
-    const float* r = img + static_cast<std::ptrdiff_t>(w.y0 + j) * stride + w.x0;
-    float* out = rim + static_cast<std::size_t>(j > 0 ? j - 1 : 0) * rim_len;
-    for (int c = 0; c < rim_chunks; ++c) {
-      const Lanes a = load(r + c * kLanes), h = a + fxv * (load(r + c * kLanes + 1) - a);
-      if (j > 0) simd::store(out + c * kLanes, above[c] + fyv * (h - above[c]));
+  const float* r = img + static_cast<std::ptrdiff_t>(w.y0) * stride + w.x0;
+  for (int i = 0, c = 0; c < rim_chunks; i += kLanes, ++c) {
+    const Lanes a = load(r + i);
+    above[c] = a + fxv * (load(r + i + 1) - a);
+  }
+  for (int j = 1; j <= W + 2; ++j) {
+    r += stride;
+    float* out = rim + static_cast<std::size_t>(j - 1) * rim_len;
+    for (int i = 0, c = 0; c < rim_chunks; i += kLanes, ++c) {
+      const Lanes a = load(r + i), h = a + fxv * (load(r + i + 1) - a);
+      simd::store(out + i, above[c] + fyv * (h - above[c]));
       above[c] = h;
     }
   }

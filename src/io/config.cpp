@@ -7,8 +7,10 @@
 #include <string_view>
 #include <type_traits>
 #include <sstream>
+#include <string>
 
 #include "mcvio/core/error.hpp"
+#include "mcvio/frontend/lk.hpp"
 #include "mcvio/io/config_parse.hpp"
 #include "mcvio/io/yaml_node.hpp"
 
@@ -57,7 +59,9 @@ void Config::validate() const {
   check(f.pyramid_levels >= 0 && f.pyramid_levels <= 8, "frontend.pyramid_levels", "must be in 0..8");
   check(f.fb_level >= 0 && f.fb_level <= f.pyramid_levels, "frontend.fb_level", "must be in 0..pyramid_levels");
   // Both engines hold a window's samples in fixed-size buffers (the CUDA engine's shared memory).
-  check(f.lk_window >= 3 && f.lk_window <= 31 && f.lk_window % 2 == 1, "frontend.lk_window", "must be odd, 3 to 31");
+  const int max_window = fe::kMaxLkWindow;
+  check(f.lk_window >= 3 && f.lk_window <= max_window && f.lk_window % 2 == 1, "frontend.lk_window",
+        "must be odd, 3 to " + std::to_string(max_window));
   check(f.lk_max_iterations > 0, "frontend.lk_max_iterations", "must be positive");
   check(f.lk_epsilon_px > 0, "frontend.lk_epsilon_px", "must be positive");
   check(f.ransac_threshold_px > 0, "frontend.ransac_threshold_px", "must be positive");
@@ -70,7 +74,8 @@ void Config::validate() const {
   check(f.groundtruth_noise_correlation >= 0 && f.groundtruth_noise_correlation < 1, "frontend.groundtruth_noise_correlation",
         "must lie in [0, 1)");
   check(f.lk_affine_iterations >= 0, "frontend.lk_affine_iterations", "must not be negative");
-  check(f.anchor_window >= 5 && f.anchor_window <= 31 && f.anchor_window % 2 == 1, "frontend.anchor_window", "must be odd, 5 to 31");
+  check(f.anchor_window >= 5 && f.anchor_window <= max_window && f.anchor_window % 2 == 1, "frontend.anchor_window",
+        "must be odd, 5 to " + std::to_string(max_window));
   check(f.anchor_max_shift_px > 0, "frontend.anchor_max_shift_px", "must be positive");
   check(f.anchor_huber_scale >= 0, "frontend.anchor_huber_scale", "must not be negative (0 turns the robust weights off)");
   check(f.anchor_min_ncc >= -1 && f.anchor_min_ncc < 1, "frontend.anchor_min_ncc", "must lie in [-1, 1) (-1 accepts every refinement)");

@@ -3,6 +3,7 @@
 // Harris corners — behind one interface with a CPU and a CUDA implementation. The tracker
 // around it (prediction, masks, RANSAC, spacing, the quad-tree, ids) is shared, so both
 // backends make the same decisions from the same numbers. Dependency-free (C++17).
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -49,11 +50,8 @@ class TrackerEngine {
 /// The levels the backward pass of the forward-backward check runs on, for a forward pass
 /// starting at `top`: from backTopLevel down to backFinestLevel. Backwards the answer is known
 /// to within the forward error, so it starts at the original point one level up at most.
-inline int backFinestLevel(int top, int fb_level) { return fb_level < top ? (fb_level > 0 ? fb_level : 0) : top; }
-inline int backTopLevel(int top, int fb_level) {
-  const int finest = backFinestLevel(top, fb_level), one_up = top < 1 ? top : 1;
-  return finest > one_up ? finest : one_up;
-}
+inline int backFinestLevel(int top, int fb_level) { return std::clamp(fb_level, 0, std::max(top, 0)); }
+inline int backTopLevel(int top, int fb_level) { return std::max(backFinestLevel(top, fb_level), std::min(1, top)); }
 
 std::unique_ptr<TrackerEngine> makeCpuEngine();
 

@@ -498,7 +498,7 @@ class CudaEngine final : public TrackerEngine {
     const int n = static_cast<int>(points.size());
     status.assign(points.size(), LkStatus::Tracked);
     if (n == 0) return;
-    if (o.window > kMaxWindow) throw std::runtime_error("CUDA engine: LK window larger than 31");
+    if (o.window > kMaxWindow) throw std::runtime_error("CUDA engine: LK window larger than " + std::to_string(kMaxWindow));
     const auto& prev = pyr_[cur_ ^ 1];
     const auto& curr = pyr_[cur_];
     const int top = std::min(levels, static_cast<int>(std::min(prev.size(), curr.size())) - 1);
@@ -585,7 +585,7 @@ class CudaEngine final : public TrackerEngine {
 
   void setAnchorOptions(const AnchorOptions& o) override {
     if (o.window > kMaxWindow || o.window < 3 || o.window % 2 == 0)
-      throw std::runtime_error("CUDA engine: the anchor window must be odd, 3 to 31 px");
+      throw std::runtime_error("CUDA engine: the anchor window must be odd, 3 to " + std::to_string(kMaxWindow) + " px");
     anchor_ = AnchorParams{o.window, o.max_iterations, o.epsilon, o.max_shift_px, o.min_ncc, o.min_eigen, o.max_deformation,
                            o.huber_scale};
   }
