@@ -54,8 +54,9 @@ nlohmann::json summaryJson(const Summary& s, bool mean, bool median, bool p95) {
 
 // One backend's state over the run.
 struct BackendRun {
-  BackendRun(const Config& cfg, const EurocDataset& ds, const std::string& backend, const std::filesystem::path& dataset)
-      : fe(cfg, ds.cameras(), backend, 1, dataset), quality(ds.cameras().size()), last(ds.cameras().size()) {}
+  BackendRun(const Config& cfg, const EurocDataset& ds, const std::string& entry, const std::filesystem::path& dataset)
+      : label(entry), fe(cfg, ds.cameras(), entry, 1, dataset), quality(ds.cameras().size()), last(ds.cameras().size()) {}
+  std::string label;  // the --frontend entry as given ("cpu", "cpu:fast")
   Frontend fe;  // one thread: the CPU figures are per camera, as the targets are stated
   std::vector<TrackQuality> quality;
   std::vector<std::optional<CameraFeatures>> last;
@@ -68,6 +69,8 @@ nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t f
   for (auto& q : r.quality) q.finish();
   nlohmann::json j;
   j["frontend"] = r.fe.backend();
+  j["label"] = r.label;
+  if (r.fe.backend() == "cpu" || r.fe.backend() == "cuda") j["profile"] = r.fe.profile();
   j["cameras"] = ds.cameras();
   j["frames"] = frames;
   j["wall_ms"] = summaryJson(summarize(r.wall), false, true, true);
@@ -276,7 +279,7 @@ int runBenchFrontend(const BenchArgs& a) {
     const bool err = r.contains("track_error_px");
     const bool drift = r.contains("track_drift_px");
     fmt::print("{:<8} {:>12.3f} {:>12.3f} {:>12.3f} {:>12.3f} {:>9.1f} {:>7.1f} {:>10.1f} {:>10.3f} {:>13} {:>8} {:>15}\n",
-               r["frontend"].get<std::string>(), r["cpu_ms"]["median"].get<double>(), r["cpu_ms"]["p95"].get<double>(),
+               r["label"].get<std::string>(), r["cpu_ms"]["median"].get<double>(), r["cpu_ms"]["p95"].get<double>(),
                r["wall_ms"]["median"].get<double>(), r["wall_ms"]["p95"].get<double>(), r["features"]["mean"].get<double>(),
                r["new_features"]["mean"].get<double>(), r["track_length"]["mean"].get<double>(), r["grid_occupancy"].get<double>(),
                err ? fmt::format("{:.3f}/{:.3f}", r["track_error_px"]["median"].get<double>(), r["track_error_px"]["p95"].get<double>())
@@ -288,20 +291,27 @@ int runBenchFrontend(const BenchArgs& a) {
   for (const auto& r : runs)
     if (r.contains("track_lag"))
       fmt::print("{}: drift along the true motion {:+.2e} of the displacement (mean); {:.2f} % of samples > 10 % behind, {:.2f} % ahead\n",
-                 r["frontend"].get<std::string>(), r["track_lag"]["mean_fraction"].get<double>(),
+                 r["label"].get<std::string>(), r["track_lag"]["mean_fraction"].get<double>(),
                  100 * r["track_lag"]["behind_share"].get<double>(), 100 * r["track_lag"]["ahead_share"].get<double>());
   fmt::print("grid occupancy by tracked features (seen in an earlier frame too):");
-  for (const auto& r : runs) fmt::print(" {} {:.3f}", r["frontend"].get<std::string>(), r["grid_occupancy_tracked"].get<double>());
+  for (const auto& r : runs) fmt::print(" {} {:.3f}", r["label"].get<std::string>(), r["grid_occupancy_tracked"].get<double>());
   fmt::print("\n");
   fmt::print("camera frames tracked with the gyro's rotation: {:.1f} %\n", 100 * runs[0]["gyro_rotation_share"].get<double>());
   for (const auto& r : runs)
     if (r.contains("host_decisions_ms"))
       fmt::print("{}: time outside the image engine (the tracker's decisions, on the host with any engine): median {:.3f} ms, p95 {:.3f} ms\n",
-                 r["frontend"].get<std::string>(), r["host_decisions_ms"]["median"].get<double>(), r["host_decisions_ms"]["p95"].get<double>());
-  if (runs.size() > 1)
-    for (std::size_t i = 1; i < runs.size(); ++i)
-      fmt::print("cpu time ratio {}/{}: {:.3f}\n", runs[0]["frontend"].get<std::string>(), runs[i]["frontend"].get<std::string>(),
-                 runs[0]["cpu_ms"]["median"].get<double>() / std::max(1e-9, runs[i]["cpu_ms"]["median"].get<double>()));
+                 r["label"].get<std::string>(), r["host_decisions_ms"]["median"].get<double>(), r["host_decisions_ms"]["p95"].get<double>());
+  // Each run against the baseline (the first opencv run; without one, the first run).
+  std::size_t ref = 0;
+  for (std::size_t i = 0; i < runs.size(); ++i)
+    if (runs[i]["frontend"] == "opencv") {
+      ref = i;
+      break;
+    }
+  for (std::size_t i = 0; i < runs.size(); ++i)
+    if (i != ref)
+      fmt::print("cpu time ratio {}/{}: {:.3f}\n", runs[i]["label"].get<std::string>(), runs[ref]["label"].get<std::string>(),
+                 runs[i]["cpu_ms"]["median"].get<double>() / std::max(1e-9, runs[ref]["cpu_ms"]["median"].get<double>()));
   return 0;
 }
 
@@ -348,7 +358,7 @@ void addBenchCommand(CLI::App& app, Commands& commands) {
   CLI::App* fe = bench->add_subcommand("frontend", "The front-end alone: time per frame per camera, tracking quality");
   fe->add_option("--dataset", args->dataset, "dataset folder")->required();
   fe->add_option("--config", args->config, "config (default: DATASET/mcvio.yaml or its sensor.yaml files)");
-  fe->add_option("--frontend", args->frontend, "backend(s), comma-separated: cpu, opencv, cuda, groundtruth (simulated data)")
+  fe->add_option("--frontend", args->frontend, "backend(s), comma-separated: cpu, opencv, cuda, groundtruth (simulated data); cpu:fast / cuda:fast for the fast profile")
       ->capture_default_str();
   fe->add_option("--cameras", args->cameras, "camera indices, e.g. 0,1 (default: all)")->delimiter(',');
   fe->add_option("--max-features", args->max_features, "feature budget per camera (default: the config's)");
@@ -366,7 +376,7 @@ void addBenchCommand(CLI::App& app, Commands& commands) {
   CLI::App* be = bench->add_subcommand("backend", "The back-end experiment: ATE over windows for all cameras, each alone, and true tracks");
   be->add_option("--dataset", bargs->dataset, "dataset folder with ground truth")->required();
   be->add_option("--config", bargs->config, "config (default: DATASET/mcvio.yaml or its sensor.yaml files)");
-  be->add_option("--frontend", bargs->frontend, "front-end for the camera subsets: cpu, opencv, cuda")->capture_default_str();
+  be->add_option("--frontend", bargs->frontend, "front-end for the camera subsets: cpu, opencv, cuda; cpu:fast / cuda:fast for the fast profile")->capture_default_str();
   be->add_option("--windows", bargs->windows, "evenly spaced windows, each from a ground-truth start")->capture_default_str();
   be->add_option("--window", bargs->window_s, "seconds per window")->capture_default_str();
   be->add_flag("--no-true-tracks", bargs->no_true_tracks, "leave out the true-track subset");

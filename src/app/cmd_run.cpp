@@ -54,7 +54,8 @@ int runRun(const RunArgs& a) {
   fmt::print("dropped frames {}\n", s.dropped_frames);
   for (std::size_t c = 0; c < s.cameras.size(); ++c)
     fmt::print("front-end {} CPU per frame: {}\n", s.cameras[c], ms(s.frontend_cpu_ms_per_camera[c]));
-  fmt::print("front-end ({}) CPU per frame, all cameras: {}\n", s.frontend, ms(s.frontend_cpu_ms_per_frame));
+  fmt::print("front-end ({}{}) CPU per frame, all cameras: {}\n", s.frontend, s.frontend_profile.empty() ? "" : ", " + s.frontend_profile,
+             ms(s.frontend_cpu_ms_per_frame));
   fmt::print("back-end per optimisation: {} (CPU {})\n", ms(s.backend_ms_per_optimization),
              ms(s.backend_cpu_ms_per_optimization));
   fmt::print("latency image -> pose: {}\n", ms(s.latency_ms));
@@ -71,7 +72,7 @@ void addRunCommand(CLI::App& app, Commands& commands) {
   CLI::App* sub = app.add_subcommand("run", "Run the visual-inertial odometry over a dataset (EuRoC/ASL folder)");
   sub->add_option("--dataset", args->dataset, "dataset folder")->required();
   sub->add_option("--config", args->config, "mcvio config (default: DATASET/mcvio.yaml, else the EuRoC sensor.yaml files)");
-  sub->add_option("--frontend", args->frontend, "cpu, opencv, cuda, auto or groundtruth (default: the config's)");
+  sub->add_option("--frontend", args->frontend, "cpu, opencv, cuda, auto or groundtruth (default: the config's); cpu:fast / cuda:fast for the fast profile");
   sub->add_option("--cameras", args->cameras, "camera indices, e.g. 0,1 (default: all)")->delimiter(',');
   sub->add_option("--out", args->out, "output folder (trajectories, points, timing, summary)");
   sub->add_flag("--realtime", args->realtime, "replay at sensor rate; drop frames when behind");

@@ -37,6 +37,15 @@ Frontend::Frontend(const Config& config, std::vector<int> cameras, const std::st
   if (cameras_.empty())
     for (int i = 0; i < static_cast<int>(config.cameras.size()); ++i) cameras_.push_back(i);
   backend_ = backend.empty() ? config.frontend.backend : backend;
+  // "cpu:fast": a backend with a profile of the tracker's options (applyFrontendProfile).
+  if (const auto colon = backend_.find(':'); colon != std::string::npos) {
+    const std::string entry = backend_, profile = entry.substr(colon + 1);
+    backend_ = entry.substr(0, colon);
+    if (backend_ != "cpu" && backend_ != "cuda" && backend_ != "auto")
+      throw Error("--frontend", "'" + entry + "': profiles are the cpu and cuda trackers' (cpu:fast, cuda:accurate)");
+    if (!applyFrontendProfile(config_.frontend, profile))
+      throw Error("--frontend", "'" + entry + "': the profile must be accurate or fast");
+  }
   if (backend_ == "auto") {
     std::string why;
     if (fe::cudaEngineAvailable(&why)) {
@@ -70,7 +79,7 @@ Frontend::Frontend(const Config& config, std::vector<int> cameras, const std::st
     TrackerSetup s;
     s.camera = c;
     s.model = cc.makeModel();
-    s.options = config.frontend;
+    s.options = config_.frontend;
     s.ids = ids;
     if (!cc.mask.empty()) {
       const ImageU8 m = readImageGray(std::filesystem::path(cc.mask).is_relative() ? base / cc.mask : std::filesystem::path(cc.mask));

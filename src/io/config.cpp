@@ -53,6 +53,7 @@ void Config::validate() const {
   check(f.backend == "cpu" || f.backend == "opencv" || f.backend == "cuda" || f.backend == "auto" ||
             f.backend == "groundtruth",
         "frontend.backend", "must be cpu, opencv, cuda, auto or groundtruth, got '" + f.backend + "'");
+  check(f.profile == "accurate" || f.profile == "fast", "frontend.profile", "must be accurate or fast, got '" + f.profile + "'");
   check(f.max_features > 0, "frontend.max_features", "must be positive");
   check(f.min_distance_px >= 0, "frontend.min_distance_px", "must not be negative");
   check(f.detection_margin_px >= 0, "frontend.detection_margin_px", "must not be negative");
@@ -159,6 +160,7 @@ namespace {
 template <class O, class V>
 void frontendFields(O& f, V&& v) {
   v("backend", f.backend);
+  v("profile", f.profile);
   v("max_features", f.max_features);
   v("min_distance_px", f.min_distance_px);
   v("pyramid_levels", f.pyramid_levels);
@@ -285,6 +287,13 @@ Config parseConfig(const std::string& text, const std::string& source) {
   parseImuConfig(imu, cfg.imu);
   imu.finish();
 
+  // The profile first: it sets the defaults the block's other keys then override.
+  if (root.has("frontend")) {
+    yaml::Map f = root.map("frontend");
+    const auto profile = f.get<std::string>("profile", cfg.frontend.profile);
+    if (!applyFrontendProfile(cfg.frontend, profile))
+      throw Error(f.where("profile"), "must be accurate or fast, got '" + profile + "'");
+  }
   parseBlock(root, "frontend", cfg.frontend, kFrontendFields);
   parseBlock(root, "estimator", cfg.estimator, kEstimatorFields);
   parseBlock(root, "initializer", cfg.initializer, kInitializerFields);

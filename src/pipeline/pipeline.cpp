@@ -91,6 +91,7 @@ std::string RunSummary::json() const {
   nlohmann::json j;
   j["dataset"] = dataset;
   j["frontend"] = frontend;
+  j["frontend_profile"] = frontend_profile.empty() ? nlohmann::json(nullptr) : nlohmann::json(frontend_profile);
   j["cameras"] = cameras;
   j["frames"] = frames;
   j["estimated_frames"] = estimated_frames;
@@ -229,6 +230,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
 
   Frontend frontend(cfg, cams, o.frontend, o.frontend_threads, o.dataset);
   summary.frontend = frontend.backend();
+  if (frontend.backend() == "cpu" || frontend.backend() == "cuda") summary.frontend_profile = frontend.profile();
   Config est_cfg = cfg;
   if (!o.realtime) est_cfg.estimator = offlineOptions(cfg.estimator);
   Estimator estimator(est_cfg, cams);

@@ -142,6 +142,24 @@ TEST(Cli, BenchFrontendRunsBackendsSideBySide) {
   const auto bad = run("bench frontend --dataset " + (dir / "ds").string() + " --frontend cpu,nonsense");
   EXPECT_NE(bad.status, 0);
   EXPECT_NE(bad.out.find("nonsense"), std::string::npos) << bad.out;
+  // The two profiles side by side: labelled, and the fast one without the anchored
+  // refinement, so its tracks' errors accumulate (15 s: drift median 0.24 against 0.59 px).
+  const auto prof = run("bench frontend --dataset " + (dir / "ds").string() + " --frontend cpu,cpu:fast --json", false);
+  ASSERT_EQ(prof.status, 0) << prof.out;
+  const auto pj = nlohmann::json::parse(prof.out);
+  ASSERT_EQ(pj.size(), 2u);
+  EXPECT_EQ(pj[0]["label"], "cpu");
+  EXPECT_EQ(pj[0]["profile"], "accurate");
+  EXPECT_EQ(pj[1]["label"], "cpu:fast");
+  EXPECT_EQ(pj[1]["frontend"], "cpu");
+  EXPECT_EQ(pj[1]["profile"], "fast");
+  EXPECT_EQ(pj[0]["track_error_px"], j[0]["track_error_px"]);  // the accurate run is the default one
+  EXPECT_GT(pj[1]["track_drift_px"]["median"].get<double>(), 1.5 * pj[0]["track_drift_px"]["median"].get<double>());
+  for (const char* entry : {"opencv:fast", "cpu:turbo"}) {
+    const auto e = run("bench frontend --dataset " + (dir / "ds").string() + " --frontend cpu," + entry);
+    EXPECT_NE(e.status, 0) << entry;
+    EXPECT_NE(e.out.find(entry), std::string::npos) << e.out;
+  }
   // Without ground truth: auto runs on raw rotations, an explicit groundtruth is refused.
   std::filesystem::remove_all(dir / "ds" / "mav0" / "state_groundtruth_estimate0");
   const auto raw = run("bench frontend --dataset " + (dir / "ds").string() + " --frontend cpu --frames 10 --json", false);

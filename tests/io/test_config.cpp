@@ -88,6 +88,34 @@ TEST(Config, WriteReadRoundTrip) {
   EXPECT_EQ(b.estimator.window_size, 8);
 }
 
+TEST(Config, FrontendProfileSetsDefaultsThatKeysOverride) {
+  const Config accurate = parseConfig(kValid, "test.yaml");
+  EXPECT_EQ(accurate.frontend.profile, "accurate");
+  EXPECT_TRUE(accurate.frontend.anchor_refinement);
+  EXPECT_EQ(accurate.frontend.fb_level, 0);
+  const Config fast = parseConfig(replace(kValid, "  max_features: 120", "  max_features: 120\n  profile: fast"), "fast.yaml");
+  EXPECT_EQ(fast.frontend.profile, "fast");
+  EXPECT_FALSE(fast.frontend.anchor_refinement);
+  EXPECT_EQ(fast.frontend.fb_level, 1);
+  EXPECT_EQ(fast.frontend.max_features, 120);  // the block's other keys still apply
+  // A key given beside the profile wins, wherever it stands in the block.
+  const Config mixed = parseConfig(replace(kValid, "  max_features: 120", "  fb_level: 0\n  max_features: 120\n  profile: fast"), "mixed.yaml");
+  EXPECT_FALSE(mixed.frontend.anchor_refinement);
+  EXPECT_EQ(mixed.frontend.fb_level, 0);
+  // Written and read back, the profile and its keys survive.
+  const Config back = parseConfig(configToYaml(fast), "roundtrip.yaml");
+  EXPECT_EQ(back.frontend.profile, "fast");
+  EXPECT_FALSE(back.frontend.anchor_refinement);
+  EXPECT_EQ(back.frontend.fb_level, 1);
+  const std::string msg = errorOf(replace(kValid, "  max_features: 120", "  max_features: 120\n  profile: fastest"));
+  EXPECT_NE(msg.find("frontend.profile"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("'fastest'"), std::string::npos) << msg;
+  FrontendOptions o;
+  EXPECT_FALSE(applyFrontendProfile(o, "turbo"));
+  EXPECT_EQ(o.profile, "accurate");
+  EXPECT_TRUE(o.anchor_refinement);
+}
+
 TEST(Config, UnknownKeyNamesFileKeyAndLine) {
   const std::string msg = errorOf(replace(kValid, "    rate_hz: 20", "    rate_hz: 20\n    expsure: 3"));
   EXPECT_NE(msg.find("test.yaml"), std::string::npos) << msg;

@@ -78,6 +78,8 @@ TEST(Pipeline, WritesEveryOutputAndFollowsTheTruth) {
                           "frontend_cpu_ms_per_frame", "backend_ms_per_optimization", "ate_rmse_m"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_TRUE(j["frontend_cpu_ms_per_frame"].contains("median") && j["frontend_cpu_ms_per_frame"].contains("p95"));
+  EXPECT_EQ(j["frontend"], "cpu");
+  EXPECT_EQ(j["frontend_profile"], "accurate");
   // The trajectory file reads back as what the summary evaluated.
   EXPECT_EQ(readTrajectory(o.out / "trajectory.tum").size(), s.estimated_frames);
   // 8 s of the figure-eight (~10 m) from a ground-truth start with the cpu front-end: the
@@ -156,6 +158,29 @@ TEST(Pipeline, RealTimeReplayAccountsForEveryFrame) {
   EXPECT_EQ(s.frames + s.dropped_frames, 61u);
   EXPECT_GT(s.latency_ms.count, 0u);
   EXPECT_GT(s.wall_s, 2.9);  // it waited for the sensor clock
+}
+
+TEST(Pipeline, FrontendEntryNamesTheProfile) {
+  // `--frontend cpu:fast`: the cpu backend with the fast profile, recorded in the summary; a
+  // profile on a backend that has none is refused, naming the entry.
+  auto o = options("run_fast");
+  o.frontend = "cpu:fast";
+  o.duration_s = 2.0;
+  const RunSummary s = runPipeline(o);
+  EXPECT_EQ(s.frontend, "cpu");
+  EXPECT_EQ(s.frontend_profile, "fast");
+  EXPECT_EQ(s.frames, 41u);
+  EXPECT_TRUE(s.failures.empty());
+  for (const char* entry : {"opencv:fast", "cpu:quick"}) {
+    auto bad = options("run_fast_bad");
+    bad.frontend = entry;
+    try {
+      runPipeline(bad);
+      ADD_FAILURE() << entry << ": no error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(entry), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(Pipeline, BadInputIsNamed) {

@@ -22,7 +22,8 @@ struct FrontendFrame {
 class Frontend {
  public:
   /// `cameras`: indices into config.cameras (empty = all). `backend` overrides
-  /// config.frontend.backend when not empty; `auto` picks cuda when usable, else cpu.
+  /// config.frontend.backend when not empty; `auto` picks cuda when usable, else cpu;
+  /// `cpu:fast` (or `cuda:` / `auto:` with `accurate` or `fast`) also sets the profile.
   /// `threads` = cameras processed at once (0 = one per camera, at most the core count).
   /// `dataset` is needed by the `groundtruth` backend (a simulated dataset folder).
   Frontend(const Config& config, std::vector<int> cameras, const std::string& backend = "", int threads = 0,
@@ -37,6 +38,8 @@ class Frontend {
   FrontendFrame process(const MultiCameraFrame& frame);
 
   const std::string& backend() const { return backend_; }
+  /// The trackers' profile (frontend.profile, or the one `backend` named).
+  const std::string& profile() const { return config_.frontend.profile; }
   const std::vector<int>& cameras() const { return cameras_; }
 
  private:

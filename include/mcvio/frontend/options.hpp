@@ -10,6 +10,7 @@ namespace mcvio {
 
 struct FrontendOptions {
   std::string backend = "cpu";      ///< cpu | opencv | cuda | auto | groundtruth
+  std::string profile = "accurate"; ///< accurate | fast: what the other keys default to (applyFrontendProfile)
   int max_features = 150;           ///< feature budget per camera
   int min_distance_px = 30;         ///< between a new corner and any existing track
   int pyramid_levels = 3;           ///< LK pyramid levels above the base image
@@ -49,5 +50,21 @@ struct FrontendOptions {
   double groundtruth_noise_correlation = 0.0; ///< groundtruth backend: frame-to-frame correlation of a
                                               ///< track's noise, in [0, 1) (0 = white)
 };
+
+/// The profiles of the cpu and cuda trackers, as starting values the config's own keys
+/// override. `accurate` (the default): the values above, every track refined against its
+/// anchor so that its error does not accumulate. `fast`: no anchored refinement and the
+/// backward check on pyramid level 1 alone: about half the CPU time (a fifth of the opencv
+/// baseline's on euroc-like) with frame-to-frame errors as small, but a track's drift
+/// grows with its age and the back-end's error with it (docs/frontend.md, docs/benchmarks.md).
+/// Returns false, changing nothing, for an unknown name.
+inline bool applyFrontendProfile(FrontendOptions& o, const std::string& profile) {
+  if (profile != "accurate" && profile != "fast") return false;
+  o.profile = profile;
+  const FrontendOptions defaults;
+  o.anchor_refinement = profile == "fast" ? false : defaults.anchor_refinement;
+  o.fb_level = profile == "fast" ? 1 : defaults.fb_level;
+  return true;
+}
 
 }  // namespace mcvio

@@ -44,6 +44,7 @@ struct PipelineOptions {
 struct RunSummary {
   std::string dataset;  ///< absolute path
   std::string frontend;
+  std::string frontend_profile;  ///< the cpu / cuda trackers' profile (accurate, fast); empty for other backends
   std::vector<std::string> cameras;
   std::size_t frames = 0, estimated_frames = 0, keyframes = 0, optimizations = 0, dropped_frames = 0;
   std::optional<double> initialized_at_s;  ///< seconds from the start of the data used
