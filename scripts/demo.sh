@@ -28,6 +28,6 @@ echo "== mcvio eval (posyaw alignment, evo association)"
   --estimate "$out/run/trajectory.tum" --align posyaw --rpe 1,2
 echo "== mcvio report --run $out/run"
 "$MCVIO" report --run "$out/run"
-echo "== mcvio bench frontend --dataset $out/euroc-like (cpu beside the opencv baseline)"
-"$MCVIO" bench frontend --dataset "$out/euroc-like"
+echo "== mcvio bench frontend --dataset $out/euroc-like --frontend cpu,cpu:fast,opencv (both profiles beside the opencv baseline)"
+"$MCVIO" bench frontend --dataset "$out/euroc-like" --frontend cpu,cpu:fast,opencv
 echo "demo: outputs in $out (open $out/run/report.html in a browser)"
