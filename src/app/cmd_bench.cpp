@@ -70,7 +70,7 @@ nlohmann::json summarizeRun(const EurocDataset& ds, BackendRun& r, std::size_t f
   nlohmann::json j;
   j["frontend"] = r.fe.backend();
   j["label"] = r.label;
-  if (r.fe.backend() == "cpu" || r.fe.backend() == "cuda") j["profile"] = r.fe.profile();
+  if (const auto profile = r.fe.profile(); !profile.empty()) j["profile"] = profile;
   j["cameras"] = ds.cameras();
   j["frames"] = frames;
   j["wall_ms"] = summaryJson(summarize(r.wall), false, true, true);

@@ -230,7 +230,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
 
   Frontend frontend(cfg, cams, o.frontend, o.frontend_threads, o.dataset);
   summary.frontend = frontend.backend();
-  if (frontend.backend() == "cpu" || frontend.backend() == "cuda") summary.frontend_profile = frontend.profile();
+  summary.frontend_profile = frontend.profile();
   Config est_cfg = cfg;
   if (!o.realtime) est_cfg.estimator = offlineOptions(cfg.estimator);
   Estimator estimator(est_cfg, cams);

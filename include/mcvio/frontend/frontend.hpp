@@ -38,8 +38,9 @@ class Frontend {
   FrontendFrame process(const MultiCameraFrame& frame);
 
   const std::string& backend() const { return backend_; }
-  /// The trackers' profile (frontend.profile, or the one `backend` named).
-  const std::string& profile() const { return config_.frontend.profile; }
+  /// The cpu / cuda trackers' profile (frontend.profile, or the one `backend` named); empty
+  /// for the backends that have none (opencv, groundtruth).
+  std::string profile() const { return backend_ == "cpu" || backend_ == "cuda" ? config_.frontend.profile : std::string(); }
   const std::vector<int>& cameras() const { return cameras_; }
 
  private:
