@@ -107,16 +107,24 @@ void BM_AnchorRefine21(benchmark::State& state) {
   const GrayView va{f.a.pixels.data(), kW, kH, kW}, vb{f.b.pixels.data(), kW, kH, kW};
   std::vector<Anchor> anchors(f.points.size());
   for (std::size_t i = 0; i < f.points.size(); ++i) refiner.makeAnchor(va, f.points[i], anchors[i]);
+  const std::vector<Anchor> fresh = anchors;
+  // Start offset from the true position: 0 = the un-shifted point, a frame-to-frame result
+  // 1.7 px off; 1 = 0.2 px off, about a frame-to-frame step's error (median 0.16 px on
+  // euroc-like). Only the warp and the validity change in a refinement: they are reset
+  // instead of copying the anchor, whose buffers would make each iteration allocate.
+  const bool near = state.range(0) == 1;
   std::size_t i = 0;
   for (auto _ : state) {
-    // From the un-shifted position, as a frame-to-frame result 1.7 px off would be.
-    Anchor a = anchors[i];
+    Anchor& a = anchors[i];
+    std::copy(fresh[i].A, fresh[i].A + 4, a.A);
+    a.valid = fresh[i].valid;
     Point2f q = f.points[i];
+    if (near) q = {q.x + 1.5f + 0.16f, q.y - 0.75f - 0.12f};
     benchmark::DoNotOptimize(refiner.refine(vb, a, q));
     i = (i + 1) % f.points.size();
   }
 }
-BENCHMARK(BM_AnchorRefine21)->Unit(benchmark::kNanosecond);
+BENCHMARK(BM_AnchorRefine21)->Arg(0)->Arg(1)->ArgName("near")->Unit(benchmark::kNanosecond);
 
 // 148 bearings of points 2-10 m away seen from two poses 5 cm apart, 2 of them outliers.
 struct BearingPairs {
