@@ -34,16 +34,25 @@ void lkErrorSums(const float* img, int stride, const BilinearWeights& w, int W, 
                  const float* gx, const float* gy, const float* weight, float t_mean, float md, float out[4]) {
   Lanes sd = {}, sx = {}, sy = {}, abs_sum = {};
   using simd::load;
-  const Lanes w00 = simd::splat(w.w00), w01 = simd::splat(w.w01), w10 = simd::splat(w.w10), w11 = simd::splat(w.w11);
+  // Bilinear in two passes, as in lkTemplate: each image row is blended horizontally once and
+  // used by the two window rows it lies between.
+  const Lanes fxv = simd::splat(w.w01 + w.w11), fyv = simd::splat(w.w10 + w.w11);
   const Lanes mt = simd::splat(t_mean), mdv = simd::splat(t_mean - md);
   const int row_len = chunks * kLanes;
+  Lanes above[kMaxLkWindow / kLanes + 1];
+  const float* r = img + static_cast<std::ptrdiff_t>(w.y0) * stride + w.x0;
+  for (int c = 0; c < chunks; ++c) {
+    const Lanes a = load(r + c * kLanes);
+    above[c] = a + fxv * (load(r + c * kLanes + 1) - a);
+  }
   for (int j = 0; j < W; ++j) {
-    const float* r0 = img + static_cast<std::ptrdiff_t>(w.y0 + j) * stride + w.x0;
-    const float* r1 = r0 + stride;
+    r += stride;
     const std::size_t o = static_cast<std::size_t>(j) * row_len;
     for (int c = 0; c < chunks; ++c) {
       const int i = c * kLanes;
-      const Lanes v = w00 * load(r0 + i) + w01 * load(r0 + i + 1) + w10 * load(r1 + i) + w11 * load(r1 + i + 1);
+      const Lanes a = load(r + i), h = a + fxv * (load(r + i + 1) - a);
+      const Lanes v = above[c] + fyv * (h - above[c]);
+      above[c] = h;
       const Lanes wt = load(weight + o + i);
       const Lanes d = (v - mt) * wt;
       sd += d;
