@@ -36,10 +36,11 @@ using namespace mcvio;
 using namespace mcvio::fe;
 
 constexpr int kW = 752, kH = 480;
+constexpr float kShiftX = 1.5f, kShiftY = -0.75f;  // the second frame's shift
 
-// Two frames of a textured scene, the second shifted by (1.5, -0.75) px.
+// Two frames of a textured scene, the second shifted by (kShiftX, kShiftY) px.
 struct Frames {
-  ImageU8 a = test_images::textured(kW, kH, 7), b = test_images::textured(kW, kH, 7, 1.5, -0.75);
+  ImageU8 a = test_images::textured(kW, kH, 7), b = test_images::textured(kW, kH, 7, kShiftX, kShiftY);
   ImagePyramid pa, pb;
   std::vector<Point2f> points;
   Frames() {
@@ -119,7 +120,7 @@ void BM_AnchorRefine21(benchmark::State& state) {
     std::copy(fresh[i].A, fresh[i].A + 4, a.A);
     a.valid = fresh[i].valid;
     Point2f q = f.points[i];
-    if (near) q = {q.x + 1.5f + 0.16f, q.y - 0.75f - 0.12f};
+    if (near) q = {q.x + kShiftX + 0.16f, q.y + kShiftY - 0.12f};
     benchmark::DoNotOptimize(refiner.refine(vb, a, q));
     i = (i + 1) % f.points.size();
   }

@@ -23,6 +23,13 @@ namespace {
 using simd::kLanes;
 using simd::Lanes;
 
+// Eight samples of a row blended horizontally at fraction fx: the first pass of the two-pass
+// bilinear sample that lkErrorSums and lkTemplate share.
+inline Lanes blendRow(const float* p, Lanes fx) {
+  const Lanes a = simd::load(p);
+  return a + fx * (simd::load(p + 1) - a);
+}
+
 // The iteration loop: per window row, bilinear samples v of the new image, d = v - m_t, and
 // the sums lkOffsetError needs (sum d, gx d, gy d), with the mean absolute residual under the
 // previous iteration's offset md: e = (v - m_t) - md - (t - m_t) = d + (m_t - md) - t, the
@@ -41,17 +48,13 @@ void lkErrorSums(const float* img, int stride, const BilinearWeights& w, int W, 
   const int row_len = chunks * kLanes;
   Lanes above[kMaxLkWindow / kLanes + 1];
   const float* r = img + static_cast<std::ptrdiff_t>(w.y0) * stride + w.x0;
-  for (int c = 0; c < chunks; ++c) {
-    const Lanes a = load(r + c * kLanes);
-    above[c] = a + fxv * (load(r + c * kLanes + 1) - a);
-  }
+  for (int c = 0; c < chunks; ++c) above[c] = blendRow(r + c * kLanes, fxv);
   for (int j = 0; j < W; ++j) {
     r += stride;
     const std::size_t o = static_cast<std::size_t>(j) * row_len;
     for (int c = 0; c < chunks; ++c) {
       const int i = c * kLanes;
-      const Lanes a = load(r + i), h = a + fxv * (load(r + i + 1) - a);
-      const Lanes v = above[c] + fyv * (h - above[c]);
+      const Lanes h = blendRow(r + i, fxv), v = above[c] + fyv * (h - above[c]);
       above[c] = h;
       const Lanes wt = load(weight + o + i);
       const Lanes d = (v - mt) * wt;
@@ -83,15 +86,12 @@ void lkTemplate(const float* img, int stride, const BilinearWeights& w, int W, i
   Lanes above[kMaxLkWindow / kLanes + 2];  // one per chunk of a rim row (row_len + 8 floats)
   const int rim_chunks = rim_len / kLanes;
   const float* r = img + static_cast<std::ptrdiff_t>(w.y0) * stride + w.x0;
-  for (int i = 0, c = 0; c < rim_chunks; i += kLanes, ++c) {
-    const Lanes a = load(r + i);
-    above[c] = a + fxv * (load(r + i + 1) - a);
-  }
+  for (int i = 0, c = 0; c < rim_chunks; i += kLanes, ++c) above[c] = blendRow(r + i, fxv);
   for (int j = 1; j <= W + 2; ++j) {
     r += stride;
     float* out = rim + static_cast<std::size_t>(j - 1) * rim_len;
     for (int i = 0, c = 0; c < rim_chunks; i += kLanes, ++c) {
-      const Lanes a = load(r + i), h = a + fxv * (load(r + i + 1) - a);
+      const Lanes h = blendRow(r + i, fxv);
       simd::store(out + i, above[c] + fyv * (h - above[c]));
       above[c] = h;
     }
