@@ -4,7 +4,8 @@
 //   front-end images  pyramid (752x480, 3 levels), Harris + NMS at level 1, LK of 150 points
 //                     with its 3 levels, the anchored refinement of one point (21 px)
 //   front-end host    RANSAC on 148 bearings (8-point without a rotation prior, 2-point with
-//                     one), the candidate spacing grid, unprojection and projection through
+//                     one), the candidate spacing grid, the quad-tree, the corners' refinement
+//                     on the base level, unprojection and projection through
 //                     the pinhole-radtan (EuRoC cam0) and Kannala-Brandt (helmet) models
 //   back-end          IMU preintegration of one 20 Hz frame (10 samples at 200 Hz), one
 //                     bearing factor's residual and analytic Jacobians
@@ -126,6 +127,31 @@ void BM_AnchorRefine21(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_AnchorRefine21)->Arg(0)->Arg(1)->ArgName("near")->Unit(benchmark::kNanosecond);
+
+// The detection's host steps after Harris: the quad-tree choosing 22 of ~60 spaced
+// candidates, and the corners found on level 1 put back on the base level's Harris maximum
+// (refineCorner, radius 2), as the tracker does for each new feature.
+void BM_QuadTreeSelect(benchmark::State& state) {
+  const Frames& f = frames();
+  std::vector<Corner> cands;
+  for (std::size_t i = 0; i < f.points.size(); i += 2)
+    cands.push_back({f.points[i].x, f.points[i].y, static_cast<float>(i % 7 + 1)});
+  for (auto _ : state) benchmark::DoNotOptimize(quadTreeSelect(cands, 22, kW, kH));
+  state.counters["candidates"] = static_cast<double>(cands.size());
+}
+BENCHMARK(BM_QuadTreeSelect)->Unit(benchmark::kMicrosecond);
+
+void BM_RefineCorner22(benchmark::State& state) {
+  const Frames& f = frames();
+  HarrisOptions ho;
+  for (auto _ : state)
+    for (std::size_t i = 0; i < 22; ++i) {
+      float x = f.points[i].x, y = f.points[i].y;
+      refineCorner(f.a.pixels.data(), kW, kH, kW, 2, ho, x, y);
+      benchmark::DoNotOptimize(x + y);
+    }
+}
+BENCHMARK(BM_RefineCorner22)->Unit(benchmark::kMicrosecond);
 
 // 148 bearings of points 2-10 m away seen from two poses 5 cm apart, 2 of them outliers.
 struct BearingPairs {

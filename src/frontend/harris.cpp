@@ -212,12 +212,23 @@ void refineCorner(const std::uint8_t* image, int width, int height, int stride, 
   // order the direct loop did, so the result is the same; 9 Sobel evaluations per position
   // made this a tenth of the tracker's host time).
   const int side = 2 * (radius + h) + 1, x0 = cx - radius - h, y0 = cy - radius - h;
-  static thread_local std::vector<float> grad;  // gx then gy, side x side each
-  grad.resize(2 * static_cast<std::size_t>(side) * side);
-  float* gxs = grad.data();
-  float* gys = gxs + static_cast<std::ptrdiff_t>(side) * side;
+  // The gradient products too, once per pixel: each enters (2h + 1)^2 sums. A product
+  // stored and then added is the float the sum formed before (the baseline ISA this is
+  // compiled for has no fused multiply-add; with MCVIO_NATIVE the compiler may have fused
+  // the old form), so the default build's result is unchanged.
+  static thread_local std::vector<float> prod;  // gx gx, gx gy, gy gy; side x side each
+  const std::size_t area = static_cast<std::size_t>(side) * side;
+  prod.resize(3 * area);
+  float* pxx = prod.data();
+  float* pxy = pxx + area;
+  float* pyy = pxy + area;
   for (int v = 0; v < side; ++v)
-    for (int u = 0; u < side; ++u) sobel(image, stride, x0 + u, y0 + v, gxs[v * side + u], gys[v * side + u]);
+    for (int u = 0; u < side; ++u) {
+      float gx, gy;
+      sobel(image, stride, x0 + u, y0 + v, gx, gy);
+      const std::size_t k = static_cast<std::size_t>(v) * side + u;
+      pxx[k] = gx * gx, pxy[k] = gx * gy, pyy[k] = gy * gy;
+    }
   float best = -std::numeric_limits<float>::infinity();
   int bx = cx, by = cy;
   for (int py = cy - radius; py <= cy + radius; ++py)
@@ -226,9 +237,9 @@ void refineCorner(const std::uint8_t* image, int width, int height, int stride, 
       for (int v = -h; v <= h; ++v)
         for (int u = -h; u <= h; ++u) {
           const int k = (py + v - y0) * side + (px + u - x0);
-          a += gxs[k] * gxs[k];
-          b += gxs[k] * gys[k];
-          c += gys[k] * gys[k];
+          a += pxx[k];
+          b += pxy[k];
+          c += pyy[k];
         }
       const float r = harrisResponse(a, b, c, o.k);
       if (r > best) best = r, bx = px, by = py;

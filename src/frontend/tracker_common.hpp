@@ -61,10 +61,12 @@ inline bool addNewFeature(std::vector<Feature>& features, CameraFeatures& out, F
   return true;
 }
 
-/// Points bucketed in cells of the minimum distance, to ask "is any point closer than d?".
-/// Flat storage, a few slots per cell (points kept d apart fit two to a cell) and a shared
-/// overflow list for the rest; `clear()` frees nothing, so a grid kept by a tracker allocates
-/// nothing once warm.
+/// Points bucketed in cells of the minimum distance d, to ask "is any point closer than d?".
+/// Every point is stored in the 3 x 3 cells around its own, so that a query reads one cell's
+/// list instead of nine (detection asks ~900 times a frame against ~130 tracks; adding a
+/// point writes nine slots). Flat storage, kSlots per cell — points kept d apart, as the
+/// tracker's are, put at most 16 in a 3d x 3d neighbourhood — and a shared overflow list for
+/// the rest; `clear()` frees nothing, so a grid kept by a tracker allocates nothing once warm.
 class DistanceGrid {
  public:
   DistanceGrid(double d, int width, int height)
@@ -76,37 +78,38 @@ class DistanceGrid {
     overflow_.clear();
   }
   void add(const Vec2& p) {
-    const std::size_t c = index(cell(p.x(), cols_), cell(p.y(), rows_));
-    if (count_[c] < kSlots)
-      slots_[c * kSlots + static_cast<std::size_t>(count_[c])] = p;
-    else
-      overflow_.push_back(p);
-    ++count_[c];
-  }
-  bool near(const Vec2& p) const {
     const int cx = cell(p.x(), cols_), cy = cell(p.y(), rows_);
     bool overflowed = false;
     for (int y = std::max(0, cy - 1); y <= std::min(rows_ - 1, cy + 1); ++y)
       for (int x = std::max(0, cx - 1); x <= std::min(cols_ - 1, cx + 1); ++x) {
         const std::size_t c = index(x, y);
-        const int n = std::min(count_[c], kSlots);
-        for (int k = 0; k < n; ++k)
-          if ((slots_[c * kSlots + static_cast<std::size_t>(k)] - p).squaredNorm() < d2_) return true;
-        overflowed |= count_[c] > kSlots;
+        if (count_[c] < kSlots)
+          slots_[c * kSlots + static_cast<std::size_t>(count_[c])] = p;
+        else
+          overflowed = true;
+        ++count_[c];
       }
-    if (overflowed)
+    if (overflowed) overflow_.push_back(p);
+  }
+  bool near(const Vec2& p) const {
+    const std::size_t c = index(cell(p.x(), cols_), cell(p.y(), rows_));
+    const int n = std::min(count_[c], kSlots);
+    const Vec2* s = &slots_[c * kSlots];
+    for (int k = 0; k < n; ++k)
+      if ((s[k] - p).squaredNorm() < d2_) return true;
+    if (count_[c] > kSlots)
       for (const Vec2& q : overflow_)
         if ((q - p).squaredNorm() < d2_) return true;
     return false;
   }
 
  private:
-  static constexpr int kSlots = 4;
+  static constexpr int kSlots = 16;
   int cell(double v, int n) const { return std::clamp(static_cast<int>(v * inv_d_), 0, n - 1); }
   std::size_t index(int x, int y) const { return static_cast<std::size_t>(y) * cols_ + x; }
   double d_, d2_, inv_d_;
   int cols_, rows_;
-  std::vector<int> count_;  // points in each cell, overflow included
+  std::vector<int> count_;  // points whose 3 x 3 neighbourhood holds each cell, overflow included
   std::vector<Vec2> slots_;
   std::vector<Vec2> overflow_;
 };

@@ -168,7 +168,7 @@ TEST(DistanceGrid, AnswersLikeABruteForceSearch) {
     grid.clear();
     std::vector<Vec2> pts;
     for (int i = 0; i < 120; ++i) pts.push_back({ux(rng), uy(rng)});
-    for (int i = 0; i < 9; ++i) pts.push_back({cluster(rng), cluster(rng)});  // 9 points in one 30-px cell
+    for (int i = 0; i < 20; ++i) pts.push_back({cluster(rng), cluster(rng)});  // 20 in one 30-px cell: past its 16 slots
     for (const auto& p : pts) grid.add(p);
     int near = 0;
     for (int q = 0; q < 4000; ++q) {
