@@ -67,11 +67,13 @@ inline bool addNewFeature(std::vector<Feature>& features, CameraFeatures& out, F
 /// point writes nine slots). Flat storage, kSlots per cell — points kept d apart, as the
 /// tracker's are, put at most 16 in a 3d x 3d neighbourhood — and a shared overflow list for
 /// the rest; `clear()` frees nothing, so a grid kept by a tracker allocates nothing once warm.
+/// Cells are at least 8 px: any size from d up answers the same, and a distance of a pixel or
+/// two would otherwise make the grid tens of megabytes.
 class DistanceGrid {
  public:
   DistanceGrid(double d, int width, int height)
-      : d_(std::max(d, 1.0)), d2_(d_ * d_), inv_d_(1.0 / d_), cols_(static_cast<int>(width / d_) + 1),
-        rows_(static_cast<int>(height / d_) + 1), count_(static_cast<std::size_t>(cols_) * rows_, 0),
+      : d2_(std::max(d, 1.0) * std::max(d, 1.0)), inv_cell_(1.0 / std::max(d, kMinCell)), cols_(static_cast<int>(width * inv_cell_) + 1),
+        rows_(static_cast<int>(height * inv_cell_) + 1), count_(static_cast<std::size_t>(cols_) * rows_, 0),
         slots_(count_.size() * kSlots) {}
   void clear() {
     std::fill(count_.begin(), count_.end(), 0);
@@ -105,9 +107,10 @@ class DistanceGrid {
 
  private:
   static constexpr int kSlots = 16;
-  int cell(double v, int n) const { return std::clamp(static_cast<int>(v * inv_d_), 0, n - 1); }
+  static constexpr double kMinCell = 8.0;
+  int cell(double v, int n) const { return std::clamp(static_cast<int>(v * inv_cell_), 0, n - 1); }
   std::size_t index(int x, int y) const { return static_cast<std::size_t>(y) * cols_ + x; }
-  double d_, d2_, inv_d_;
+  double d2_, inv_cell_;
   int cols_, rows_;
   std::vector<int> count_;  // points whose 3 x 3 neighbourhood holds each cell, overflow included
   std::vector<Vec2> slots_;

@@ -158,30 +158,35 @@ TEST(Ransac, SameSeedSameVerdictAndEverySeedRejectsTheOutliers) {
 }
 
 // The minimum-distance grid against a brute-force search: random points, a cluster that
-// overflows a cell's slots, queries inside, on and outside the image.
+// overflows a cell's slots, queries inside, on and outside the image, and queries beside
+// stored points (within two distances), for the default distance and one below the grid's
+// smallest cell (8 px).
 TEST(DistanceGrid, AnswersLikeABruteForceSearch) {
   std::mt19937 rng(5);
-  std::uniform_real_distribution<double> ux(-40, 792), uy(-40, 520), cluster(100, 110);
-  const double d = 30;
-  frontend_detail::DistanceGrid grid(d, 752, 480);
-  for (int round = 0; round < 2; ++round) {
-    grid.clear();
-    std::vector<Vec2> pts;
-    for (int i = 0; i < 120; ++i) pts.push_back({ux(rng), uy(rng)});
-    for (int i = 0; i < 20; ++i) pts.push_back({cluster(rng), cluster(rng)});  // 20 in one 30-px cell: past its 16 slots
-    for (const auto& p : pts) grid.add(p);
-    int near = 0;
-    for (int q = 0; q < 4000; ++q) {
-      const Vec2 p = q % 4 == 0 ? Vec2(cluster(rng) + 25, cluster(rng) - 20) : Vec2(ux(rng), uy(rng));
-      bool truth = false;
-      for (const auto& x : pts) truth |= (x - p).norm() < d;
-      ASSERT_EQ(grid.near(p), truth) << "round " << round << " query " << p.transpose();
-      near += truth;
+  std::uniform_real_distribution<double> ux(-40, 792), uy(-40, 520), cluster(100, 110), unit(-1, 1);
+  for (const double d : {30.0, 3.0}) {
+    frontend_detail::DistanceGrid grid(d, 752, 480);
+    for (int round = 0; round < 2; ++round) {
+      grid.clear();
+      std::vector<Vec2> pts;
+      for (int i = 0; i < 120; ++i) pts.push_back({ux(rng), uy(rng)});
+      for (int i = 0; i < 20; ++i) pts.push_back({cluster(rng), cluster(rng)});  // 20 in one 30-px cell: past its 16 slots
+      for (const auto& p : pts) grid.add(p);
+      int near = 0;
+      for (int q = 0; q < 4000; ++q) {
+        const Vec2 p = q % 4 == 0 ? Vec2(pts[static_cast<std::size_t>(q / 4) % pts.size()] + 2 * d * Vec2(unit(rng), unit(rng)))
+                                  : Vec2(ux(rng), uy(rng));
+        bool truth = false;
+        for (const auto& x : pts) truth |= (x - p).norm() < d;
+        ASSERT_EQ(grid.near(p), truth) << "d " << d << " round " << round << " query " << p.transpose();
+        near += truth;
+      }
+      EXPECT_GT(near, 200) << d;  // both answers were exercised
+      EXPECT_LT(near, 3800) << d;
     }
-    EXPECT_GT(near, 400);  // both answers were exercised
+    grid.clear();
+    EXPECT_FALSE(grid.near(Vec2(105, 105)));
   }
-  grid.clear();
-  EXPECT_FALSE(grid.near(Vec2(105, 105)));
 }
 
 TEST(MaskErosion, EqualsABruteForceMinimumFilter) {
