@@ -32,7 +32,7 @@ namespace {
 class EngineTracker final : public CameraTracker {
  public:
   EngineTracker(TrackerSetup setup, std::unique_ptr<fe::TrackerEngine> engine)
-      : setup_(std::move(setup)), mask_(frontend_detail::combinedMask(setup_)), engine_(std::move(engine)),
+      : setup_(std::move(setup)), engine_(std::move(engine)),
         backend_(engine_->name()),
         grid_(setup_.options.min_distance_px, setup_.model->width(), setup_.model->height()) {
     const auto& o = setup_.options;
@@ -40,8 +40,9 @@ class EngineTracker final : public CameraTracker {
     // move with the scene: a patch that holds them lags behind its point. Tracks end before
     // their patch reaches the mask; new corners keep a wider margin (detection_margin_px).
     const int w = setup_.model->width(), h = setup_.model->height();
-    const std::vector<std::uint8_t> detection_area = frontend_detail::erodedMask(mask_, w, h, o.detection_margin_px);
-    mask_ = frontend_detail::erodedMask(std::move(mask_), w, h, patchRadius(o));
+    std::vector<std::uint8_t> mask = frontend_detail::combinedMask(setup_);
+    const std::vector<std::uint8_t> detection_area = frontend_detail::erodedMask(mask, w, h, o.detection_margin_px);
+    area_ = frontend_detail::UsableArea(frontend_detail::erodedMask(std::move(mask), w, h, patchRadius(o)), w, h);
     engine_->setAnchorOptions(anchorOptions(o));
     lk_.window = o.lk_window;
     lk_.max_iterations = o.lk_max_iterations;
@@ -121,7 +122,7 @@ class EngineTracker final : public CameraTracker {
       for (std::size_t i = 0; i < features_.size(); ++i) {
         if (status_[i] != fe::LkStatus::Tracked) continue;
         const Vec2 px(refined_[i].x, refined_[i].y), step(est_[i].x, est_[i].y);
-        if (!frontend_detail::usable(mask_, cam, px)) continue;
+        if (!area_.contains(cam, px)) continue;
         const auto b = cam.unproject(px);
         const auto b_step = o.anchor_refinement ? cam.unproject(step) : b;  // without anchors, the same pixel
         if (!b || !b_step) continue;
@@ -280,7 +281,8 @@ class EngineTracker final : public CameraTracker {
   }
 
   TrackerSetup setup_;
-  std::vector<std::uint8_t> mask_, det_mask_;
+  frontend_detail::UsableArea area_;  // where tracks may go: the mask eroded by a patch's reach
+  std::vector<std::uint8_t> det_mask_;
   std::unique_ptr<fe::TrackerEngine> engine_;
   std::string backend_;
   double engine_ms_ = 0;

@@ -20,13 +20,45 @@ std::vector<std::uint8_t> combinedMask(const TrackerSetup& setup);
 /// image count as usable (the image border has its own checks).
 std::vector<std::uint8_t> erodedMask(std::vector<std::uint8_t> mask, int width, int height, int radius);
 
-/// Inside the image (1 px margin) and on a usable mask pixel.
-inline bool usable(const std::vector<std::uint8_t>& mask, const CameraModel& cam, const Vec2& px) {
-  if (!cam.inImage(px, 1.0)) return false;
-  if (mask.empty()) return true;
-  const int x = static_cast<int>(std::lround(px.x())), y = static_cast<int>(std::lround(px.y()));
-  return mask[static_cast<std::size_t>(y) * cam.width() + x] != 0;
-}
+/// Where a tracked point may be: inside the image (1 px margin) and on a usable pixel of the
+/// mask (width x height, empty = all usable). A mask row whose usable pixels are one run (a
+/// fisheye's image circle, most masks) is kept as the run's ends, so that the test reads a
+/// table that stays in cache instead of a byte of an image-sized mask that does not (the
+/// helmet's 130 tracks: ~10 us a frame); other rows are looked up in the mask.
+class UsableArea {
+ public:
+  UsableArea() = default;
+  UsableArea(std::vector<std::uint8_t> mask, int width, int height) : mask_(std::move(mask)), width_(width) {
+    if (mask_.empty()) return;
+    rows_.resize(static_cast<std::size_t>(height));
+    for (int y = 0; y < height; ++y) {
+      const std::uint8_t* row = mask_.data() + static_cast<std::size_t>(y) * width;
+      int lo = 0, hi = width - 1;
+      while (lo < width && !row[lo]) ++lo;
+      while (hi >= lo && !row[hi]) --hi;
+      bool one_run = true;  // every pixel between the first usable one and the last is usable
+      for (int x = lo; x <= hi && one_run; ++x) one_run = row[x] != 0;
+      rows_[static_cast<std::size_t>(y)] = {lo, hi, one_run};  // an empty row: lo > hi
+    }
+  }
+  bool contains(const CameraModel& cam, const Vec2& px) const {
+    if (!cam.inImage(px, 1.0)) return false;
+    if (mask_.empty()) return true;
+    const int x = static_cast<int>(std::lround(px.x())), y = static_cast<int>(std::lround(px.y()));
+    const Row& r = rows_[static_cast<std::size_t>(y)];
+    if (r.one_run) return x >= r.lo && x <= r.hi;
+    return mask_[static_cast<std::size_t>(y) * width_ + x] != 0;
+  }
+
+ private:
+  struct Row {
+    int lo, hi;
+    bool one_run;
+  };
+  std::vector<std::uint8_t> mask_;
+  std::vector<Row> rows_;
+  int width_ = 0;
+};
 
 /// Wall and thread-CPU time since construction, written into a tracker's output.
 struct TrackTimer {

@@ -189,6 +189,40 @@ TEST(DistanceGrid, AnswersLikeABruteForceSearch) {
   }
 }
 
+// The usable area (a row's run of usable pixels kept as its ends) against the mask's own
+// bytes: a disk (one run a row, empty rows above and below it), rows with holes, and pixels
+// in, on and outside the image's 1 px margin.
+TEST(UsableArea, AnswersLikeTheMask) {
+  const int w = 120, h = 90;
+  const PinholeRadtanCamera cam(w, h, 100, 100, 60, 45);
+  std::vector<std::uint8_t> mask(static_cast<std::size_t>(w) * h, 0);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const double dx = x - 60, dy = y - 45;
+      mask[static_cast<std::size_t>(y) * w + x] = dx * dx + dy * dy < 40.0 * 40.0 ? 255 : 0;
+    }
+  for (int y = 30; y < 40; ++y) mask[static_cast<std::size_t>(y) * w + 60] = 0;  // holes: two runs in these rows
+  for (int y = 50; y < 52; ++y)
+    for (int x = 0; x < w; ++x) mask[static_cast<std::size_t>(y) * w + x] = 255;  // whole rows
+  const frontend_detail::UsableArea area(mask, w, h);
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> ux(-3, w + 2), uy(-3, h + 2);
+  int inside = 0;
+  for (int q = 0; q < 20000; ++q) {
+    const Vec2 p(ux(rng), uy(rng));
+    bool truth = cam.inImage(p, 1.0);
+    if (truth) truth = mask[static_cast<std::size_t>(std::lround(p.y())) * w + std::lround(p.x())] != 0;
+    ASSERT_EQ(area.contains(cam, p), truth) << p.transpose();
+    inside += truth;
+  }
+  EXPECT_GT(inside, 5000);
+  EXPECT_LT(inside, 15000);
+  // No mask: everything inside the margin.
+  const frontend_detail::UsableArea all({}, w, h);
+  EXPECT_TRUE(all.contains(cam, Vec2(1.0, 1.0)));
+  EXPECT_FALSE(all.contains(cam, Vec2(0.5, 40.0)));
+}
+
 TEST(MaskErosion, EqualsABruteForceMinimumFilter) {
   // Random blobs of masked pixels; pixels outside the image count as usable.
   const int w = 53, h = 37;
