@@ -24,7 +24,7 @@ std::vector<std::uint8_t> erodedMask(std::vector<std::uint8_t> mask, int width, 
 /// mask (width x height, empty = all usable). A mask row whose usable pixels are one run (a
 /// fisheye's image circle, most masks) is kept as the run's ends, so that the test reads a
 /// table that stays in cache instead of a byte of an image-sized mask that does not (the
-/// helmet's 130 tracks: ~10 us a frame); other rows are looked up in the mask.
+/// helmet's ~130 tracks: ~25 us a frame); other rows are looked up in the mask.
 class UsableArea {
  public:
   UsableArea() = default;
