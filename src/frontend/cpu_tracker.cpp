@@ -221,11 +221,8 @@ class EngineTracker final : public CameraTracker {
     return a;
   }
 
-  // Slot of a feature's anchor (in the engine), or -1 (anchors_ is sorted by id: ids only grow).
-  int anchorSlot(std::uint64_t id) const {
-    const auto it = std::lower_bound(anchors_.begin(), anchors_.end(), id, [](const auto& a, std::uint64_t v) { return a.first < v; });
-    return it != anchors_.end() && it->first == id ? it->second : -1;
-  }
+  // Slot of a feature's anchor (in the engine), or -1.
+  int anchorSlot(std::uint64_t id) const { return slot_of_.find(id); }
 
   void refineAgainstAnchors() {
     slots_.clear();
@@ -274,10 +271,14 @@ class EngineTracker final : public CameraTracker {
     }
     inEngine([&] { engine_->makeAnchors(slots_, points_, made_); });
     for (std::size_t k = 0; k < slots_.size(); ++k) anchor_valid_[static_cast<std::size_t>(slots_[k])] = made_[k];
-    std::sort(next_anchors_.begin(), next_anchors_.end());
-    for (const auto& [id, slot] : anchors_)
-      if (!std::binary_search(next_anchors_.begin(), next_anchors_.end(), std::make_pair(id, slot))) free_.push_back(slot);
+    // The slots of tracks that ended go back to the free list: a slot still in use is one a
+    // kept track holds (new tracks take only slots freed in earlier frames).
+    in_use_.assign(anchor_valid_.size(), 0);
+    for (const auto& a : next_anchors_) in_use_[static_cast<std::size_t>(a.second)] = 1;
+    for (const auto& a : anchors_)
+      if (!in_use_[static_cast<std::size_t>(a.second)]) free_.push_back(a.second);
     anchors_.swap(next_anchors_);
+    slot_of_.rebuild(anchors_);
   }
 
   TrackerSetup setup_;
@@ -290,7 +291,9 @@ class EngineTracker final : public CameraTracker {
   fe::HarrisOptions harris_;
   std::vector<std::uint8_t> anchor_valid_;  // by slot: whether the engine's anchor there is usable
   std::vector<int> free_;
-  std::vector<std::pair<std::uint64_t, int>> anchors_, next_anchors_;
+  std::vector<std::pair<std::uint64_t, int>> anchors_, next_anchors_;  // (feature id, slot) of the anchors
+  std::vector<std::uint8_t> in_use_;
+  frontend_detail::IdTable slot_of_;  // anchors_ by id, for the two lookups a track makes each frame
   bool have_prev_ = false;
   Timestamp prev_t_ = 0;
   bool detection_exhausted_ = false;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "mcvio/frontend/tracker.hpp"
@@ -58,6 +59,42 @@ class UsableArea {
   std::vector<std::uint8_t> mask_;
   std::vector<Row> rows_;
   int width_ = 0;
+};
+
+/// Values by feature id: open addressing with linear probing, rebuilt from a list of
+/// (id, value) pairs. Two lookups per track and frame went through a binary search before
+/// (~10 us a frame with anchors); a rebuild is a clear and one insert per pair, and the table
+/// keeps its memory.
+class IdTable {
+ public:
+  void rebuild(const std::vector<std::pair<std::uint64_t, int>>& pairs) {
+    std::size_t size = 64;
+    while (size < 2 * pairs.size()) size *= 2;
+    keys_.assign(size, kEmpty);
+    values_.resize(size);
+    mask_ = size - 1;
+    for (const auto& [id, value] : pairs) {
+      std::size_t h = hash(id);
+      while (keys_[h] != kEmpty) h = (h + 1) & mask_;
+      keys_[h] = id;
+      values_[h] = value;
+    }
+  }
+  /// The value stored for `id`, or -1.
+  int find(std::uint64_t id) const {
+    if (keys_.empty()) return -1;
+    for (std::size_t h = hash(id);; h = (h + 1) & mask_) {
+      if (keys_[h] == id) return values_[h];
+      if (keys_[h] == kEmpty) return -1;
+    }
+  }
+
+ private:
+  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};  // ids never reach it
+  std::size_t hash(std::uint64_t id) const { return static_cast<std::size_t>((id * 0x9E3779B97F4A7C15ull) >> 32) & mask_; }
+  std::vector<std::uint64_t> keys_;
+  std::vector<int> values_;
+  std::size_t mask_ = 0;
 };
 
 /// Wall and thread-CPU time since construction, written into a tracker's output.

@@ -223,6 +223,33 @@ TEST(UsableArea, AnswersLikeTheMask) {
   EXPECT_FALSE(all.contains(cam, Vec2(0.5, 40.0)));
 }
 
+// The anchors' id table: every stored id found with its value, absent ids not, after
+// rebuilds that grow and shrink it (ids as the tracker's: increasing, with gaps).
+TEST(IdTable, FindsWhatWasStoredAndNothingElse) {
+  frontend_detail::IdTable table;
+  EXPECT_EQ(table.find(7), -1);  // never built
+  std::mt19937 rng(12);
+  for (const std::size_t n : {150u, 1000u, 3u, 0u, 200u}) {
+    std::vector<std::pair<std::uint64_t, int>> pairs;
+    std::uint64_t id = rng() % 100;
+    for (std::size_t i = 0; i < n; ++i) {
+      id += 1 + rng() % 5;
+      pairs.emplace_back(id, static_cast<int>(rng() % 1000));
+    }
+    table.rebuild(pairs);
+    std::vector<std::uint64_t> stored;
+    for (const auto& [k, v] : pairs) {
+      ASSERT_EQ(table.find(k), v) << "n " << n << " id " << k;
+      stored.push_back(k);
+    }
+    for (std::uint64_t q = 0; q < id + 50; ++q) {
+      if (!std::binary_search(stored.begin(), stored.end(), q)) {
+        ASSERT_EQ(table.find(q), -1) << "n " << n << " id " << q;
+      }
+    }
+  }
+}
+
 TEST(MaskErosion, EqualsABruteForceMinimumFilter) {
   // Random blobs of masked pixels; pixels outside the image count as usable.
   const int w = 53, h = 37;
