@@ -128,7 +128,7 @@ void BM_AnchorRefine21(benchmark::State& state) {
 }
 BENCHMARK(BM_AnchorRefine21)->Arg(0)->Arg(1)->ArgName("near")->Unit(benchmark::kNanosecond);
 
-// The detection's host steps after Harris: the quad-tree choosing 22 of ~60 spaced
+// The detection's host steps after Harris: the quad-tree choosing 22 of 75 spaced
 // candidates, and the corners found on level 1 put back on the base level's Harris maximum
 // (refineCorner, radius 2), as the tracker does for each new feature.
 void BM_QuadTreeSelect(benchmark::State& state) {

@@ -53,9 +53,11 @@ std::vector<std::size_t> quadTreeSelect(const std::vector<Corner>& corners, std:
       for (int q = 1; q < 4; ++q) start[q] = at[q] = start[q - 1] + count[q - 1];
       for (std::uint32_t k = nd.begin; k < nd.end; ++k) moved[at[quadrant[k]]++] = items[k];
       std::copy(moved.begin() + nd.begin, moved.begin() + nd.end, items.begin() + nd.begin);
-      const float bounds[4][4] = {{nd.x0, nd.y0, mx, my}, {mx, nd.y0, nd.x1, my}, {nd.x0, my, mx, nd.y1}, {mx, my, nd.x1, nd.y1}};
+      const float bounds[4][4] = {
+          {nd.x0, nd.y0, mx, my}, {mx, nd.y0, nd.x1, my}, {nd.x0, my, mx, nd.y1}, {mx, my, nd.x1, nd.y1}};
       for (int q = 0; q < 4; ++q)
-        if (count[q] > 0) next.push_back({bounds[q][0], bounds[q][1], bounds[q][2], bounds[q][3], start[q], start[q] + count[q]});
+        if (count[q] > 0)
+          next.push_back({bounds[q][0], bounds[q][1], bounds[q][2], bounds[q][3], start[q], start[q] + count[q]});
     }
     nodes.swap(next);
     if (!split_any) break;

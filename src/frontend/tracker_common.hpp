@@ -62,9 +62,9 @@ class UsableArea {
 };
 
 /// Values by feature id: open addressing with linear probing, rebuilt from a list of
-/// (id, value) pairs. Two lookups per track and frame went through a binary search before
-/// (~10 us a frame with anchors); a rebuild is a clear and one insert per pair, and the table
-/// keeps its memory.
+/// (id, value) pairs. The anchors' two lookups per track and frame went through binary
+/// searches before (with the sorted merge that freed slots, 22 us a frame of host time); a
+/// rebuild is a clear and one insert per pair, and the table keeps its memory.
 class IdTable {
  public:
   void rebuild(const std::vector<std::pair<std::uint64_t, int>>& pairs) {
@@ -91,7 +91,9 @@ class IdTable {
 
  private:
   static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};  // ids never reach it
-  std::size_t hash(std::uint64_t id) const { return static_cast<std::size_t>((id * 0x9E3779B97F4A7C15ull) >> 32) & mask_; }
+  std::size_t hash(std::uint64_t id) const {
+    return static_cast<std::size_t>((id * 0x9E3779B97F4A7C15ull) >> 32) & mask_;  // Fibonacci hashing
+  }
   std::vector<std::uint64_t> keys_;
   std::vector<int> values_;
   std::size_t mask_ = 0;
@@ -141,8 +143,9 @@ inline bool addNewFeature(std::vector<Feature>& features, CameraFeatures& out, F
 class DistanceGrid {
  public:
   DistanceGrid(double d, int width, int height)
-      : d2_(std::max(d, 1.0) * std::max(d, 1.0)), inv_cell_(1.0 / std::max(d, kMinCell)), cols_(static_cast<int>(width * inv_cell_) + 1),
-        rows_(static_cast<int>(height * inv_cell_) + 1), count_(static_cast<std::size_t>(cols_) * rows_, 0),
+      : d_(std::max(d, 1.0)), d2_(d_ * d_), inv_cell_(1.0 / std::max(d_, kMinCell)),
+        cols_(static_cast<int>(width * inv_cell_) + 1), rows_(static_cast<int>(height * inv_cell_) + 1),
+        count_(static_cast<std::size_t>(cols_) * rows_, 0),
         slots_(count_.size() * kSlots) {}
   void clear() {
     std::fill(count_.begin(), count_.end(), 0);
@@ -179,7 +182,7 @@ class DistanceGrid {
   static constexpr double kMinCell = 8.0;
   int cell(double v, int n) const { return std::clamp(static_cast<int>(v * inv_cell_), 0, n - 1); }
   std::size_t index(int x, int y) const { return static_cast<std::size_t>(y) * cols_ + x; }
-  double d2_, inv_cell_;
+  double d_, d2_, inv_cell_;
   int cols_, rows_;
   std::vector<int> count_;  // points whose 3 x 3 neighbourhood holds each cell, overflow included
   std::vector<Vec2> slots_;

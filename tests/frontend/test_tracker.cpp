@@ -170,12 +170,13 @@ TEST(DistanceGrid, AnswersLikeABruteForceSearch) {
       grid.clear();
       std::vector<Vec2> pts;
       for (int i = 0; i < 120; ++i) pts.push_back({ux(rng), uy(rng)});
-      for (int i = 0; i < 20; ++i) pts.push_back({cluster(rng), cluster(rng)});  // 20 in one 30-px cell: past its 16 slots
+      // 20 within 10 px: past a cell's 16 slots at either distance.
+      for (int i = 0; i < 20; ++i) pts.push_back({cluster(rng), cluster(rng)});
       for (const auto& p : pts) grid.add(p);
+      const auto beside = [&](const Vec2& x) { return Vec2(x + 2 * d * Vec2(unit(rng), unit(rng))); };
       int near = 0;
       for (int q = 0; q < 4000; ++q) {
-        const Vec2 p = q % 4 == 0 ? Vec2(pts[static_cast<std::size_t>(q / 4) % pts.size()] + 2 * d * Vec2(unit(rng), unit(rng)))
-                                  : Vec2(ux(rng), uy(rng));
+        const Vec2 p = q % 4 == 0 ? beside(pts[static_cast<std::size_t>(q / 4) % pts.size()]) : Vec2(ux(rng), uy(rng));
         bool truth = false;
         for (const auto& x : pts) truth |= (x - p).norm() < d;
         ASSERT_EQ(grid.near(p), truth) << "d " << d << " round " << round << " query " << p.transpose();
