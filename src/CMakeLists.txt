@@ -57,6 +57,7 @@ add_library(mcvio_estimator
   estimator/feature_manager.cpp
   estimator/estimator.cpp
   estimator/initialization/five_point.cpp
+  estimator/initialization/ground_scale.cpp
   estimator/initialization/initializer.cpp
   estimator/initialization/rig_scale.cpp)
 target_link_libraries(mcvio_estimator PUBLIC mcvio_imu mcvio_frontend Ceres::ceres PRIVATE spdlog::spdlog fmt::fmt)

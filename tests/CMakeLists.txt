@@ -26,7 +26,8 @@ add_subdirectory(frontend)
 mcvio_add_test(test_eval SOURCES eval/test_trajectory_eval.cpp eval/test_cloud_eval.cpp LIBS mcvio_eval)
 mcvio_add_test(test_imu SOURCES imu/test_preintegration.cpp LIBS mcvio_imu mcvio_sim)
 mcvio_add_test(test_estimator SOURCES estimator/test_factors.cpp estimator/test_marginalization.cpp
-  estimator/test_estimator.cpp estimator/test_initializer.cpp estimator/test_rig_scale.cpp LIBS mcvio_estimator mcvio_sim mcvio_eval)
+  estimator/test_estimator.cpp estimator/test_initializer.cpp estimator/test_rig_scale.cpp estimator/test_ground_scale.cpp
+  LIBS mcvio_estimator mcvio_sim mcvio_eval)
 # End to end: renders a short sequence and runs the whole pipeline (release build only; the
 # sanitizer build runs the `unit` label).
 mcvio_add_test(test_pipeline SOURCES pipeline/test_pipeline.cpp LIBS mcvio_pipeline mcvio_report mcvio_sim nlohmann_json::nlohmann_json

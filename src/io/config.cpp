@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <string_view>
 #include <type_traits>
@@ -104,6 +105,8 @@ void Config::validate() const {
   check(initializer.min_tracked_features > 0, "initializer.min_tracked_features", "must be positive");
   check(initializer.min_parallax_px > 0, "initializer.min_parallax_px", "must be positive");
   check(initializer.max_scale_uncertainty > 0, "initializer.max_scale_uncertainty", "must be positive");
+  check(initializer.ground_height_m >= 0 && std::isfinite(initializer.ground_height_m), "initializer.ground_height_m",
+        "must be 0 (unknown) or the body's height above the floor in metres");
   check(initializer.min_window_span_s >= 0, "initializer.min_window_span_s", "must not be negative");
   check(initializer.min_window_frames >= 4, "initializer.min_window_frames", "must be at least 4");
   check(initializer.static_max_gyro_bias > 0, "initializer.static_max_gyro_bias", "must be positive");
@@ -223,6 +226,7 @@ void initializerFields(O& i, V&& v) {
   v("max_gravity_error", i.max_gravity_error);
   v("max_scale_uncertainty", i.max_scale_uncertainty);
   v("rig_scale", i.rig_scale);
+  v("ground_height_m", i.ground_height_m);
   v("allow_static_start", i.allow_static_start);
   v("static_max_gyro_std", i.static_max_gyro_std);
   v("static_max_accel_std", i.static_max_accel_std);

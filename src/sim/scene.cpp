@@ -268,6 +268,7 @@ Scene buildScene(const SceneSpec& spec, const PoseSpline* trajectory) {
   }
   const double x0 = c.x() - size.x() / 2, x1 = c.x() + size.x() / 2, y0 = c.y() - size.y() / 2, y1 = c.y() + size.y() / 2;
   const double z0 = c.z(), h = size.z();
+  b.scene.setFloorZ(z0);
   auto at = [&](double x, double y) { return Vec3(x, y, z0); };
   const auto floor_ceiling = [&](double ax, double bx, double ay, double by, int fm, int cm) {
     b.scene.addQuad(Vec3(ax, ay, z0), Vec3(bx - ax, 0, 0), Vec3(0, by - ay, 0), fm, b.offset());

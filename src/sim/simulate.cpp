@@ -174,7 +174,12 @@ SimulateSummary simulate(const Scenario& sc, const fs::path& out, const Simulate
   const PointCloud map = scene.samplePoints(sc.map_density, mix(sc.seed, 2));
   writePly(out / "map.ply", map);
   summary.map_points = map.points.size();
-  saveConfig(scenarioConfig(sc), out / "mcvio.yaml");
+  Config config = scenarioConfig(sc);
+  // A ground robot's body stays at its trajectory's height above the floor: a mounting
+  // constant its user knows, and the initializer's scale where the IMU has none.
+  if (sc.trajectory.type == "ground-robot")
+    config.initializer.ground_height_m = sc.trajectory.center.z() - scene.floorZ();
+  saveConfig(config, out / "mcvio.yaml");
   writeText(out / "scenario.yaml", scenarioAsUsed(sc));
 
   // 3. Images: one job per camera frame, spread over worker threads; every job's noise is

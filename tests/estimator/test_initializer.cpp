@@ -277,3 +277,46 @@ TEST(Initializer, WaitsWhileTheAlignedScaleIsUncertainAndSaysSo) {
   EXPECT_FALSE(any);
   EXPECT_NE(init.lastFailure().find("uncertain"), std::string::npos) << init.lastFailure();
 }
+
+TEST(Initializer, AGroundRobotDrivingStraightInitialisesFromItsHeightAboveTheFloor) {
+  // The quad's robot at constant speed on a straight: no acceleration for the IMU, no turn
+  // for the lever arms (only the floor's 0.6-degree vibration), so the scale is all but
+  // unobservable — on these tracks the initializer without the floor took a window 1.25 s
+  // in at 5.9 % uncertainty and 10 % off. Told its body's height above the floor (0.4 m;
+  // the synthetic room's floor is at z = 0), it takes the scale from the floor's points.
+  test::SyntheticVioOptions o;
+  o.scenario = "quad";
+  o.duration_s = 6.0;
+  auto data = test::makeSyntheticVio(o);
+  auto yaw = [](const Pose& T) { return std::atan2(T.R()(1, 0), T.R()(0, 0)); };
+  // The first start whose next 4.5 s turn by less than a degree.
+  double start = -1;
+  for (double s = 0; s + 4.5 < o.duration_s && start < 0; s += 0.25) {
+    const Timestamp t0 = data.frames.front().t + fromSeconds(s);
+    const double y0 = yaw(truthAt(data, t0).T_world_body);
+    bool straight = true;
+    for (double d = 0; d <= 4.5 && straight; d += 0.1)
+      straight = std::abs(yaw(truthAt(data, t0 + fromSeconds(d)).T_world_body) - y0) < M_PI / 180;
+    if (straight) start = s;
+  }
+  ASSERT_GE(start, 0.0) << "no straight in the synthetic quad sequence";
+  const std::vector<int> all{0, 1, 2, 3};
+  ASSERT_EQ(data.config.initializer.ground_height_m, 0.0);
+  data.config.initializer.ground_height_m = 0.4;
+  const auto r = initialise(data, all, start);
+  ASSERT_TRUE(r) << "start " << start;
+  const Initialization& init = r->first;
+  const auto& gt = truthAt(data, init.state.t);
+  const Vec3 ge = init.state.T_world_body.q().conjugate() * Vec3::UnitZ();
+  const Vec3 gg = gt.T_world_body.q().conjugate() * Vec3::UnitZ();
+  EXPECT_LT(std::acos(std::clamp(ge.dot(gg), -1.0, 1.0)) * 180 / M_PI, 1.5);
+  ASSERT_FALSE(init.history.empty());
+  const auto& gt0 = truthAt(data, init.history.front().second.t);
+  const double d_est = (init.state.T_world_body.p() - init.history.front().second.T_world_body.p()).norm();
+  const double d_gt = (gt.T_world_body.p() - gt0.T_world_body.p()).norm();
+  // The floor's scale is good to its 1 % model floor plus the SfM's noise: 3 % is the bound.
+  EXPECT_NEAR(d_est / d_gt, 1.0, 0.03);
+  EXPECT_NEAR(init.state.v_world.norm(), 0.8, 0.05);  // the robot's 0.8 m/s
+  EXPECT_LE(init.scale_rel_sigma, data.config.initializer.max_scale_uncertainty);
+  EXPECT_LT(r->second, 3.0);
+}

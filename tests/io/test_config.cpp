@@ -170,6 +170,12 @@ TEST(Config, WrongTypesAndValues) {
   EXPECT_NE(msg.find("estimator.window_size"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "name: back", "name: front"));
   EXPECT_NE(msg.find("duplicate camera name"), std::string::npos) << msg;
+  msg = errorOf(replace(kValid, "  window_size: 8", "  window_size: 8\ninitializer:\n  ground_height_m: -0.4"));
+  EXPECT_NE(msg.find("initializer.ground_height_m"), std::string::npos) << msg;
+  const Config g =
+      parseConfig(replace(kValid, "  window_size: 8", "  window_size: 8\ninitializer:\n  ground_height_m: 0.4"), "g.yaml");
+  EXPECT_DOUBLE_EQ(g.initializer.ground_height_m, 0.4);
+  EXPECT_DOUBLE_EQ(parseConfig(configToYaml(g), "roundtrip.yaml").initializer.ground_height_m, 0.4);
 }
 
 TEST(Config, SyntaxErrorGivesLine) {

@@ -283,6 +283,27 @@ TEST(Simulator, DatasetReadsBackThroughTheEurocReader) {
   fs::remove_all(dir);
 }
 
+TEST(Simulator, AGroundRobotsConfigCarriesItsHeightAboveTheFloor) {
+  // The quad's body drives 0.4 m above the hall's floor (z = 0): its mcvio.yaml says so, for
+  // the initializer's floor scale; other motions leave the height unknown (0).
+  const auto dir = test::tempDir("sim_ground");
+  Scenario sc = loadScenario("quad");
+  sc.duration_s = 0.1;
+  sc.scene.texture_size = 64;
+  sc.map_density = 1;
+  sc.write_depth = false;
+  for (auto& c : sc.cameras) {
+    c.width = 64;
+    c.height = 48;
+    c.intrinsics = {32, 32, 31.5, 23.5};
+  }
+  simulate(sc, dir / "quad");
+  EXPECT_DOUBLE_EQ(configForDataset(dir / "quad", std::nullopt).initializer.ground_height_m, 0.4);
+  simulate(tinyScenario(0.1), dir / "euroc");
+  EXPECT_EQ(configForDataset(dir / "euroc", std::nullopt).initializer.ground_height_m, 0.0);
+  fs::remove_all(dir);
+}
+
 TEST(Renderer, NothingOutsideTheLensImageCircle) {
   // A 190-degree lens on an equidistant fisheye, inside a textured box that surrounds it:
   // every pixel within the image circle sees a surface, every pixel outside it is black with
@@ -360,6 +381,14 @@ TEST(Simulator, ScenesContainTheirTrajectories) {
         ASSERT_TRUE(hit) << name << " t=" << t << " dir " << d.transpose();
         EXPECT_GT(hit->t, 0.2) << name << " t=" << t << " dir " << d.transpose();
       }
+      // Straight down: nothing beneath the floor the scene reports, and under the ground
+      // robot the floor itself (a walker may pass beside a box that is under the head).
+      const auto floor = scene.intersect(T.p(), Vec3(0, 0, -1));
+      ASSERT_TRUE(floor);
+      if (sc.trajectory.type == "ground-robot")
+        EXPECT_NEAR(T.p().z() - floor->t, scene.floorZ(), 1e-9) << name << " t=" << t;
+      else
+        EXPECT_GE(T.p().z() - floor->t, scene.floorZ() - 1e-9) << name << " t=" << t;
     }
   }
 }

@@ -48,6 +48,7 @@ struct InitializerOptions {
   double max_gravity_error = 0.5;       ///< |g| must be within this of the configured magnitude [m/s^2]
   double max_scale_uncertainty = 0.06;  ///< relative standard deviation of the aligned scale above which an attempt waits (0.06: docs/benchmarks.md)
   bool rig_scale = true;                ///< also measure the scale from the other cameras' lever arms (rig_scale.hpp) and fuse it
+  double ground_height_m = 0;           ///< a ground robot's body above its flat floor [m]: scale from the floor; 0 = unknown
   bool allow_static_start = true;       ///< initialise from the accelerometer when at rest
   double static_max_gyro_std = 0.15;    ///< [rad/s] over the window, for a static start (EuRoC V1_01 rotors: 0.09)
   double static_max_accel_std = 1.5;    ///< [m/s^2] (EuRoC V1_01 standing, rotors on: up to 1.2); the images decide

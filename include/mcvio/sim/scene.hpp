@@ -72,6 +72,9 @@ class Scene {
   Vec3 point(const Hit& hit) const;
 
   const std::vector<Quad>& quads() const { return quads_; }
+  /// Height of the floor every built-in scene stands on (z of its ground quad).
+  double floorZ() const { return floor_z_; }
+  void setFloorZ(double z) { floor_z_ = z; }
   const std::vector<Material>& materials() const { return materials_; }
   /// Random points on the textured surfaces, `density` per square metre, grey colour.
   PointCloud samplePoints(double density, std::uint64_t seed) const;
@@ -87,6 +90,7 @@ class Scene {
   std::vector<Texture> textures_;
   std::vector<Material> materials_;
   std::vector<Quad> quads_;
+  double floor_z_ = 0;
   std::vector<int> order_;  // quad indices in BVH leaf order
   std::vector<Node> nodes_;
 };

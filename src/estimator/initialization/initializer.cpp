@@ -14,6 +14,7 @@
 #include "mcvio/estimator/factors.hpp"
 #include "mcvio/estimator/feature_manager.hpp"
 #include "mcvio/estimator/initialization/five_point.hpp"
+#include "mcvio/estimator/initialization/ground_scale.hpp"
 #include "mcvio/estimator/initialization/rig_scale.hpp"
 #include "mcvio/imu/imu_interval.hpp"
 #include "mcvio/imu/preintegration.hpp"
@@ -150,6 +151,14 @@ std::optional<Pose> solvePnP(const std::vector<Vec3>& X, const std::vector<Vec3>
     return std::nullopt;
   }
   return T;
+}
+
+// Two independent measurements of the scale as one: the information-weighted mean.
+std::optional<ScalePrior> fuseScales(const std::optional<ScalePrior>& a, const ScalePrior& b) {
+  if (!(b.sigma > 0)) return a;
+  if (!a || !(a->sigma > 0)) return b;
+  const double wa = 1 / (a->sigma * a->sigma), wb = 1 / (b.sigma * b.sigma);
+  return ScalePrior{(wa * a->scale + wb * b.scale) / (wa + wb), 1 / std::sqrt(wa + wb)};
 }
 
 }  // namespace
@@ -581,7 +590,30 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
         if (rs->scale > 0) rig_prior = ScalePrior{rs->scale, rs->sigma};
       }
     }
-    const auto al = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 0, std::nullopt, rig_prior);
+    // A ground robot's floor: the known height of the cameras above it measures the scale too.
+    // Gravity's direction for it comes from an alignment without it (well determined even
+    // where the scale is not).
+    std::optional<ScalePrior> prior = rig_prior;
+    if (opt_.ground_height_m > 0) {
+      const auto unscaled =
+          alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 0, std::nullopt, rig_prior);
+      if (unscaled && unscaled->gravity.norm() > 0) {
+        const Vec3 down = unscaled->gravity.normalized();
+        std::vector<Vec3> X;
+        X.reserve(pts.size());
+        for (const auto& [id, x] : pts) X.emplace_back(x[0], x[1], x[2]);
+        GroundScaleOptions go;
+        go.camera_height_m = opt_.ground_height_m - (Rb[n - 1] * Tbc.p()).dot(down);
+        if (const auto gs = groundScale(X, pc[n - 1], down, go)) {
+          spdlog::debug("ground scale {}: {:.4f} +- {:.4f} from {} floor points ({} beneath, tilt {:.1f} deg)", name,
+                        gs->scale, gs->sigma, gs->points, gs->below, gs->tilt_deg);
+          prior = fuseScales(prior, ScalePrior{gs->scale, gs->sigma});
+        } else {
+          spdlog::debug("ground scale {}: no floor among {} points", name, X.size());
+        }
+      }
+    }
+    const auto al = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 0, std::nullopt, prior);
     if (!al) {
       reasons.push_back(fmt::format("{}: linear alignment has no solution", name));
       continue;
@@ -591,13 +623,13 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
                                     al->scale, al->gravity.norm(), config_.imu.gravity_magnitude, opt_.max_gravity_error));
       continue;
     }
-    const auto refined = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 4, al->gravity, rig_prior);
+    const auto refined = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 4, al->gravity, prior);
     if (!refined || !(refined->scale > 0)) {
       reasons.push_back(fmt::format("{}: refined scale not positive", name));
       continue;
     }
-    if (rig_prior)
-      spdlog::debug("scale {}: rig {:.4f} +- {:.4f}, joint with the IMU {:.4f} +- {:.4f}", name, rig_prior->scale, rig_prior->sigma,
+    if (prior)
+      spdlog::debug("scale {}: rig and floor {:.4f} +- {:.4f}, joint with the IMU {:.4f} +- {:.4f}", name, prior->scale, prior->sigma,
                     refined->scale, refined->scale_sigma);
     const Vec3 gvec = refined->gravity;
     const double scale = refined->scale;

@@ -13,7 +13,8 @@
 //   5. velocities, gravity and metric scale by linear alignment with the preintegrated IMU,
 //      gravity refined on its 2-DoF tangent space; checks on |g| and the scale; with several
 //      cameras the subordinate cameras' tracks measure the scale too, through their lever
-//      arms (rig_scale.hpp), and the alignment fuses that measurement;
+//      arms (rig_scale.hpp), and a ground robot told its height above the floor measures it
+//      from the floor's points (ground_scale.hpp); the alignment fuses those measurements;
 //   6. everything rotated into a gravity-aligned world and handed to the estimator as the
 //      window's states (the subordinate cameras' positions follow from the extrinsics,
 //      eq. 3, and the estimator triangulates all cameras' features).
