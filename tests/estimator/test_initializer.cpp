@@ -320,3 +320,31 @@ TEST(Initializer, AGroundRobotDrivingStraightInitialisesFromItsHeightAboveTheFlo
   EXPECT_LE(init.scale_rel_sigma, data.config.initializer.max_scale_uncertainty);
   EXPECT_LT(r->second, 3.0);
 }
+
+TEST(Initializer, AWrongFloorHeightIsOutvotedWhereTheImuSeesTheScale) {
+  // A window through a corner: the IMU fixes the scale. Told a height 0.15 m too high, the
+  // floor says 0.70 where the IMU says 0.54 +- 0.01 (11 sigma) and is dropped, so the
+  // initialisation is as good as without it (3 % off); fused, it would be 18 % off.
+  test::SyntheticVioOptions o;
+  o.scenario = "quad";
+  o.duration_s = 14.0;
+  auto data = test::makeSyntheticVio(o);
+  double start = -1;  // the first start whose first 2 s turn by more than 30 degrees
+  for (double s = 0; s + 4 < o.duration_s && start < 0; s += 0.25) {
+    const Timestamp t0 = data.frames.front().t + fromSeconds(s);
+    const Vec3 a = truthAt(data, t0).T_world_body.R().col(0);
+    const Vec3 b = truthAt(data, t0 + fromSeconds(2.0)).T_world_body.R().col(0);
+    if (std::acos(std::clamp(a.dot(b), -1.0, 1.0)) > M_PI / 6) start = s;
+  }
+  ASSERT_GE(start, 0.0) << "no corner in the synthetic quad sequence";
+  data.config.initializer.ground_height_m = 0.55;
+  const auto r = initialise(data, {0, 1, 2, 3}, start);
+  ASSERT_TRUE(r) << "start " << start;
+  const Initialization& init = r->first;
+  const auto& gt = truthAt(data, init.state.t);
+  const auto& gt0 = truthAt(data, init.history.front().second.t);
+  const double d_est = (init.state.T_world_body.p() - init.history.front().second.T_world_body.p()).norm();
+  const double d_gt = (gt.T_world_body.p() - gt0.T_world_body.p()).norm();
+  EXPECT_NEAR(d_est / d_gt, 1.0, 0.05) << "start " << start;
+}
+

@@ -605,9 +605,20 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
         GroundScaleOptions go;
         go.camera_height_m = opt_.ground_height_m - (Rb[n - 1] * Tbc.p()).dot(down);
         if (const auto gs = groundScale(X, pc[n - 1], down, go)) {
-          spdlog::debug("ground scale {}: {:.4f} +- {:.4f} from {} floor points ({} beneath, tilt {:.1f} deg)", name,
-                        gs->scale, gs->sigma, gs->points, gs->below, gs->tilt_deg);
-          prior = fuseScales(prior, ScalePrior{gs->scale, gs->sigma});
+          spdlog::debug("ground scale {}: {:.4f} +- {:.4f} from {} floor points ({} beneath, tilt {:.1f} deg); "
+                        "without it {:.4f} +- {:.4f}",
+                        name, gs->scale, gs->sigma, gs->points, gs->below, gs->tilt_deg, unscaled->scale,
+                        unscaled->scale_sigma);
+          // Where the IMU (and rig) already fix the scale, a floor far from it is a wrong
+          // height in the config or not a floor: dropped. 5 sigma: on straights the IMU's own
+          // sigma is optimistic (the correct floors reached 3).
+          const double z = (gs->scale - unscaled->scale) / std::hypot(gs->sigma, unscaled->scale_sigma);
+          if (std::abs(z) <= 5.0) {
+            prior = fuseScales(prior, ScalePrior{gs->scale, gs->sigma});
+          } else {
+            spdlog::debug("ground scale {}: dropped, {:.1f} sigma from the IMU's (initializer.ground_height_m = {} m?)",
+                          name, z, opt_.ground_height_m);
+          }
         } else {
           spdlog::debug("ground scale {}: no floor among {} points", name, X.size());
         }

@@ -22,7 +22,7 @@ struct GroundScaleOptions {
   double layer_width = 0.04;        ///< the first layer: heights within ±this (relative) of its centre
   double plane_tolerance = 0.03;    ///< plane inliers: distance within this fraction of the camera's
   int min_points = 12;              ///< inliers needed
-  double max_below_fraction = 0.1;  ///< of the points below the camera, at most this share beneath the plane
+  double max_below_fraction = 0.2;  ///< of the points below the camera, at most this share beneath the plane
   double max_tilt_deg = 5;          ///< the plane's normal within this of the down direction
   double model_rel_sigma = 0.01;    ///< relative error floor: flatness, mounting height, extrinsics
 };
