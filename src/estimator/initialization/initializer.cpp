@@ -590,41 +590,37 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
         if (rs->scale > 0) rig_prior = ScalePrior{rs->scale, rs->sigma};
       }
     }
-    // A ground robot's floor: the known height of the cameras above it measures the scale too.
-    // Gravity's direction for it comes from an alignment without it (well determined even
-    // where the scale is not).
+    auto al = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 0, std::nullopt, rig_prior);
+    // A ground robot's floor: the known height of the cameras above it measures the scale too,
+    // in gravity's direction from the alignment above (determined even where the scale is
+    // not); fused, the alignment is solved again.
     std::optional<ScalePrior> prior = rig_prior;
-    if (opt_.ground_height_m > 0) {
-      const auto unscaled =
-          alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 0, std::nullopt, rig_prior);
-      if (unscaled && unscaled->gravity.norm() > 0) {
-        const Vec3 down = unscaled->gravity.normalized();
-        std::vector<Vec3> X;
-        X.reserve(pts.size());
-        for (const auto& [id, x] : pts) X.emplace_back(x[0], x[1], x[2]);
-        GroundScaleOptions go;
-        go.camera_height_m = opt_.ground_height_m - (Rb[n - 1] * Tbc.p()).dot(down);
-        if (const auto gs = groundScale(X, pc[n - 1], down, go)) {
-          spdlog::debug("ground scale {}: {:.4f} +- {:.4f} from {} floor points ({} beneath, tilt {:.1f} deg); "
-                        "without it {:.4f} +- {:.4f}",
-                        name, gs->scale, gs->sigma, gs->points, gs->below, gs->tilt_deg, unscaled->scale,
-                        unscaled->scale_sigma);
-          // Where the IMU (and rig) already fix the scale, a floor far from it is a wrong
-          // height in the config or not a floor: dropped. 5 sigma: on straights the IMU's own
-          // sigma is optimistic (the correct floors reached 3).
-          const double z = (gs->scale - unscaled->scale) / std::hypot(gs->sigma, unscaled->scale_sigma);
-          if (std::abs(z) <= 5.0) {
-            prior = fuseScales(prior, ScalePrior{gs->scale, gs->sigma});
-          } else {
-            spdlog::debug("ground scale {}: dropped, {:.1f} sigma from the IMU's (initializer.ground_height_m = {} m?)",
-                          name, z, opt_.ground_height_m);
-          }
+    if (opt_.ground_height_m > 0 && al && al->gravity.norm() > 0) {
+      const Vec3 down = al->gravity.normalized();
+      std::vector<Vec3> X;
+      X.reserve(pts.size());
+      for (const auto& [id, x] : pts) X.emplace_back(x[0], x[1], x[2]);
+      GroundScaleOptions go;
+      go.camera_height_m = opt_.ground_height_m - (Rb[n - 1] * Tbc.p()).dot(down);
+      if (const auto gs = groundScale(X, pc[n - 1], down, go)) {
+        spdlog::debug("ground scale {}: {:.4f} +- {:.4f} from {} floor points ({} beneath, tilt {:.1f} deg); "
+                      "without it {:.4f} +- {:.4f}",
+                      name, gs->scale, gs->sigma, gs->points, gs->below, gs->tilt_deg, al->scale, al->scale_sigma);
+        // Where the IMU (and rig) already fix the scale, a floor far from it is a wrong
+        // height in the config or not a floor: dropped. 5 sigma: on straights the IMU's own
+        // sigma is optimistic (the correct floors reached 3).
+        const double z = (gs->scale - al->scale) / std::hypot(gs->sigma, al->scale_sigma);
+        if (std::abs(z) <= 5.0) {
+          prior = fuseScales(prior, ScalePrior{gs->scale, gs->sigma});
+          al = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 0, std::nullopt, prior);
         } else {
-          spdlog::debug("ground scale {}: no floor among {} points", name, X.size());
+          spdlog::debug("ground scale {}: dropped, {:.1f} sigma from the IMU's (initializer.ground_height_m = {} m?)",
+                        name, z, opt_.ground_height_m);
         }
+      } else {
+        spdlog::debug("ground scale {}: no floor among {} points", name, X.size());
       }
     }
-    const auto al = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 0, std::nullopt, prior);
     if (!al) {
       reasons.push_back(fmt::format("{}: linear alignment has no solution", name));
       continue;
@@ -640,7 +636,7 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
       continue;
     }
     if (prior)
-      spdlog::debug("scale {}: rig and floor {:.4f} +- {:.4f}, joint with the IMU {:.4f} +- {:.4f}", name, prior->scale, prior->sigma,
+      spdlog::debug("scale {}: rig / floor {:.4f} +- {:.4f}, joint with the IMU {:.4f} +- {:.4f}", name, prior->scale, prior->sigma,
                     refined->scale, refined->scale_sigma);
     const Vec3 gvec = refined->gravity;
     const double scale = refined->scale;
