@@ -6,10 +6,11 @@ add_library(mcvio_frontend_core
   quadtree.cpp
   lk.cpp
   anchor_refine.cpp
-  cpu_engine.cpp)
+  cpu_engine.cpp
+  vector_width.cpp)
 target_include_directories(mcvio_frontend_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_compile_features(mcvio_frontend_core PUBLIC cxx_std_17)
-# simd.hpp's 8-float vector types pass between inline functions inside this library only, never
+# simd.hpp's 8- and 16-float vector types pass between inline functions inside this library only, never
 # across its interface, so GCC's note that their ABI depends on AVX does not concern us.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   target_compile_options(mcvio_frontend_core PRIVATE -Wno-psabi)

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "mcvio/frontend/kernels.hpp"
+#include "mcvio/frontend/vector_width.hpp"
 #include "simd.hpp"
 
 namespace mcvio::fe {
@@ -21,97 +22,102 @@ bool windowFits(const PaddedImage& img, float x, float y, int half) {
 
 namespace {
 using simd::kLanes;
-using simd::Lanes;
 
-// Eight samples of a row blended horizontally at fraction fx: the first pass of the two-pass
-// bilinear sample that lkErrorSums and lkTemplate share.
-inline Lanes blendRow(const float* p, Lanes fx) {
-  const Lanes a = simd::load(p);
-  return a + fx * (simd::load(p + 1) - a);
+// Eight (N) samples of a row blended horizontally at fraction fx: the first pass of the
+// two-pass bilinear sample that lkErrorSums and lkTemplate share.
+template <int N>
+__attribute__((always_inline)) inline simd::Floats<N> blendRow(const float* p, simd::Floats<N> fx) {
+  const simd::Floats<N> a = simd::loadN<N>(p);
+  return a + fx * (simd::loadN<N>(p + 1) - a);
 }
 
 // The iteration loop: per window row, bilinear samples v of the new image, d = v - m_t, and
 // the sums lkOffsetError needs (sum d, gx d, gy d), with the mean absolute residual under the
 // previous iteration's offset md: e = (v - m_t) - md - (t - m_t) = d + (m_t - md) - t, the
-// template as sampled. Rows are padded to a multiple of 8 lanes whose gradients, weights and
+// template as sampled. Rows are padded to a multiple of N lanes whose gradients, weights and
 // template are zero, so the padding reads pixels but adds nothing. `img` is the level's float
 // copy (PaddedImage::values).
-MCVIO_SIMD_CLONES
-void lkErrorSums(const float* img, int stride, const BilinearWeights& w, int W, int chunks, const float* tmpl,
-                 const float* gx, const float* gy, const float* weight, float t_mean, float md, float out[4]) {
-  Lanes sd = {}, sx = {}, sy = {}, abs_sum = {};
-  using simd::load;
+template <int N>
+__attribute__((always_inline)) inline void lkErrorSumsN(const float* img, int stride, const BilinearWeights& w, int W,
+                                                         int chunks, const float* tmpl, const float* gx, const float* gy,
+                                                         const float* weight, float t_mean, float md, float out[4]) {
+  using V = simd::Floats<N>;
+  V sd = {}, sx = {}, sy = {}, abs_sum = {};
+  const auto load = simd::loadN<N>;
   // Bilinear in two passes, as in lkTemplate: each image row is blended horizontally once and
   // used by the two window rows it lies between.
-  const Lanes fxv = simd::splat(w.w01 + w.w11), fyv = simd::splat(w.w10 + w.w11);
-  const Lanes mt = simd::splat(t_mean), mdv = simd::splat(t_mean - md);
-  const int row_len = chunks * kLanes;
-  Lanes above[kMaxLkWindow / kLanes + 1];
+  const V fxv = simd::splatN<N>(w.w01 + w.w11), fyv = simd::splatN<N>(w.w10 + w.w11);
+  const V mt = simd::splatN<N>(t_mean), mdv = simd::splatN<N>(t_mean - md);
+  const int row_len = chunks * N;
+  V above[kMaxLkWindow / N + 1];
   const float* r = img + static_cast<std::ptrdiff_t>(w.y0) * stride + w.x0;
-  for (int c = 0; c < chunks; ++c) above[c] = blendRow(r + c * kLanes, fxv);
+  for (int c = 0; c < chunks; ++c) above[c] = blendRow<N>(r + c * N, fxv);
   for (int j = 0; j < W; ++j) {
     r += stride;
     const std::size_t o = static_cast<std::size_t>(j) * row_len;
     for (int c = 0; c < chunks; ++c) {
-      const int i = c * kLanes;
-      const Lanes h = blendRow(r + i, fxv), v = above[c] + fyv * (h - above[c]);
+      const int i = c * N;
+      const V h = blendRow<N>(r + i, fxv), v = above[c] + fyv * (h - above[c]);
       above[c] = h;
-      const Lanes wt = load(weight + o + i);
-      const Lanes d = (v - mt) * wt;
+      const V wt = load(weight + o + i);
+      const V d = (v - mt) * wt;
       sd += d;
       sx += load(gx + o + i) * d;
       sy += load(gy + o + i) * d;
-      const Lanes e = d + mdv * wt - load(tmpl + o + i);
+      const V e = d + mdv * wt - load(tmpl + o + i);
       abs_sum += e < 0 ? -e : e;
     }
   }
-  out[0] = simd::sum(sd), out[1] = simd::sum(sx), out[2] = simd::sum(sy), out[3] = simd::sum(abs_sum);
+  out[0] = simd::sumN<N>(sd), out[1] = simd::sumN<N>(sx), out[2] = simd::sumN<N>(sy), out[3] = simd::sumN<N>(abs_sum);
 }
 
 // The template of one level: bilinear samples of the previous image over the window plus a
-// one-pixel rim (rows of `rim_len` floats), then central-difference gradients, the normal
-// matrix [a b; b c], the template's mean t_mean and the sums lkOffsetError needs; the template
-// is kept as sampled (lkErrorSums takes its mean out) and sum g (t - m_t) comes from the same
-// pass as sum g t - m_t sum g. Outputs use the padded row layout of lkErrorSums; `weight` (1
-// inside the window, 0 in the padding) zeroes the padded lanes' gradients and template.
-MCVIO_SIMD_CLONES
-void lkTemplate(const float* img, int stride, const BilinearWeights& w, int W, int chunks, int rim_len, float* rim,
-                const float* weight, float* t, float* gx, float* gy, float& a_out, float& b_out, float& c_out,
-                LkPhotometry& ph, float& t_mean) {
-  using simd::load;
+// one-pixel rim (rows of `rim_len` floats, a multiple of N), then central-difference
+// gradients, the normal matrix [a b; b c], the template's mean t_mean and the sums
+// lkOffsetError needs; the template is kept as sampled (lkErrorSums takes its mean out) and
+// sum g (t - m_t) comes from the same pass as sum g t - m_t sum g. Outputs use the padded row
+// layout of lkErrorSums; `weight` (1 inside the window, 0 in the padding) zeroes the padded
+// lanes' gradients and template.
+template <int N>
+__attribute__((always_inline)) inline void lkTemplateN(const float* img, int stride, const BilinearWeights& w, int W,
+                                                        int chunks, int rim_len, float* rim, const float* weight, float* t,
+                                                        float* gx, float* gy, float& a_out, float& b_out, float& c_out,
+                                                        LkPhotometry& ph, float& t_mean) {
+  using V = simd::Floats<N>;
+  const auto load = simd::loadN<N>;
   // Bilinear in two passes: each image row is blended horizontally once and used by the two
   // rim rows it lies between (half the loads of the four-tap form, the same weights).
   const float fx = w.w01 + w.w11, fy = w.w10 + w.w11;
-  const Lanes fxv = simd::splat(fx), fyv = simd::splat(fy);
-  Lanes above[kMaxLkWindow / kLanes + 2];  // one per chunk of a rim row (row_len + 8 floats)
-  const int rim_chunks = rim_len / kLanes;
+  const V fxv = simd::splatN<N>(fx), fyv = simd::splatN<N>(fy);
+  V above[kMaxLkWindow / N + 2];  // one per chunk of a rim row (row_len + N floats)
+  const int rim_chunks = rim_len / N;
   const float* r = img + static_cast<std::ptrdiff_t>(w.y0) * stride + w.x0;
-  for (int i = 0, c = 0; c < rim_chunks; i += kLanes, ++c) above[c] = blendRow(r + i, fxv);
+  for (int i = 0, c = 0; c < rim_chunks; i += N, ++c) above[c] = blendRow<N>(r + i, fxv);
   for (int j = 1; j <= W + 2; ++j) {
     r += stride;
     float* out = rim + static_cast<std::size_t>(j - 1) * rim_len;
-    for (int i = 0, c = 0; c < rim_chunks; i += kLanes, ++c) {
-      const Lanes h = blendRow(r + i, fxv);
-      simd::store(out + i, above[c] + fyv * (h - above[c]));
+    for (int i = 0, c = 0; c < rim_chunks; i += N, ++c) {
+      const V h = blendRow<N>(r + i, fxv);
+      simd::storeN<N>(out + i, above[c] + fyv * (h - above[c]));
       above[c] = h;
     }
   }
-  const Lanes half = simd::splat(0.5f);
-  Lanes a = {}, b = {}, c = {}, st = {}, sgx = {}, sgy = {}, sgxt = {}, sgyt = {};
-  const int row_len = chunks * kLanes;
+  const V half = simd::splatN<N>(0.5f);
+  V a = {}, b = {}, c = {}, st = {}, sgx = {}, sgy = {}, sgxt = {}, sgyt = {};
+  const int row_len = chunks * N;
   for (int j = 0; j < W; ++j) {
     const float* up = rim + static_cast<std::size_t>(j) * rim_len + 1;
     const float* mid = up + rim_len;
     const float* down = mid + rim_len;
     const std::size_t o = static_cast<std::size_t>(j) * row_len;
-    for (int i = 0; i < row_len; i += kLanes) {
-      const Lanes wt = load(weight + o + i);
-      const Lanes gxv = half * (load(mid + i + 1) - load(mid + i - 1)) * wt;
-      const Lanes gyv = half * (load(down + i) - load(up + i)) * wt;
-      simd::store(gx + o + i, gxv);
-      simd::store(gy + o + i, gyv);
-      const Lanes tv = load(mid + i) * wt;
-      simd::store(t + o + i, tv);
+    for (int i = 0; i < row_len; i += N) {
+      const V wt = load(weight + o + i);
+      const V gxv = half * (load(mid + i + 1) - load(mid + i - 1)) * wt;
+      const V gyv = half * (load(down + i) - load(up + i)) * wt;
+      simd::storeN<N>(gx + o + i, gxv);
+      simd::storeN<N>(gy + o + i, gyv);
+      const V tv = load(mid + i) * wt;
+      simd::storeN<N>(t + o + i, tv);
       st += tv;
       a += gxv * gxv;
       b += gxv * gyv;
@@ -119,14 +125,46 @@ void lkTemplate(const float* img, int stride, const BilinearWeights& w, int W, i
       sgx += gxv, sgy += gyv, sgxt += gxv * tv, sgyt += gyv * tv;
     }
   }
-  a_out = simd::sum(a);
-  b_out = simd::sum(b);
-  c_out = simd::sum(c);
-  t_mean = simd::sum(st) / static_cast<float>(W * W);
-  ph.gx_sum = simd::sum(sgx), ph.gy_sum = simd::sum(sgy);
-  ph.gx_t = simd::sum(sgxt) - t_mean * ph.gx_sum, ph.gy_t = simd::sum(sgyt) - t_mean * ph.gy_sum;
+  a_out = simd::sumN<N>(a);
+  b_out = simd::sumN<N>(b);
+  c_out = simd::sumN<N>(c);
+  t_mean = simd::sumN<N>(st) / static_cast<float>(W * W);
+  ph.gx_sum = simd::sumN<N>(sgx), ph.gy_sum = simd::sumN<N>(sgy);
+  ph.gx_t = simd::sumN<N>(sgxt) - t_mean * ph.gx_sum, ph.gy_t = simd::sumN<N>(sgyt) - t_mean * ph.gy_sum;
 }
+
+// The two kernels at eight lanes (AVX2 clone and baseline) and, where the compiler can build
+// it, at sixteen (AVX-512): a 15-px window row is then one vector instead of two.
+MCVIO_SIMD_CLONES
+void lkErrorSums8(const float* img, int stride, const BilinearWeights& w, int W, int chunks, const float* tmpl,
+                  const float* gx, const float* gy, const float* weight, float t_mean, float md, float out[4]) {
+  lkErrorSumsN<8>(img, stride, w, W, chunks, tmpl, gx, gy, weight, t_mean, md, out);
+}
+MCVIO_SIMD_CLONES
+void lkTemplate8(const float* img, int stride, const BilinearWeights& w, int W, int chunks, int rim_len, float* rim,
+                 const float* weight, float* t, float* gx, float* gy, float& a, float& b, float& c, LkPhotometry& ph,
+                 float& t_mean) {
+  lkTemplateN<8>(img, stride, w, W, chunks, rim_len, rim, weight, t, gx, gy, a, b, c, ph, t_mean);
+}
+#if MCVIO_HAVE_AVX512_PATH
+MCVIO_AVX512_TARGET
+void lkErrorSums16(const float* img, int stride, const BilinearWeights& w, int W, int chunks, const float* tmpl,
+                   const float* gx, const float* gy, const float* weight, float t_mean, float md, float out[4]) {
+  lkErrorSumsN<16>(img, stride, w, W, chunks, tmpl, gx, gy, weight, t_mean, md, out);
+}
+MCVIO_AVX512_TARGET
+void lkTemplate16(const float* img, int stride, const BilinearWeights& w, int W, int chunks, int rim_len, float* rim,
+                  const float* weight, float* t, float* gx, float* gy, float& a, float& b, float& c, LkPhotometry& ph,
+                  float& t_mean) {
+  lkTemplateN<16>(img, stride, w, W, chunks, rim_len, rim, weight, t, gx, gy, a, b, c, ph, t_mean);
+}
+#endif
 }  // namespace
+
+int LkTracker::setLanes(int lanes) {
+  lanes_ = usableVectorLanes(lanes);
+  return lanes_;
+}
 
 LkStatus LkTracker::trackLevel(const PaddedImage& prev, const PaddedImage& next, Point2f p, Point2f& q, const LkOptions& o,
                                float* residual, int level) {
@@ -134,13 +172,14 @@ LkStatus LkTracker::trackLevel(const PaddedImage& prev, const PaddedImage& next,
   // that tells texture from noise.
   const float min_eigen = o.min_eigen / static_cast<float>(1 << (2 * level));
   const int W = o.window, half = W / 2, P = W + 2;
-  const int chunks = (W + kLanes - 1) / kLanes, row_len = chunks * kLanes;
+  const int N = lanes_;
+  const int chunks = (W + N - 1) / N, row_len = chunks * N;
   if (W > kMaxLkWindow) throw std::invalid_argument("LK window larger than " + std::to_string(kMaxLkWindow) + " px");
   if (!windowFits(prev, p.x, p.y, half)) return LkStatus::LeftImage;
   // Rim rows one chunk wider than the window rows, so the gradient loads at +-1 stay inside.
-  const int rim_len = row_len + kLanes;
+  const int rim_len = row_len + N;
   const std::size_t padded = static_cast<std::size_t>(W) * row_len;
-  if (wv_.size() != padded) {
+  if (wv_.size() != padded || rim_.size() != static_cast<std::size_t>(P) * rim_len) {
     rim_.assign(static_cast<std::size_t>(P) * rim_len, 0.f);
     tv_.assign(padded, 0.f);
     gx_.assign(padded, 0.f);
@@ -151,8 +190,15 @@ LkStatus LkTracker::trackLevel(const PaddedImage& prev, const PaddedImage& next,
   }
   float a, b, c, t_mean;
   LkPhotometry ph;
-  lkTemplate(prev.valuesOrigin(), prev.stride, bilinearWeights(p.x - half - 1, p.y - half - 1), W, chunks, rim_len, rim_.data(),
-             wv_.data(), tv_.data(), gx_.data(), gy_.data(), a, b, c, ph, t_mean);
+  const BilinearWeights wp = bilinearWeights(p.x - half - 1, p.y - half - 1);
+#if MCVIO_HAVE_AVX512_PATH
+  if (N == 16)
+    lkTemplate16(prev.valuesOrigin(), prev.stride, wp, W, chunks, rim_len, rim_.data(), wv_.data(), tv_.data(), gx_.data(),
+                 gy_.data(), a, b, c, ph, t_mean);
+  else
+#endif
+    lkTemplate8(prev.valuesOrigin(), prev.stride, wp, W, chunks, rim_len, rim_.data(), wv_.data(), tv_.data(), gx_.data(),
+                gy_.data(), a, b, c, ph, t_mean);
   const float n = static_cast<float>(W * W);
   float mean_abs = 0, md = 0;
   for (int it = 0; it < o.max_iterations; ++it) {
@@ -161,7 +207,14 @@ LkStatus LkTracker::trackLevel(const PaddedImage& prev, const PaddedImage& next,
     if (!windowFits(next, q.x, q.y, half)) return LkStatus::LeftImage;
     const BilinearWeights w = bilinearWeights(q.x - half, q.y - half);
     float sums[4], ex, ey;
-    lkErrorSums(next.valuesOrigin(), next.stride, w, W, chunks, tv_.data(), gx_.data(), gy_.data(), wv_.data(), t_mean, md, sums);
+#if MCVIO_HAVE_AVX512_PATH
+    if (N == 16)
+      lkErrorSums16(next.valuesOrigin(), next.stride, w, W, chunks, tv_.data(), gx_.data(), gy_.data(), wv_.data(), t_mean, md,
+                    sums);
+    else
+#endif
+      lkErrorSums8(next.valuesOrigin(), next.stride, w, W, chunks, tv_.data(), gx_.data(), gy_.data(), wv_.data(), t_mean, md,
+                   sums);
     mean_abs = sums[3] / n;
     lkOffsetError(ph, n, sums[0], sums[1], sums[2], ex, ey, md);
     float dx, dy;

@@ -8,8 +8,13 @@
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
 #define MCVIO_SIMD_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+// AVX-512 bodies of the kernels written for any width (x86-64-v4: F, BW, CD, DQ, VL), used
+// where widestVectorLanes() (vector_width.hpp) says the CPU runs them.
+#define MCVIO_AVX512_TARGET __attribute__((target("arch=x86-64-v4")))
+#define MCVIO_HAVE_AVX512_PATH 1
 #else
 #define MCVIO_SIMD_CLONES
+#define MCVIO_HAVE_AVX512_PATH 0
 #endif
 
 namespace mcvio::fe::simd {
@@ -40,6 +45,48 @@ inline float sum(Lanes v) {
   return s;
 }
 inline Lanes max(Lanes a, Lanes b) { return a > b ? a : b; }
+/// N floats in one vector, for the kernels written for any width (LK's window loops). A
+/// 16-lane body is compiled only into functions built for AVX-512 (MCVIO_AVX512_TARGET),
+/// where one instruction takes a whole 15-px window row. Harris' and the pyramid's row loops
+/// gained nothing from 16 lanes (measured: they wait on memory) and stay at 8.
+template <int N>
+struct FloatVec {
+  typedef float type __attribute__((vector_size(4 * N)));
+};
+template <int N>
+using Floats = typename FloatVec<N>::type;
+template <int N>
+__attribute__((always_inline)) inline Floats<N> loadN(const float* p) {
+  Floats<N> v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+template <int N>
+__attribute__((always_inline)) inline void storeN(float* p, Floats<N> v) {
+  std::memcpy(p, &v, sizeof v);
+}
+template <int N>
+__attribute__((always_inline)) inline Floats<N> splatN(float x) {
+  return x - Floats<N>{};
+}
+/// The lanes' sum: folded in halves down to eight lanes, then added in lane order as sum().
+template <int N>
+__attribute__((always_inline)) inline float sumN(Floats<N> v) {
+  if constexpr (N > kLanes) {
+    float s[N];
+    std::memcpy(s, &v, sizeof s);
+    for (int w = N / 2; w >= kLanes; w /= 2)
+      for (int i = 0; i < w; ++i) s[i] += s[i + w];
+    float t = 0;
+    for (int i = 0; i < kLanes; ++i) t += s[i];
+    return t;
+  } else {
+    float t = 0;
+    for (int i = 0; i < N; ++i) t += v[i];
+    return t;
+  }
+}
+
 /// Whether no lane of a comparison's result is set.
 inline bool none(Ints8 m) {
   std::uint64_t q[4];

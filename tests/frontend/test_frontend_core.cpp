@@ -291,27 +291,69 @@ bool lkReference(const PaddedImage& I, const PaddedImage& J, double px, double p
 
 }  // namespace
 
-TEST_CASE("lk: one level matches the double-precision reference") {
+TEST_CASE("lk: one level matches the double-precision reference, at every vector width and window") {
   const Texture t(5);
   const ImageU8 a = identity(t, 200, 160);
   const ImageU8 b = render(t, 200, 160, [](double x, double y, double& u, double& v) { u = x + 1.3; v = y - 0.7; });
   const PaddedImage pa = padded(a), pb = padded(b);
-  LkTracker lk;
+  if (widestVectorLanes() == 8) std::printf("  (this CPU has no AVX-512 path: 8 lanes only)\n");
+  // 15 px: one 16-lane chunk a row or two 8-lane ones; 21 px: two chunks or three, padded
+  // rows of 32 or 24 floats.
+  for (int window : {15, 21})
+    for (int lanes : {8, 16}) {
+      LkTracker lk;
+      if (lk.setLanes(lanes) != lanes) continue;
+      LkOptions o;
+      o.window = window;
+      o.epsilon = 1e-4f;
+      o.max_iterations = 100;
+      double worst = 0;
+      int tracked = 0;
+      for (int k = 0; k < 40; ++k) {
+        const float px = 30 + 3.7f * k, py = 40 + 2.1f * k;
+        Point2f q{px, py};
+        const auto s = lk.trackLevel(pa, pb, {px, py}, q, o, nullptr);
+        if (s != LkStatus::Tracked) continue;
+        ++tracked;
+        double rx = px, ry = py;
+        lkReference(pa, pb, px, py, rx, ry, window);
+        worst = std::max(worst, std::hypot(q.x - rx, q.y - ry));
+      }
+      CHECK_MSG(tracked >= 30, "window " << window << ", " << lanes << " lanes: " << tracked << " of 40 tracked");
+      // Same algorithm in float: differences are rounding, far below 0.01 px.
+      CHECK_MSG(worst < 0.01, "window " << window << ", " << lanes << " lanes: worst " << worst);
+    }
+}
+
+TEST_CASE("lk: 8 and 16 lanes track alike, to float rounding") {
+  if (widestVectorLanes() == 8) SKIP("this CPU (or build) has no AVX-512 path: 8 lanes only");
+  const Texture t(7);
+  const ImageU8 a = identity(t, 320, 240);
+  const ImageU8 b = render(t, 320, 240, [](double x, double y, double& u, double& v) { u = x - 2.6; v = y + 1.7; });
+  ImagePyramid pa, pb;
+  pa.build(a, 3);
+  pb.build(b, 3);
+  const std::vector<Point2f> pts = cornersToTrack(a, 30, 45);
+  LkTracker narrow, wide;
+  CHECK(narrow.setLanes(8) == 8);
+  CHECK(wide.setLanes(16) == 16);
   LkOptions o;
   o.window = 15;
-  o.epsilon = 1e-4f;
-  o.max_iterations = 100;
+  std::vector<Point2f> e8 = pts, e16 = pts;
+  std::vector<LkStatus> s8, s16;
+  narrow.track(pa, pb, pts, e8, s8, o, 3);
+  wide.track(pa, pb, pts, e16, s16, o, 3);
   double worst = 0;
-  for (int k = 0; k < 40; ++k) {
-    const float px = 30 + 3.7f * k, py = 40 + 2.1f * k;
-    Point2f q{px, py};
-    const auto s = lk.trackLevel(pa, pb, {px, py}, q, o, nullptr);
-    if (s != LkStatus::Tracked) continue;
-    double rx = px, ry = py;
-    lkReference(pa, pb, px, py, rx, ry, 15);
-    worst = std::max(worst, std::hypot(q.x - rx, q.y - ry));
+  int both = 0;
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    if (s8[k] != LkStatus::Tracked || s16[k] != LkStatus::Tracked) continue;
+    ++both;
+    worst = std::max(worst, static_cast<double>(std::hypot(e8[k].x - e16[k].x, e8[k].y - e16[k].y)));
   }
-  // Same algorithm in float: differences are rounding, far below 0.01 px.
+  CHECK(pts.size() >= 20);
+  CHECK_MSG(both + 1 >= static_cast<int>(pts.size()), both << " of " << pts.size() << " tracked by both");
+  // The sums differ in their order of addition only (relative 1e-6 of sums of ~225 terms); an
+  // iteration stops at steps of 0.01 px, so the two may stop one step apart: below 0.01 px.
   CHECK_MSG(worst < 0.01, "worst " << worst);
 }
 

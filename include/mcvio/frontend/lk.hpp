@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "mcvio/frontend/image_pyramid.hpp"
+#include "mcvio/frontend/vector_width.hpp"
 
 namespace mcvio::fe {
 
@@ -56,10 +57,17 @@ class LkTracker {
   LkStatus trackLevel(const PaddedImage& prev, const PaddedImage& next, Point2f p, Point2f& q, const LkOptions& o,
                       float* residual, int level = 0);
 
+  /// Vector width of the window loops (vector_width.hpp): 8 lanes, or for 16 the widest the
+  /// CPU has; returns the width now used. The widths' results differ by float rounding only
+  /// (the sums are added in another order).
+  int setLanes(int lanes);
+  int lanes() const { return lanes_; }
+
  private:
+  int lanes_ = widestVectorLanes();
   std::vector<float> tmpl_;                     // affine refinement: template with a one-pixel rim
   std::vector<float> rim_, tv_, gx_, gy_, wv_;  // trackLevel: rim samples; template, gradients,
-                                                // weights in rows padded to 8 lanes
+                                                // weights in rows padded to lanes_
   std::vector<double> sd_;
 };
 
