@@ -131,7 +131,7 @@ void candidatesInRow(const float* row, const float* dil, const std::uint8_t* mas
   int x = x0;
   for (; x + kLanes <= x1; x += kLanes) {
     const Lanes v = simd::load(row + x);
-    if (simd::none((v >= thr) & (v >= simd::load(dil + x)))) continue;
+    if (simd::none(v >= simd::max(thr, simd::load(dil + x)))) continue;  // one comparison, not two and an and
     for (int i = 0; i < kLanes; ++i) consider(x + i);
   }
   for (; x < x1; ++x) consider(x);
