@@ -113,15 +113,18 @@ void rowMax(const float* in, int w, int b, int r, float* out) {
 }
 
 // Corners of row y among columns [x0, x1): at least the threshold, equal to their
-// neighbourhood's maximum `dil`, inside the mask (may be null). Whole lanes are tested first:
-// most pixels are neither.
+// neighbourhood's maximum — the column maximum of the `n` row maxima `hrows` (the rows y - nr
+// .. y + nr within the valid area), formed here lane by lane rather than stored first —
+// inside the mask (may be null). Whole lanes are tested first: most pixels are neither.
 MCVIO_SIMD_CLONES
-void candidatesInRow(const float* row, const float* dil, const std::uint8_t* mask, int y, int x0, int x1, int nr,
-                     float threshold, std::vector<Corner>& out) {
+void candidatesInRow(const float* row, const float* const* hrows, int n, const std::uint8_t* mask, int y, int x0, int x1,
+                     int nr, float threshold, std::vector<Corner>& out) {
   const Lanes thr = simd::splat(threshold);
   auto consider = [&](int x) {
     const float v = row[x];
-    if (v < threshold || v < dil[x]) return;
+    if (v < threshold) return;
+    for (int j = 0; j < n; ++j)
+      if (v < hrows[j][x]) return;
     if (mask && !mask[x]) return;
     // A plateau would give several maxima; keep the first in scan order.
     if (!out.empty() && out.back().score == v && out.back().y == static_cast<float>(y) && x - static_cast<int>(out.back().x) <= nr)
@@ -130,19 +133,13 @@ void candidatesInRow(const float* row, const float* dil, const std::uint8_t* mas
   };
   int x = x0;
   for (; x + kLanes <= x1; x += kLanes) {
+    Lanes dil = simd::load(hrows[0] + x);
+    for (int j = 1; j < n; ++j) dil = simd::max(dil, simd::load(hrows[j] + x));
     const Lanes v = simd::load(row + x);
-    if (simd::none(v >= simd::max(thr, simd::load(dil + x)))) continue;  // one comparison, not two and an and
+    if (simd::none(v >= simd::max(thr, dil))) continue;  // one comparison, not two and an and
     for (int i = 0; i < kLanes; ++i) consider(x + i);
   }
   for (; x < x1; ++x) consider(x);
-}
-
-// Column max of `n` rows into out, over columns [b, w - b).
-MCVIO_SIMD_CLONES
-void columnMax(const float* const* rows, int n, int w, int b, float* out) {
-  for (int x = b; x < w - b; ++x) out[x] = rows[0][x];
-  for (int j = 1; j < n; ++j)
-    for (int x = b; x < w - b; ++x) out[x] = std::max(out[x], rows[j][x]);
 }
 
 }  // namespace
@@ -189,7 +186,6 @@ void HarrisDetector::detect(const PaddedImage& img, const std::uint8_t* mask, co
   // (2r+1)^2 neighbourhood. Row maxima go into a ring of 2r + 1 rows.
   const int nr = o.nms_radius, n_max = 2 * nr + 1;
   hmax_.resize(static_cast<std::size_t>(w) * n_max);
-  dilated_.resize(static_cast<std::size_t>(w));
   rows_.resize(static_cast<std::size_t>(n_max));
   auto hmaxRow = [&](int y) { return hmax_.data() + static_cast<std::size_t>(w) * (y % n_max); };
   for (int y = b; y < std::min(h - b, b + nr); ++y) rowMax(response_.data() + static_cast<std::size_t>(y) * w, w, b, nr, hmaxRow(y));
@@ -197,8 +193,7 @@ void HarrisDetector::detect(const PaddedImage& img, const std::uint8_t* mask, co
     if (y + nr < h - b) rowMax(response_.data() + static_cast<std::size_t>(y + nr) * w, w, b, nr, hmaxRow(y + nr));
     const int y0 = std::max(b, y - nr), y1 = std::min(h - b - 1, y + nr);
     for (int yy = y0; yy <= y1; ++yy) rows_[static_cast<std::size_t>(yy - y0)] = hmaxRow(yy);
-    columnMax(rows_.data(), y1 - y0 + 1, w, b, dilated_.data());
-    candidatesInRow(response_.data() + static_cast<std::size_t>(y) * w, dilated_.data(),
+    candidatesInRow(response_.data() + static_cast<std::size_t>(y) * w, rows_.data(), y1 - y0 + 1,
                     mask ? mask + static_cast<std::size_t>(y) * w : nullptr, y, b, w - b, nr, threshold, out);
   }
 }

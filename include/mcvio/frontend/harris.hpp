@@ -39,8 +39,8 @@ class HarrisDetector {
   const std::vector<float>& response() const { return response_; }
 
  private:
-  // The response image; rings of rows: Sobel products, row maxima; a row of column sums or maxima.
-  std::vector<float> response_, ring_, col_, hmax_, dilated_;
+  // The response image; rings of rows: Sobel products, row maxima; a row of column sums.
+  std::vector<float> response_, ring_, col_, hmax_;
   std::vector<const float*> rows_;
 };
 
