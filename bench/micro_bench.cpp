@@ -71,6 +71,17 @@ void BM_Pyramid(benchmark::State& state) {
 }
 BENCHMARK(BM_Pyramid)->Unit(benchmark::kMicrosecond);
 
+// The same without the base level's bytes (the tracker's fast profile: no anchors).
+void BM_PyramidFloatsOnly(benchmark::State& state) {
+  const Frames& f = frames();
+  ImagePyramid p;
+  for (auto _ : state) {
+    p.build(f.a, 3, false);
+    benchmark::DoNotOptimize(p.level(3).valuesOrigin());
+  }
+}
+BENCHMARK(BM_PyramidFloatsOnly)->Unit(benchmark::kMicrosecond);
+
 void BM_HarrisLevel1(benchmark::State& state) {
   const Frames& f = frames();
   HarrisDetector harris;

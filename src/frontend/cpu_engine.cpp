@@ -1,6 +1,7 @@
 #include "mcvio/frontend/engine.hpp"
 
 #include <algorithm>
+#include <stdexcept>
 #include <utility>
 
 #include "mcvio/frontend/image_pyramid.hpp"
@@ -15,8 +16,12 @@ class CpuEngine final : public TrackerEngine {
 
   void pushImage(const ImageU8& image, int levels) override {
     std::swap(prev_, curr_);
-    curr_.build(image, levels);
+    curr_.build(image, levels, base_bytes_);
   }
+
+  // Without the bytes the base level's copy is a third cheaper (floats straight from the
+  // image rows) and 0.4 MB less goes through the cache each frame.
+  void setBaseBytesNeeded(bool needed) override { base_bytes_ = needed; }
 
   void track(const std::vector<Point2f>& points, std::vector<Point2f>& estimates, std::vector<LkStatus>& status,
              const LkOptions& o, int levels, float fb_threshold, int fb_level) override {
@@ -69,9 +74,11 @@ class CpuEngine final : public TrackerEngine {
   // The base level of the current pyramid: the same pixels as the image pushed.
   GrayView current() const {
     const PaddedImage& l = curr_.level(0);
+    if (l.buffer.empty()) throw std::logic_error("cpu engine: anchors used after setBaseBytesNeeded(false)");
     return {l.origin(), l.width, l.height, l.stride};
   }
 
+  bool base_bytes_ = true;
   ImagePyramid prev_, curr_;
   LkTracker lk_;
   AnchorRefiner refiner_;

@@ -44,6 +44,7 @@ class EngineTracker final : public CameraTracker {
     const std::vector<std::uint8_t> detection_area = frontend_detail::erodedMask(mask, w, h, o.detection_margin_px);
     area_ = frontend_detail::UsableArea(frontend_detail::erodedMask(std::move(mask), w, h, patchRadius(o)), w, h);
     engine_->setAnchorOptions(anchorOptions(o));
+    engine_->setBaseBytesNeeded(o.anchor_refinement || o.lk_affine_iterations > 0);
     lk_.window = o.lk_window;
     lk_.max_iterations = o.lk_max_iterations;
     lk_.epsilon = static_cast<float>(o.lk_epsilon_px);

@@ -79,26 +79,38 @@ void replicateBorder(float* origin, int width, int height, int stride) {
 }
 }  // namespace
 
-void ImagePyramid::build(const ImageU8& image, int levels) {
+void ImagePyramid::build(const ImageU8& image, int levels, bool base_bytes) {
   levels_.resize(static_cast<std::size_t>(levels) + 1);
   PaddedImage& base = levels_[0];
-  base.resize(image.width, image.height, true);
-  // Row by row, while the row is in cache: the bytes, their left and right border, their
-  // floats; then the top and bottom border rows, copied in both layouts.
+  base.resize(image.width, image.height, base_bytes);
   const int w = image.width, s = base.stride;
-  for (int y = 0; y < image.height; ++y) {
-    std::uint8_t* row = base.origin() + static_cast<std::ptrdiff_t>(y) * s;
-    std::memcpy(row, image.row(y), static_cast<std::size_t>(w));
-    std::memset(row - kPyramidBorder, row[0], kPyramidBorder);
-    std::memset(row + w, row[w - 1], kPyramidBorder);
-    toFloat(row - kPyramidBorder, static_cast<std::size_t>(s), base.valuesOrigin() + static_cast<std::ptrdiff_t>(y) * s - kPyramidBorder);
+  if (base_bytes) {
+    // Row by row, while the row is in cache: the bytes, their left and right border, their
+    // floats; then the top and bottom border rows, copied in both layouts.
+    for (int y = 0; y < image.height; ++y) {
+      std::uint8_t* row = base.origin() + static_cast<std::ptrdiff_t>(y) * s;
+      std::memcpy(row, image.row(y), static_cast<std::size_t>(w));
+      std::memset(row - kPyramidBorder, row[0], kPyramidBorder);
+      std::memset(row + w, row[w - 1], kPyramidBorder);
+      toFloat(row - kPyramidBorder, static_cast<std::size_t>(s), base.valuesOrigin() + static_cast<std::ptrdiff_t>(y) * s - kPyramidBorder);
+    }
+  } else {
+    // Floats only, straight from the image's rows, the border replicated after.
+    for (int y = 0; y < image.height; ++y) {
+      float* row = base.valuesOrigin() + static_cast<std::ptrdiff_t>(y) * s;
+      toFloat(image.row(y), static_cast<std::size_t>(w), row);
+      std::fill(row - kPyramidBorder, row, row[0]);
+      std::fill(row + w, row + w + kPyramidBorder, row[w - 1]);
+    }
   }
   for (int b = 1; b <= kPyramidBorder; ++b) {
     const std::ptrdiff_t top = -kPyramidBorder - static_cast<std::ptrdiff_t>(b) * s, first = -kPyramidBorder;
     const std::ptrdiff_t bottom = static_cast<std::ptrdiff_t>(image.height - 1 + b) * s - kPyramidBorder;
     const std::ptrdiff_t last = static_cast<std::ptrdiff_t>(image.height - 1) * s - kPyramidBorder;
-    std::memcpy(base.origin() + top, base.origin() + first, static_cast<std::size_t>(s));
-    std::memcpy(base.origin() + bottom, base.origin() + last, static_cast<std::size_t>(s));
+    if (base_bytes) {
+      std::memcpy(base.origin() + top, base.origin() + first, static_cast<std::size_t>(s));
+      std::memcpy(base.origin() + bottom, base.origin() + last, static_cast<std::size_t>(s));
+    }
     std::memcpy(base.valuesOrigin() + top, base.valuesOrigin() + first, sizeof(float) * s);
     std::memcpy(base.valuesOrigin() + bottom, base.valuesOrigin() + last, sizeof(float) * s);
   }

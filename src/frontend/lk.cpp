@@ -244,6 +244,8 @@ bool LkTracker::refineAffine(const PaddedImage& prev, const PaddedImage& next, P
   // Inverse compositional affine LK: warp x -> q + A x for template offsets x around p.
   // Parameters (a11-1, a12, a21, a22-1, tx, ty); steepest-descent images from the template.
   const int W = o.window, half = W / 2, P = W + 2;
+  if (prev.buffer.empty() || next.buffer.empty())
+    throw std::logic_error("LK affine refinement: the pyramids were built without the base level's bytes");
   if (!windowFits(prev, p.x, p.y, half)) return false;
   tmpl_.resize(static_cast<std::size_t>(P) * P);
   {

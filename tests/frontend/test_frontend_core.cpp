@@ -149,6 +149,21 @@ TEST_CASE("pyramid: every level equals the 5-tap binomial of the one below, roun
   CHECK(pyr.level(0).at(170, 130) == img.at(160, 120));
   CHECK(pyr.level(0).origin()[-5 * pyr.level(0).stride - 5] == img.at(0, 0));
   CHECK(pyr.level(1).buffer.empty());
+  // Without the base's bytes: no bytes anywhere, every float (borders included) the same.
+  ImagePyramid floats;
+  floats.build(img, 3, false);
+  CHECK(floats.level(0).buffer.empty());
+  for (int l = 0; l < pyr.levels(); ++l) {
+    const PaddedImage& a = pyr.level(l);
+    const PaddedImage& b = floats.level(l);
+    int differ = 0;
+    for (int y = -kPyramidBorder; y < a.height + kPyramidBorder; ++y)
+      for (int x = -kPyramidBorder; x < a.width + kPyramidBorder; ++x) differ += a.at(x, y) != b.at(x, y);
+    CHECK_MSG(differ == 0, "level " << l << ": " << differ << " floats differ without the base's bytes");
+  }
+  // Rebuilt with bytes again (the engine's two pyramids swap): the bytes come back.
+  floats.build(img, 3, true);
+  CHECK(!floats.level(0).buffer.empty() && floats.level(0).origin()[0] == img.at(0, 0));
 }
 
 TEST_CASE("harris: responses equal a double-precision reference") {

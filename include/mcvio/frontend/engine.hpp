@@ -23,6 +23,9 @@ class TrackerEngine {
   /// The image becomes the current one (pyramid of `levels` levels above the base); the
   /// previous current image becomes the previous one.
   virtual void pushImage(const ImageU8& image, int levels) = 0;
+  /// Whether the anchored refinement or the affine LK will run (they sample the base level's
+  /// bytes); without them an engine may keep the base as floats only. Default: they will.
+  virtual void setBaseBytesNeeded(bool needed) { (void)needed; }
   /// LK from the previous into the current image: `estimates` holds the start positions
   /// and receives the results. With fb_threshold > 0 every tracked point is tracked back
   /// from the original point and lost if the round trip is longer: on pyramid level

@@ -34,8 +34,10 @@ struct PaddedImage {
 
 class ImagePyramid {
  public:
-  /// Builds levels 0..levels from `image` (level 0 is a padded copy).
-  void build(const ImageU8& image, int levels);
+  /// Builds levels 0..levels from `image` (level 0 is a padded copy). Without `base_bytes`
+  /// the base keeps floats only (`buffer` empty): what LK and Harris read; the anchored
+  /// refinement and the affine LK need the bytes.
+  void build(const ImageU8& image, int levels, bool base_bytes = true);
   int levels() const { return static_cast<int>(levels_.size()); }
   const PaddedImage& level(int i) const { return levels_[static_cast<std::size_t>(i)]; }
 
