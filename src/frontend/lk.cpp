@@ -134,31 +134,24 @@ __attribute__((always_inline)) inline void lkTemplateN(const float* img, int str
 }
 
 // The two kernels at eight lanes (AVX2 clone and baseline) and, where the compiler can build
-// it, at sixteen (AVX-512): a 15-px window row is then one vector instead of two.
-MCVIO_SIMD_CLONES
-void lkErrorSums8(const float* img, int stride, const BilinearWeights& w, int W, int chunks, const float* tmpl,
-                  const float* gx, const float* gy, const float* weight, float t_mean, float md, float out[4]) {
-  lkErrorSumsN<8>(img, stride, w, W, chunks, tmpl, gx, gy, weight, t_mean, md, out);
-}
-MCVIO_SIMD_CLONES
-void lkTemplate8(const float* img, int stride, const BilinearWeights& w, int W, int chunks, int rim_len, float* rim,
-                 const float* weight, float* t, float* gx, float* gy, float& a, float& b, float& c, LkPhotometry& ph,
-                 float& t_mean) {
-  lkTemplateN<8>(img, stride, w, W, chunks, rim_len, rim, weight, t, gx, gy, a, b, c, ph, t_mean);
-}
+// it, at sixteen (AVX-512): a 15-px window row is then one vector instead of two. One macro
+// writes each width's pair, so that the two cannot drift apart.
+#define MCVIO_LK_KERNELS(N, TARGET)                                                                                   \
+  TARGET void lkErrorSums##N(const float* img, int stride, const BilinearWeights& w, int W, int chunks,              \
+                             const float* tmpl, const float* gx, const float* gy, const float* weight, float t_mean, \
+                             float md, float out[4]) {                                                             \
+    lkErrorSumsN<N>(img, stride, w, W, chunks, tmpl, gx, gy, weight, t_mean, md, out);                             \
+  }                                                                                                                \
+  TARGET void lkTemplate##N(const float* img, int stride, const BilinearWeights& w, int W, int chunks, int rim_len,  \
+                            float* rim, const float* weight, float* t, float* gx, float* gy, float& a, float& b,     \
+                            float& c, LkPhotometry& ph, float& t_mean) {                                             \
+    lkTemplateN<N>(img, stride, w, W, chunks, rim_len, rim, weight, t, gx, gy, a, b, c, ph, t_mean);               \
+  }
+MCVIO_LK_KERNELS(8, MCVIO_SIMD_CLONES)
 #if MCVIO_HAVE_AVX512_PATH
-MCVIO_AVX512_TARGET
-void lkErrorSums16(const float* img, int stride, const BilinearWeights& w, int W, int chunks, const float* tmpl,
-                   const float* gx, const float* gy, const float* weight, float t_mean, float md, float out[4]) {
-  lkErrorSumsN<16>(img, stride, w, W, chunks, tmpl, gx, gy, weight, t_mean, md, out);
-}
-MCVIO_AVX512_TARGET
-void lkTemplate16(const float* img, int stride, const BilinearWeights& w, int W, int chunks, int rim_len, float* rim,
-                  const float* weight, float* t, float* gx, float* gy, float& a, float& b, float& c, LkPhotometry& ph,
-                  float& t_mean) {
-  lkTemplateN<16>(img, stride, w, W, chunks, rim_len, rim, weight, t, gx, gy, a, b, c, ph, t_mean);
-}
+MCVIO_LK_KERNELS(16, MCVIO_AVX512_TARGET)
 #endif
+#undef MCVIO_LK_KERNELS
 }  // namespace
 
 int LkTracker::setLanes(int lanes) {
