@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cstdlib>
 #include <cstdio>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -139,6 +140,26 @@ TEST(Cli, BenchFrontendRunsBackendsSideBySide) {
   // and every camera frame but the first of each camera (1 of 41) has one.
   EXPECT_EQ(j[0]["machine"]["gyro_bias"], "groundtruth");
   EXPECT_NEAR(j[0]["gyro_rotation_share"].get<double>(), 40.0 / 41.0, 1e-9);
+  // LK's vector width is reported: 16 where the CPU runs the AVX-512 bodies, else 8; the
+  // environment can cap it at 8 (and a value it cannot take is named and ignored). The widths
+  // differ by float rounding only: the same frames, step errors within a hundredth of a pixel.
+  const int lanes = j[0]["machine"]["lk_vector_lanes"].get<int>();
+  EXPECT_TRUE(lanes == 8 || lanes == 16) << lanes;
+  EXPECT_FALSE(j[0]["machine"]["lk_vector_lanes_why"].get<std::string>().empty());
+  ::setenv("MCVIO_MAX_VECTOR_LANES", "8", 1);
+  const auto capped = run("bench frontend --dataset " + (dir / "ds").string() + " --frontend cpu --json", false);
+  ::setenv("MCVIO_MAX_VECTOR_LANES", "12", 1);
+  const auto odd = run("bench frontend --dataset " + (dir / "ds").string() + " --frontend cpu --frames 3");
+  ::unsetenv("MCVIO_MAX_VECTOR_LANES");
+  ASSERT_EQ(capped.status, 0) << capped.out;
+  const auto cj = nlohmann::json::parse(capped.out);
+  EXPECT_EQ(cj["machine"]["lk_vector_lanes"], 8);
+  if (lanes == 16) EXPECT_EQ(cj["machine"]["lk_vector_lanes_why"], "capped by MCVIO_MAX_VECTOR_LANES");
+  EXPECT_EQ(cj["frames"], j[0]["frames"]);
+  EXPECT_NEAR(cj["track_error_px"]["median"].get<double>(), j[0]["track_error_px"]["median"].get<double>(), 0.01);
+  EXPECT_EQ(odd.status, 0) << odd.out;
+  EXPECT_NE(odd.out.find("MCVIO_MAX_VECTOR_LANES='12' ignored"), std::string::npos) << odd.out;
+  EXPECT_NE(odd.out.find("LK vectors of " + std::to_string(lanes) + " floats"), std::string::npos) << odd.out;
   const auto bad = run("bench frontend --dataset " + (dir / "ds").string() + " --frontend cpu,nonsense");
   EXPECT_NE(bad.status, 0);
   EXPECT_NE(bad.out.find("nonsense"), std::string::npos) << bad.out;

@@ -55,7 +55,7 @@ struct FrontendOptions {
 /// override. `accurate` (the default): the values above, every track refined against its
 /// anchor so that its error does not accumulate. `fast`: no anchored refinement and the
 /// backward check on pyramid level 1 alone: about half the CPU time (about a fifth of the
-/// opencv baseline's on euroc-like, 0.19-0.20 with the machine's phase) with frame-to-frame
+/// opencv baseline's on euroc-like, 0.18-0.20 with the machine's phase) with frame-to-frame
 /// errors as small, but a track's drift grows with its age and the back-end's error with it
 /// (docs/frontend.md, docs/benchmarks.md).
 /// Returns false, changing nothing, for an unknown name.
