@@ -23,7 +23,7 @@ bool windowFits(const PaddedImage& img, float x, float y, int half) {
 namespace {
 using simd::kLanes;
 
-// Eight (N) samples of a row blended horizontally at fraction fx: the first pass of the
+// N samples of a row blended horizontally at fraction fx: the first pass of the
 // two-pass bilinear sample that lkErrorSums and lkTemplate share.
 template <int N>
 __attribute__((always_inline)) inline simd::Floats<N> blendRow(const float* p, simd::Floats<N> fx) {
@@ -152,6 +152,22 @@ MCVIO_LK_KERNELS(8, MCVIO_SIMD_CLONES)
 MCVIO_LK_KERNELS(16, MCVIO_AVX512_TARGET)
 #endif
 #undef MCVIO_LK_KERNELS
+
+// One width's pair, as trackLevel calls it.
+struct LkKernels {
+  decltype(&lkErrorSums8) error_sums;
+  decltype(&lkTemplate8) tmpl;
+};
+
+const LkKernels& lkKernels(int lanes) {
+  static constexpr LkKernels k8{lkErrorSums8, lkTemplate8};
+#if MCVIO_HAVE_AVX512_PATH
+  static constexpr LkKernels k16{lkErrorSums16, lkTemplate16};
+  if (lanes == 16) return k16;
+#endif
+  (void)lanes;
+  return k8;
+}
 }  // namespace
 
 int LkTracker::setLanes(int lanes) {
@@ -183,15 +199,9 @@ LkStatus LkTracker::trackLevel(const PaddedImage& prev, const PaddedImage& next,
   }
   float a, b, c, t_mean;
   LkPhotometry ph;
-  const BilinearWeights wp = bilinearWeights(p.x - half - 1, p.y - half - 1);
-#if MCVIO_HAVE_AVX512_PATH
-  if (N == 16)
-    lkTemplate16(prev.valuesOrigin(), prev.stride, wp, W, chunks, rim_len, rim_.data(), wv_.data(), tv_.data(), gx_.data(),
-                 gy_.data(), a, b, c, ph, t_mean);
-  else
-#endif
-    lkTemplate8(prev.valuesOrigin(), prev.stride, wp, W, chunks, rim_len, rim_.data(), wv_.data(), tv_.data(), gx_.data(),
-                gy_.data(), a, b, c, ph, t_mean);
+  const LkKernels& kernels = lkKernels(N);
+  kernels.tmpl(prev.valuesOrigin(), prev.stride, bilinearWeights(p.x - half - 1, p.y - half - 1), W, chunks, rim_len,
+               rim_.data(), wv_.data(), tv_.data(), gx_.data(), gy_.data(), a, b, c, ph, t_mean);
   const float n = static_cast<float>(W * W);
   float mean_abs = 0, md = 0;
   for (int it = 0; it < o.max_iterations; ++it) {
@@ -200,14 +210,8 @@ LkStatus LkTracker::trackLevel(const PaddedImage& prev, const PaddedImage& next,
     if (!windowFits(next, q.x, q.y, half)) return LkStatus::LeftImage;
     const BilinearWeights w = bilinearWeights(q.x - half, q.y - half);
     float sums[4], ex, ey;
-#if MCVIO_HAVE_AVX512_PATH
-    if (N == 16)
-      lkErrorSums16(next.valuesOrigin(), next.stride, w, W, chunks, tv_.data(), gx_.data(), gy_.data(), wv_.data(), t_mean, md,
-                    sums);
-    else
-#endif
-      lkErrorSums8(next.valuesOrigin(), next.stride, w, W, chunks, tv_.data(), gx_.data(), gy_.data(), wv_.data(), t_mean, md,
-                   sums);
+    kernels.error_sums(next.valuesOrigin(), next.stride, w, W, chunks, tv_.data(), gx_.data(), gy_.data(), wv_.data(), t_mean,
+                       md, sums);
     mean_abs = sums[3] / n;
     lkOffsetError(ph, n, sums[0], sums[1], sums[2], ex, ey, md);
     float dx, dy;
