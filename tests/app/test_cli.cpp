@@ -154,7 +154,9 @@ TEST(Cli, BenchFrontendRunsBackendsSideBySide) {
   ASSERT_EQ(capped.status, 0) << capped.out;
   const auto cj = nlohmann::json::parse(capped.out);
   EXPECT_EQ(cj["machine"]["lk_vector_lanes"], 8);
-  if (lanes == 16) EXPECT_EQ(cj["machine"]["lk_vector_lanes_why"], "capped by MCVIO_MAX_VECTOR_LANES");
+  if (lanes == 16) {
+    EXPECT_EQ(cj["machine"]["lk_vector_lanes_why"], "capped by MCVIO_MAX_VECTOR_LANES");
+  }
   EXPECT_EQ(cj["frames"], j[0]["frames"]);
   EXPECT_NEAR(cj["track_error_px"]["median"].get<double>(), j[0]["track_error_px"]["median"].get<double>(), 0.01);
   EXPECT_EQ(odd.status, 0) << odd.out;

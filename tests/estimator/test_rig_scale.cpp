@@ -110,5 +110,7 @@ TEST(RigScale, OutliersAreRemoved) {
 TEST(RigScale, WithoutRotationTheScaleIsUnobservable) {
   const Rig rig = makeRig(1.0, 1e-9, 1e-3, 0.0, 4);
   const auto r = rigScale(rig.c, rig.R_body, rig.p_bc, rig.subs, 1.0);
-  if (r) EXPECT_GT(r->sigma / r->scale, 0.3);
+  if (r) {
+    EXPECT_GT(r->sigma / r->scale, 0.3);
+  }
 }
