@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "../tests/frontend/synthetic_images.hpp"
+#include "mcvio/frontend/anchor_refine.hpp"
 #include "mcvio/frontend/engine.hpp"
 #include "mcvio/frontend/quadtree.hpp"
 #include "mcvio/frontend/vector_width.hpp"
@@ -124,8 +125,8 @@ int main(int argc, char** argv) {
   if (!gpu) std::printf("cuda engine unavailable: %s (cpu engine only)\n", why.c_str());
   std::printf("engine benchmark: %d frame sets per case after 5 warm-up sets; 150 points, LK 15x15 x 4 levels + FB, Harris at level 1;\n"
               "anchors: + anchored refinement of the 150 points (21x21) and 15 anchors renewed per frame;\n"
-              "cpu engine's LK vectors: %d floats (%s)\n",
-              frames, widestVectorLanes(), vectorLanesReason());
+              "cpu engine's LK vectors: %d floats (%s); anchored samples by %s\n",
+              frames, widestVectorLanes(), vectorLanesReason(), anchorSamplerName());
   std::printf("%-6s %-10s %5s %7s %14s %12s %16s\n", "engine", "resolution", "cams", "anchors", "latency med ms", "p95 ms",
               "host cpu ms/set");
   for (const auto& res : {std::pair{752, 480}, std::pair{1280, 1024}})

@@ -15,6 +15,7 @@
 
 #include "commands.hpp"
 #include "mcvio/core/error.hpp"
+#include "mcvio/frontend/anchor_refine.hpp"
 #include "mcvio/frontend/frontend.hpp"
 #include "mcvio/frontend/track_quality.hpp"
 #include "mcvio/frontend/vector_width.hpp"
@@ -264,7 +265,8 @@ int runBenchFrontend(const BenchArgs& a) {
                                   {"clock", "CLOCK_THREAD_CPUTIME_ID for cpu_ms, CLOCK_MONOTONIC for wall_ms"},
                                   {"gyro_bias", args.gyro_bias},
                                   {"lk_vector_lanes", fe::widestVectorLanes()},
-                                  {"lk_vector_lanes_why", fe::vectorLanesReason()}};
+                                  {"lk_vector_lanes_why", fe::vectorLanesReason()},
+                                  {"anchor_sampler", fe::anchorSamplerName()}};
   for (auto& j : runBackends(args, cfg, ds, backends)) {
     j["machine"] = machine;
     runs.push_back(j);
@@ -274,10 +276,10 @@ int runBenchFrontend(const BenchArgs& a) {
     return 0;
   }
   fmt::print("front-end benchmark: {} ({} frames, cameras {}), {} / {} cores, one thread per camera, freed memory kept (mallopt), "
-             "gyro bias {}, LK vectors of {} floats ({})\n", a.dataset, runs[0]["frames"].get<std::size_t>(), fmt::join(ds.cameras(), ","),
+             "gyro bias {}, LK vectors of {} floats ({}), anchored samples by {}\n", a.dataset, runs[0]["frames"].get<std::size_t>(), fmt::join(ds.cameras(), ","),
              cpuModel(), std::thread::hardware_concurrency(),
              args.gyro_bias == "groundtruth" ? "from the ground truth" : "none (rotations not trusted)", fe::widestVectorLanes(),
-             fe::vectorLanesReason());
+             fe::vectorLanesReason(), fe::anchorSamplerName());
   fmt::print("{:<8} {:>12} {:>12} {:>12} {:>12} {:>9} {:>7} {:>10} {:>10} {:>13} {:>8} {:>15}\n", "backend", "cpu ms med", "cpu ms p95",
              "wall ms med", "wall ms p95", "features", "new", "track len", "occupancy", "err px med/95", "outliers", "drift px med/95");
   for (const auto& r : runs) {

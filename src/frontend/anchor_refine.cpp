@@ -8,6 +8,7 @@
 #endif
 
 #include "mcvio/frontend/kernels.hpp"
+#include "mcvio/frontend/vector_width.hpp"
 #include "simd.hpp"
 
 namespace mcvio::fe {
@@ -23,104 +24,119 @@ bool warpInside(const GrayView& img, float tx, float ty, const float A[4], float
   return fe::warpInside(img.width, img.height, tx, ty, A, r, rows_below);
 }
 
-using simd::kLanes;
-using simd::Lanes;
-
+// Flat windows are padded to whole vectors of the widest kernels (16 lanes), so that one
+// layout serves both widths (a 21-px window's 441 samples: 448 either way).
+constexpr std::size_t kPadLanes = 16;
 std::size_t paddedSize(int W) {
   const std::size_t n = static_cast<std::size_t>(W) * W;
-  return (n + kLanes - 1) / kLanes * kLanes;
+  return (n + kPadLanes - 1) / kPadLanes * kPadLanes;
 }
 
-// One pass over the warped samples s (flat, padded to whole lanes) with d = s - c, c a sample
-// of the window (so that float sums of d^2 do not lose the contrast to the brightness):
-// out = {sum d, sum d^2, sum d t, sum SD_k d for k < 6}, SD = the steepest-descent images
-// (gx x, gx y, gy x, gy y, gx, gy). Padded entries have d = 0 and zero template and gradients.
-MCVIO_SIMD_CLONES
-void anchorSums(const float* samples, float c, const float* t, const float* gx, const float* gy, const float* xs,
-                const float* ys, std::size_t padded, double out[9]) {
-  using simd::load;
-  const Lanes cv = simd::splat(c);
-  Lanes sd = {}, sdd = {}, sdt = {}, b0 = {}, b1 = {}, b2 = {}, b3 = {}, b4 = {}, b5 = {};
-  for (std::size_t k = 0; k < padded; k += kLanes) {
-    const Lanes d = load(samples + k) - cv;
+// The refinement's passes over the flat samples, written for N lanes and compiled at 8 and,
+// where the build has the AVX-512 bodies, at 16 (the macro below), like LK's window loops.
+//
+// anchorSumsN: one pass over the warped samples s (flat, padded to whole lanes) with d = s - c,
+// c a sample of the window (so that float sums of d^2 do not lose the contrast to the
+// brightness): out = {sum d, sum d^2, sum d t, sum SD_k d for k < 6}, SD = the steepest-descent
+// images (gx x, gx y, gy x, gy y, gx, gy). Padded entries have d = 0 and zero template and
+// gradients.
+template <int N>
+__attribute__((always_inline)) inline void anchorSumsN(const float* samples, float c, const float* t, const float* gx,
+                                                        const float* gy, const float* xs, const float* ys,
+                                                        std::size_t padded, double out[9]) {
+  using V = simd::Floats<N>;
+  const auto load = simd::loadN<N>;
+  const V cv = simd::splatN<N>(c);
+  V sd = {}, sdd = {}, sdt = {}, b0 = {}, b1 = {}, b2 = {}, b3 = {}, b4 = {}, b5 = {};
+  for (std::size_t k = 0; k < padded; k += N) {
+    const V d = load(samples + k) - cv;
     sd += d;
     sdd += d * d;
     sdt += d * load(t + k);
-    const Lanes ex = load(gx + k) * d, ey = load(gy + k) * d, x = load(xs + k), y = load(ys + k);
+    const V ex = load(gx + k) * d, ey = load(gy + k) * d, x = load(xs + k), y = load(ys + k);
     b0 += ex * x, b1 += ex * y, b2 += ey * x, b3 += ey * y, b4 += ex, b5 += ey;
   }
-  out[0] = simd::sum(sd), out[1] = simd::sum(sdd), out[2] = simd::sum(sdt);
-  out[3] = simd::sum(b0), out[4] = simd::sum(b1), out[5] = simd::sum(b2), out[6] = simd::sum(b3), out[7] = simd::sum(b4),
-  out[8] = simd::sum(b5);
+  const V all[9] = {sd, sdd, sdt, b0, b1, b2, b3, b4, b5};
+  for (int i = 0; i < 9; ++i) out[i] = simd::sumN<N>(all[i]);
 }
 
 // The robust iteration's passes. d = s - c, e = gain (d - dm) - t, Huber's weight
 // w = min(1, k / |e|), masked to the window (`inside`: 1 in it, 0 in the padding).
-// anchorStats: the plain sums {sum d, sum d^2, sum d t} (the first iteration's gain).
-MCVIO_SIMD_CLONES
-void anchorStats(const float* samples, float c, const float* t, std::size_t padded, double out[3]) {
-  using simd::load;
-  const Lanes cv = simd::splat(c);
-  Lanes sd = {}, sdd = {}, sdt = {};
-  for (std::size_t k = 0; k < padded; k += kLanes) {
-    const Lanes d = load(samples + k) - cv;
+// anchorStatsN: the plain sums {sum d, sum d^2, sum d t} (the first iteration's gain).
+template <int N>
+__attribute__((always_inline)) inline void anchorStatsN(const float* samples, float c, const float* t, std::size_t padded,
+                                                         double out[3]) {
+  using V = simd::Floats<N>;
+  const auto load = simd::loadN<N>;
+  const V cv = simd::splatN<N>(c);
+  V sd = {}, sdd = {}, sdt = {};
+  for (std::size_t k = 0; k < padded; k += N) {
+    const V d = load(samples + k) - cv;
     sd += d, sdd += d * d, sdt += d * load(t + k);
   }
-  out[0] = simd::sum(sd), out[1] = simd::sum(sdd), out[2] = simd::sum(sdt);
+  out[0] = simd::sumN<N>(sd), out[1] = simd::sumN<N>(sdd), out[2] = simd::sumN<N>(sdt);
 }
 
-// The plain sums as above (for the NCC) and the weighted ones under the current gain and
-// offset: out = {sum d, sum d^2, sum d t, sum w, sum w d, sum w d^2, sum w t, sum w t^2}.
-MCVIO_SIMD_CLONES
-void anchorWeightedStats(const float* samples, float c, float gain, float dm, float k, const float* t, const float* inside,
-                         std::size_t padded, double out[8]) {
-  using simd::load;
-  const Lanes cv = simd::splat(c), gv = simd::splat(gain), dmv = simd::splat(dm), kv = simd::splat(k);
-  Lanes sd = {}, sdd = {}, sdt = {}, sw = {}, swd = {}, swdd = {}, swt = {}, swtt = {};
-  for (std::size_t i = 0; i < padded; i += kLanes) {
-    const Lanes d = load(samples + i) - cv, tv = load(t + i);
-    const Lanes e = gv * (d - dmv) - tv, ae = e < 0 ? -e : e;
-    const Lanes w = kv / simd::max(ae, kv) * load(inside + i);  // min(1, k / |e|), no division by 0
+// anchorWeightedStatsN: the plain sums as above (for the NCC) and the weighted ones under the
+// current gain and offset: out = {sum d, sum d^2, sum d t, sum w, sum w d, sum w d^2, sum w t,
+// sum w t^2}.
+template <int N>
+__attribute__((always_inline)) inline void anchorWeightedStatsN(const float* samples, float c, float gain, float dm, float k,
+                                                                 const float* t, const float* inside, std::size_t padded,
+                                                                 double out[8]) {
+  using V = simd::Floats<N>;
+  const auto load = simd::loadN<N>;
+  const V cv = simd::splatN<N>(c), gv = simd::splatN<N>(gain), dmv = simd::splatN<N>(dm), kv = simd::splatN<N>(k);
+  V sd = {}, sdd = {}, sdt = {}, sw = {}, swd = {}, swdd = {}, swt = {}, swtt = {};
+  for (std::size_t i = 0; i < padded; i += N) {
+    const V d = load(samples + i) - cv, tv = load(t + i);
+    const V e = gv * (d - dmv) - tv, ae = e < 0 ? -e : e;
+    const V w = kv / (ae > kv ? ae : kv) * load(inside + i);  // min(1, k / |e|), no division by 0
     sd += d, sdd += d * d, sdt += d * tv;
-    const Lanes wd = w * d, wt = w * tv;
+    const V wd = w * d, wt = w * tv;
     sw += w, swd += wd, swdd += wd * d, swt += wt, swtt += wt * tv;
   }
-  out[0] = simd::sum(sd), out[1] = simd::sum(sdd), out[2] = simd::sum(sdt), out[3] = simd::sum(sw), out[4] = simd::sum(swd),
-  out[5] = simd::sum(swdd), out[6] = simd::sum(swt), out[7] = simd::sum(swtt);
+  const V all[8] = {sd, sdd, sdt, sw, swd, swdd, swt, swtt};
+  for (int i = 0; i < 8; ++i) out[i] = simd::sumN<N>(all[i]);
 }
 
-// out = {sum w SD_k e for k < 6, sum |e|}: w e is e inside the threshold and k sign(e)
-// beyond it. Padded entries have zero template and gradients (no SD sums) and are masked
-// out of the absolute sum.
-MCVIO_SIMD_CLONES
-void anchorHuberSums(const float* samples, float c, float gain, float dm, float k, const float* t, const float* gx,
-                     const float* gy, const float* xs, const float* ys, const float* inside, std::size_t padded, double out[7]) {
-  using simd::load;
-  const Lanes cv = simd::splat(c + dm), gv = simd::splat(gain), kv = simd::splat(k);
-  Lanes b0 = {}, b1 = {}, b2 = {}, b3 = {}, b4 = {}, b5 = {}, abs_sum = {};
-  for (std::size_t i = 0; i < padded; i += kLanes) {
-    const Lanes e = gv * (load(samples + i) - cv) - load(t + i);
-    const Lanes ae = e < 0 ? -e : e;
+// anchorHuberSumsN: out = {sum w SD_k e for k < 6, sum |e|}: w e is e inside the threshold and
+// k sign(e) beyond it. Padded entries have zero template and gradients (no SD sums) and are
+// masked out of the absolute sum.
+template <int N>
+__attribute__((always_inline)) inline void anchorHuberSumsN(const float* samples, float c, float gain, float dm, float k,
+                                                             const float* t, const float* gx, const float* gy,
+                                                             const float* xs, const float* ys, const float* inside,
+                                                             std::size_t padded, double out[7]) {
+  using V = simd::Floats<N>;
+  const auto load = simd::loadN<N>;
+  const V cv = simd::splatN<N>(c + dm), gv = simd::splatN<N>(gain), kv = simd::splatN<N>(k);
+  V b0 = {}, b1 = {}, b2 = {}, b3 = {}, b4 = {}, b5 = {}, abs_sum = {};
+  for (std::size_t i = 0; i < padded; i += N) {
+    const V e = gv * (load(samples + i) - cv) - load(t + i);
+    const V ae = e < 0 ? -e : e;
     abs_sum += ae * load(inside + i);
-    const Lanes we = ae > kv ? (e < 0 ? -kv : kv) : e;
-    const Lanes ex = load(gx + i) * we, ey = load(gy + i) * we, x = load(xs + i), y = load(ys + i);
+    const V we = ae > kv ? (e < 0 ? -kv : kv) : e;
+    const V ex = load(gx + i) * we, ey = load(gy + i) * we, x = load(xs + i), y = load(ys + i);
     b0 += ex * x, b1 += ex * y, b2 += ey * x, b3 += ey * y, b4 += ex, b5 += ey;
   }
-  out[0] = simd::sum(b0), out[1] = simd::sum(b1), out[2] = simd::sum(b2), out[3] = simd::sum(b3), out[4] = simd::sum(b4),
-  out[5] = simd::sum(b5), out[6] = simd::sum(abs_sum);
+  const V all[7] = {b0, b1, b2, b3, b4, b5, abs_sum};
+  for (int i = 0; i < 7; ++i) out[i] = simd::sumN<N>(all[i]);
 }
 
-// An anchor's constant sums: the normal matrix H = sum SD SD^T (the lower triangle, 21
-// entries, row by row), sum SD and sum SD t. Float lanes are enough: H only sets the step
-// of the inverse-compositional iteration, not where it converges.
-MCVIO_SIMD_CLONES
-void anchorNormalSums(const float* t, const float* gx, const float* gy, const float* xs, const float* ys, std::size_t padded,
-                      double H[6][6], double sd_sum[6], double sd_t[6]) {
-  using simd::load;
-  Lanes h[21] = {}, s[6] = {}, st[6] = {};
-  for (std::size_t k = 0; k < padded; k += kLanes) {
-    const Lanes x = load(xs + k), y = load(ys + k), u = load(gx + k), v = load(gy + k), tv = load(t + k);
-    const Lanes sd[6] = {u * x, u * y, v * x, v * y, u, v};
+// anchorNormalSumsN: an anchor's constant sums: the normal matrix H = sum SD SD^T (the lower
+// triangle, 21 entries, row by row), sum SD and sum SD t. Float lanes are enough: H only sets
+// the step of the inverse-compositional iteration, not where it converges.
+template <int N>
+__attribute__((always_inline)) inline void anchorNormalSumsN(const float* t, const float* gx, const float* gy, const float* xs,
+                                                              const float* ys, std::size_t padded, double H[6][6],
+                                                              double sd_sum[6], double sd_t[6]) {
+  using V = simd::Floats<N>;
+  const auto load = simd::loadN<N>;
+  V h[21] = {}, s[6] = {}, st[6] = {};
+  for (std::size_t k = 0; k < padded; k += N) {
+    const V x = load(xs + k), y = load(ys + k), u = load(gx + k), v = load(gy + k), tv = load(t + k);
+    const V sd[6] = {u * x, u * y, v * x, v * y, u, v};
     int e = 0;
     for (int r = 0; r < 6; ++r) {
       s[r] += sd[r];
@@ -130,12 +146,58 @@ void anchorNormalSums(const float* t, const float* gx, const float* gy, const fl
   }
   int e = 0;
   for (int r = 0; r < 6; ++r) {
-    sd_sum[r] = simd::sum(s[r]);
-    sd_t[r] = simd::sum(st[r]);
-    for (int q = 0; q <= r; ++q) H[r][q] = H[q][r] = simd::sum(h[e++]);
+    sd_sum[r] = simd::sumN<N>(s[r]);
+    sd_t[r] = simd::sumN<N>(st[r]);
+    for (int q = 0; q <= r; ++q) H[r][q] = H[q][r] = simd::sumN<N>(h[e++]);
   }
 }
 
+// Each width's kernels from one macro, so that the two cannot drift apart.
+#define MCVIO_ANCHOR_KERNELS(N, TARGET)                                                                                     \
+  TARGET void anchorSums##N(const float* samples, float c, const float* t, const float* gx, const float* gy,               \
+                            const float* xs, const float* ys, std::size_t padded, double out[9]) {                         \
+    anchorSumsN<N>(samples, c, t, gx, gy, xs, ys, padded, out);                                                            \
+  }                                                                                                                        \
+  TARGET void anchorStats##N(const float* samples, float c, const float* t, std::size_t padded, double out[3]) {           \
+    anchorStatsN<N>(samples, c, t, padded, out);                                                                           \
+  }                                                                                                                        \
+  TARGET void anchorWeightedStats##N(const float* samples, float c, float gain, float dm, float k, const float* t,         \
+                                     const float* inside, std::size_t padded, double out[8]) {                             \
+    anchorWeightedStatsN<N>(samples, c, gain, dm, k, t, inside, padded, out);                                              \
+  }                                                                                                                        \
+  TARGET void anchorHuberSums##N(const float* samples, float c, float gain, float dm, float k, const float* t,             \
+                                 const float* gx, const float* gy, const float* xs, const float* ys, const float* inside,  \
+                                 std::size_t padded, double out[7]) {                                                      \
+    anchorHuberSumsN<N>(samples, c, gain, dm, k, t, gx, gy, xs, ys, inside, padded, out);                                 \
+  }                                                                                                                        \
+  TARGET void anchorNormalSums##N(const float* t, const float* gx, const float* gy, const float* xs, const float* ys,      \
+                                  std::size_t padded, double H[6][6], double sd_sum[6], double sd_t[6]) {                  \
+    anchorNormalSumsN<N>(t, gx, gy, xs, ys, padded, H, sd_sum, sd_t);                                                      \
+  }
+MCVIO_ANCHOR_KERNELS(8, MCVIO_SIMD_CLONES)
+#if MCVIO_HAVE_AVX512_PATH
+MCVIO_ANCHOR_KERNELS(16, MCVIO_AVX512_TARGET)
+#endif
+#undef MCVIO_ANCHOR_KERNELS
+
+// One width's kernels, as the refiner calls them.
+struct AnchorKernels {
+  decltype(&anchorSums8) sums;
+  decltype(&anchorStats8) stats;
+  decltype(&anchorWeightedStats8) weighted_stats;
+  decltype(&anchorHuberSums8) huber_sums;
+  decltype(&anchorNormalSums8) normal_sums;
+};
+
+const AnchorKernels& anchorKernels(int lanes) {
+  static constexpr AnchorKernels k8{anchorSums8, anchorStats8, anchorWeightedStats8, anchorHuberSums8, anchorNormalSums8};
+#if MCVIO_HAVE_AVX512_PATH
+  static constexpr AnchorKernels k16{anchorSums16, anchorStats16, anchorWeightedStats16, anchorHuberSums16, anchorNormalSums16};
+  if (lanes == 16) return k16;
+#endif
+  (void)lanes;
+  return k8;
+}
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #define MCVIO_HAVE_AVX2_GATHER 1
@@ -171,7 +233,147 @@ bool cpuHasAvx2() {
   return has;
 }
 #endif
+
+#if MCVIO_HAVE_AVX512_PATH
+#define MCVIO_HAVE_PERMUTE_SAMPLER 1
+#define MCVIO_VBMI_TARGET __attribute__((target("arch=x86-64-v4,avx512vbmi")))
+// GCC 12's AVX-512 headers start many intrinsics from a self-initialised "undefined" vector,
+// which -Wmaybe-uninitialized reports wherever they are inlined (a false positive, GCC bug
+// 105593); silenced for these few functions only.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+// A window row's samples in float lanes from bytes picked by index: lanes 0-15 and 16-31 of
+// two int vectors become the first 32 bytes of one, the byte permutes' index.
+MCVIO_VBMI_TARGET inline __m512i byteIndex(__m512i lo, __m512i hi) {
+  return _mm512_inserti32x4(_mm512_castsi128_si512(_mm512_cvtepi32_epi8(lo)), _mm512_cvtepi32_epi8(hi), 1);
+}
+MCVIO_VBMI_TARGET inline __m512 bytesAsFloats(__m512i bytes, int quarter) {
+  const __m128i q = quarter == 0 ? _mm512_castsi512_si128(bytes) : _mm512_extracti32x4_epi32(bytes, 1);
+  return _mm512_cvtepi32_ps(_mm512_cvtepu8_epi32(q));
+}
+
+// The side x side window at offsets (i - side/2, j - side/2), row by row, side <= 32: a
+// row's samples lie within two image rows (for warps whose shear moves a row by less than a
+// pixel, nearly all) and 63 columns, so its pixels come from three masked row loads and
+// four byte permutes (vpermt2b) instead of 2 x side/8 gathers; other rows are gathered.
+// Positions, weights and blends are the gather kernel's operations in the same order, so the
+// floats are the same. The row loads read only bytes the bilinear samples use.
+MCVIO_VBMI_TARGET void sampleWindowPermute(const GrayView& img, float tx, float ty, const float A[4], int side, float* out) {
+  const int half = side / 2;
+  const __m512 a0 = _mm512_set1_ps(A[0]), a1 = _mm512_set1_ps(A[1]), a2 = _mm512_set1_ps(A[2]), a3 = _mm512_set1_ps(A[3]);
+  const __m512 ttx = _mm512_set1_ps(tx), tty = _mm512_set1_ps(ty);
+  const __m512 iota = _mm512_setr_ps(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m512 x0 = _mm512_sub_ps(iota, _mm512_set1_ps(static_cast<float>(half)));
+  const __m512 x1 = _mm512_add_ps(x0, _mm512_set1_ps(16.f));
+  const __mmask16 m0 = side >= 16 ? 0xffff : static_cast<__mmask16>((1u << side) - 1);
+  const __mmask16 m1 = side > 16 ? static_cast<__mmask16>((1u << (side - 16)) - 1) : 0;
+  const __m512i one = _mm512_set1_epi32(1), sixty_four = _mm512_set1_epi32(64);
+  const float xl = static_cast<float>(-half), xr = static_cast<float>(half);
+  const std::ptrdiff_t buffer_end = static_cast<std::ptrdiff_t>(img.height - 1) * img.stride + img.width;
+  for (int j = 0; j < side; ++j) {
+    const float yj = static_cast<float>(j - half);
+    const __m512 y = _mm512_set1_ps(yj);
+    const __m512 u0 = _mm512_fmadd_ps(a1, y, _mm512_fmadd_ps(a0, x0, ttx)), u1 = _mm512_fmadd_ps(a1, y, _mm512_fmadd_ps(a0, x1, ttx));
+    const __m512 v0 = _mm512_fmadd_ps(a3, y, _mm512_fmadd_ps(a2, x0, tty)), v1 = _mm512_fmadd_ps(a3, y, _mm512_fmadd_ps(a2, x1, tty));
+    const __m512 fu0 = _mm512_floor_ps(u0), fu1 = _mm512_floor_ps(u1), fv0 = _mm512_floor_ps(v0), fv1 = _mm512_floor_ps(v1);
+    const __m512 wx0 = _mm512_sub_ps(u0, fu0), wx1 = _mm512_sub_ps(u1, fu1), wy0 = _mm512_sub_ps(v0, fv0), wy1 = _mm512_sub_ps(v1, fv1);
+    __m512 p00[2], p01[2], p10[2], p11[2];
+    // The row's ends, by the lanes' own operations (correctly rounded, so monotone in x): its
+    // extreme positions.
+    const float ul = std::fma(A[1], yj, std::fma(A[0], xl, tx)), ur = std::fma(A[1], yj, std::fma(A[0], xr, tx));
+    const float vl = std::fma(A[3], yj, std::fma(A[2], xl, ty)), vr = std::fma(A[3], yj, std::fma(A[2], xr, ty));
+    const int c_lo = static_cast<int>(std::floor(std::min(ul, ur))), c_hi = static_cast<int>(std::floor(std::max(ul, ur)));
+    const int r_lo = static_cast<int>(std::floor(std::min(vl, vr))), r_hi = static_cast<int>(std::floor(std::max(vl, vr)));
+    const __m512i c0 = _mm512_cvttps_epi32(fu0), c1 = _mm512_cvttps_epi32(fu1);
+    const __m512i r0 = _mm512_cvttps_epi32(fv0), r1 = _mm512_cvttps_epi32(fv1);
+    if (r_hi - r_lo <= 1 && c_hi + 2 - c_lo <= 64) {
+      // Whole 64-byte loads where they stay inside the image's buffer (masked loads cost more).
+      const std::ptrdiff_t offset = static_cast<std::ptrdiff_t>(r_lo) * img.stride + c_lo;
+      const bool whole = offset + 2 * static_cast<std::ptrdiff_t>(img.stride) + 64 <= buffer_end;
+      const __mmask64 bytes = whole ? ~__mmask64{0} : _cvtu64_mask64(~0ull >> (64 - (c_hi + 2 - c_lo)));
+      const std::uint8_t* row = img.data + offset;
+      const __m512i row0 = _mm512_maskz_loadu_epi8(bytes, row), row1 = _mm512_maskz_loadu_epi8(bytes, row + img.stride);
+      const __m512i row2 = r_hi > r_lo ? _mm512_maskz_loadu_epi8(bytes, row + 2 * static_cast<std::ptrdiff_t>(img.stride)) : row1;
+      // Byte index: 64 x (row - r_lo) + column - c_lo, into the pair (row0, row1) or (row1, row2).
+      const __m512i clo = _mm512_set1_epi32(c_lo), rlo = _mm512_set1_epi32(r_lo);
+      const __m512i i0 = _mm512_add_epi32(_mm512_mullo_epi32(_mm512_sub_epi32(r0, rlo), sixty_four), _mm512_sub_epi32(c0, clo));
+      const __m512i i1 = _mm512_add_epi32(_mm512_mullo_epi32(_mm512_sub_epi32(r1, rlo), sixty_four), _mm512_sub_epi32(c1, clo));
+      const __m512i left = byteIndex(i0, i1), right = byteIndex(_mm512_add_epi32(i0, one), _mm512_add_epi32(i1, one));
+      const __m512i top_l = _mm512_permutex2var_epi8(row0, left, row1), top_r = _mm512_permutex2var_epi8(row0, right, row1);
+      const __m512i bot_l = _mm512_permutex2var_epi8(row1, left, row2), bot_r = _mm512_permutex2var_epi8(row1, right, row2);
+      for (int h = 0; h < 2; ++h) {
+        p00[h] = bytesAsFloats(top_l, h), p01[h] = bytesAsFloats(top_r, h);
+        p10[h] = bytesAsFloats(bot_l, h), p11[h] = bytesAsFloats(bot_r, h);
+      }
+    } else {
+      // A steep row: 32-bit gathers as the gather kernel's, masked to the row's lanes.
+      const __m512i stride = _mm512_set1_epi32(img.stride), low = _mm512_set1_epi32(0xff);
+      const int* base = reinterpret_cast<const int*>(img.data);
+      const __m512i idx[2] = {_mm512_add_epi32(_mm512_mullo_epi32(r0, stride), c0), _mm512_add_epi32(_mm512_mullo_epi32(r1, stride), c1)};
+      const __mmask16 m[2] = {m0, m1};
+      for (int h = 0; h < 2; ++h) {
+        const __m512i top = _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), m[h], idx[h], base, 1);
+        const __m512i bot = _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), m[h], _mm512_add_epi32(idx[h], stride), base, 1);
+        p00[h] = _mm512_cvtepi32_ps(_mm512_and_si512(top, low));
+        p01[h] = _mm512_cvtepi32_ps(_mm512_and_si512(_mm512_srli_epi32(top, 8), low));
+        p10[h] = _mm512_cvtepi32_ps(_mm512_and_si512(bot, low));
+        p11[h] = _mm512_cvtepi32_ps(_mm512_and_si512(_mm512_srli_epi32(bot, 8), low));
+      }
+    }
+    // Whole stores where they end inside the window: the lanes past a row's end land on the
+    // next row's samples, which are written after them (masked stores cost more).
+    const __m512 wx[2] = {wx0, wx1}, wy[2] = {wy0, wy1};
+    const __mmask16 m[2] = {m0, m1};
+    for (int h = 0; h < 2 && 16 * h < side; ++h) {
+      const __m512 t = _mm512_fmadd_ps(wx[h], _mm512_sub_ps(p01[h], p00[h]), p00[h]);
+      const __m512 b = _mm512_fmadd_ps(wx[h], _mm512_sub_ps(p11[h], p10[h]), p10[h]);
+      const __m512 value = _mm512_fmadd_ps(wy[h], _mm512_sub_ps(b, t), t);
+      const int first = j * side + 16 * h;
+      if (first + 16 <= side * side)
+        _mm512_storeu_ps(out + first, value);
+      else
+        _mm512_mask_storeu_ps(out + first, m[h], value);
+    }
+  }
+}
+
+#pragma GCC diagnostic pop
+
+bool cpuHasVbmi() {
+  static const bool has = __builtin_cpu_supports("avx512vbmi") && widestVectorLanes() == 16;
+  return has;
+}
+#endif
 }  // namespace
+
+bool sampleAffineWindowPermutes() {
+#ifdef MCVIO_HAVE_PERMUTE_SAMPLER
+  return cpuHasVbmi();
+#else
+  return false;
+#endif
+}
+
+const char* anchorSamplerName() {
+  if (sampleAffineWindowPermutes()) return "byte permutes (AVX-512 VBMI)";
+#ifdef MCVIO_HAVE_AVX2_GATHER
+  if (cpuHasAvx2()) return "AVX2 gathers";
+#endif
+  return "scalar";
+}
+
+void sampleAffineWindow(const GrayView& img, float tx, float ty, const float A[4], int side, const float* xs, const float* ys,
+                        std::size_t count, float* out, bool allow_simd) {
+  const float radius = static_cast<float>(side / 2);
+#ifdef MCVIO_HAVE_PERMUTE_SAMPLER
+  // Two rows below the window as the gathers need (a steep row's 32-bit gathers, above).
+  if (allow_simd && side <= 32 && cpuHasVbmi() && warpInside(img, tx, ty, A, radius, 2)) {
+    sampleWindowPermute(img, tx, ty, A, side, out);
+    return;
+  }
+#endif
+  sampleAffine(img, tx, ty, A, xs, ys, count, radius, out, allow_simd);
+}
 
 void sampleAffine(const GrayView& img, float tx, float ty, const float A[4], const float* xs, const float* ys,
                   std::size_t count, float radius, float* out, bool allow_simd) {
@@ -187,6 +389,11 @@ void sampleAffine(const GrayView& img, float tx, float ty, const float A[4], con
   (void)allow_simd;
   for (std::size_t k = 0; k < count; ++k)
     out[k] = bilinear(img, tx + A[0] * xs[k] + A[1] * ys[k], ty + A[2] * xs[k] + A[3] * ys[k]);
+}
+
+int AnchorRefiner::setLanes(int lanes) {
+  lanes_ = usableVectorLanes(lanes);
+  return lanes_;
 }
 
 AnchorRefiner::AnchorRefiner(const AnchorOptions& o) : o_(o) {
@@ -218,8 +425,7 @@ void AnchorRefiner::makeAnchor(const GrayView& img, Point2f p, Anchor& a) const 
   if (!warpInside(img, p.x, p.y, identity, static_cast<float>(half + 1))) return;
   // Samples with a one-pixel rim for the central-difference gradients.
   std::vector<float>& rim = samples_;
-  sampleAffine(img, p.x, p.y, identity, rim_xs_.data(), rim_ys_.data(), rim_xs_.size(), static_cast<float>(half + 1), rim.data(),
-               o_.simd);
+  sampleAffineWindow(img, p.x, p.y, identity, P, rim_xs_.data(), rim_ys_.data(), rim_xs_.size(), rim.data(), o_.simd);
   const std::size_t n = static_cast<std::size_t>(W) * W, padded = paddedSize(W);
   a.t.assign(padded, 0.f);
   a.gx.assign(padded, 0.f);
@@ -241,7 +447,7 @@ void AnchorRefiner::makeAnchor(const GrayView& img, Point2f p, Anchor& a) const 
     tt += static_cast<double>(a.t[k]) * a.t[k];
   }
   double H[6][6];
-  anchorNormalSums(a.t.data(), a.gx.data(), a.gy.data(), xs_.data(), ys_.data(), padded, H, a.sd_sum, a.sd_t);
+  anchorKernels(lanes_).normal_sums(a.t.data(), a.gx.data(), a.gy.data(), xs_.data(), ys_.data(), padded, H, a.sd_sum, a.sd_t);
   if (!anchorTextured(H, static_cast<double>(n), o_.min_eigen) || !cholesky6(H, a.L)) return;
   a.t_norm = static_cast<float>(std::sqrt(tt));
   a.valid = a.t_norm > 0;
@@ -255,13 +461,14 @@ AnchorResult AnchorRefiner::refine(const GrayView& img, Anchor& a, Point2f& q) c
   AffineWarp w{a.A[0], a.A[1], a.A[2], a.A[3], q.x, q.y};
   double ncc = 0;
   AnchorPhotometry ph;  // the robust iteration's gain, level and residual scale
+  const AnchorKernels& kernels = anchorKernels(lanes_);
   for (int it = 0; it < o_.max_iterations; ++it) {
     const float A[4] = {static_cast<float>(w.a11), static_cast<float>(w.a12), static_cast<float>(w.a21), static_cast<float>(w.a22)};
     const float tx = static_cast<float>(w.tx), ty = static_cast<float>(w.ty);
     if (!warpInside(img, tx, ty, A, static_cast<float>(half))) return AnchorResult::OutOfImage;
     // Samples of the new image under the current warp; the padded entries are set to the
     // centre sample, the sums' reference, so that they add nothing.
-    sampleAffine(img, tx, ty, A, xs_.data(), ys_.data(), padded, static_cast<float>(half), samples_.data(), o_.simd);
+    sampleAffineWindow(img, tx, ty, A, W, xs_.data(), ys_.data(), padded, samples_.data(), o_.simd);
     const float c = samples_[n / 2];
     std::fill(samples_.begin() + static_cast<std::ptrdiff_t>(n), samples_.begin() + static_cast<std::ptrdiff_t>(padded), c);
     // The gain matches the samples' spread to the template's; e = gain (s - level) - t.
@@ -275,21 +482,21 @@ AnchorResult AnchorRefiner::refine(const GrayView& img, Anchor& a, Point2f& q) c
       // sum w SD e = 0.
       if (it == 0) {
         double s3[3];
-        anchorStats(samples_.data(), c, a.t.data(), padded, s3);
+        kernels.stats(samples_.data(), c, a.t.data(), padded, s3);
         if (!anchorStartPhotometry(s3, nd, c, a.t_norm, ph)) return AnchorResult::Singular;
       }
       const float k = anchorHuberThreshold(o_.huber_scale, ph);
       double ws[8];
       // The offset is kept as an absolute level: c, the sums' reference, moves with the warp.
-      anchorWeightedStats(samples_.data(), c, static_cast<float>(ph.gain), static_cast<float>(ph.level - c), k, a.t.data(),
+      kernels.weighted_stats(samples_.data(), c, static_cast<float>(ph.gain), static_cast<float>(ph.level - c), k, a.t.data(),
                           inside_.data(), padded, ws);
       if (!anchorUpdatePhotometry(ws, nd, c, a.t_norm, ph, ncc)) return AnchorResult::Singular;
-      anchorHuberSums(samples_.data(), c, static_cast<float>(ph.gain), static_cast<float>(ph.level - c), k, a.t.data(), a.gx.data(),
+      kernels.huber_sums(samples_.data(), c, static_cast<float>(ph.gain), static_cast<float>(ph.level - c), k, a.t.data(), a.gx.data(),
                       a.gy.data(), xs_.data(), ys_.data(), inside_.data(), padded, b);
       anchorUpdateScale(b[6], nd, ph);
     } else {
       double sums[9];
-      anchorSums(samples_.data(), c, a.t.data(), a.gx.data(), a.gy.data(), xs_.data(), ys_.data(), padded, sums);
+      kernels.sums(samples_.data(), c, a.t.data(), a.gx.data(), a.gy.data(), xs_.data(), ys_.data(), padded, sums);
       if (!anchorPlainError(sums, nd, a.t_norm, a.sd_sum, a.sd_t, ncc, b)) return AnchorResult::Singular;
     }
     double d[6];

@@ -146,6 +146,12 @@ TEST(Cli, BenchFrontendRunsBackendsSideBySide) {
   const int lanes = j[0]["machine"]["lk_vector_lanes"].get<int>();
   EXPECT_TRUE(lanes == 8 || lanes == 16) << lanes;
   EXPECT_FALSE(j[0]["machine"]["lk_vector_lanes_why"].get<std::string>().empty());
+  // And how the anchored refinement samples: byte permutes only at 16 lanes (AVX-512).
+  const std::string sampler = j[0]["machine"]["anchor_sampler"].get<std::string>();
+  EXPECT_TRUE(sampler == "byte permutes (AVX-512 VBMI)" || sampler == "AVX2 gathers" || sampler == "scalar") << sampler;
+  if (lanes == 8) {
+    EXPECT_NE(sampler, "byte permutes (AVX-512 VBMI)");
+  }
   ::setenv("MCVIO_MAX_VECTOR_LANES", "8", 1);
   const auto capped = run("bench frontend --dataset " + (dir / "ds").string() + " --frontend cpu --json", false);
   ::setenv("MCVIO_MAX_VECTOR_LANES", "12", 1);
@@ -154,6 +160,7 @@ TEST(Cli, BenchFrontendRunsBackendsSideBySide) {
   ASSERT_EQ(capped.status, 0) << capped.out;
   const auto cj = nlohmann::json::parse(capped.out);
   EXPECT_EQ(cj["machine"]["lk_vector_lanes"], 8);
+  EXPECT_NE(cj["machine"]["anchor_sampler"], "byte permutes (AVX-512 VBMI)");
   if (lanes == 16) {
     EXPECT_EQ(cj["machine"]["lk_vector_lanes_why"], "capped by MCVIO_MAX_VECTOR_LANES");
   }

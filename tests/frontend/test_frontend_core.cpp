@@ -1008,6 +1008,101 @@ TEST_CASE("anchor: warped samples, vectorised and scalar, equal the double-preci
   CHECK_MSG(worst < 5e-3, "worst " << worst << " grey");
 }
 
+TEST_CASE("anchor: a window's samples by byte permutes are the gathers' floats, sheared and stretched rows included") {
+  // sampleAffineWindow takes a row's pixels from row loads and byte permutes where the CPU has
+  // AVX-512 VBMI and gathers the rows whose samples span more than two image rows or 63
+  // columns; either way its floats must be sampleAffine's exactly (the same operations in the
+  // same order) and within the double-precision bilinear's 5e-3 grey (argued above). Windows
+  // of 5 to 33 px (33: more than two vectors a row, sampleAffine's path), random bytes, warps
+  // near the identity (every row within two image rows), sheared (rows across several) and
+  // stretched (a 31-px row wider than 63 columns), some at the image's bottom-right corner
+  // (masked loads and stores).
+  std::printf(sampleAffineWindowPermutes() ? "  (byte permutes: AVX-512 VBMI)\n"
+                                           : "  (no AVX-512 VBMI on this CPU or build: sampleAffine's path only)\n");
+  std::mt19937 rng(21);
+  ImageU8 img(160, 120);
+  for (auto& p : img.pixels) p = static_cast<std::uint8_t>(rng() & 0xff);
+  const GrayView v = grayView(img);
+  std::uniform_real_distribution<float> unit(-1.f, 1.f);
+  int compared = 0, differ = 0;
+  double worst = 0;
+  for (int side : {5, 15, 17, 21, 23, 31, 33}) {
+    const int half = side / 2;
+    std::vector<float> xs, ys;
+    for (int j = 0; j < side; ++j)
+      for (int i = 0; i < side; ++i) xs.push_back(static_cast<float>(i - half)), ys.push_back(static_cast<float>(j - half));
+    while (xs.size() % 16) xs.push_back(0), ys.push_back(0);
+    for (int trial = 0; trial < 90; ++trial) {
+      float A[4];
+      if (trial % 3 == 0) {
+        A[0] = 1 + 0.03f * unit(rng), A[1] = 0.03f * unit(rng), A[2] = 0.03f * unit(rng), A[3] = 1 + 0.03f * unit(rng);
+      } else if (trial % 3 == 1) {
+        const float shear = 0.1f + 0.2f * std::abs(unit(rng));
+        A[0] = 1 + 0.3f * unit(rng), A[1] = 0.3f * unit(rng), A[2] = unit(rng) < 0 ? -shear : shear, A[3] = 1 + 0.3f * unit(rng);
+      } else {
+        A[0] = 2.2f + 0.1f * unit(rng), A[1] = 0.05f * unit(rng), A[2] = 0.03f * unit(rng), A[3] = 1 + 0.1f * unit(rng);
+      }
+      const float r = half * (std::abs(A[0]) + std::abs(A[1]) + std::abs(A[2]) + std::abs(A[3]));  // a safe margin
+      if (2 * r + 4 >= 120) continue;
+      std::uniform_real_distribution<float> px(r + 1, 159 - r - 1), py(r + 1, 117 - r - 1);
+      const bool corner = trial % 4 == 3;
+      const float tx = corner ? 159 - r - 1.01f : px(rng), ty = corner ? 117 - r - 1.01f : py(rng);
+      std::vector<float> window(xs.size()), gathered(xs.size());
+      sampleAffineWindow(v, tx, ty, A, side, xs.data(), ys.data(), xs.size(), window.data(), true);
+      sampleAffine(v, tx, ty, A, xs.data(), ys.data(), xs.size(), static_cast<float>(half), gathered.data(), true);
+      for (std::size_t k = 0; k < static_cast<std::size_t>(side) * side; ++k) {
+        ++compared;
+        differ += window[k] != gathered[k];
+        const double u = static_cast<double>(tx) + A[0] * static_cast<double>(xs[k]) + A[1] * static_cast<double>(ys[k]);
+        const double w = static_cast<double>(ty) + A[2] * static_cast<double>(xs[k]) + A[3] * static_cast<double>(ys[k]);
+        const int x0 = static_cast<int>(std::floor(u)), y0 = static_cast<int>(std::floor(w));
+        const double fx = u - x0, fy = w - y0;
+        auto at = [&](int x, int y) { return static_cast<double>(img.pixels[static_cast<std::size_t>(y) * img.width + x]); };
+        const double exact = (1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x0 + 1, y0)) + fy * ((1 - fx) * at(x0, y0 + 1) + fx * at(x0 + 1, y0 + 1));
+        worst = std::max(worst, std::abs(window[k] - exact));
+      }
+    }
+  }
+  CHECK(compared > 100000);
+  CHECK_MSG(differ == 0, differ << " of " << compared << " samples differ from the gathers'");
+  CHECK_MSG(worst < 5e-3, "worst " << worst << " grey");
+}
+
+TEST_CASE("anchor: refinements at 8 and 16 lanes alike, to float rounding") {
+  // The refinement's sums at 16 lanes (AVX-512) add the samples in another order than at 8:
+  // the results may differ by float rounding only. Over the synthetic view change of the
+  // recovery test the two must agree on every outcome and to 1e-3 px (the iteration stops at
+  // 0.01 px steps; rounding moves the sums in the 7th digit).
+  if (widestVectorLanes() == 8) SKIP("this CPU (or build) has no AVX-512 path: 8 lanes only");
+  const Texture t(5);
+  const ImageU8 a = identity(t, 320, 240);
+  const double th = 2 * M_PI / 180, sc = 1.03;
+  const ImageU8 b = warped(t, 320, 240, th, sc, 1.4, -0.8, 0.9, 6);
+  AnchorOptions ao;
+  ao.window = 21;
+  AnchorRefiner narrow(ao), wide(ao);
+  CHECK(narrow.setLanes(8) == 8);
+  CHECK(wide.setLanes(16) == 16);
+  int refined = 0;
+  double worst = 0;
+  for (const auto& p : cornersToTrack(a, 30, 40)) {
+    Anchor an8, an16;
+    narrow.makeAnchor(grayView(a), p, an8);
+    wide.makeAnchor(grayView(a), p, an16);
+    CHECK(an8.valid == an16.valid);
+    if (!an8.valid || !an16.valid) continue;
+    const Point2f truth = mapped(p, th, sc, 1.4, -0.8);
+    Point2f q8{truth.x + 0.5f, truth.y - 0.4f}, q16 = q8;
+    const AnchorResult r8 = narrow.refine(grayView(b), an8, q8), r16 = wide.refine(grayView(b), an16, q16);
+    CHECK(r8 == r16);
+    if (r8 != AnchorResult::Refined || r16 != AnchorResult::Refined) continue;
+    ++refined;
+    worst = std::max(worst, static_cast<double>(std::hypot(q8.x - q16.x, q8.y - q16.y)));
+  }
+  CHECK_MSG(refined >= 20, refined << " refined");
+  CHECK_MSG(worst < 1e-3, "worst " << worst << " px apart");
+}
+
 TEST_CASE("anchor: another place is not pulled back and mostly refused; a uniform patch and the border are refused") {
   const Texture t(3);
   const ImageU8 a = identity(t, 320, 240);

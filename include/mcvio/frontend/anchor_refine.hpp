@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "mcvio/frontend/lk.hpp"
+#include "mcvio/frontend/vector_width.hpp"
 
 namespace mcvio::fe {
 
@@ -64,6 +65,19 @@ struct GrayView {
 void sampleAffine(const GrayView& img, float tx, float ty, const float A[4], const float* xs, const float* ys,
                   std::size_t count, float radius, float* out, bool allow_simd = true);
 
+/// The same samples for a whole side x side window at offsets (i - side/2, j - side/2), row by
+/// row (out[j * side + i]), which xs, ys and count (>= side^2) give flat for the fallback:
+/// where the CPU has AVX-512 VBMI (sampleAffineWindowPermutes()) and side <= 32, a row's
+/// pixels come from three row loads and byte permutes instead of gathers, with the same
+/// floats as sampleAffine's gathers; otherwise sampleAffine. Entries from side^2 to count are
+/// left unspecified.
+void sampleAffineWindow(const GrayView& img, float tx, float ty, const float A[4], int side, const float* xs, const float* ys,
+                        std::size_t count, float* out, bool allow_simd = true);
+bool sampleAffineWindowPermutes();
+/// How the anchored refinement samples its windows here, in words, for the benchmarks'
+/// output: "byte permutes (AVX-512 VBMI)", "AVX2 gathers" or "scalar".
+const char* anchorSamplerName();
+
 class AnchorRefiner {
  public:
   explicit AnchorRefiner(const AnchorOptions& o = {});
@@ -78,8 +92,15 @@ class AnchorRefiner {
   /// strayed past max_deformation: the caller renews it); otherwise both are left as they were.
   AnchorResult refine(const GrayView& img, Anchor& a, Point2f& q) const;
 
+  /// Vector width of the refinement's sums (vector_width.hpp), as LkTracker::setLanes: 8, or
+  /// for 16 the widest the CPU runs; returns the width in use. An anchor made at one width is
+  /// refined at the other alike (the same layout, sums equal to float rounding).
+  int setLanes(int lanes);
+  int lanes() const { return lanes_; }
+
  private:
   AnchorOptions o_;
+  int lanes_ = widestVectorLanes();
   std::vector<float> xs_, ys_;           // window offsets, flat and padded to whole lanes
   std::vector<float> inside_;            // 1 for the window's samples, 0 for the padding
   std::vector<float> rim_xs_, rim_ys_;   // the same for the window with a one-pixel rim

@@ -1,8 +1,8 @@
 #pragma once
-// The vector width of the CPU front-end's LK window loops. They are written once for N float
-// lanes and compiled at 8 (AVX2, or two SSE / NEON operations) and, in x86-64 builds with
-// GCC, also at 16 for CPUs with AVX-512 (x86-64-v4), where a 15-px window row is one vector
-// instead of two (LK 5-15 % faster, the tracker ~4 %: docs/benchmarks.md). The width is
+// The vector width of the CPU front-end's LK window loops and anchored-refinement passes. They
+// are written once for N float lanes and compiled at 8 (AVX2, or two SSE / NEON operations)
+// and, in x86-64 builds with GCC, also at 16 for CPUs with AVX-512 (x86-64-v4), where a 15-px
+// window row is one vector instead of two (LK 5-15 % faster, the tracker ~4 %: docs/benchmarks.md). The width is
 // picked once at run time; the environment variable MCVIO_MAX_VECTOR_LANES=8 caps it (to
 // compare the two on one machine), and tests ask for each.
 
