@@ -967,6 +967,18 @@ TEST_CASE("anchor: sensor noise alone keeps a faint patch's NCC below 0.8; its r
               pts.size());
 }
 
+namespace {
+// The bilinear sample of `img` at t + A (x, y), in double precision: the samplers' reference.
+double affineBilinear(const ImageU8& img, float tx, float ty, const float A[4], float x, float y) {
+  const double u = static_cast<double>(tx) + A[0] * static_cast<double>(x) + A[1] * static_cast<double>(y);
+  const double w = static_cast<double>(ty) + A[2] * static_cast<double>(x) + A[3] * static_cast<double>(y);
+  const int x0 = static_cast<int>(std::floor(u)), y0 = static_cast<int>(std::floor(w));
+  const double fx = u - x0, fy = w - y0;
+  auto at = [&](int i, int j) { return static_cast<double>(img.pixels[static_cast<std::size_t>(j) * img.width + i]); };
+  return (1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x0 + 1, y0)) + fy * ((1 - fx) * at(x0, y0 + 1) + fx * at(x0 + 1, y0 + 1));
+}
+}  // namespace
+
 TEST_CASE("anchor: warped samples, vectorised and scalar, equal the double-precision bilinear") {
   // Random bytes (the worst case for rounding: every neighbour differs) under random affine
   // warps, anywhere in the image including its last rows, where the gathers would read past
@@ -995,12 +1007,7 @@ TEST_CASE("anchor: warped samples, vectorised and scalar, equal the double-preci
     sampleAffine(v, tx, ty, A, xs.data(), ys.data(), xs.size(), static_cast<float>(half), fast.data(), true);
     sampleAffine(v, tx, ty, A, xs.data(), ys.data(), xs.size(), static_cast<float>(half), slow.data(), false);
     for (std::size_t k = 0; k < xs.size(); ++k) {
-      const double u = static_cast<double>(tx) + A[0] * static_cast<double>(xs[k]) + A[1] * static_cast<double>(ys[k]);
-      const double w = static_cast<double>(ty) + A[2] * static_cast<double>(xs[k]) + A[3] * static_cast<double>(ys[k]);
-      const int x0 = static_cast<int>(std::floor(u)), y0 = static_cast<int>(std::floor(w));
-      const double fx = u - x0, fy = w - y0;
-      auto at = [&](int x, int y) { return static_cast<double>(img.pixels[static_cast<std::size_t>(y) * img.width + x]); };
-      const double exact = (1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x0 + 1, y0)) + fy * ((1 - fx) * at(x0, y0 + 1) + fx * at(x0 + 1, y0 + 1));
+      const double exact = affineBilinear(img, tx, ty, A, xs[k], ys[k]);
       worst = std::max({worst, std::abs(fast[k] - exact), std::abs(slow[k] - exact)});
     }
   }
@@ -1053,12 +1060,7 @@ TEST_CASE("anchor: a window's samples by byte permutes are the gathers' floats, 
       for (std::size_t k = 0; k < static_cast<std::size_t>(side) * side; ++k) {
         ++compared;
         differ += window[k] != gathered[k];
-        const double u = static_cast<double>(tx) + A[0] * static_cast<double>(xs[k]) + A[1] * static_cast<double>(ys[k]);
-        const double w = static_cast<double>(ty) + A[2] * static_cast<double>(xs[k]) + A[3] * static_cast<double>(ys[k]);
-        const int x0 = static_cast<int>(std::floor(u)), y0 = static_cast<int>(std::floor(w));
-        const double fx = u - x0, fy = w - y0;
-        auto at = [&](int x, int y) { return static_cast<double>(img.pixels[static_cast<std::size_t>(y) * img.width + x]); };
-        const double exact = (1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x0 + 1, y0)) + fy * ((1 - fx) * at(x0, y0 + 1) + fx * at(x0 + 1, y0 + 1));
+        const double exact = affineBilinear(img, tx, ty, A, xs[k], ys[k]);
         worst = std::max(worst, std::abs(window[k] - exact));
       }
     }
