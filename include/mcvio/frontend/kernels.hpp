@@ -239,18 +239,21 @@ MCVIO_HD bool cholesky6(const double H[6][6], double L[6][6]) {
   return true;
 }
 
-/// Solves L L^T x = b.
+/// Solves L L^T x = b. The diagonal's reciprocals first: six independent divisions instead of
+/// twelve in the substitutions' dependency chain (the anchored refinement solves once an
+/// iteration; the divisions' latency was most of its scalar work).
 MCVIO_HD void solveCholesky6(const double L[6][6], const double b[6], double x[6]) {
-  double y[6];
+  double inv[6], y[6];
+  for (int i = 0; i < 6; ++i) inv[i] = 1.0 / L[i][i];
   for (int i = 0; i < 6; ++i) {
     double s = b[i];
     for (int k = 0; k < i; ++k) s -= L[i][k] * y[k];
-    y[i] = s / L[i][i];
+    y[i] = s * inv[i];
   }
   for (int i = 5; i >= 0; --i) {
     double s = y[i];
     for (int k = i + 1; k < 6; ++k) s -= L[k][i] * x[k];
-    x[i] = s / L[i][i];
+    x[i] = s * inv[i];
   }
 }
 
