@@ -286,7 +286,7 @@ MCVIO_VBMI_TARGET void sampleWindowPermute(const GrayView& img, float tx, float 
     const int r_lo = static_cast<int>(std::floor(std::min(vl, vr))), r_hi = static_cast<int>(std::floor(std::max(vl, vr)));
     const __m512i c0 = _mm512_cvttps_epi32(fu0), c1 = _mm512_cvttps_epi32(fu1);
     const __m512i r0 = _mm512_cvttps_epi32(fv0), r1 = _mm512_cvttps_epi32(fv1);
-    if (r_hi - r_lo <= 1 && c_hi + 2 - c_lo <= 64) {
+    if (r_hi - r_lo <= 1 && c_hi + 2 - c_lo <= 64 && c_lo >= 0 && r_lo >= 0) {
       // Whole 64-byte loads where they stay inside the image's buffer (masked loads cost more).
       const std::ptrdiff_t offset = static_cast<std::ptrdiff_t>(r_lo) * img.stride + c_lo;
       const bool whole = offset + 2 * static_cast<std::ptrdiff_t>(img.stride) + 64 <= buffer_end;
