@@ -253,11 +253,11 @@ MCVIO_VBMI_TARGET inline __m512 bytesAsFloats(__m512i bytes, int quarter) {
 }
 
 // The side x side window at offsets (i - side/2, j - side/2), row by row, side <= 32: a
-// row's samples lie within two image rows (for warps whose shear moves a row by less than a
-// pixel, nearly all) and 63 columns, so its pixels come from three masked row loads and
-// four byte permutes (vpermt2b) instead of 2 x side/8 gathers; other rows are gathered.
-// Positions, weights and blends are the gather kernel's operations in the same order, so the
-// floats are the same. The row loads read only bytes the bilinear samples use.
+// row's samples lie within three image rows (for warps that turn a row by less than ~5
+// degrees: 93-95 % of the tracker's rows) and 31 columns, so its pixels come from four
+// 32-byte row loads and four byte permutes (vpermt2b) into that 128-byte table instead of
+// 2 x side/8 gathers; other rows are gathered. Positions, weights and blends are the gather
+// kernel's operations in the same order, so the floats are the same.
 MCVIO_VBMI_TARGET void sampleWindowPermute(const GrayView& img, float tx, float ty, const float A[4], int side, float* out) {
   const int half = side / 2;
   const __m512 a0 = _mm512_set1_ps(A[0]), a1 = _mm512_set1_ps(A[1]), a2 = _mm512_set1_ps(A[2]), a3 = _mm512_set1_ps(A[3]);
@@ -267,7 +267,6 @@ MCVIO_VBMI_TARGET void sampleWindowPermute(const GrayView& img, float tx, float 
   const __m512 x1 = _mm512_add_ps(x0, _mm512_set1_ps(16.f));
   const __mmask16 m0 = side >= 16 ? 0xffff : static_cast<__mmask16>((1u << side) - 1);
   const __mmask16 m1 = side > 16 ? static_cast<__mmask16>((1u << (side - 16)) - 1) : 0;
-  const __m512i one = _mm512_set1_epi32(1), sixty_four = _mm512_set1_epi32(64);
   const float xl = static_cast<float>(-half), xr = static_cast<float>(half);
   const std::ptrdiff_t buffer_end = static_cast<std::ptrdiff_t>(img.height - 1) * img.stride + img.width;
   for (int j = 0; j < side; ++j) {
@@ -286,21 +285,38 @@ MCVIO_VBMI_TARGET void sampleWindowPermute(const GrayView& img, float tx, float 
     const int r_lo = static_cast<int>(std::floor(std::min(vl, vr))), r_hi = static_cast<int>(std::floor(std::max(vl, vr)));
     const __m512i c0 = _mm512_cvttps_epi32(fu0), c1 = _mm512_cvttps_epi32(fu1);
     const __m512i r0 = _mm512_cvttps_epi32(fv0), r1 = _mm512_cvttps_epi32(fv1);
-    if (r_hi - r_lo <= 1 && c_hi + 2 - c_lo <= 64 && c_lo >= 0 && r_lo >= 0) {
-      // Whole 64-byte loads where they stay inside the image's buffer (masked loads cost more).
+    const int span = r_hi - r_lo, cols = c_hi + 2 - c_lo;
+    if (span <= 2 && cols <= 32 && c_lo >= 0 && r_lo >= 0) {
+      // The image rows r_lo .. r_hi + 1 (at most four), 32 bytes from column c_lo each, packed
+      // into a 128-byte table of two vectors; whole 32-byte loads where they stay inside the
+      // image's buffer (masked loads cost more), none for rows no sample reads.
       const std::ptrdiff_t offset = static_cast<std::ptrdiff_t>(r_lo) * img.stride + c_lo;
-      const bool whole = offset + 2 * static_cast<std::ptrdiff_t>(img.stride) + 64 <= buffer_end;
-      const __mmask64 bytes = whole ? ~__mmask64{0} : _cvtu64_mask64(~0ull >> (64 - (c_hi + 2 - c_lo)));
-      const std::uint8_t* row = img.data + offset;
-      const __m512i row0 = _mm512_maskz_loadu_epi8(bytes, row), row1 = _mm512_maskz_loadu_epi8(bytes, row + img.stride);
-      const __m512i row2 = r_hi > r_lo ? _mm512_maskz_loadu_epi8(bytes, row + 2 * static_cast<std::ptrdiff_t>(img.stride)) : row1;
-      // Byte index: 64 x (row - r_lo) + column - c_lo, into the pair (row0, row1) or (row1, row2).
+      const __mmask32 partial = _cvtu32_mask32(~0u >> (32 - cols));
+      __m256i rows[4];
+      for (int k = 0; k < 4; ++k) {
+        const std::ptrdiff_t at = offset + static_cast<std::ptrdiff_t>(k) * img.stride;
+        if (k > span + 1)
+          rows[k] = _mm256_setzero_si256();
+        else if (at + 32 <= buffer_end)
+          rows[k] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(img.data + at));
+        else
+          rows[k] = _mm256_maskz_loadu_epi8(partial, img.data + at);
+      }
+      const __m512i lo_rows = _mm512_inserti64x4(_mm512_castsi256_si512(rows[0]), rows[1], 1);
+      const __m512i hi_rows = _mm512_inserti64x4(_mm512_castsi256_si512(rows[2]), rows[3], 1);
+      // Byte index of a sample's top-left pixel: 32 x (row - r_lo) + column - c_lo (at most 94);
+      // its right neighbour +1, the pixels below +32 and +33.
       const __m512i clo = _mm512_set1_epi32(c_lo), rlo = _mm512_set1_epi32(r_lo);
-      const __m512i i0 = _mm512_add_epi32(_mm512_mullo_epi32(_mm512_sub_epi32(r0, rlo), sixty_four), _mm512_sub_epi32(c0, clo));
-      const __m512i i1 = _mm512_add_epi32(_mm512_mullo_epi32(_mm512_sub_epi32(r1, rlo), sixty_four), _mm512_sub_epi32(c1, clo));
-      const __m512i left = byteIndex(i0, i1), right = byteIndex(_mm512_add_epi32(i0, one), _mm512_add_epi32(i1, one));
-      const __m512i top_l = _mm512_permutex2var_epi8(row0, left, row1), top_r = _mm512_permutex2var_epi8(row0, right, row1);
-      const __m512i bot_l = _mm512_permutex2var_epi8(row1, left, row2), bot_r = _mm512_permutex2var_epi8(row1, right, row2);
+      const __m512i i0 = _mm512_add_epi32(_mm512_slli_epi32(_mm512_sub_epi32(r0, rlo), 5), _mm512_sub_epi32(c0, clo));
+      const __m512i i1 = _mm512_add_epi32(_mm512_slli_epi32(_mm512_sub_epi32(r1, rlo), 5), _mm512_sub_epi32(c1, clo));
+      const __m512i top_left = byteIndex(i0, i1);
+      const __m512i top_right = _mm512_add_epi8(top_left, _mm512_set1_epi8(1));
+      const __m512i bottom_left = _mm512_add_epi8(top_left, _mm512_set1_epi8(32));
+      const __m512i bottom_right = _mm512_add_epi8(top_left, _mm512_set1_epi8(33));
+      const __m512i top_l = _mm512_permutex2var_epi8(lo_rows, top_left, hi_rows);
+      const __m512i top_r = _mm512_permutex2var_epi8(lo_rows, top_right, hi_rows);
+      const __m512i bot_l = _mm512_permutex2var_epi8(lo_rows, bottom_left, hi_rows);
+      const __m512i bot_r = _mm512_permutex2var_epi8(lo_rows, bottom_right, hi_rows);
       for (int h = 0; h < 2; ++h) {
         p00[h] = bytesAsFloats(top_l, h), p01[h] = bytesAsFloats(top_r, h);
         p10[h] = bytesAsFloats(bot_l, h), p11[h] = bytesAsFloats(bot_r, h);

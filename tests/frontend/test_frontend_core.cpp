@@ -1017,12 +1017,12 @@ TEST_CASE("anchor: warped samples, vectorised and scalar, equal the double-preci
 
 TEST_CASE("anchor: a window's samples by byte permutes are the gathers' floats, sheared and stretched rows included") {
   // sampleAffineWindow takes a row's pixels from row loads and byte permutes where the CPU has
-  // AVX-512 VBMI and gathers the rows whose samples span more than two image rows or 63
+  // AVX-512 VBMI and gathers the rows whose samples span more than three image rows or 31
   // columns; either way its floats must be sampleAffine's exactly (the same operations in the
   // same order) and within the double-precision bilinear's 5e-3 grey (argued above). Windows
   // of 5 to 33 px (33: more than two vectors a row, sampleAffine's path), random bytes, warps
-  // near the identity (every row within two image rows), sheared (rows across several) and
-  // stretched (a 31-px row wider than 63 columns), some at the image's bottom-right corner
+  // near the identity (every row within two image rows), sheared (rows across two to six)
+  // and stretched (rows wider than 31 columns), some at the image's bottom-right corner
   // (masked loads and stores).
   std::printf(sampleAffineWindowPermutes() ? "  (byte permutes: AVX-512 VBMI)\n"
                                            : "  (no AVX-512 VBMI on this CPU or build: sampleAffine's path only)\n");

@@ -68,7 +68,7 @@ void sampleAffine(const GrayView& img, float tx, float ty, const float A[4], con
 /// The same samples for a whole side x side window at offsets (i - side/2, j - side/2), row by
 /// row (out[j * side + i]), which xs, ys and count (>= side^2) give flat for the fallback:
 /// where the CPU has AVX-512 VBMI (sampleAffineWindowPermutes()) and side <= 32, a row's
-/// pixels come from three row loads and byte permutes instead of gathers, with the same
+/// pixels come from four 32-byte row loads and byte permutes instead of gathers, with the same
 /// floats as sampleAffine's gathers; otherwise sampleAffine. Entries from side^2 to count are
 /// left unspecified.
 void sampleAffineWindow(const GrayView& img, float tx, float ty, const float A[4], int side, const float* xs, const float* ys,
