@@ -254,7 +254,7 @@ MCVIO_VBMI_TARGET inline __m512 bytesAsFloats(__m512i bytes, int quarter) {
 
 // The side x side window at offsets (i - side/2, j - side/2), row by row, side <= 32: a
 // row's samples lie within three image rows (for warps that turn a row by less than ~5
-// degrees: 93-95 % of the tracker's rows) and 31 columns, so its pixels come from four
+// degrees: 92-95 % of the tracker's rows) and 31 columns, so its pixels come from four
 // 32-byte row loads and four byte permutes (vpermt2b) into that 128-byte table instead of
 // 2 x side/8 gathers; other rows are gathered. Positions, weights and blends are the gather
 // kernel's operations in the same order, so the floats are the same.
