@@ -58,7 +58,11 @@ int runRun(const RunArgs& a) {
              ms(s.frontend_cpu_ms_per_frame));
   fmt::print("back-end per optimisation: {} (CPU {})\n", ms(s.backend_ms_per_optimization),
              ms(s.backend_cpu_ms_per_optimization));
-  fmt::print("latency image -> pose: {}\n", ms(s.latency_ms));
+  // Offline the whole dataset is handed over as fast as it can be read, so frames wait in the
+  // queue behind the estimator and this is mostly that wait; --realtime measures the latency
+  // a sensor would see.
+  fmt::print("latency image -> pose: {}{}\n", ms(s.latency_ms),
+             a.realtime ? "" : " (offline: mostly the wait in the queue; --realtime for a sensor's latency)");
   fmt::print("real-time factor {:.1f} ({:.1f} s of data in {:.1f} s)\n", s.realtime_factor, s.duration_s, s.wall_s);
   if (s.ate_rmse_m) fmt::print("ATE RMSE {:.4f} m (posyaw alignment, {} poses)\n", *s.ate_rmse_m, s.ate_pairs);
   if (!a.out.empty()) fmt::print("outputs in {}\n", a.out);

@@ -79,6 +79,26 @@ TEST(Cli, BadConfigExitsNonZeroNamingTheKey) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Cli, RunPrintsItsSummaryAndSaysWhatTheOfflineLatencyIs) {
+  // Offline the dataset is handed over faster than the estimator takes it, so the printed
+  // image -> pose latency is mostly queueing (hundreds of ms on a 20 s run): the text says
+  // so, and with --realtime (a sensor's latency) it does not.
+  const auto dir = mcvio::test::tempDir("cli_run_summary");
+  const auto sim = run("simulate --scenario euroc-like --duration 3 --no-depth --out " + (dir / "ds").string());
+  ASSERT_EQ(sim.status, 0) << sim.out;
+  const auto offline = run("run --quiet --dataset " + (dir / "ds").string());
+  ASSERT_EQ(offline.status, 0) << offline.out;
+  for (const char* line : {"frames ", "initialised at ", "front-end (cpu, accurate) CPU per frame", "latency image -> pose: ",
+                           "real-time factor "})
+    EXPECT_NE(offline.out.find(line), std::string::npos) << line << "\n" << offline.out;
+  EXPECT_NE(offline.out.find("(offline: mostly the wait in the queue; --realtime for a sensor's latency)"), std::string::npos)
+      << offline.out;
+  const auto live = run("run --quiet --realtime --duration 1 --dataset " + (dir / "ds").string());
+  ASSERT_EQ(live.status, 0) << live.out;
+  EXPECT_NE(live.out.find("latency image -> pose: "), std::string::npos) << live.out;
+  EXPECT_EQ(live.out.find("offline:"), std::string::npos) << live.out;
+}
+
 TEST(Cli, BenchFrontendRunsBackendsSideBySide) {
   // Two seconds of the simulated euroc-like rig (with range images), benched with the same
   // backend twice: interleaved frame by frame, both runs must see the same frames and report
