@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages mcvio needs to build and test. Idempotent: when everything
 # is present it only checks (a second or so) and touches nothing. Needs root for apt-get.
+# --arm64 adds the aarch64 cross compiler and qemu's user-mode emulation, for
+# scripts/arm64-check.sh (the test suite runs it).
 set -euo pipefail
 
 PACKAGES=(
@@ -9,6 +11,12 @@ PACKAGES=(
   libspdlog-dev libfmt-dev libcli11-dev libtbb-dev nlohmann-json3-dev libnanoflann-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )
+for arg in "$@"; do
+  case "$arg" in
+    --arm64) PACKAGES+=(g++-aarch64-linux-gnu qemu-user) ;;
+    *) echo "install-deps: unknown option '$arg' (expected --arm64)" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${PACKAGES[@]}"; do

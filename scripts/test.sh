@@ -1,17 +1,21 @@
 #!/usr/bin/env bash
 # The whole test suite, from a fresh Debian 12 machine: installs what is missing, builds the
-# release tree and runs every test, then builds an AddressSanitizer + UBSan tree and runs the
-# unit tests again under it. Exit status is non-zero if anything fails.
+# release tree and runs every test, cross-builds the front-end core for 64-bit ARM and runs
+# its ARM-specific tests under emulation, then builds an AddressSanitizer + UBSan tree and
+# runs the unit tests again under it. Exit status is non-zero if anything fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
 
-bash scripts/install-deps.sh
+bash scripts/install-deps.sh --arm64
 
 echo "== release build"
 bash scripts/build.sh build
 echo "== release tests"
 (cd build && ctest --output-on-failure -j"$(nproc)")
+
+echo "== arm64: the front-end core cross-built, its tests under qemu"
+bash scripts/arm64-check.sh
 
 echo "== sanitizer build (ASan + UBSan)"
 # -O1 -g1, the usual sanitizer level: at RelWithDebInfo's -O2 -g the instrumented Ceres/Eigen

@@ -6,6 +6,9 @@
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
 #endif
+#if defined(__aarch64__) && defined(__ARM_NEON)
+#include <arm_neon.h>
+#endif
 
 #include "mcvio/frontend/kernels.hpp"
 #include "mcvio/frontend/vector_width.hpp"
@@ -360,6 +363,74 @@ bool cpuHasVbmi() {
   return has;
 }
 #endif
+#if defined(__aarch64__) && defined(__ARM_NEON)
+#define MCVIO_HAVE_NEON_TABLE 1
+// The side x side window (side >= 8) at offsets (i - side/2, j - side/2), row by row, eight
+// samples at a time; a row's last group is its last eight samples (overlapping the one before
+// it: the same floats written twice), so no lane leaves the window. Eight consecutive samples
+// of a near-identity warp lie within three image rows and 15 columns, so their pixels come
+// from four 16-byte row loads and table lookups (TBL over the 64 bytes) for the top-left,
+// top-right, bottom-left and bottom-right pixels; wider or steeper groups, and groups too near
+// the buffer's end for the loads, read their bytes one by one. Positions, weights and blends
+// are the x86 kernels' fused operations in the same order, so the floats are theirs: ARM has
+// no gathers, and without this the anchors would be sampled one scalar bilinear at a time.
+void sampleWindowTable(const GrayView& img, float tx, float ty, const float A[4], int side, float* out) {
+  const int half = side / 2;
+  const float32x4_t iota[2] = {{0, 1, 2, 3}, {4, 5, 6, 7}};
+  const std::ptrdiff_t stride = img.stride;
+  const std::ptrdiff_t buffer_end = static_cast<std::ptrdiff_t>(img.height - 1) * stride + img.width;
+  for (int j = 0; j < side; ++j) {
+    const float32x4_t y = vdupq_n_f32(static_cast<float>(j - half));
+    for (int first = 0; first < side; first += 8) {
+      const int i0 = std::min(first, side - 8);
+      float32x4_t wx[2], wy[2];
+      int32x4_t c[2], r[2];
+      for (int h = 0; h < 2; ++h) {
+        const float32x4_t x = vaddq_f32(iota[h], vdupq_n_f32(static_cast<float>(i0 - half)));
+        const float32x4_t u = vfmaq_n_f32(vfmaq_n_f32(vdupq_n_f32(tx), x, A[0]), y, A[1]);
+        const float32x4_t v = vfmaq_n_f32(vfmaq_n_f32(vdupq_n_f32(ty), x, A[2]), y, A[3]);
+        const float32x4_t fu = vrndmq_f32(u), fv = vrndmq_f32(v);
+        wx[h] = vsubq_f32(u, fu), wy[h] = vsubq_f32(v, fv);
+        c[h] = vcvtq_s32_f32(fu), r[h] = vcvtq_s32_f32(fv);
+      }
+      const int c_lo = std::min(vminvq_s32(c[0]), vminvq_s32(c[1])), c_hi = std::max(vmaxvq_s32(c[0]), vmaxvq_s32(c[1]));
+      const int r_lo = std::min(vminvq_s32(r[0]), vminvq_s32(r[1])), r_hi = std::max(vmaxvq_s32(r[0]), vmaxvq_s32(r[1]));
+      const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(r_lo) * stride + c_lo;
+      uint8x8_t tl, tr, bl, br;
+      if (c_hi + 1 - c_lo <= 15 && r_hi - r_lo <= 2 && c_lo >= 0 && r_lo >= 0 && at + 3 * stride + 16 <= buffer_end) {
+        const std::uint8_t* p = img.data + at;
+        const uint8x16x4_t table = {{vld1q_u8(p), vld1q_u8(p + stride), vld1q_u8(p + 2 * stride), vld1q_u8(p + 3 * stride)}};
+        // Byte index of a sample's top-left pixel: 16 (row - r_lo) + column - c_lo (at most 46).
+        int16x4_t index[2];
+        for (int h = 0; h < 2; ++h)
+          index[h] = vmovn_s32(vaddq_s32(vshlq_n_s32(vsubq_s32(r[h], vdupq_n_s32(r_lo)), 4), vsubq_s32(c[h], vdupq_n_s32(c_lo))));
+        const uint8x8_t i = vreinterpret_u8_s8(vmovn_s16(vcombine_s16(index[0], index[1])));
+        tl = vqtbl4_u8(table, i), tr = vqtbl4_u8(table, vadd_u8(i, vdup_n_u8(1)));
+        bl = vqtbl4_u8(table, vadd_u8(i, vdup_n_u8(16))), br = vqtbl4_u8(table, vadd_u8(i, vdup_n_u8(17)));
+      } else {
+        std::int32_t cs[8], rs[8];
+        vst1q_s32(cs, c[0]), vst1q_s32(cs + 4, c[1]), vst1q_s32(rs, r[0]), vst1q_s32(rs + 4, r[1]);
+        std::uint8_t b[4][8];
+        for (int k = 0; k < 8; ++k) {
+          const std::uint8_t* q = img.data + static_cast<std::ptrdiff_t>(rs[k]) * stride + cs[k];
+          b[0][k] = q[0], b[1][k] = q[1], b[2][k] = q[stride], b[3][k] = q[stride + 1];
+        }
+        tl = vld1_u8(b[0]), tr = vld1_u8(b[1]), bl = vld1_u8(b[2]), br = vld1_u8(b[3]);
+      }
+      const uint16x8_t p[4] = {vmovl_u8(tl), vmovl_u8(tr), vmovl_u8(bl), vmovl_u8(br)};
+      for (int h = 0; h < 2; ++h) {
+        auto lane = [&](int k) {
+          return vcvtq_f32_u32(vmovl_u16(h == 0 ? vget_low_u16(p[k]) : vget_high_u16(p[k])));
+        };
+        const float32x4_t p00 = lane(0), p01 = lane(1), p10 = lane(2), p11 = lane(3);
+        const float32x4_t t = vfmaq_f32(p00, wx[h], vsubq_f32(p01, p00));
+        const float32x4_t b = vfmaq_f32(p10, wx[h], vsubq_f32(p11, p10));
+        vst1q_f32(out + static_cast<std::ptrdiff_t>(j) * side + i0 + 4 * h, vfmaq_f32(t, wy[h], vsubq_f32(b, t)));
+      }
+    }
+  }
+}
+#endif
 }  // namespace
 
 bool sampleAffineWindowPermutes() {
@@ -375,6 +446,9 @@ const char* anchorSamplerName() {
 #ifdef MCVIO_HAVE_AVX2_GATHER
   if (cpuHasAvx2()) return "AVX2 gathers";
 #endif
+#ifdef MCVIO_HAVE_NEON_TABLE
+  return "NEON table lookups";
+#endif
   return "scalar";
 }
 
@@ -385,6 +459,13 @@ void sampleAffineWindow(const GrayView& img, float tx, float ty, const float A[4
   // Two rows below the window as the gathers need (a steep row's 32-bit gathers, above).
   if (allow_simd && side <= 32 && cpuHasVbmi() && warpInside(img, tx, ty, A, radius, 2)) {
     sampleWindowPermute(img, tx, ty, A, side, out);
+    return;
+  }
+#endif
+#ifdef MCVIO_HAVE_NEON_TABLE
+  // Two rows below the window, as on x86 (a group's loads reach one row past its bottom pixels).
+  if (allow_simd && side >= 8 && warpInside(img, tx, ty, A, radius, 2)) {
+    sampleWindowTable(img, tx, ty, A, side, out);
     return;
   }
 #endif
@@ -402,7 +483,7 @@ void sampleAffine(const GrayView& img, float tx, float ty, const float A[4], con
     return;
   }
 #endif
-  (void)allow_simd;
+  (void)allow_simd, (void)radius;
   for (std::size_t k = 0; k < count; ++k)
     out[k] = bilinear(img, tx + A[0] * xs[k] + A[1] * ys[k], ty + A[2] * xs[k] + A[3] * ys[k]);
 }

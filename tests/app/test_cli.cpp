@@ -168,7 +168,8 @@ TEST(Cli, BenchFrontendRunsBackendsSideBySide) {
   EXPECT_FALSE(j[0]["machine"]["lk_vector_lanes_why"].get<std::string>().empty());
   // And how the anchored refinement samples: byte permutes only at 16 lanes (AVX-512).
   const std::string sampler = j[0]["machine"]["anchor_sampler"].get<std::string>();
-  EXPECT_TRUE(sampler == "byte permutes (AVX-512 VBMI)" || sampler == "AVX2 gathers" || sampler == "scalar") << sampler;
+  EXPECT_TRUE(sampler == "byte permutes (AVX-512 VBMI)" || sampler == "AVX2 gathers" || sampler == "NEON table lookups" ||
+              sampler == "scalar") << sampler;
   if (lanes == 8) {
     EXPECT_NE(sampler, "byte permutes (AVX-512 VBMI)");
   }

@@ -977,6 +977,19 @@ double affineBilinear(const ImageU8& img, float tx, float ty, const float A[4], 
   auto at = [&](int i, int j) { return static_cast<double>(img.pixels[static_cast<std::size_t>(j) * img.width + i]); };
   return (1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x0 + 1, y0)) + fy * ((1 - fx) * at(x0, y0 + 1) + fx * at(x0 + 1, y0 + 1));
 }
+
+// The vectorised samplers' arithmetic, one sample at a time: the position by two fused
+// multiply-adds, the bilinear blend as three fused lerps (the scalar path writes it as four
+// weighted bytes instead, which rounds differently).
+float fusedLerpSample(const ImageU8& img, float tx, float ty, const float A[4], float x, float y) {
+  const float u = std::fma(A[1], y, std::fma(A[0], x, tx)), v = std::fma(A[3], y, std::fma(A[2], x, ty));
+  const float fu = std::floor(u), fv = std::floor(v), wx = u - fu, wy = v - fv;
+  const int c = static_cast<int>(fu), r = static_cast<int>(fv);
+  auto at = [&](int i, int j) { return static_cast<float>(img.pixels[static_cast<std::size_t>(j) * img.width + i]); };
+  const float t = std::fma(wx, at(c + 1, r) - at(c, r), at(c, r));
+  const float b = std::fma(wx, at(c + 1, r + 1) - at(c, r + 1), at(c, r + 1));
+  return std::fma(wy, b - t, t);
+}
 }  // namespace
 
 TEST_CASE("anchor: warped samples, vectorised and scalar, equal the double-precision bilinear") {
@@ -1015,25 +1028,29 @@ TEST_CASE("anchor: warped samples, vectorised and scalar, equal the double-preci
   CHECK_MSG(worst < 5e-3, "worst " << worst << " grey");
 }
 
-TEST_CASE("anchor: a window's samples by byte permutes are the gathers' floats, sheared and stretched rows included") {
+TEST_CASE("anchor: a window's vectorised samples are the fused-lerp reference's floats, sheared and stretched rows included") {
   // sampleAffineWindow takes a row's pixels from row loads and byte permutes where the CPU has
-  // AVX-512 VBMI and gathers the rows whose samples span more than three image rows or 31
-  // columns; either way its floats must be sampleAffine's exactly (the same operations in the
-  // same order) and within the double-precision bilinear's 5e-3 grey (argued above). Windows
-  // of 5 to 33 px (33: more than two vectors a row, sampleAffine's path), random bytes, warps
-  // near the identity (every row within two image rows), sheared (rows across two to six)
-  // and stretched (rows wider than 31 columns), some at the image's bottom-right corner
-  // (masked loads and stores).
-  std::printf(sampleAffineWindowPermutes() ? "  (byte permutes: AVX-512 VBMI)\n"
-                                           : "  (no AVX-512 VBMI on this CPU or build: sampleAffine's path only)\n");
+  // AVX-512 VBMI, eight samples' pixels from row loads and table lookups on ARM (NEON), and
+  // otherwise, and for the rows or groups that span more image rows or columns than those
+  // tables hold, gathers them (x86: AVX2 gathers, sampleAffine; ARM: byte by byte). Every one
+  // of those paths computes positions and blends with the same fused operations in the same
+  // order, so its floats must be fusedLerpSample's exactly, and within the double-precision
+  // bilinear's 5e-3 grey (argued above). Windows of 5 to 33 px (5: too narrow for the ARM
+  // groups, which leave it to the scalar form; 33: too wide for the permutes), random bytes, warps near the identity (every row
+  // within two image rows), sheared (rows across two to six) and stretched (rows wider than
+  // 31 columns, groups of eight wider than 15), some at the image's bottom-right corner (loads
+  // near the buffer's end, masked stores). sampleAffine's gathers are checked the same way.
+  const std::string sampler = anchorSamplerName();
+  if (sampler == "scalar") SKIP("no vectorised sampler on this CPU or build (the scalar bilinear only)");
+  std::printf("  (%s)\n", sampler.c_str());
   std::mt19937 rng(21);
   ImageU8 img(160, 120);
   for (auto& p : img.pixels) p = static_cast<std::uint8_t>(rng() & 0xff);
   const GrayView v = grayView(img);
   std::uniform_real_distribution<float> unit(-1.f, 1.f);
-  int compared = 0, differ = 0;
+  int compared = 0, differ = 0, gathered_differ = 0;
   double worst = 0;
-  for (int side : {5, 15, 17, 21, 23, 31, 33}) {
+  for (int side : {5, 8, 9, 15, 17, 21, 23, 31, 33}) {
     const int half = side / 2;
     std::vector<float> xs, ys;
     for (int j = 0; j < side; ++j)
@@ -1057,16 +1074,23 @@ TEST_CASE("anchor: a window's samples by byte permutes are the gathers' floats, 
       std::vector<float> window(xs.size()), gathered(xs.size());
       sampleAffineWindow(v, tx, ty, A, side, xs.data(), ys.data(), xs.size(), window.data(), true);
       sampleAffine(v, tx, ty, A, xs.data(), ys.data(), xs.size(), static_cast<float>(half), gathered.data(), true);
+      // ARM's groups of eight need a window of 8 px at least; a narrower one is sampled in the
+      // scalar form.
+      const bool vectorised = sampler != "NEON table lookups" || side >= 8;
       for (std::size_t k = 0; k < static_cast<std::size_t>(side) * side; ++k) {
         ++compared;
-        differ += window[k] != gathered[k];
-        const double exact = affineBilinear(img, tx, ty, A, xs[k], ys[k]);
-        worst = std::max(worst, std::abs(window[k] - exact));
+        const float reference = fusedLerpSample(img, tx, ty, A, xs[k], ys[k]);
+        differ += vectorised && window[k] != reference;
+        gathered_differ += gathered[k] != reference;
+        worst = std::max(worst, std::abs(window[k] - affineBilinear(img, tx, ty, A, xs[k], ys[k])));
       }
     }
   }
   CHECK(compared > 100000);
-  CHECK_MSG(differ == 0, differ << " of " << compared << " samples differ from the gathers'");
+  CHECK_MSG(differ == 0, differ << " of " << compared << " window samples differ from the reference");
+  // The flat sampler is vectorised only on x86 (AVX2 gathers); elsewhere it is the scalar form.
+  if (sampler != "NEON table lookups")
+    CHECK_MSG(gathered_differ == 0, gathered_differ << " of " << compared << " gathered samples differ from the reference");
   CHECK_MSG(worst < 5e-3, "worst " << worst << " grey");
 }
 
