@@ -27,7 +27,12 @@ struct Choice {
 
 Choice choose() {
   const bool avx512 = cpuRunsAvx512Bodies();
-  Choice c{avx512 ? 16 : simd::kLanes, avx512 ? "AVX-512" : MCVIO_HAVE_AVX512_PATH ? "no AVX-512 on this CPU" : "this build"};
+#if defined(__aarch64__)
+  const char* without = "NEON: two 4-float instructions each";
+#else
+  const char* without = MCVIO_HAVE_AVX512_PATH ? "no AVX-512 on this CPU" : "this build";
+#endif
+  Choice c{avx512 ? 16 : simd::kLanes, avx512 ? "AVX-512" : without};
   if (const char* cap = std::getenv("MCVIO_MAX_VECTOR_LANES"); cap && *cap) {
     if (std::strcmp(cap, "8") == 0) {
       if (c.lanes > 8) c = {8, "capped by MCVIO_MAX_VECTOR_LANES"};

@@ -12,7 +12,8 @@ namespace mcvio::fe {
 /// MCVIO_MAX_VECTOR_LANES does not say 8), else 8.
 int widestVectorLanes();
 /// Why widestVectorLanes() is what it is, in words ("AVX-512", "no AVX-512 on this CPU",
-/// "this build", "capped by MCVIO_MAX_VECTOR_LANES"), for the benchmarks' output.
+/// "this build", on ARM "NEON: two 4-float instructions each", "capped by
+/// MCVIO_MAX_VECTOR_LANES"), for the benchmarks' output.
 const char* vectorLanesReason();
 
 /// The width to use for a request: 8 for anything below 16, else widestVectorLanes().
