@@ -6,7 +6,7 @@
 # the tested answers. Emulation says nothing about speed.
 # Usage: bash scripts/arm64-check.sh [all | TEST-NAME-PART...]
 #   default: the tests that exercise what differs on ARM and run in about a minute under
-#   emulation; `all` runs every core test (about 6 minutes).
+#   emulation; `all` runs every core test (about 7 minutes with the build).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${MCVIO_ARM64_BUILD:-build-arm64}
