@@ -431,8 +431,8 @@ void sampleWindowTable(const GrayView& img, float tx, float ty, const float A[4]
   }
 }
 #endif
-}  // namespace
 
+// Whether sampleAffineWindow takes its rows by byte permutes here (AVX-512 VBMI at 16 lanes).
 bool sampleAffineWindowPermutes() {
 #ifdef MCVIO_HAVE_PERMUTE_SAMPLER
   return cpuHasVbmi();
@@ -440,6 +440,7 @@ bool sampleAffineWindowPermutes() {
   return false;
 #endif
 }
+}  // namespace
 
 const char* anchorSamplerName() {
   if (sampleAffineWindowPermutes()) return "byte permutes (AVX-512 VBMI)";
@@ -463,7 +464,8 @@ void sampleAffineWindow(const GrayView& img, float tx, float ty, const float A[4
   }
 #endif
 #ifdef MCVIO_HAVE_NEON_TABLE
-  // Two rows below the window, as on x86 (a group's loads reach one row past its bottom pixels).
+  // One row below the window would do for the bottom pixels (the table's loads check the
+  // buffer's end); two, as on x86, so that every vectorised sampler takes the same windows.
   if (allow_simd && side >= 8 && warpInside(img, tx, ty, A, radius, 2)) {
     sampleWindowTable(img, tx, ty, A, side, out);
     return;

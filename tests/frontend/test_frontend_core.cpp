@@ -1036,12 +1036,14 @@ TEST_CASE("anchor: a window's vectorised samples are the fused-lerp reference's 
   // of those paths computes positions and blends with the same fused operations in the same
   // order, so its floats must be fusedLerpSample's exactly, and within the double-precision
   // bilinear's 5e-3 grey (argued above). Windows of 5 to 33 px (5: too narrow for the ARM
-  // groups, which leave it to the scalar form; 33: too wide for the permutes), random bytes, warps near the identity (every row
-  // within two image rows), sheared (rows across two to six) and stretched (rows wider than
-  // 31 columns, groups of eight wider than 15), some at the image's bottom-right corner (loads
-  // near the buffer's end, masked stores). sampleAffine's gathers are checked the same way.
+  // groups, which leave it to the scalar form; 33: too wide for the permutes), random bytes,
+  // warps near the identity (every row within two image rows), sheared (rows across two to
+  // six) and stretched (rows wider than 31 columns, groups of eight wider than 15), some at the
+  // image's bottom-right corner (loads near the buffer's end, masked stores). sampleAffine's
+  // gathers are checked the same way.
   const std::string sampler = anchorSamplerName();
   if (sampler == "scalar") SKIP("no vectorised sampler on this CPU or build (the scalar bilinear only)");
+  const bool neon = sampler == "NEON table lookups";
   std::printf("  (%s)\n", sampler.c_str());
   std::mt19937 rng(21);
   ImageU8 img(160, 120);
@@ -1076,7 +1078,7 @@ TEST_CASE("anchor: a window's vectorised samples are the fused-lerp reference's 
       sampleAffine(v, tx, ty, A, xs.data(), ys.data(), xs.size(), static_cast<float>(half), gathered.data(), true);
       // ARM's groups of eight need a window of 8 px at least; a narrower one is sampled in the
       // scalar form.
-      const bool vectorised = sampler != "NEON table lookups" || side >= 8;
+      const bool vectorised = !neon || side >= 8;
       for (std::size_t k = 0; k < static_cast<std::size_t>(side) * side; ++k) {
         ++compared;
         const float reference = fusedLerpSample(img, tx, ty, A, xs[k], ys[k]);
@@ -1089,7 +1091,7 @@ TEST_CASE("anchor: a window's vectorised samples are the fused-lerp reference's 
   CHECK(compared > 100000);
   CHECK_MSG(differ == 0, differ << " of " << compared << " window samples differ from the reference");
   // The flat sampler is vectorised only on x86 (AVX2 gathers); elsewhere it is the scalar form.
-  if (sampler != "NEON table lookups")
+  if (!neon)
     CHECK_MSG(gathered_differ == 0, gathered_differ << " of " << compared << " gathered samples differ from the reference");
   CHECK_MSG(worst < 5e-3, "worst " << worst << " grey");
 }

@@ -67,14 +67,13 @@ void sampleAffine(const GrayView& img, float tx, float ty, const float A[4], con
 
 /// The same samples for a whole side x side window at offsets (i - side/2, j - side/2), row by
 /// row (out[j * side + i]), which xs, ys and count (>= side^2) give flat for the fallback:
-/// where the CPU has AVX-512 VBMI (sampleAffineWindowPermutes()) and side <= 32, a row's
+/// where the CPU has AVX-512 VBMI (at 16 lanes) and side <= 32, a row's
 /// pixels come from four 32-byte row loads and byte permutes instead of gathers, with the same
 /// floats as sampleAffine's gathers; on 64-bit ARM (side >= 8) eight samples' pixels come from
 /// four 16-byte row loads and NEON table lookups, again with the same floats (the same fused
 /// operations); otherwise sampleAffine. Entries from side^2 to count are left unspecified.
 void sampleAffineWindow(const GrayView& img, float tx, float ty, const float A[4], int side, const float* xs, const float* ys,
                         std::size_t count, float* out, bool allow_simd = true);
-bool sampleAffineWindowPermutes();
 /// How the anchored refinement samples its windows here, in words, for the benchmarks'
 /// output: "byte permutes (AVX-512 VBMI)", "AVX2 gathers", "NEON table lookups" or "scalar".
 const char* anchorSamplerName();
