@@ -4,9 +4,10 @@
 //   front-end images  pyramid (752x480, 3 levels), Harris + NMS at level 1, LK of 150 points
 //                     with its 3 levels, the anchored refinement of one point (21 px)
 //   front-end host    RANSAC on 148 bearings (8-point without a rotation prior, 2-point with
-//                     one), the candidate spacing grid, the quad-tree, the corners' refinement
-//                     on the base level, unprojection and projection through
-//                     the pinhole-radtan (EuRoC cam0) and Kannala-Brandt (helmet) models
+//                     one), the candidate spacing grid (random points, and tracker-like
+//                     scenes warm and cold), the tracks' thinning, the quad-tree, the
+//                     corners' refinement on the base level, unprojection and projection
+//                     through the pinhole-radtan (EuRoC cam0) and Kannala-Brandt (helmet) models
 //   back-end          IMU preintegration of one 20 Hz frame (10 samples at 200 Hz), one
 //                     bearing factor's residual and analytic Jacobians
 //
@@ -219,6 +220,82 @@ void BM_DistanceGrid(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_DistanceGrid)->Unit(benchmark::kMicrosecond);
+
+// As the tracker meets them: ~130 tracks at least 30 px apart (darts thrown until they fill
+// the image), and 885 Harris corners of which five in six lie within a few pixels of a track
+// (a track sits on a corner, found again) and the rest anywhere; then 150 tracks of random
+// lengths thinned longest first.
+struct SpacedScene {
+  std::vector<Vec2> tracks, corners;
+  std::vector<Feature> features;
+  explicit SpacedScene(unsigned seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> ux(0, kW), uy(0, kH), jitter(-3, 3), u(0, 1);
+    for (int dart = 0; dart < 20000 && tracks.size() < 130; ++dart) {
+      const Vec2 p(ux(rng), uy(rng));
+      bool close = false;
+      for (const auto& t : tracks) close |= (t - p).squaredNorm() < 900;
+      if (!close) tracks.push_back(p);
+    }
+    std::uniform_int_distribution<std::size_t> pick(0, tracks.size() - 1);
+    std::uniform_int_distribution<int> len(1, 30);
+    for (int i = 0; i < 885; ++i)
+      corners.push_back(u(rng) < 5.0 / 6 ? Vec2(tracks[pick(rng)] + Vec2(jitter(rng), jitter(rng)))
+                                         : Vec2(ux(rng), uy(rng)));
+    for (std::size_t i = 0; i < 150; ++i) {
+      Feature f;
+      f.id = i;
+      f.pixel = i < tracks.size() ? tracks[i] : Vec2(tracks[pick(rng)] + Vec2(jitter(rng), jitter(rng)) * 5.0);
+      f.track_length = len(rng);
+      features.push_back(f);
+    }
+  }
+};
+// Scenes in turn, each after 4 MB of other memory read (as LK's and Harris' images are
+// between two frames' decisions): cold caches, and no pattern for the branch predictor to learn.
+std::vector<SpacedScene> spacedScenes() {
+  std::vector<SpacedScene> s;
+  for (unsigned seed = 1; seed <= 16; ++seed) s.emplace_back(seed);
+  return s;
+}
+void evictCaches(benchmark::State& state) {
+  static std::vector<float> other(1 << 20, 1.f);
+  state.PauseTiming();
+  float sum = 0;
+  for (std::size_t i = 0; i < other.size(); i += 16) sum += other[i]++;
+  benchmark::DoNotOptimize(sum);
+  state.ResumeTiming();
+}
+void BM_DistanceGridSpaced(benchmark::State& state) {
+  const auto scenes = spacedScenes();
+  frontend_detail::DistanceGrid grid(30, kW, kH);
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const SpacedScene& scene = scenes[k++ % scenes.size()];
+    if (state.range(0)) evictCaches(state);
+    grid.clear();
+    for (const auto& t : scene.tracks) grid.add(t);
+    int near = 0;
+    for (const auto& c : scene.corners) near += grid.near(c) ? 1 : 0;
+    benchmark::DoNotOptimize(near);
+  }
+}
+BENCHMARK(BM_DistanceGridSpaced)->Arg(0)->Arg(1)->ArgName("cold")->Unit(benchmark::kMicrosecond);
+void BM_ThinByDistance150(benchmark::State& state) {
+  const auto scenes = spacedScenes();
+  frontend_detail::DistanceGrid grid(30, kW, kH);
+  std::vector<std::uint32_t> order;
+  std::vector<Feature> features, kept;
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const SpacedScene& scene = scenes[k++ % scenes.size()];
+    if (state.range(0)) evictCaches(state);
+    features = scene.features;
+    frontend_detail::thinByDistance(features, grid, order, kept);
+    benchmark::DoNotOptimize(features.data());
+  }
+}
+BENCHMARK(BM_ThinByDistance150)->Arg(0)->Arg(1)->ArgName("cold")->Unit(benchmark::kMicrosecond);
 
 CameraModelPtr eurocCam0() {
   return makeCameraModel(CameraModelType::PinholeRadtan, {458.654, 457.296, 367.215, 248.375},

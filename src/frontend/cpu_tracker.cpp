@@ -176,11 +176,13 @@ class EngineTracker final : public CameraTracker {
         candidates_[n++] = c;
       }
       candidates_.resize(n);
-      for (std::size_t i : fe::quadTreeSelect(candidates_, static_cast<std::size_t>(wanted), cam.width(), cam.height())) {
-        float x = candidates_[i].x, y = candidates_[i].y;
-        if (L > 0) fe::refineCorner(image.pixels.data(), image.width, image.height, image.width, 1 << L, harris_, x, y);
-        frontend_detail::addNewFeature(features_, out, *setup_.ids, cam, Vec2(x, y));
-      }
+      selected_.clear();
+      for (std::size_t i : fe::quadTreeSelect(candidates_, static_cast<std::size_t>(wanted), cam.width(), cam.height()))
+        selected_.push_back(candidates_[i]);
+      if (L > 0)
+        fe::refineCorners(image.pixels.data(), image.width, image.height, image.width, 1 << L, harris_, selected_.data(),
+                          selected_.size());
+      for (const auto& c : selected_) frontend_detail::addNewFeature(features_, out, *setup_.ids, cam, Vec2(c.x, c.y));
       after_detection_ = static_cast<int>(features_.size());
       detection_exhausted_ = after_detection_ < o.max_features;
     } else {
@@ -306,7 +308,7 @@ class EngineTracker final : public CameraTracker {
   std::vector<fe::Point2f> pts_, est_, refined_;
   std::vector<fe::LkStatus> status_;
   std::vector<Vec3> prev_b_, curr_b_;
-  std::vector<fe::Corner> corners_, candidates_;
+  std::vector<fe::Corner> corners_, candidates_, selected_;
   std::vector<int> slots_;
   std::vector<fe::Point2f> points_;
   std::vector<std::size_t> which_;

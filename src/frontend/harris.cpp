@@ -243,4 +243,23 @@ void refineCorner(const std::uint8_t* image, int width, int height, int stride, 
   y = static_cast<float>(by);
 }
 
+void refineCorners(const std::uint8_t* image, int width, int height, int stride, int radius, const HarrisOptions& o,
+                   Corner* corners, std::size_t n) {
+  // By the time new corners are placed, the tracker has read the float pyramid since the
+  // image's bytes, and each corner's 9 x 9 bytes (radius 2) come from the outer caches: asked
+  // for all at once, their loads overlap instead of arriving one area after another
+  // (measured in the tracker: ~0.64 -> ~0.56 us a corner, ~22 corners a frame).
+  const int reach = radius + o.block_size / 2 + 1;  // the Sobel taps' farthest pixel
+  for (std::size_t i = 0; i < n; ++i) {
+    const int cx = static_cast<int>(std::lround(corners[i].x)), cy = static_cast<int>(std::lround(corners[i].y));
+    if (cx < reach || cy < reach || cx >= width - reach || cy >= height - reach) continue;
+    for (int v = -reach; v <= reach; ++v) {
+      const std::uint8_t* row = image + static_cast<std::ptrdiff_t>(cy + v) * stride;
+      __builtin_prefetch(row + cx - reach);
+      __builtin_prefetch(row + cx + reach);
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) refineCorner(image, width, height, stride, radius, o, corners[i].x, corners[i].y);
+}
+
 }  // namespace mcvio::fe

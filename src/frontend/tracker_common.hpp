@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <limits>
 #include <utility>
 #include <vector>
 
@@ -135,70 +137,116 @@ inline bool addNewFeature(std::vector<Feature>& features, CameraFeatures& out, F
 /// Points bucketed in cells of the minimum distance d, to ask "is any point closer than d?".
 /// Every point is stored in the 3 x 3 cells around its own, so that a query reads one cell's
 /// list instead of nine (detection asks ~900 times a frame against ~130 tracks; adding a
-/// point writes nine slots). Flat storage, kSlots per cell — points kept d apart, as the
-/// tracker's are, put at most 16 in a 3d x 3d neighbourhood — and a shared overflow list for
-/// the rest; `clear()` frees nothing, so a grid kept by a tracker allocates nothing once warm.
-/// Cells are at least 8 px: any size from d up answers the same, and a distance of a pixel or
-/// two would otherwise make the grid tens of megabytes.
+/// point writes nine slots). A cell holds kSlots points as floats, x and y apart, and a query
+/// tests them four at a time without a branch per point: the tracker's queries come in no
+/// order a branch predictor can learn, and a loop that stopped at the first close point
+/// mispredicted its way to ~27 ns a query (BM_DistanceGridSpaced); testing all 16 slots
+/// whatever the count cost more than the branch on the count saves. Points kept d
+/// apart, as the tracker's are, put at most 16 in a 3d x 3d neighbourhood; a shared overflow
+/// list (doubles) takes the rest. `clear()` frees nothing, so a grid kept by a tracker
+/// allocates nothing once warm. Cells are at least 8 px: any size from d up answers the same,
+/// and a distance of a pixel or two would otherwise make the grid tens of megabytes.
+///
+/// Float coordinates: the tracker's pixels are floats (LK's and Harris' results), which a
+/// float holds exactly, and a squared distance in float is off by at most ~1e-4 px^2 near
+/// d = 30 px, so an answer can differ from the exact one only for a point within ~2e-6 px of
+/// the distance d.
 class DistanceGrid {
  public:
   DistanceGrid(double d, int width, int height)
-      : d_(std::max(d, 1.0)), d2_(d_ * d_), inv_cell_(1.0 / std::max(d_, kMinCell)),
+      : d_(std::max(d, 1.0)), d2_(d_ * d_), d2f_(static_cast<float>(d2_)), inv_cell_(1.0 / std::max(d_, kMinCell)),
         cols_(static_cast<int>(width * inv_cell_) + 1), rows_(static_cast<int>(height * inv_cell_) + 1),
-        count_(static_cast<std::size_t>(cols_) * rows_, 0),
-        slots_(count_.size() * kSlots) {}
+        count_(static_cast<std::size_t>(cols_) * rows_, 0), cells_(count_.size()) {}
   void clear() {
     std::fill(count_.begin(), count_.end(), 0);
     overflow_.clear();
   }
   void add(const Vec2& p) {
     const int cx = cell(p.x(), cols_), cy = cell(p.y(), rows_);
+    const float x = static_cast<float>(p.x()), y = static_cast<float>(p.y());
     bool overflowed = false;
-    for (int y = std::max(0, cy - 1); y <= std::min(rows_ - 1, cy + 1); ++y)
-      for (int x = std::max(0, cx - 1); x <= std::min(cols_ - 1, cx + 1); ++x) {
-        const std::size_t c = index(x, y);
-        if (count_[c] < kSlots)
-          slots_[c * kSlots + static_cast<std::size_t>(count_[c])] = p;
+    for (int r = std::max(0, cy - 1); r <= std::min(rows_ - 1, cy + 1); ++r)
+      for (int c = std::max(0, cx - 1); c <= std::min(cols_ - 1, cx + 1); ++c) {
+        const std::size_t i = index(c, r);
+        const int k = count_[i]++;
+        if (k < kSlots)
+          cells_[i].x[k] = x, cells_[i].y[k] = y;
         else
           overflowed = true;
-        ++count_[c];
       }
     if (overflowed) overflow_.push_back(p);
   }
   bool near(const Vec2& p) const {
-    const std::size_t c = index(cell(p.x(), cols_), cell(p.y(), rows_));
-    const int n = std::min(count_[c], kSlots);
-    const Vec2* s = &slots_[c * kSlots];
-    for (int k = 0; k < n; ++k)
-      if ((s[k] - p).squaredNorm() < d2_) return true;
-    if (count_[c] > kSlots)
+    const std::size_t i = index(cell(p.x(), cols_), cell(p.y(), rows_));
+    const Cell& c = cells_[i];
+    const F4 qx = static_cast<float>(p.x()) - F4{}, qy = static_cast<float>(p.y()) - F4{}, d2 = d2f_ - F4{};
+    const I4 n = count_[i] - I4{};
+    I4 hit = {};
+    const int stored = std::min(count_[i], kSlots);
+    for (int k = 0; k < stored; k += 4) {
+      F4 x, y;
+      std::memcpy(&x, c.x + k, sizeof x);
+      std::memcpy(&y, c.y + k, sizeof y);
+      const F4 dx = x - qx, dy = y - qy;
+      const I4 lane = I4{0, 1, 2, 3} + k;
+      hit |= (dx * dx + dy * dy < d2) & (lane < n);
+    }
+    std::uint64_t h[2];
+    std::memcpy(h, &hit, sizeof h);
+    if ((h[0] | h[1]) != 0) return true;
+    if (count_[i] > kSlots)
       for (const Vec2& q : overflow_)
         if ((q - p).squaredNorm() < d2_) return true;
     return false;
   }
 
  private:
+  // Four lanes: one SSE or NEON register, so the header's callers need no wider target.
+  typedef float F4 __attribute__((vector_size(16)));
+  typedef std::int32_t I4 __attribute__((vector_size(16)));
   static constexpr int kSlots = 16;
   static constexpr double kMinCell = 8.0;
+  struct alignas(64) Cell {
+    float x[kSlots] = {}, y[kSlots] = {};  // zero, not garbage, in slots never written
+  };
   int cell(double v, int n) const { return std::clamp(static_cast<int>(v * inv_cell_), 0, n - 1); }
   std::size_t index(int x, int y) const { return static_cast<std::size_t>(y) * cols_ + x; }
-  double d_, d2_, inv_cell_;
+  double d_, d2_;
+  float d2f_;
+  double inv_cell_;
   int cols_, rows_;
   std::vector<int> count_;  // points whose 3 x 3 neighbourhood holds each cell, overflow included
-  std::vector<Vec2> slots_;
+  std::vector<Cell> cells_;
   std::vector<Vec2> overflow_;
 };
+
+/// Track lengths up to which thinByDistance orders tracks by counting.
+inline constexpr int kCountedLengths = 256;
 
 /// Longest tracks first (ties in their order); a track within the grid's distance of a longer
 /// one is dropped. `grid` is cleared first; `order` and `kept` are scratch.
 inline void thinByDistance(std::vector<Feature>& features, DistanceGrid& grid, std::vector<std::uint32_t>& order,
                            std::vector<Feature>& kept) {
+  // Longest first, ties in their order: a counting sort by length, which gives the order a
+  // sort by length with the index as tie-break gives, without its ~1,100 mispredicted
+  // comparisons for 150 tracks. Lengths spread wider than the counts (a static scene's
+  // tracks can live for thousands of frames) take the sort.
+  int longest = std::numeric_limits<int>::min(), shortest = std::numeric_limits<int>::max();
+  for (const Feature& f : features) longest = std::max(longest, f.track_length), shortest = std::min(shortest, f.track_length);
   order.resize(features.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<std::uint32_t>(i);
-  // std::sort with the index as tie-break is the stable order without stable_sort's buffer.
-  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
-    return features[a].track_length != features[b].track_length ? features[a].track_length > features[b].track_length : a < b;
-  });
+  if (features.empty() || static_cast<long>(longest) - shortest < kCountedLengths) {
+    std::uint32_t starts[kCountedLengths + 1] = {};  // by longest - length: first the counts, then where each starts
+    for (const Feature& f : features) ++starts[longest - f.track_length + 1];
+    for (int k = 1; k <= kCountedLengths; ++k) starts[k] += starts[k - 1];
+    for (std::size_t i = 0; i < features.size(); ++i)
+      order[starts[longest - features[i].track_length]++] = static_cast<std::uint32_t>(i);
+  } else {
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<std::uint32_t>(i);
+    // std::sort with the index as tie-break is the stable order without stable_sort's buffer.
+    std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+      return features[a].track_length != features[b].track_length ? features[a].track_length > features[b].track_length : a < b;
+    });
+  }
   grid.clear();
   kept.clear();
   for (const std::uint32_t i : order) {

@@ -632,6 +632,21 @@ TEST_CASE("harris: a corner found at half resolution is moved back onto the full
   float x = 2, y = 2;
   refineCorner(img.pixels.data(), 100, 80, 100, 2, o, x, y);
   CHECK(x == 2.0f && y == 2.0f);
+  // Many at once (the tracker's call, which asks memory for all their pixels first): each
+  // lands where refineCorner puts it, those at the border (any side) stay, scores stay.
+  std::vector<Corner> many;
+  for (int dy = -2; dy <= 2; ++dy)
+    for (int dx = -2; dx <= 2; ++dx) many.push_back({static_cast<float>(bx + dx), static_cast<float>(by + dy), 1.f + dx});
+  for (const auto& edge : {Corner{2, 40, 7}, Corner{97, 40, 7}, Corner{50, 1, 7}, Corner{50, 78, 7}, Corner{0, 0, 7}})
+    many.push_back(edge);
+  std::vector<Corner> one_by_one = many;
+  for (auto& c : one_by_one) refineCorner(img.pixels.data(), 100, 80, 100, 2, o, c.x, c.y);
+  refineCorners(img.pixels.data(), 100, 80, 100, 2, o, many.data(), many.size());
+  for (std::size_t i = 0; i < many.size(); ++i)
+    CHECK_MSG(many[i].x == one_by_one[i].x && many[i].y == one_by_one[i].y && many[i].score == one_by_one[i].score,
+              "corner " << i << " got " << many[i].x << "," << many[i].y);
+  CHECK(many[25].x == 2.0f && many[29].y == 0.0f);  // the border ones unchanged
+  CHECK(many[0].x == static_cast<float>(bx));
 }
 
 namespace {

@@ -190,6 +190,26 @@ TEST(DistanceGrid, AnswersLikeABruteForceSearch) {
   }
 }
 
+// The grid compares squared distances in float (its slots hold the tracker's float pixels):
+// rounding moves a squared distance of ~900 px^2 by ~1e-4 px^2 at most at these coordinates,
+// a distance by ~2e-6 px, so queries 1e-3 px inside and outside the distance, in every
+// direction, in the middle and at the far corner of the image (the largest coordinates, the
+// coarsest floats), must be told apart.
+TEST(DistanceGrid, TellsPointsAThousandthOfAPixelEitherSideOfTheDistance) {
+  const double d = 30;
+  frontend_detail::DistanceGrid grid(d, 752, 480);
+  for (const Vec2& centre : {Vec2(376.25f, 240.5f), Vec2(720.75f, 450.125f), Vec2(3.5f, 2.25f)}) {
+    grid.clear();
+    grid.add(centre);
+    for (int k = 0; k < 36; ++k) {
+      const double a = k * M_PI / 18;
+      const Vec2 dir(std::cos(a), std::sin(a));
+      EXPECT_TRUE(grid.near(centre + (d - 1e-3) * dir)) << centre.transpose() << " angle " << k * 10;
+      EXPECT_FALSE(grid.near(centre + (d + 1e-3) * dir)) << centre.transpose() << " angle " << k * 10;
+    }
+  }
+}
+
 // The usable area (a row's run of usable pixels kept as its ends) against the mask's own
 // bytes: a disk (one run a row, empty rows above and below it), rows with holes, and pixels
 // in, on and outside the image's 1 px margin.
@@ -259,7 +279,8 @@ TEST(MaskErosion, EqualsABruteForceMinimumFilter) {
   for (int k = 0; k < 12; ++k) {
     const int cx = static_cast<int>(rng() % w), cy = static_cast<int>(rng() % h), r = static_cast<int>(rng() % 3);
     for (int y = std::max(0, cy - r); y <= std::min(h - 1, cy + r); ++y)
-      for (int x = std::max(0, cx - r); x <= std::min(w - 1, cx + r); ++x) mask[static_cast<std::size_t>(y) * w + x] = 0;
+      for (int x = std::max(0, cx - r); x <= std::min(w - 1, cx + r); ++x)
+        mask[static_cast<std::size_t>(y) * w + x] = 0;
   }
   for (int radius : {0, 1, 4, 11}) {
     const auto eroded = frontend_detail::erodedMask(mask, w, h, radius);
@@ -267,35 +288,45 @@ TEST(MaskErosion, EqualsABruteForceMinimumFilter) {
       for (int x = 0; x < w; ++x) {
         bool ok = true;
         for (int v = std::max(0, y - radius); v <= std::min(h - 1, y + radius); ++v)
-          for (int u = std::max(0, x - radius); u <= std::min(w - 1, x + radius); ++u) ok = ok && mask[static_cast<std::size_t>(v) * w + u];
-        ASSERT_EQ(eroded[static_cast<std::size_t>(y) * w + x] != 0, ok) << "radius " << radius << " at " << x << "," << y;
+          for (int u = std::max(0, x - radius); u <= std::min(w - 1, x + radius); ++u)
+            ok = ok && mask[static_cast<std::size_t>(v) * w + u];
+        ASSERT_EQ(eroded[static_cast<std::size_t>(y) * w + x] != 0, ok)
+            << "radius " << radius << " at " << x << "," << y;
       }
   }
   EXPECT_TRUE(frontend_detail::erodedMask({}, w, h, 5).empty());  // no mask stays none
 }
 
+// Both ways of ordering: lengths within the counting sort's span (1-6, many ties) and spread
+// past it (a static scene's tracks live for thousands of frames), where a sort decides.
 TEST(DistanceGrid, ThinningKeepsLongerTracksFirstInTheirOrder) {
-  std::mt19937 rng(9);
-  std::uniform_real_distribution<double> ux(0, 752), uy(0, 480);
-  std::uniform_int_distribution<int> len(1, 6);
-  std::vector<Feature> f(300);
-  for (std::size_t i = 0; i < f.size(); ++i) f[i].id = i, f[i].pixel = Vec2(ux(rng), uy(rng)), f[i].track_length = len(rng);
-  std::vector<Feature> ref = f;
-  std::stable_sort(ref.begin(), ref.end(), [](const Feature& a, const Feature& b) { return a.track_length > b.track_length; });
-  std::vector<Feature> expect;
-  for (const auto& x : ref) {
-    bool close = false;
-    for (const auto& k : expect) close |= (k.pixel - x.pixel).norm() < 30;
-    if (!close) expect.push_back(x);
-  }
-  frontend_detail::DistanceGrid grid(30, 752, 480);
-  std::vector<std::uint32_t> order;
-  std::vector<Feature> scratch;
-  for (int twice = 0; twice < 2; ++twice) {  // a reused grid gives the same answer
-    std::vector<Feature> got = f;
-    frontend_detail::thinByDistance(got, grid, order, scratch);
-    ASSERT_EQ(got.size(), expect.size());
-    for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i].id, expect[i].id) << i;
+  for (const int spread : {6, 5000}) {
+    std::mt19937 rng(9);
+    std::uniform_real_distribution<double> ux(0, 752), uy(0, 480);
+    std::uniform_int_distribution<int> len(1, 6);
+    std::vector<Feature> f(300);
+    for (std::size_t i = 0; i < f.size(); ++i)
+      f[i].id = i, f[i].pixel = Vec2(ux(rng), uy(rng)), f[i].track_length = len(rng);
+    f[7].track_length = spread;  // one old track
+    std::vector<Feature> ref = f;
+    std::stable_sort(ref.begin(), ref.end(),
+                     [](const Feature& a, const Feature& b) { return a.track_length > b.track_length; });
+    std::vector<Feature> expect;
+    for (const auto& x : ref) {
+      bool close = false;
+      for (const auto& k : expect) close |= (k.pixel - x.pixel).norm() < 30;
+      if (!close) expect.push_back(x);
+    }
+    frontend_detail::DistanceGrid grid(30, 752, 480);
+    std::vector<std::uint32_t> order;
+    std::vector<Feature> scratch;
+    for (int twice = 0; twice < 2; ++twice) {  // a reused grid gives the same answer
+      std::vector<Feature> got = f;
+      frontend_detail::thinByDistance(got, grid, order, scratch);
+      ASSERT_EQ(got.size(), expect.size());
+      for (std::size_t i = 0; i < got.size(); ++i)
+        EXPECT_EQ(got[i].id, expect[i].id) << "lengths to " << spread << ", " << i;
+    }
   }
 }
 

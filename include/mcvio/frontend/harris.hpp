@@ -2,6 +2,7 @@
 // Harris corner detection: Sobel gradients, a box-summed structure tensor, the response
 // det - k tr^2, a threshold relative to the frame's strongest response, and non-maximum
 // suppression. Buffers are kept between calls.
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -29,6 +30,10 @@ struct HarrisOptions {
 /// Positions too close to the border to evaluate are returned unchanged.
 void refineCorner(const std::uint8_t* image, int width, int height, int stride, int radius, const HarrisOptions& options,
                   float& x, float& y);
+/// refineCorner() for each of n corners (x and y in place, scores untouched), the same
+/// results; every corner's pixels are asked of memory first, so that their reads overlap.
+void refineCorners(const std::uint8_t* image, int width, int height, int stride, int radius, const HarrisOptions& options,
+                   Corner* corners, std::size_t n);
 
 class HarrisDetector {
  public:
