@@ -93,6 +93,7 @@ class EngineTracker final : public CameraTracker {
     out.camera = setup_.camera;
     out.t = t;
     const double dt = have_prev_ ? toSeconds(t - prev_t_) : 0.0;
+    bool grid_holds_tracks = false;  // set by the thinning, so that detection need not add them again
 
     if (have_prev_ && !features_.empty()) {
       // 1. Predict (gyro rotation), track forward, then back for the forward-backward check.
@@ -140,7 +141,10 @@ class EngineTracker final : public CameraTracker {
         if (inliers[i]) features_.push_back(kept_[i]);
 
       // Longest tracks first; drop tracks crowding a longer one (VINS' min-distance rule).
-      if (o.min_distance_px > 0) frontend_detail::thinByDistance(features_, grid_, order_, kept_);
+      if (o.min_distance_px > 0) {
+        frontend_detail::thinByDistance(features_, grid_, order_, kept_);
+        grid_holds_tracks = true;  // the grid holds exactly the tracks kept
+      }
     } else if (!have_prev_) {
       features_.clear();
     }
@@ -158,8 +162,10 @@ class EngineTracker final : public CameraTracker {
       // Corners far enough from existing tracks and from each other (strongest first, as
       // goodFeaturesToTrack does), then the quad-tree spreads the ones to keep. Those near a
       // track go first, whatever their order, so only the rest are sorted.
-      grid_.clear();
-      for (const auto& f : features_) grid_.add(f.pixel);
+      if (!grid_holds_tracks) {
+        grid_.clear();
+        for (const auto& f : features_) grid_.add(f.pixel);
+      }
       candidates_.clear();
       for (const auto& c : corners_) {
         const fe::Corner base{c.x * s, c.y * s, c.score};  // level-L pixel x sits on base pixel 2^L x
