@@ -198,11 +198,20 @@ void HarrisDetector::detect(const PaddedImage& img, const std::uint8_t* mask, co
   }
 }
 
+namespace {
+// How far from (x, y) refineCorner reads (the search radius, the block and the Sobel taps),
+// and whether that stays inside the image; refineCorners prefetches the same area.
+int refineReach(int radius, const HarrisOptions& o) { return radius + o.block_size / 2 + 1; }
+bool refinable(int cx, int cy, int width, int height, int reach) {
+  return cx >= reach && cy >= reach && cx < width - reach && cy < height - reach;
+}
+}  // namespace
+
 void refineCorner(const std::uint8_t* image, int width, int height, int stride, int radius, const HarrisOptions& o,
                   float& x, float& y) {
   const int cx = static_cast<int>(std::lround(x)), cy = static_cast<int>(std::lround(y));
-  const int h = o.block_size / 2, margin = radius + h + 1;
-  if (cx < margin || cy < margin || cx >= width - margin || cy >= height - margin) return;
+  const int h = o.block_size / 2;
+  if (!refinable(cx, cy, width, height, refineReach(radius, o))) return;
   // Gradients once over the search area and its block margin (the sums below add them in the
   // order the direct loop did, so the result is the same; 9 Sobel evaluations per position
   // made this a tenth of the tracker's host time).
@@ -249,10 +258,10 @@ void refineCorners(const std::uint8_t* image, int width, int height, int stride,
   // image's bytes, and each corner's 9 x 9 bytes (radius 2) come from the outer caches: asked
   // for all at once, their loads overlap instead of arriving one area after another
   // (measured in the tracker: ~0.64 -> ~0.56 us a corner, ~22 corners a frame).
-  const int reach = radius + o.block_size / 2 + 1;  // the Sobel taps' farthest pixel
+  const int reach = refineReach(radius, o);
   for (std::size_t i = 0; i < n; ++i) {
     const int cx = static_cast<int>(std::lround(corners[i].x)), cy = static_cast<int>(std::lround(corners[i].y));
-    if (cx < reach || cy < reach || cx >= width - reach || cy >= height - reach) continue;
+    if (!refinable(cx, cy, width, height, reach)) continue;
     for (int v = -reach; v <= reach; ++v) {
       const std::uint8_t* row = image + static_cast<std::ptrdiff_t>(cy + v) * stride;
       __builtin_prefetch(row + cx - reach);

@@ -279,8 +279,7 @@ TEST(MaskErosion, EqualsABruteForceMinimumFilter) {
   for (int k = 0; k < 12; ++k) {
     const int cx = static_cast<int>(rng() % w), cy = static_cast<int>(rng() % h), r = static_cast<int>(rng() % 3);
     for (int y = std::max(0, cy - r); y <= std::min(h - 1, cy + r); ++y)
-      for (int x = std::max(0, cx - r); x <= std::min(w - 1, cx + r); ++x)
-        mask[static_cast<std::size_t>(y) * w + x] = 0;
+      for (int x = std::max(0, cx - r); x <= std::min(w - 1, cx + r); ++x) mask[static_cast<std::size_t>(y) * w + x] = 0;
   }
   for (int radius : {0, 1, 4, 11}) {
     const auto eroded = frontend_detail::erodedMask(mask, w, h, radius);
@@ -288,10 +287,8 @@ TEST(MaskErosion, EqualsABruteForceMinimumFilter) {
       for (int x = 0; x < w; ++x) {
         bool ok = true;
         for (int v = std::max(0, y - radius); v <= std::min(h - 1, y + radius); ++v)
-          for (int u = std::max(0, x - radius); u <= std::min(w - 1, x + radius); ++u)
-            ok = ok && mask[static_cast<std::size_t>(v) * w + u];
-        ASSERT_EQ(eroded[static_cast<std::size_t>(y) * w + x] != 0, ok)
-            << "radius " << radius << " at " << x << "," << y;
+          for (int u = std::max(0, x - radius); u <= std::min(w - 1, x + radius); ++u) ok = ok && mask[static_cast<std::size_t>(v) * w + u];
+        ASSERT_EQ(eroded[static_cast<std::size_t>(y) * w + x] != 0, ok) << "radius " << radius << " at " << x << "," << y;
       }
   }
   EXPECT_TRUE(frontend_detail::erodedMask({}, w, h, 5).empty());  // no mask stays none
