@@ -85,4 +85,8 @@ add_executable(mcvio
   app/cmd_report.cpp
   app/cmd_init_rate.cpp)
 target_compile_definitions(mcvio PRIVATE MCVIO_VERSION="${PROJECT_VERSION}")
+# Every subcommand registers its options with CLI11, which is header-only here (Debian 12's
+# 2.1.2): compiled once per file it cost 4.4 s (-O3) / 8.7 s (the sanitizer build's -O1) of
+# each. Batched four files to a translation unit, the app's build is a third of that.
+set_target_properties(mcvio PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
 target_link_libraries(mcvio PRIVATE mcvio_pipeline mcvio_report mcvio_eval mcvio_frontend mcvio_sim mcvio_io CLI11::CLI11 spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)

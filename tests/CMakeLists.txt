@@ -1,7 +1,7 @@
 # One GoogleTest binary per module. Tests that need ../shared/data find it through MCVIO_DATA
 # or the default below, and skip with a message when it is absent.
 function(mcvio_add_test name)
-  cmake_parse_arguments(T "" "LABEL" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "LABEL" "SOURCES;LIBS;PROPERTIES" ${ARGN})
   if(NOT T_LABEL)
     set(T_LABEL unit)
   endif()
@@ -12,7 +12,7 @@ function(mcvio_add_test name)
     MCVIO_DEFAULT_DATA_DIR="${MCVIO_DEFAULT_DATA_DIR}"
     MCVIO_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
     MCVIO_BINARY="$<TARGET_FILE:mcvio>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${T_LABEL})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${T_LABEL} ${T_PROPERTIES})
 endfunction()
 
 mcvio_add_test(test_core SOURCES core/test_geometry.cpp core/test_time_queue.cpp LIBS mcvio_core)
@@ -28,7 +28,16 @@ mcvio_add_test(test_imu SOURCES imu/test_preintegration.cpp LIBS mcvio_imu mcvio
 mcvio_add_test(test_estimator SOURCES estimator/test_factors.cpp estimator/test_marginalization.cpp
   estimator/test_estimator.cpp estimator/test_initializer.cpp estimator/test_rig_scale.cpp estimator/test_ground_scale.cpp
   LIBS mcvio_estimator mcvio_sim mcvio_eval)
-# End to end: renders a short sequence and runs the whole pipeline (release build only; the
-# sanitizer build runs the `unit` label).
+# End to end: the whole pipeline on a short rendered sequence (release build only; the
+# sanitizer build runs the `unit` label). CTest runs each test in its own process, so the
+# sequence is rendered once per ctest run by a fixture (9 s wall of the 2-core machine; each of
+# the 15 tests rendered it again before) and removed after the last of them. The binary run
+# by hand, without MCVIO_E2E_DATASET, renders its own.
+set(MCVIO_E2E_DATASET ${CMAKE_CURRENT_BINARY_DIR}/e2e-data/euroc-like-13s)
+add_test(NAME e2e_dataset_render
+  COMMAND sh -c "rm -rf '${MCVIO_E2E_DATASET}' && '$<TARGET_FILE:mcvio>' simulate --scenario euroc-like --duration 13 --no-depth --out '${MCVIO_E2E_DATASET}'")
+add_test(NAME e2e_dataset_remove COMMAND ${CMAKE_COMMAND} -E rm -rf ${MCVIO_E2E_DATASET})
+set_tests_properties(e2e_dataset_render PROPERTIES FIXTURES_SETUP e2e_dataset LABELS e2e)
+set_tests_properties(e2e_dataset_remove PROPERTIES FIXTURES_CLEANUP e2e_dataset LABELS e2e)
 mcvio_add_test(test_pipeline SOURCES pipeline/test_pipeline.cpp LIBS mcvio_pipeline mcvio_report mcvio_sim nlohmann_json::nlohmann_json
-  LABEL e2e)
+  LABEL e2e PROPERTIES FIXTURES_REQUIRED e2e_dataset ENVIRONMENT MCVIO_E2E_DATASET=${MCVIO_E2E_DATASET})

@@ -263,18 +263,23 @@ TEST(Initializer, WaitsWhileTheAlignedScaleIsUncertainAndSaysSo) {
   ASSERT_TRUE(r);
   EXPECT_GT(r->first.scale_rel_sigma, 0.0);
   EXPECT_LE(r->first.scale_rel_sigma, data.config.initializer.max_scale_uncertainty);
-  // A threshold no 4 s window can meet (0.01 %): every attempt declines, naming the check.
+  // A threshold no window can meet (0.01 %; these windows measure 1.7-4.6 %): every attempt
+  // declines, naming the check. Ten attempts that reached it are enough to say so (the first
+  // comes 1.25 s in, once the window has its frames and parallax); each is a full SfM and
+  // bundle adjustment, so the test stops there rather than trying on for seconds.
   data.config.initializer.max_scale_uncertainty = 1e-4;
   Initializer init(data.config, {0, 1});
   std::deque<ImuSample> imu;
-  std::size_t i = 0;
+  std::size_t i = 0, uncertain = 0;
   bool any = false;
   for (const auto& f : data.frames) {
-    if (toSeconds(f.t - data.frames.front().t) > 5.0) break;
+    if (uncertain >= 10 || toSeconds(f.t - data.frames.front().t) > 5.0) break;
     while (i < data.imu.size() && data.imu[i].t <= f.t) imu.push_back(data.imu[i++]);
     any = any || init.addFrame(f.t, f, imu).has_value();
+    uncertain += init.lastFailure().find("uncertain") != std::string::npos;
   }
   EXPECT_FALSE(any);
+  EXPECT_EQ(uncertain, 10u) << init.lastFailure();
   EXPECT_NE(init.lastFailure().find("uncertain"), std::string::npos) << init.lastFailure();
 }
 

@@ -1,11 +1,13 @@
 // `mcvio run` end to end on a short rendered sequence: every output written, the estimate
-// near the truth, injected faults handled, bad input named. Rendering once per binary.
+// near the truth, injected faults handled, bad input named.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 #include <nlohmann/json.hpp>
 
 #include "mcvio/core/error.hpp"
@@ -24,8 +26,17 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// The 13 s euroc-like sequence without range images. Under ctest a fixture has rendered it
+// (`mcvio simulate --scenario euroc-like --duration 13 --no-depth`, the same scenario as
+// below) and names it in MCVIO_E2E_DATASET; otherwise it is rendered here, once per binary.
 fs::path dataset() {
   static const fs::path dir = [] {
+    if (const char* shared = std::getenv("MCVIO_E2E_DATASET"); shared && *shared) {
+      const fs::path d(shared);
+      if (!fs::exists(d / "mav0" / "cam1" / "data.csv"))
+        throw std::runtime_error("MCVIO_E2E_DATASET=" + d.string() + " holds no rendered sequence (mav0/cam1/data.csv)");
+      return d;
+    }
     const fs::path d = test::tempDir("pipeline_data") / "euroc-like";
     sim::Scenario sc = sim::loadScenario("euroc-like");
     sc.duration_s = 13.0;  // room for a camera black for 10 s with the run going on around it
