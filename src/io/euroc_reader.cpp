@@ -90,8 +90,13 @@ EurocDataset EurocDataset::open(const fs::path& dir, const Config& config, const
     }
     ds.listed_.push_back(listed);
     if (!missing_here.empty()) {
+      // The first few by name; a sequence whose folder went missing would otherwise print
+      // thousands (`mcvio info --json` lists them all).
+      constexpr std::size_t kNamed = 10;
       std::string msg = csv.string() + " lists " + std::to_string(missing_here.size()) + " image(s) that do not exist, skipped:";
-      for (const auto& m : missing_here) msg += " " + m;
+      for (std::size_t k = 0; k < std::min(kNamed, missing_here.size()); ++k) msg += " " + missing_here[k];
+      if (missing_here.size() > kNamed)
+        msg += " ... and " + std::to_string(missing_here.size() - kNamed) + " more (mcvio info --json lists them all)";
       ds.warnings_.push_back(msg);
       spdlog::warn("{}", msg);
       ds.missing_.insert(ds.missing_.end(), missing_here.begin(), missing_here.end());

@@ -24,6 +24,7 @@ ImageU8 readImageGray(const std::filesystem::path& path) {
   in.seekg(0);
   if (!in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(bytes.size())))
     throw Error(path.string(), "cannot read image");
+  if (bytes.empty()) throw Error(path.string(), "empty image file (0 bytes)");
   // PNG: the IEND chunk must close the file, else the image is truncated (libpng may still
   // decode the rows it has and fill the rest, which would be silent garbage).
   static const std::uint8_t kPngMagic[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
@@ -36,7 +37,9 @@ ImageU8 readImageGray(const std::filesystem::path& path) {
   try {
     m = cv::imdecode(bytes, cv::IMREAD_GRAYSCALE);
   } catch (const cv::Exception& e) {
-    throw Error(path.string(), std::string("cannot decode image: ") + e.what());
+    // OpenCV's message is a multi-line assertion; the log keeps its first line.
+    const std::string what = e.what();
+    throw Error(path.string(), "cannot decode image: " + what.substr(0, what.find('\n')));
   }
   if (m.empty() || m.type() != CV_8UC1) throw Error(path.string(), "cannot decode image (corrupt or not an image)");
   ImageU8 img(m.cols, m.rows);

@@ -182,8 +182,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
   const Config cfg = configForDataset(o.dataset, o.config.empty() ? std::nullopt : std::optional<fs::path>(o.config));
   EurocReaderOptions ro;
   ro.cameras = o.cameras;
-  const EurocDataset ds = EurocDataset::open(o.dataset, cfg, ro);
-  for (const auto& w : ds.warnings()) spdlog::warn("{}", w);
+  const EurocDataset ds = EurocDataset::open(o.dataset, cfg, ro);  // it logs its own warnings
   const std::vector<int> cams = ds.cameras();
 
   RunSummary summary;

@@ -209,4 +209,36 @@ TEST(EurocReader, MissingAndTruncatedImages) {
     EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos) << e.what();
   }
   EXPECT_THROW(readImageGray(d.root / "none.png"), Error);
+  // An empty file (a copy that never happened) says so.
+  const fs::path empty = d.root / "mav0/cam1/data/1150500000.png";
+  fs::resize_file(empty, 0);
+  try {
+    ds.frames()[3].images[1]->image.get();
+    FAIL() << "empty image decoded";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("1150500000.png"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("empty image file"), std::string::npos) << e.what();
+  }
+}
+
+TEST(EurocReader, ManyMissingImagesAreCountedAndTheFirstNamed) {
+  // A camera folder whose images are gone: the warning counts them all and names the first
+  // ten (thousands of names in one log line help nobody); missingImages() keeps every one.
+  TinyDataset d("euroc_many_missing");
+  std::string csv = "#timestamp [ns],filename\n";
+  for (int i = 0; i < 4; ++i) {
+    const long long t = 1000000000LL + i * 50000000LL;
+    csv += std::to_string(t) + "," + std::to_string(t) + ".png\n";
+  }
+  for (int i = 0; i < 13; ++i) csv += std::to_string(1200000000LL + i * 1000000LL) + ",gone" + std::to_string(i) + ".png\n";
+  d.rewrite("mav0/cam0/data.csv", csv);
+  const EurocDataset ds = EurocDataset::open(d.root, d.config());
+  ASSERT_EQ(ds.missingImages().size(), 13u);
+  ASSERT_EQ(ds.warnings().size(), 1u);
+  const std::string& w = ds.warnings()[0];
+  EXPECT_NE(w.find("lists 13 image(s) that do not exist"), std::string::npos) << w;
+  for (int i = 0; i < 10; ++i) EXPECT_NE(w.find("cam0/data/gone" + std::to_string(i) + ".png"), std::string::npos) << i << ": " << w;
+  EXPECT_EQ(w.find("gone10.png"), std::string::npos) << w;
+  EXPECT_NE(w.find("and 3 more"), std::string::npos) << w;
+  EXPECT_EQ(ds.missingImages().back(), "cam0/data/gone12.png");
 }
