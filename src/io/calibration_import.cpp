@@ -1,6 +1,7 @@
 #include "mcvio/io/calibration_import.hpp"
 
 #include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <fstream>
@@ -111,7 +112,13 @@ Config importEurocDataset(const fs::path& dir) {
   const Pose T_imu_body = T_body_imu.inverse();
   for (const auto& [index, folder] : cameraFolders(mav0)) {
     const fs::path yaml_path = folder / "sensor.yaml";
-    if (!fs::exists(yaml_path)) continue;
+    if (!fs::exists(yaml_path)) {
+      // A camera with images but no calibration is left out; say so rather than run on
+      // fewer cameras than the user thinks.
+      if (fs::exists(folder / "data.csv"))
+        spdlog::warn("{}: no sensor.yaml beside its data.csv: camera {} not used", folder.string(), folder.filename().string());
+      continue;
+    }
     yaml::Map m(yaml::loadFile(yaml_path), yaml_path.string(), "");
     CameraConfig c;
     c.name = folder.filename().string();

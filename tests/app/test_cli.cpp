@@ -52,6 +52,23 @@ TEST(Cli, InfoOnRealDataset) {
   EXPECT_NE(text.out.find("do not exist"), std::string::npos) << text.out;  // the warning names them
 }
 
+TEST(Cli, ACameraWithoutItsCalibrationIsLeftOutAndNamed) {
+  // cam1's images and data.csv are there, its sensor.yaml is not (and no mcvio.yaml overrides
+  // the import): the dataset opens with cam0 alone and the warning names cam1.
+  const auto dir = mcvio::test::tempDir("cli_no_calibration");
+  const auto ds = (dir / "ds").string();
+  ASSERT_EQ(run("simulate --scenario euroc-like --duration 0.5 --no-depth --out " + ds).status, 0);
+  std::filesystem::remove(dir / "ds" / "mcvio.yaml");
+  std::filesystem::remove(dir / "ds" / "mav0" / "cam1" / "sensor.yaml");
+  const auto r = run("info --dataset " + ds);
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("no sensor.yaml beside its data.csv: camera cam1 not used"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("cam0"), std::string::npos) << r.out;
+  const auto j = run("info --json --dataset " + ds, false);
+  ASSERT_EQ(j.status, 0) << j.out;
+  EXPECT_EQ(nlohmann::json::parse(j.out)["cameras"].size(), 1u);
+}
+
 TEST(Cli, ConfigImportThenCheck) {
   MCVIO_REQUIRE_SHARED(chain, "calib/kalibr/euroc_mav/kalibr_imucam_chain.yaml");
   MCVIO_REQUIRE_SHARED(imu, "calib/kalibr/euroc_mav/kalibr_imu_chain.yaml");
