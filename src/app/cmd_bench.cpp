@@ -368,9 +368,9 @@ void addBenchCommand(CLI::App& app, Commands& commands) {
   fe->add_option("--frontend", args->frontend, "backend(s), comma-separated: cpu, opencv, cuda, groundtruth (simulated data); cpu:fast / cuda:fast for the fast profile")
       ->capture_default_str();
   fe->add_option("--cameras", args->cameras, "camera indices, e.g. 0,1 (default: all)")->delimiter(',');
-  fe->add_option("--max-features", args->max_features, "feature budget per camera (default: the config's)");
-  fe->add_option("--frames", args->frames, "stop after this many frames (default: all)");
-  fe->add_option("--warmup", args->warmup, "frames left out of the timing statistics")->capture_default_str();
+  fe->add_option("--max-features", args->max_features, "feature budget per camera (default: the config's)")->check(positive());
+  fe->add_option("--frames", args->frames, "stop after this many frames (default: all)")->check(positive());
+  fe->add_option("--warmup", args->warmup, "frames left out of the timing statistics")->capture_default_str()->check(nonNegative());
   fe->add_option("--gyro-bias", args->gyro_bias,
                  "gyro rotations corrected by the ground truth's bias and trusted, as in a running system (groundtruth), or "
                  "raw (none); auto: groundtruth where the dataset has it")

@@ -49,11 +49,14 @@ int runEval(const EvalArgs& a) {
   std::vector<double> deltas;
   std::stringstream ss(a.rpe);
   for (std::string d; std::getline(ss, d, ',');) {
+    std::size_t used = 0;
+    double v = 0;
     try {
-      deltas.push_back(std::stod(d));
+      v = std::stod(d, &used);
     } catch (const std::exception&) {
-      throw Error("--rpe", "'" + d + "' is not a segment length in metres");
     }
+    if (used == 0 || used != d.size() || !(v > 0)) throw Error("--rpe", "'" + d + "' is not a segment length in metres (positive)");
+    deltas.push_back(v);
   }
   const auto r = eval::evaluate(gt, est, *alignment, assoc, max_diff, deltas);
   if (a.json) {
@@ -65,8 +68,12 @@ int runEval(const EvalArgs& a) {
     j["ate_trans"] = statsJson(r.ate.trans);
     j["ate_rot_deg"] = statsJson(r.ate.rot_deg);
     j["rpe"] = nlohmann::json::array();
+    // A segment longer than the trajectory has no pairs: its statistics are null, not zeros.
     for (const auto& p : r.rpe)
-      j["rpe"].push_back({{"delta", p.delta}, {"pairs", p.pairs}, {"trans", statsJson(p.trans)}, {"rot_deg", statsJson(p.rot_deg)}});
+      j["rpe"].push_back({{"delta", p.delta},
+                          {"pairs", p.pairs},
+                          {"trans", p.pairs ? statsJson(p.trans) : nlohmann::json()},
+                          {"rot_deg", p.pairs ? statsJson(p.rot_deg) : nlohmann::json()}});
     fmt::print("{}\n", j.dump(2));
     return 0;
   }
@@ -78,6 +85,10 @@ int runEval(const EvalArgs& a) {
   line("ATE trans", r.ate.trans, "m");
   line("ATE rot", r.ate.rot_deg, "deg");
   for (const auto& p : r.rpe) {
+    if (p.pairs == 0) {
+      fmt::print("RPE over {} m: no pairs (the associated trajectory is shorter than that)\n", p.delta);
+      continue;
+    }
     fmt::print("RPE over {} m: {} pairs\n", p.delta, p.pairs);
     line("  trans", p.trans, "m");
     line("  rot", p.rot_deg, "deg");
@@ -124,7 +135,7 @@ void addEvalCloudCommand(CLI::App& app, Commands& commands) {
   CLI::App* sub = app.add_subcommand("eval-cloud", "Accuracy of an estimated point cloud against a ground-truth map (PLY)");
   sub->add_option("--map", a->map, "ground-truth map PLY (with normals: point-to-surface distances)")->required();
   sub->add_option("--cloud", a->cloud, "estimated landmarks PLY")->required();
-  sub->add_option("--max-dist", a->max_dist, "registration distance [m]")->capture_default_str();
+  sub->add_option("--max-dist", a->max_dist, "registration distance [m]")->capture_default_str()->check(positive());
   sub->add_option("--groundtruth", a->gt, "ground-truth trajectory: aligns the cloud with the trajectory alignment");
   sub->add_option("--estimate", a->est, "estimated trajectory (with --groundtruth)");
   sub->add_option("--align", a->align, "trajectory alignment: se3, sim3, posyaw, none")->capture_default_str();
@@ -141,7 +152,7 @@ void addEvalCommand(CLI::App& app, Commands& commands) {
   sub->add_option("--align", a->align, "se3, sim3, posyaw or none")->capture_default_str();
   sub->add_option("--association", a->association, "evo (nearest within 0.01 s) or tum (greedy unique within 0.02 s)")
       ->capture_default_str();
-  sub->add_option("--max-diff", a->max_diff, "association tolerance in seconds (default 0.01 evo, 0.02 tum)");
+  sub->add_option("--max-diff", a->max_diff, "association tolerance in seconds (default 0.01 evo, 0.02 tum)")->check(positive());
   sub->add_option("--rpe", a->rpe, "RPE segment lengths in metres, e.g. 10,20,30");
   sub->add_option("--gt-format", a->gt_format, "override the detected format: tum, euroc, vins, kitti");
   sub->add_option("--est-format", a->est_format, "override the detected format");

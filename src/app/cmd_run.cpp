@@ -81,8 +81,8 @@ void addRunCommand(CLI::App& app, Commands& commands) {
   sub->add_option("--out", args->out, "output folder (trajectories, points, timing, summary)");
   sub->add_flag("--realtime", args->realtime, "replay at sensor rate; drop frames when behind");
   sub->add_option("--init", args->init, "auto or groundtruth")->capture_default_str();
-  sub->add_option("--start", args->start, "start this many seconds into the sequence");
-  sub->add_option("--duration", args->duration, "run this many seconds (default: to the end)");
+  sub->add_option("--start", args->start, "start this many seconds into the sequence")->check(nonNegative());
+  sub->add_option("--duration", args->duration, "run this many seconds (default: to the end)")->check(positive());
   sub->add_option("--fault", args->faults,
                   "inject a fault: drop:CAM:FROM:TO, black:CAM:FROM:TO or imu-gap:FROM:TO (seconds from the start)");
   sub->add_flag("--json", args->json, "print the summary as JSON on stdout");

@@ -55,9 +55,9 @@ void addSimulateCommand(CLI::App& app, Commands& commands) {
   CLI::App* sub = app.add_subcommand("simulate", "Render a simulated multi-camera dataset (EuRoC format) from a scenario");
   sub->add_option("--scenario", args->scenario, "built-in name (see --list) or scenario YAML file");
   sub->add_option("--out", args->out, "output folder");
-  sub->add_option("--duration", args->duration, "seconds (overrides the scenario)");
+  sub->add_option("--duration", args->duration, "seconds (overrides the scenario)")->check(positive());
   sub->add_option("--seed", args->seed, "random seed (overrides the scenario)");
-  sub->add_option("--threads", args->threads, "render threads (default: all cores)");
+  sub->add_option("--threads", args->threads, "render threads (default: all cores)")->check(positive());
   sub->add_flag("--no-depth", args->no_depth, "do not write the range images");
   sub->add_flag("--list", args->list, "list the built-in scenarios");
   commands.push_back({sub, [args] { return runSimulate(*args); }});

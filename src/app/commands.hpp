@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include <functional>
+#include <string>
 #include <vector>
 
 namespace mcvio::app {
@@ -13,6 +14,25 @@ struct Command {
   std::function<int()> run;  ///< exit status
 };
 using Commands = std::vector<Command>;
+
+// Range checks for numeric options, so that a mistyped value is an error naming the option
+// rather than a default silently taken or a garbage figure (a negative --warmup, say).
+inline CLI::Validator positive() {
+  return CLI::Validator(
+      [](std::string& v) {
+        double x = 0;
+        return CLI::detail::lexical_cast(v, x) && x > 0 ? std::string() : "must be positive, got '" + v + "'";
+      },
+      "> 0");
+}
+inline CLI::Validator nonNegative() {
+  return CLI::Validator(
+      [](std::string& v) {
+        double x = 0;
+        return CLI::detail::lexical_cast(v, x) && x >= 0 ? std::string() : "must be zero or positive, got '" + v + "'";
+      },
+      ">= 0");
+}
 
 void addInfoCommand(CLI::App& app, Commands& commands);
 void addConfigCommand(CLI::App& app, Commands& commands);

@@ -69,6 +69,58 @@ TEST(Cli, ACameraWithoutItsCalibrationIsLeftOutAndNamed) {
   EXPECT_EQ(nlohmann::json::parse(j.out)["cameras"].size(), 1u);
 }
 
+TEST(Cli, NumericOptionsOutOfRangeAreRefusedNamingTheOption) {
+  // Each of these was taken before: a negative --warmup printed 0.000 ms, a negative
+  // --duration simulated the scenario's whole 60 s, --max-features 0 kept the config's.
+  const auto dir = mcvio::test::tempDir("cli_ranges");
+  const std::string ds = (dir / "none").string(), out = (dir / "out").string();
+  const std::pair<std::string, std::string> cases[] = {
+      {"bench frontend --dataset " + ds + " --warmup -1", "--warmup: must be zero or positive, got '-1'"},
+      {"bench frontend --dataset " + ds + " --frames 0", "--frames: must be positive"},
+      {"bench frontend --dataset " + ds + " --max-features 0", "--max-features: must be positive"},
+      {"run --dataset " + ds + " --start -5", "--start: must be zero or positive"},
+      {"run --dataset " + ds + " --duration -1", "--duration: must be positive"},
+      {"simulate --scenario euroc-like --duration -1 --out " + out, "--duration: must be positive"},
+      {"simulate --scenario euroc-like --threads x --out " + out, "--threads: must be positive, got 'x'"},
+      {"eval --groundtruth a.tum --estimate b.tum --max-diff -0.1", "--max-diff: must be positive"},
+      {"eval-cloud --map a.ply --cloud b.ply --max-dist 0", "--max-dist: must be positive"},
+  };
+  for (const auto& [args, message] : cases) {
+    const auto r = run(args);
+    EXPECT_NE(r.status, 0) << args;
+    EXPECT_NE(r.out.find(message), std::string::npos) << args << "\n" << r.out;
+  }
+  EXPECT_FALSE(std::filesystem::exists(out));  // nothing was simulated
+}
+
+TEST(Cli, EvalSaysWhenAnRpeSegmentIsLongerThanTheTrajectory) {
+  // 20 poses 1 cm apart (19 cm in all): RPE over 0.05 m has pairs, over 1 m none, and the
+  // output says so instead of printing zeros; the JSON's statistics are null. A segment
+  // length that is not a positive number is refused, naming it.
+  const auto dir = mcvio::test::tempDir("cli_rpe");
+  std::string tum;
+  for (int i = 0; i < 20; ++i) tum += std::to_string(i * 0.1) + " " + std::to_string(i * 0.01) + " 0 0 0 0 0 1\n";
+  mcvio::test::writeFile(dir / "gt.tum", tum);
+  mcvio::test::writeFile(dir / "est.tum", tum);
+  const std::string files = " --groundtruth " + (dir / "gt.tum").string() + " --estimate " + (dir / "est.tum").string();
+  const auto r = run("eval" + files + " --rpe 0.05,1");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("RPE over 0.05 m: "), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("RPE over 0.05 m: no pairs"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("RPE over 1 m: no pairs (the associated trajectory is shorter than that)"), std::string::npos) << r.out;
+  const auto j = run("eval" + files + " --rpe 1 --json", false);
+  ASSERT_EQ(j.status, 0) << j.out;
+  const auto rpe = nlohmann::json::parse(j.out)["rpe"];
+  ASSERT_EQ(rpe.size(), 1u);
+  EXPECT_EQ(rpe[0]["pairs"], 0);
+  EXPECT_TRUE(rpe[0]["trans"].is_null());
+  for (const char* bad : {"1,-5", "2m", "0"}) {
+    const auto b = run("eval" + files + " --rpe " + bad);
+    EXPECT_NE(b.status, 0) << bad;
+    EXPECT_NE(b.out.find("is not a segment length in metres (positive)"), std::string::npos) << bad << "\n" << b.out;
+  }
+}
+
 TEST(Cli, ConfigImportThenCheck) {
   MCVIO_REQUIRE_SHARED(chain, "calib/kalibr/euroc_mav/kalibr_imucam_chain.yaml");
   MCVIO_REQUIRE_SHARED(imu, "calib/kalibr/euroc_mav/kalibr_imu_chain.yaml");
