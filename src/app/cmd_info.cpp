@@ -37,7 +37,7 @@ int runInfo(const InfoArgs& a) {
       for (const auto& im : f.images) {
         if (!im) continue;
         try {
-          im->image.get();
+          decodeCalibratedImage(*im, cfg.cameras[static_cast<std::size_t>(im->camera)]);
         } catch (const Error& e) {
           corrupt.push_back(e.what());
           spdlog::warn("{}", e.what());
@@ -82,7 +82,7 @@ int runInfo(const InfoArgs& a) {
                c["images_present"].get<std::size_t>(), c["images_listed"].get<std::size_t>());
   fmt::print("truth     {} ground-truth states\n", ds.groundTruth().size());
   if (!ds.missingImages().empty()) fmt::print("missing   {} listed images do not exist (see warning)\n", ds.missingImages().size());
-  if (a.check_images) fmt::print("decoding  {} corrupt image(s)\n", corrupt.size());
+  if (a.check_images) fmt::print("decoding  {} corrupt image(s) (undecodable, or not the calibrated size)\n", corrupt.size());
   return corrupt.empty() ? 0 : 1;
 }
 

@@ -7,6 +7,7 @@
 
 #include "mcvio/core/error.hpp"
 #include "mcvio/frontend/engine.hpp"
+#include "mcvio/io/euroc_reader.hpp"
 #include "mcvio/io/image_io.hpp"
 #include "mcvio/io/point_cloud_io.hpp"
 #include "mcvio/io/trajectory_io.hpp"
@@ -129,10 +130,11 @@ FrontendFrame Frontend::process(const MultiCameraFrame& frame) {
     if (!im) continue;
     const auto it = std::find(cameras_.begin(), cameras_.end(), im->camera);
     if (it == cameras_.end()) continue;
-    // A camera image that cannot be decoded (truncated file) is skipped with its name; the
-    // other cameras of the frame still count.
+    // A camera image that cannot be decoded (truncated file) or is not the calibrated size is
+    // skipped with its name; the other cameras of the frame still count.
     try {
-      jobs.push_back({static_cast<std::size_t>(it - cameras_.begin()), im->image.get(), im->t});
+      jobs.push_back({static_cast<std::size_t>(it - cameras_.begin()),
+                      decodeCalibratedImage(*im, config_.cameras[static_cast<std::size_t>(im->camera)]), im->t});
     } catch (const Error& e) {
       spdlog::warn("{}; image skipped", e.what());
     }

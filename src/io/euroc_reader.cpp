@@ -151,4 +151,13 @@ double EurocDataset::durationSeconds() const {
   return toSeconds(hi - lo);
 }
 
+ImageU8Ptr decodeCalibratedImage(const CameraImage& image, const CameraConfig& camera) {
+  ImageU8Ptr pixels = image.image.get();
+  if (pixels->width != camera.width || pixels->height != camera.height)
+    throw Error(image.image.source(), "image is " + std::to_string(pixels->width) + "x" + std::to_string(pixels->height) +
+                                          ", camera '" + camera.name + "' is calibrated for " + std::to_string(camera.width) +
+                                          "x" + std::to_string(camera.height));
+  return pixels;
+}
+
 }  // namespace mcvio

@@ -221,6 +221,24 @@ TEST(EurocReader, MissingAndTruncatedImages) {
   }
 }
 
+TEST(EurocReader, AnImageNotOfTheCalibratedSizeIsAnErrorNamingIt) {
+  // The tiny cameras are calibrated for 32 x 24; one image written at 16 x 12 (a camera
+  // re-configured mid-recording, a wrong folder copied in).
+  TinyDataset d("euroc_wrong_size");
+  writePng(d.root / "mav0/cam1/data/1050500000.png", ImageU8(16, 12, 7));
+  const Config cfg = d.config();
+  const EurocDataset ds = EurocDataset::open(d.root, cfg);
+  EXPECT_EQ(decodeCalibratedImage(*ds.frames()[0].images[1], cfg.cameras[1])->width, 32);
+  try {
+    decodeCalibratedImage(*ds.frames()[1].images[1], cfg.cameras[1]);
+    FAIL() << "a 16x12 image passed for a 32x24 camera";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("1050500000.png"), std::string::npos) << m;
+    EXPECT_NE(m.find("image is 16x12, camera 'cam1' is calibrated for 32x24"), std::string::npos) << m;
+  }
+}
+
 TEST(EurocReader, ManyMissingImagesAreCountedAndTheFirstNamed) {
   // A camera folder whose images are gone: the warning counts them all and names the first
   // ten (thousands of names in one log line help nobody); missingImages() keeps every one.

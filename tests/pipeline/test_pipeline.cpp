@@ -13,6 +13,7 @@
 #include "mcvio/core/error.hpp"
 #include "mcvio/io/calibration_import.hpp"
 #include "mcvio/io/euroc_reader.hpp"
+#include "mcvio/io/image_io.hpp"
 #include "mcvio/io/trajectory_io.hpp"
 #include "mcvio/pipeline/backend_bench.hpp"
 #include "mcvio/pipeline/init_rate.hpp"
@@ -216,7 +217,7 @@ TEST(Pipeline, BadInputIsNamed) {
 }
 
 TEST(Pipeline, ATruncatedImageIsSkippedAndNamed) {
-  // A copy of the first second with one image cut short.
+  // A copy of the sequence with one image cut short and one of the wrong size.
   const fs::path d = test::tempDir("pipeline_truncated") / "seq";
   fs::copy(dataset(), d, fs::copy_options::recursive);
   fs::path victim;
@@ -229,6 +230,11 @@ TEST(Pipeline, ATruncatedImageIsSkippedAndNamed) {
   std::sort(all.begin(), all.end());
   victim = all.at(10);
   fs::resize_file(victim, fs::file_size(victim) / 3);
+  // And cam0's 21st image (1 s in) replaced by one of another size.
+  std::vector<fs::path> cam0;
+  for (const auto& e : fs::directory_iterator(d / "mav0" / "cam0" / "data")) cam0.push_back(e.path());
+  std::sort(cam0.begin(), cam0.end());
+  writePng(cam0.at(20), ImageU8(320, 240, 90));
   PipelineOptions o;
   o.dataset = d;
   o.out = test::tempDir("run_truncated");
@@ -236,7 +242,7 @@ TEST(Pipeline, ATruncatedImageIsSkippedAndNamed) {
   o.init = "groundtruth";
   o.duration_s = 2.0;
   const RunSummary s = runPipeline(o);
-  // The frame still counts (cam0's image is fine), nothing fails.
+  // Each frame still counts (the other camera's image is fine), nothing fails.
   EXPECT_EQ(s.frames, 41u);
   EXPECT_EQ(s.estimated_frames, s.frames);
   EXPECT_TRUE(s.failures.empty());

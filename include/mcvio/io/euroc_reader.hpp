@@ -61,6 +61,10 @@ class EurocDataset {
   std::vector<std::string> missing_, warnings_;
 };
 
+/// Decodes a dataset image and checks it has its camera's calibrated size; throws
+/// mcvio::Error naming the file otherwise (a reader skips such an image, the others go on).
+ImageU8Ptr decodeCalibratedImage(const CameraImage& image, const CameraConfig& camera);
+
 /// Reads an IMU data.csv (t[ns], w xyz [rad/s], a xyz [m/s^2]); stamps must increase.
 std::vector<ImuSample> readEurocImu(const std::filesystem::path& csv);
 
