@@ -660,7 +660,11 @@ TEST(Frontend, BadInputIsReported) {
   MultiCameraFrame frame;
   frame.t = 1;
   frame.images.push_back(CameraImage{0, 1, LazyImage::fromImage(ImageU8(100, 100, 3))});
-  EXPECT_THROW(fe.process(frame), Error);  // wrong image size for the calibration
+  // An image not of the calibrated size is skipped (a warning names it), the frame goes on
+  // without that camera.
+  EXPECT_TRUE(fe.process(frame).cameras.empty());
+  frame.images[0]->image = LazyImage::fromImage(ImageU8(cfg.cameras[0].width, cfg.cameras[0].height, 3));
+  EXPECT_EQ(fe.process(frame).cameras.size(), 1u);
   fe.addImu({10, Vec3::Zero(), Vec3::Zero()});
   EXPECT_THROW(fe.addImu({5, Vec3::Zero(), Vec3::Zero()}), Error);
 }
