@@ -3,6 +3,7 @@
 // it; main() parses, sets up logging, then runs the one subcommand that was given.
 #include <CLI/CLI.hpp>
 
+#include <cstdlib>
 #include <functional>
 #include <string>
 #include <vector>
@@ -17,11 +18,16 @@ using Commands = std::vector<Command>;
 
 // Range checks for numeric options, so that a mistyped value is an error naming the option
 // rather than a default silently taken or a garbage figure (a negative --warmup, say).
+inline bool parsesAsNumber(const std::string& v, double& x) {
+  char* end = nullptr;
+  x = std::strtod(v.c_str(), &end);
+  return !v.empty() && end == v.c_str() + v.size();
+}
 inline CLI::Validator positive() {
   return CLI::Validator(
       [](std::string& v) {
         double x = 0;
-        return CLI::detail::lexical_cast(v, x) && x > 0 ? std::string() : "must be positive, got '" + v + "'";
+        return parsesAsNumber(v, x) && x > 0 ? std::string() : "must be positive, got '" + v + "'";
       },
       "> 0");
 }
@@ -29,7 +35,7 @@ inline CLI::Validator nonNegative() {
   return CLI::Validator(
       [](std::string& v) {
         double x = 0;
-        return CLI::detail::lexical_cast(v, x) && x >= 0 ? std::string() : "must be zero or positive, got '" + v + "'";
+        return parsesAsNumber(v, x) && x >= 0 ? std::string() : "must be zero or positive, got '" + v + "'";
       },
       ">= 0");
 }
