@@ -5,8 +5,8 @@ function(mcvio_add_test name)
   if(NOT T_LABEL)
     set(T_LABEL unit)
   endif()
-  add_executable(${name} ${T_SOURCES} ${PROJECT_SOURCE_DIR}/tests/test_main.cpp)
-  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest)
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(${name} PRIVATE
     MCVIO_DEFAULT_DATA_DIR="${MCVIO_DEFAULT_DATA_DIR}"
