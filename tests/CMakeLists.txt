@@ -31,7 +31,7 @@ mcvio_add_test(test_estimator SOURCES estimator/test_factors.cpp estimator/test_
 # End to end: the whole pipeline on a short rendered sequence (release build only; the
 # sanitizer build runs the `unit` label). CTest runs each test in its own process, so the
 # sequence is rendered once per ctest run by a fixture (9 s wall of the 2-core machine; each of
-# the 15 tests rendered it again before) and removed after the last of them. The binary run
+# the 14 tests rendered it again before) and removed after the last of them. The binary run
 # by hand, without MCVIO_E2E_DATASET, renders its own.
 set(MCVIO_E2E_DATASET ${CMAKE_CURRENT_BINARY_DIR}/e2e-data/euroc-like-13s)
 add_test(NAME e2e_dataset_render

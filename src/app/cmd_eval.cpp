@@ -49,13 +49,8 @@ int runEval(const EvalArgs& a) {
   std::vector<double> deltas;
   std::stringstream ss(a.rpe);
   for (std::string d; std::getline(ss, d, ',');) {
-    std::size_t used = 0;
     double v = 0;
-    try {
-      v = std::stod(d, &used);
-    } catch (const std::exception&) {
-    }
-    if (used == 0 || used != d.size() || !(v > 0)) throw Error("--rpe", "'" + d + "' is not a segment length in metres (positive)");
+    if (!parsesAsNumber(d, v) || !(v > 0)) throw Error("--rpe", "'" + d + "' is not a segment length in metres (positive)");
     deltas.push_back(v);
   }
   const auto r = eval::evaluate(gt, est, *alignment, assoc, max_diff, deltas);

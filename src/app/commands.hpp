@@ -23,22 +23,18 @@ inline bool parsesAsNumber(const std::string& v, double& x) {
   x = std::strtod(v.c_str(), &end);
   return !v.empty() && end == v.c_str() + v.size();
 }
-inline CLI::Validator positive() {
+// A number above zero (or at least zero, when zero_allowed).
+inline CLI::Validator numberFromZero(bool zero_allowed) {
   return CLI::Validator(
-      [](std::string& v) {
+      [zero_allowed](std::string& v) {
         double x = 0;
-        return parsesAsNumber(v, x) && x > 0 ? std::string() : "must be positive, got '" + v + "'";
+        const bool ok = parsesAsNumber(v, x) && (x > 0 || (zero_allowed && x == 0));
+        return ok ? std::string() : std::string(zero_allowed ? "must be zero or positive" : "must be positive") + ", got '" + v + "'";
       },
-      "> 0");
+      zero_allowed ? ">= 0" : "> 0");
 }
-inline CLI::Validator nonNegative() {
-  return CLI::Validator(
-      [](std::string& v) {
-        double x = 0;
-        return parsesAsNumber(v, x) && x >= 0 ? std::string() : "must be zero or positive, got '" + v + "'";
-      },
-      ">= 0");
-}
+inline CLI::Validator positive() { return numberFromZero(false); }
+inline CLI::Validator nonNegative() { return numberFromZero(true); }
 
 void addInfoCommand(CLI::App& app, Commands& commands);
 void addConfigCommand(CLI::App& app, Commands& commands);

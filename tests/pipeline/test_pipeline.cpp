@@ -220,21 +220,17 @@ TEST(Pipeline, ATruncatedImageIsSkippedAndNamed) {
   // A copy of the sequence with one image cut short and one of the wrong size.
   const fs::path d = test::tempDir("pipeline_truncated") / "seq";
   fs::copy(dataset(), d, fs::copy_options::recursive);
-  fs::path victim;
-  for (const auto& e : fs::directory_iterator(d / "mav0" / "cam1" / "data")) {
-    if (victim.empty() || e.path() < victim) victim = e.path();
-  }
-  // The 11th image (0.5 s in).
-  std::vector<fs::path> all;
-  for (const auto& e : fs::directory_iterator(d / "mav0" / "cam1" / "data")) all.push_back(e.path());
-  std::sort(all.begin(), all.end());
-  victim = all.at(10);
+  auto images = [&](const char* cam) {  // in time order (the names are the stamps)
+    std::vector<fs::path> all;
+    for (const auto& e : fs::directory_iterator(d / "mav0" / cam / "data")) all.push_back(e.path());
+    std::sort(all.begin(), all.end());
+    return all;
+  };
+  // cam1's 11th image (0.5 s in) cut short.
+  const fs::path victim = images("cam1").at(10);
   fs::resize_file(victim, fs::file_size(victim) / 3);
   // And cam0's 21st image (1 s in) replaced by one of another size.
-  std::vector<fs::path> cam0;
-  for (const auto& e : fs::directory_iterator(d / "mav0" / "cam0" / "data")) cam0.push_back(e.path());
-  std::sort(cam0.begin(), cam0.end());
-  writePng(cam0.at(20), ImageU8(320, 240, 90));
+  writePng(images("cam0").at(20), ImageU8(320, 240, 90));
   PipelineOptions o;
   o.dataset = d;
   o.out = test::tempDir("run_truncated");
