@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -19,7 +20,7 @@ namespace {
 struct EvalArgs {
   std::string gt, est, align = "se3", association = "evo", rpe, gt_format, est_format;
   double max_diff = -1;
-  bool json = false;
+  bool json = false, no_split = false;
 };
 
 nlohmann::json statsJson(const eval::Stats& s) {
@@ -53,7 +54,17 @@ int runEval(const EvalArgs& a) {
     if (!parsesAsNumber(d, v) || !(v > 0)) throw Error("--rpe", "'" + d + "' is not a segment length in metres (positive)");
     deltas.push_back(v);
   }
-  const auto r = eval::evaluate(gt, est, *alignment, assoc, max_diff, deltas);
+  // mcvio run marks its estimator's resets in trajectory.tum; each stretch between them is in
+  // its own world frame and is aligned on its own unless --no-split.
+  const std::vector<Timestamp> resets = a.no_split ? std::vector<Timestamp>{} : eval::readResetMarkers(a.est);
+  std::optional<eval::StretchedEval> stretched;
+  eval::EvalResult r;
+  if (resets.empty()) {
+    r = eval::evaluate(gt, est, *alignment, assoc, max_diff, deltas);
+  } else {
+    stretched = eval::evaluateStretches(gt, est, resets, *alignment, assoc, max_diff, deltas);
+    r = stretched->pooled;
+  }
   if (a.json) {
     nlohmann::json j;
     j["pairs"] = r.ate.pairs;
@@ -69,6 +80,15 @@ int runEval(const EvalArgs& a) {
                           {"pairs", p.pairs},
                           {"trans", p.pairs ? statsJson(p.trans) : nlohmann::json()},
                           {"rot_deg", p.pairs ? statsJson(p.rot_deg) : nlohmann::json()}});
+    if (stretched) {
+      j["scale"] = nullptr;  // one per stretch
+      j["resets"] = resets.size();
+      j["skipped_poses"] = stretched->skipped_poses;
+      j["stretches"] = nlohmann::json::array();
+      for (const auto& st : stretched->stretches)
+        j["stretches"].push_back({{"from_s", toSeconds(st.from)}, {"to_s", toSeconds(st.to)}, {"pairs", st.result.ate.pairs},
+                                  {"scale", st.result.ate.align.scale}, {"ate_trans", statsJson(st.result.ate.trans)}});
+    }
     fmt::print("{}\n", j.dump(2));
     return 0;
   }
@@ -76,7 +96,19 @@ int runEval(const EvalArgs& a) {
     fmt::print("{:<12} rmse {:.6f}  mean {:.6f}  median {:.6f}  std {:.6f}  min {:.6f}  max {:.6f} {}\n", name, s.rmse, s.mean,
                s.median, s.std, s.min, s.max, unit);
   };
-  fmt::print("pairs {}  alignment {}  scale {:.6f}\n", r.ate.pairs, eval::alignmentName(r.ate.alignment), r.ate.align.scale);
+  if (stretched) {
+    fmt::print("{} reset(s) marked in {}: {} stretch(es) aligned each on its own, their pairs pooled below (--no-split: "
+               "one alignment){}\n",
+               resets.size(), a.est, stretched->stretches.size(),
+               stretched->skipped_poses ? fmt::format("; {} poses in stretches too short to align left out", stretched->skipped_poses)
+                                        : "");
+    for (const auto& st : stretched->stretches)
+      fmt::print("  t={:.3f} .. {:.3f} s: {} pairs, ATE trans rmse {:.6f} m, scale {:.6f}\n", toSeconds(st.from), toSeconds(st.to),
+                 st.result.ate.pairs, st.result.ate.trans.rmse, st.result.ate.align.scale);
+    fmt::print("pairs {}  alignment {} (per stretch)\n", r.ate.pairs, eval::alignmentName(r.ate.alignment));
+  } else {
+    fmt::print("pairs {}  alignment {}  scale {:.6f}\n", r.ate.pairs, eval::alignmentName(r.ate.alignment), r.ate.align.scale);
+  }
   line("ATE trans", r.ate.trans, "m");
   line("ATE rot", r.ate.rot_deg, "deg");
   for (const auto& p : r.rpe) {
@@ -151,6 +183,8 @@ void addEvalCommand(CLI::App& app, Commands& commands) {
   sub->add_option("--rpe", a->rpe, "RPE segment lengths in metres, e.g. 10,20,30");
   sub->add_option("--gt-format", a->gt_format, "override the detected format: tum, euroc, vins, kitti");
   sub->add_option("--est-format", a->est_format, "override the detected format");
+  sub->add_flag("--no-split", a->no_split,
+                "one alignment for the whole estimate, even across the resets mcvio run marks in trajectory.tum");
   sub->add_flag("--json", a->json, "print one JSON object on stdout");
   commands.push_back({sub, [a] { return runEval(*a); }});
 }

@@ -69,6 +69,7 @@ int runInfo(const InfoArgs& a) {
                             {"images_present", present}});
   }
   j["missing_images"] = ds.missingImages();
+  j["warnings"] = ds.warnings();  // missing images, IMU samples dropped, frames the IMU does not cover
   if (a.check_images) j["corrupt_images"] = corrupt;
   if (a.json) {
     fmt::print("{}\n", j.dump(2));
@@ -82,6 +83,7 @@ int runInfo(const InfoArgs& a) {
                c["images_present"].get<std::size_t>(), c["images_listed"].get<std::size_t>());
   fmt::print("truth     {} ground-truth states\n", ds.groundTruth().size());
   if (!ds.missingImages().empty()) fmt::print("missing   {} listed images do not exist (see warning)\n", ds.missingImages().size());
+  if (!ds.warnings().empty()) fmt::print("warnings  {} (logged above)\n", ds.warnings().size());
   if (a.check_images) fmt::print("decoding  {} corrupt image(s) (undecodable, or not the calibrated size)\n", corrupt.size());
   return corrupt.empty() ? 0 : 1;
 }

@@ -64,7 +64,17 @@ int runRun(const RunArgs& a) {
   fmt::print("latency image -> pose: {}{}\n", ms(s.latency_ms),
              a.realtime ? "" : " (offline: mostly the wait in the queue; --realtime for a sensor's latency)");
   fmt::print("real-time factor {:.1f} ({:.1f} s of data in {:.1f} s)\n", s.realtime_factor, s.duration_s, s.wall_s);
-  if (s.ate_rmse_m) fmt::print("ATE RMSE {:.4f} m (posyaw alignment, {} poses)\n", *s.ate_rmse_m, s.ate_pairs);
+  if (s.ate_rmse_m) {
+    fmt::print("ATE RMSE {:.4f} m (posyaw alignment, {} poses", *s.ate_rmse_m, s.ate_pairs);
+    if (s.ate_stretches.size() > 1) {
+      fmt::print("; {} stretches between resets, each aligned on its own:", s.ate_stretches.size());
+      for (std::size_t k = 0; k < s.ate_stretches.size(); ++k) {
+        const auto& g = s.ate_stretches[k];
+        fmt::print("{} {:.4f} m over {} poses from t={:.3f} s", k ? ";" : "", g.rmse_m, g.pairs, g.from_s);
+      }
+    }
+    fmt::print(")\n");
+  }
   if (!a.out.empty()) fmt::print("outputs in {}\n", a.out);
   return 0;
 }

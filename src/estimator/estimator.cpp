@@ -75,7 +75,7 @@ struct Estimator::Impl {
   FeatureManager features;
   std::deque<ImuSample> imu;
   Timestamp last_frame_t = std::numeric_limits<Timestamp>::min();
-  int dropped_imu = 0, dropped_frames = 0, resets = 0;
+  int dropped_imu = 0, implausible_imu = 0, dropped_frames = 0, resets = 0;
 
   // The marginalization prior and the blocks it is over.
   std::unique_ptr<ceres::CostFunction> prior;
@@ -656,8 +656,12 @@ struct Estimator::Impl {
                      formatSeconds(s.t), formatSeconds(imu.back().t), dropped_imu);
       return std::nullopt;
     }
-    if (!s.gyro.allFinite() || !s.accel.allFinite()) {
-      spdlog::warn("estimator: non-finite IMU sample at t={}; dropped", formatSeconds(s.t));
+    // Non-finite or beyond the sensor's range (imu.gyroscope_range, imu.accelerometer_range):
+    // one such sample integrated would throw the state kilometres off, and the IMU prediction
+    // it spoils is what the failure test compares with.
+    if (const std::string why = config.imu.implausible(s.gyro, s.accel); !why.empty()) {
+      if (++implausible_imu <= 5 || implausible_imu % 1000 == 0)
+        spdlog::warn("estimator: IMU sample at t={} dropped: {} ({} so far)", formatSeconds(s.t), why, implausible_imu);
       return std::nullopt;
     }
     imu.push_back(s);

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
+#include <string_view>
 #include <tuple>
 #include <map>
 
@@ -193,6 +195,8 @@ EvalResult evaluate(const Trajectory& gt, const Trajectory& est, Alignment align
   }
   r.ate.trans = computeStats(et);
   r.ate.rot_deg = computeStats(er);
+  r.ate.trans_errors = std::move(et);
+  r.ate.rot_errors_deg = std::move(er);
 
   // RPE over the associated poses, segments chosen along the estimate's path (evo).
   for (double delta : rpe_deltas) {
@@ -220,9 +224,85 @@ EvalResult evaluate(const Trajectory& gt, const Trajectory& est, Alignment align
     rp.pairs = t.size();
     rp.trans = computeStats(t);
     rp.rot_deg = computeStats(rot);
-    r.rpe.push_back(rp);
+    rp.trans_errors = std::move(t);
+    rp.rot_errors_deg = std::move(rot);
+    r.rpe.push_back(std::move(rp));
   }
   return r;
+}
+
+StretchedEval evaluateStretches(const Trajectory& gt, const Trajectory& est, const std::vector<Timestamp>& splits,
+                                Alignment alignment, Association association, double max_diff_s,
+                                const std::vector<double>& rpe_deltas) {
+  std::vector<Trajectory> parts(1);
+  std::size_t next = 0;
+  for (const auto& p : est) {
+    bool cut = false;
+    while (next < splits.size() && p.t >= splits[next]) ++next, cut = true;
+    if (cut && !parts.back().empty()) parts.emplace_back();
+    parts.back().push_back(p);
+  }
+  StretchedEval out;
+  EvalResult& all = out.pooled;
+  all.ate.alignment = alignment;
+  all.rpe.resize(rpe_deltas.size());
+  auto append = [](std::vector<double>& to, const std::vector<double>& from) { to.insert(to.end(), from.begin(), from.end()); };
+  for (const auto& part : parts) {
+    EvalResult r;
+    try {
+      r = evaluate(gt, part, alignment, association, max_diff_s, rpe_deltas);
+    } catch (const Error&) {  // fewer than 3 associated poses: nothing to align
+      out.skipped_poses += part.size();
+      continue;
+    }
+    append(all.ate.trans_errors, r.ate.trans_errors);
+    append(all.ate.rot_errors_deg, r.ate.rot_errors_deg);
+    for (std::size_t k = 0; k < rpe_deltas.size(); ++k) {
+      append(all.rpe[k].trans_errors, r.rpe[k].trans_errors);
+      append(all.rpe[k].rot_errors_deg, r.rpe[k].rot_errors_deg);
+    }
+    out.stretches.push_back({part.front().t, part.back().t, std::move(r)});
+  }
+  if (out.stretches.empty())
+    throw Error("eval", "no stretch between resets has 3 associated poses (check the time bases and --max-diff)");
+  all.ate.pairs = all.ate.trans_errors.size();
+  all.ate.trans = computeStats(all.ate.trans_errors);
+  all.ate.rot_deg = computeStats(all.ate.rot_errors_deg);
+  for (std::size_t k = 0; k < rpe_deltas.size(); ++k) {
+    RpeResult& rp = all.rpe[k];
+    rp.delta = rpe_deltas[k];
+    rp.pairs = rp.trans_errors.size();
+    rp.trans = computeStats(rp.trans_errors);
+    rp.rot_deg = computeStats(rp.rot_errors_deg);
+  }
+  return out;
+}
+
+std::vector<Timestamp> readResetMarkers(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::vector<Timestamp> out;
+  static constexpr std::string_view kMarker = "# reset at t=";
+  for (std::string line; std::getline(in, line);) {
+    if (line.compare(0, kMarker.size(), kMarker) != 0) continue;
+    const std::string rest = line.substr(kMarker.size());
+    const auto end = rest.find_first_not_of("0123456789.");
+    const std::string num = rest.substr(0, end);
+    // Seconds with up to nine decimals, as mcvio writes them, read exactly (no double).
+    const auto dot = num.find('.');
+    try {
+      Timestamp t = std::stoll(num.substr(0, dot)) * 1'000'000'000LL;
+      if (dot != std::string::npos) {
+        std::string frac = num.substr(dot + 1, 9);
+        frac.resize(9, '0');
+        t += std::stoll(frac);
+      }
+      out.push_back(t);
+    } catch (const std::exception&) {
+      throw Error(path.string(), "unreadable reset marker: '" + line + "'");
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 }  // namespace mcvio::eval

@@ -103,6 +103,9 @@ Frontend::Frontend(const Config& config, std::vector<int> cameras, const std::st
 void Frontend::addImu(const ImuSample& s) {
   if (!imu_.empty() && s.t <= imu_.back().t)
     throw Error(atTime("imu", s.t), "IMU sample is not after the previous one (" + formatSeconds(imu_.back().t) + " s)");
+  // A glitch would turn the gyro prediction of every track in its interval; the neighbours
+  // interpolate across it (the estimator, fed the same samples, says so).
+  if (!config_.imu.implausible(s.gyro, s.accel).empty()) return;
   imu_.push_back(s);
 }
 

@@ -32,10 +32,12 @@ std::vector<ImuSample> imuInterval(const std::deque<ImuSample>& imu, Timestamp t
   }
   if (out.back().t < t1) out.push_back({t1, out.back().gyro, out.back().accel});
   // Gaps between the raw samples that span the interval (an interpolated end point would
-  // hide them), and the stretches before the first or after the last sample.
+  // hide them), and the stretches before the first or after the last sample. Past the last
+  // sample the gap runs from that sample, not from t0: an interval wholly after the buffer's
+  // end is that much extrapolation, however short the interval itself.
   for (std::size_t k = 1; k < imu.size(); ++k)
     if (imu[k].t > t0 && imu[k - 1].t < t1) gap = std::max(gap, toSeconds(imu[k].t - imu[k - 1].t));
-  if (imu.back().t < t1) gap = std::max(gap, toSeconds(t1 - std::max(imu.back().t, t0)));
+  if (imu.back().t < t1) gap = std::max(gap, toSeconds(t1 - imu.back().t));
   if (imu.front().t > t0) gap = std::max(gap, toSeconds(std::min(imu.front().t, t1) - t0));
   if (max_gap_s) *max_gap_s = gap;
   return out;

@@ -1,5 +1,6 @@
 #include "mcvio/io/config.hpp"
 
+#include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -47,6 +48,8 @@ void Config::validate() const {
   positive(imu.accel_noise_density, "accelerometer_noise_density");
   positive(imu.accel_random_walk, "accelerometer_random_walk");
   positive(imu.gravity_magnitude, "gravity_magnitude");
+  positive(imu.accel_range, "accelerometer_range");
+  positive(imu.gyro_range, "gyroscope_range");
   const auto& f = frontend;
   auto check = [&](bool ok, const char* k, const std::string& msg) {
     if (!ok) throw Error(atKey(src, k), msg);
@@ -154,7 +157,24 @@ void parseImuConfig(yaml::Map& imu, ImuConfig& out) {
   out.accel_noise_density = imu.get<double>("accelerometer_noise_density");
   out.accel_random_walk = imu.get<double>("accelerometer_random_walk");
   out.gravity_magnitude = imu.get("gravity_magnitude", out.gravity_magnitude);
+  out.accel_range = imu.get("accelerometer_range", out.accel_range);
+  out.gyro_range = imu.get("gyroscope_range", out.gyro_range);
   out.topic = imu.get<std::string>("topic", "");
+}
+
+std::string ImuConfig::implausible(const Vec3& gyro, const Vec3& accel) const {
+  static constexpr const char* kAxis[3] = {"x", "y", "z"};
+  for (int k = 0; k < 3; ++k) {
+    if (!std::isfinite(gyro[k])) return fmt::format("w_{} is not finite", kAxis[k]);
+    if (!std::isfinite(accel[k])) return fmt::format("a_{} is not finite", kAxis[k]);
+  }
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(gyro[k]) > gyro_range)
+      return fmt::format("w_{} = {:g} rad/s beyond imu.gyroscope_range {:g}", kAxis[k], gyro[k], gyro_range);
+    if (std::abs(accel[k]) > accel_range)
+      return fmt::format("a_{} = {:g} m/s^2 beyond imu.accelerometer_range {:g}", kAxis[k], accel[k], accel_range);
+  }
+  return {};
 }
 
 namespace {
@@ -365,6 +385,9 @@ std::string configToYaml(const Config& cfg, bool all_options) {
   out << YAML::Key << "accelerometer_noise_density" << YAML::Value << i.accel_noise_density;
   out << YAML::Key << "accelerometer_random_walk" << YAML::Value << i.accel_random_walk;
   out << YAML::Key << "gravity_magnitude" << YAML::Value << i.gravity_magnitude;
+  const ImuConfig defaults;
+  if (i.accel_range != defaults.accel_range) out << YAML::Key << "accelerometer_range" << YAML::Value << i.accel_range;
+  if (i.gyro_range != defaults.gyro_range) out << YAML::Key << "gyroscope_range" << YAML::Value << i.gyro_range;
   if (!i.topic.empty()) out << YAML::Key << "topic" << YAML::Value << i.topic;
   out << YAML::EndMap;
   emitBlock(out, "frontend", cfg.frontend, kFrontendFields, all_options);

@@ -1,5 +1,6 @@
 #include "mcvio/io/euroc_reader.hpp"
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -14,19 +15,38 @@ namespace fs = std::filesystem;
 
 namespace mcvio {
 
-std::vector<ImuSample> readEurocImu(const fs::path& csv) {
+std::vector<ImuSample> readEurocImu(const fs::path& csv, const ImuConfig* limits, std::string* warning) {
   TableReader r(csv, TableReader::Separator::Comma);
   std::vector<ImuSample> out;
+  std::vector<std::string> dropped;
+  Timestamp prev = 0;
   while (r.next()) {
     r.expectFields(7, 7, "t[ns], w xyz, a xyz");
     ImuSample s;
     s.t = r.integer(0, "timestamp [ns]");
     s.gyro = Vec3(r.number(1, "w_x"), r.number(2, "w_y"), r.number(3, "w_z"));
     s.accel = Vec3(r.number(4, "a_x"), r.number(5, "a_y"), r.number(6, "a_z"));
-    if (!out.empty() && s.t <= out.back().t)
+    if ((!out.empty() || !dropped.empty()) && s.t <= prev)
       throw Error(r.where(), "IMU timestamp " + formatSeconds(s.t) + " s is not after the previous sample's " +
-                                 formatSeconds(out.back().t) + " s");
+                                 formatSeconds(prev) + " s");
+    prev = s.t;
+    // A glitch (a bit flip, a bus error) is one sample: dropped, its neighbours interpolate
+    // across it; a run of them becomes an IMU gap, which the estimator answers with a reset.
+    if (limits) {
+      if (std::string why = limits->implausible(s.gyro, s.accel); !why.empty()) {
+        dropped.push_back("line " + std::to_string(r.line()) + " (" + why + ")");
+        continue;
+      }
+    }
     out.push_back(s);
+  }
+  if (!dropped.empty()) {
+    constexpr std::size_t kNamed = 5;
+    std::string msg = csv.string() + ": " + std::to_string(dropped.size()) + " IMU sample(s) beyond the sensor's range dropped:";
+    for (std::size_t k = 0; k < std::min(kNamed, dropped.size()); ++k) msg += " " + dropped[k] + (k + 1 < dropped.size() ? ";" : "");
+    if (dropped.size() > kNamed) msg += " ... and " + std::to_string(dropped.size() - kNamed) + " more";
+    spdlog::warn("{}", msg);
+    if (warning) *warning = msg;
   }
   if (out.empty()) throw Error(csv.string(), "no IMU samples");
   return out;
@@ -58,7 +78,12 @@ EurocDataset EurocDataset::open(const fs::path& dir, const Config& config, const
     }
   }
 
-  ds.imu_ = readEurocImu(ds.mav0_ / "imu0" / "data.csv");
+  const fs::path imu_csv = ds.mav0_ / "imu0" / "data.csv";
+  {
+    std::string warning;
+    ds.imu_ = readEurocImu(imu_csv, &config.imu, &warning);
+    if (!warning.empty()) ds.warnings_.push_back(warning);
+  }
 
   std::vector<ImageEntry> entries;
   for (std::size_t slot = 0; slot < ds.cameras_.size(); ++slot) {
@@ -120,9 +145,41 @@ EurocDataset EurocDataset::open(const fs::path& dir, const Config& config, const
     i = j;
   }
 
+  ds.checkImuCoverage(imu_csv);
   const fs::path gt = ds.mav0_ / "state_groundtruth_estimate0" / "data.csv";
   if (fs::exists(gt)) ds.groundtruth_ = readEurocGroundTruth(gt);
   return ds;
+}
+
+// Frames the IMU does not cover cannot be estimated (the estimator declines or resets at
+// them); said once here, with the times, rather than discovered as a failure mid-run.
+void EurocDataset::checkImuCoverage(const fs::path& imu_csv) {
+  const double max_gap = config_.estimator.max_imu_gap_s;
+  auto warn = [&](const std::string& msg) {
+    spdlog::warn("{}", msg);
+    warnings_.push_back(msg);
+  };
+  std::vector<std::string> gaps;
+  for (std::size_t k = 1; k < imu_.size(); ++k)
+    if (toSeconds(imu_[k].t - imu_[k - 1].t) > max_gap)
+      gaps.push_back(fmt::format("{:.3f} s after t={}", toSeconds(imu_[k].t - imu_[k - 1].t), formatSeconds(imu_[k - 1].t)));
+  if (!gaps.empty()) {
+    std::string msg = fmt::format("{}: {} gap(s) longer than estimator.max_imu_gap_s ({:g} s), where the estimator will reset:",
+                                  imu_csv.string(), gaps.size(), max_gap);
+    for (std::size_t k = 0; k < std::min<std::size_t>(5, gaps.size()); ++k) msg += (k ? "; " : " ") + gaps[k];
+    if (gaps.size() > 5) msg += fmt::format(" ... and {} more", gaps.size() - 5);
+    warn(msg);
+  }
+  if (frames_.empty()) return;
+  const auto before = std::count_if(frames_.begin(), frames_.end(), [&](const auto& f) { return f.t < imu_.front().t; });
+  const auto after = std::count_if(frames_.begin(), frames_.end(),
+                                   [&](const auto& f) { return toSeconds(f.t - imu_.back().t) > max_gap; });
+  if (before > 0)
+    warn(fmt::format("{}: the IMU starts at t={}, {:.3f} s after the first image: {} frame(s) before it cannot be estimated",
+                     imu_csv.string(), formatSeconds(imu_.front().t), toSeconds(imu_.front().t - frames_.front().t), before));
+  if (after > 0)
+    warn(fmt::format("{}: the IMU ends at t={}, {:.3f} s before the last image: {} frame(s) after it cannot be estimated",
+                     imu_csv.string(), formatSeconds(imu_.back().t), toSeconds(frames_.back().t - imu_.back().t), after));
 }
 
 std::vector<SensorEvent> EurocDataset::events(EventOrder order) const {

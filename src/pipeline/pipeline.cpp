@@ -118,6 +118,10 @@ std::string RunSummary::json() const {
     j["ate_rmse_m"] = *ate_rmse_m;
     j["ate_pairs"] = ate_pairs;
     j["ate_alignment"] = "posyaw";
+    nlohmann::json seg = nlohmann::json::array();
+    for (const auto& g : ate_stretches)
+      seg.push_back({{"from_s", g.from_s}, {"to_s", g.to_s}, {"rmse_m", g.rmse_m}, {"pairs", g.pairs}});
+    j["ate_stretches"] = seg;
   }
   j["map_points"] = map_points;
   return j.dump(2);
@@ -399,6 +403,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
   std::vector<double> fe_cpu, fe_wall, be_opt, be_opt_cpu, be_frame, latency;
   std::vector<std::vector<double>> fe_cam(cams.size());
   Trajectory estimate;
+  std::vector<Timestamp> resets;  // a new world frame from each
   std::size_t done = 0;
   try {
     while (auto item = backend_q.pop()) {
@@ -439,7 +444,11 @@ RunSummary runPipeline(const PipelineOptions& o) {
         summary.initialized_at_s = toSeconds(r.t - t_begin);
         summary.init_source = r.init_source;
       }
-      if (!r.failure.empty()) summary.failures.push_back(fmt::format("t={}: {}", formatSeconds(r.t), r.failure));
+      if (!r.failure.empty()) {
+        summary.failures.push_back(fmt::format("t={}: {}", formatSeconds(r.t), r.failure));
+        resets.push_back(r.t);
+        if (traj) traj->line("# reset at t={}: {}; the poses below are in a new world frame", formatSeconds(r.t), r.failure);
+      }
       if (r.initialized) {
         ++summary.estimated_frames;
         estimate.push_back({r.state.t, r.state.T_world_body});
@@ -499,9 +508,12 @@ RunSummary runPipeline(const PipelineOptions& o) {
     Trajectory gt;
     for (const auto& s : ds.groundTruth()) gt.push_back({s.t, s.T_world_body});
     try {
-      const auto ev = eval::evaluate(gt, estimate, eval::Alignment::PosYaw, eval::Association::Evo, 0.01, {});
-      summary.ate_rmse_m = ev.ate.trans.rmse;
-      summary.ate_pairs = ev.ate.pairs;
+      // Each stretch between resets aligned on its own (evaluateStretches says why).
+      const auto ev = eval::evaluateStretches(gt, estimate, resets, eval::Alignment::PosYaw, eval::Association::Evo, 0.01, {});
+      summary.ate_rmse_m = ev.pooled.ate.trans.rmse;
+      summary.ate_pairs = ev.pooled.ate.pairs;
+      for (const auto& st : ev.stretches)
+        summary.ate_stretches.push_back({toSeconds(st.from), toSeconds(st.to), st.result.ate.trans.rmse, st.result.ate.pairs});
     } catch (const Error& e) {
       spdlog::warn("ATE not computed: {}", e.what());
     }

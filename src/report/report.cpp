@@ -111,14 +111,26 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
       gt_xz{"ground truth", "#555", {}, true};
   Series err{"translation error", "#d62728", {}};
   std::string ate_text = "no ground truth";
-  eval::Similarity align;
+  // Each stretch between the estimator's resets is in its own world frame and gets its own
+  // alignment (as in `mcvio eval`); a pose outside every aligned stretch is drawn unaligned.
+  std::vector<eval::Stretch> stretches;
+  auto alignOf = [&](Timestamp t) {
+    for (const auto& st : stretches)
+      if (t >= st.from && t <= st.to) return st.result.ate.align;
+    return eval::Similarity{};
+  };
   if (!gt.empty() && est.size() >= 3) {
     try {
-      const auto ev = eval::evaluate(gt, est, eval::Alignment::PosYaw, eval::Association::Evo, 0.01, {});
-      align = ev.ate.align;
-      ate_text = fmt::format("ATE RMSE {:.4f} m over {} poses (posyaw alignment)", ev.ate.trans.rmse, ev.ate.pairs);
+      const auto resets = eval::readResetMarkers(run / "trajectory.tum");
+      auto ev = eval::evaluateStretches(gt, est, resets, eval::Alignment::PosYaw, eval::Association::Evo, 0.01, {});
+      stretches = std::move(ev.stretches);
+      ate_text = fmt::format("ATE RMSE {:.4f} m over {} poses (posyaw alignment{})", ev.pooled.ate.trans.rmse,
+                             ev.pooled.ate.pairs,
+                             stretches.size() > 1
+                                 ? fmt::format("; {} stretches between resets, each aligned on its own", stretches.size())
+                                 : "");
       for (const auto& [gi, ei] : eval::associate(gt, est, eval::Association::Evo, 0.01)) {
-        const Vec3 p = align.apply(est[ei].pose.p());
+        const Vec3 p = alignOf(est[ei].t).apply(est[ei].pose.p());
         err.points.push_back({toSeconds(est[ei].t) - t0, (p - gt[gi].pose.p()).norm()});
       }
     } catch (const Error& e) {
@@ -133,7 +145,7 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
     }
   }
   for (const auto& e : est) {
-    const Vec3 p = align.apply(e.pose.p());
+    const Vec3 p = alignOf(e.t).apply(e.pose.p());
     est_xy.points.push_back({p.x(), p.y()});
     est_xz.points.push_back({p.x(), p.z()});
   }

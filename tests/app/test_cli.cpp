@@ -121,6 +121,39 @@ TEST(Cli, EvalSaysWhenAnRpeSegmentIsLongerThanTheTrajectory) {
   }
 }
 
+TEST(Cli, EvalAlignsEachStretchBetweenMarkedResetsOnItsOwn) {
+  // 20 poses on a line; the estimate's last 10 are in a world frame 3 m off (what a reset
+  // does), after the marker mcvio run writes. By default eval aligns each stretch on its own
+  // (errors zero, to print precision); --no-split gives one alignment, which cannot fit both.
+  const auto dir = mcvio::test::tempDir("cli_eval_resets");
+  std::string gt, est;
+  for (int i = 0; i < 20; ++i) {
+    const std::string t = std::to_string(1 + i * 0.1);
+    gt += t + " " + std::to_string(i * 0.1) + " " + std::to_string(0.02 * i * i) + " 0 0 0 0 1\n";
+    if (i == 10) est += "# reset at t=" + t + ": blind; the poses below are in a new world frame\n";
+    est += t + " " + std::to_string(i * 0.1 + (i >= 10 ? 3.0 : 0.0)) + " " + std::to_string(0.02 * i * i) + " 0 0 0 0 1\n";
+  }
+  mcvio::test::writeFile(dir / "gt.tum", gt);
+  mcvio::test::writeFile(dir / "est.tum", est);
+  const std::string files = " --groundtruth " + (dir / "gt.tum").string() + " --estimate " + (dir / "est.tum").string();
+  const auto r = run("eval" + files);
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("1 reset(s) marked in"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("2 stretch(es) aligned each on its own"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("t=1.000 .. 1.900 s: 10 pairs"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("pairs 20  alignment se3 (per stretch)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("ATE trans    rmse 0.000000"), std::string::npos) << r.out;
+  const auto one = run("eval" + files + " --no-split");
+  ASSERT_EQ(one.status, 0) << one.out;
+  EXPECT_EQ(one.out.find("reset(s) marked"), std::string::npos) << one.out;
+  EXPECT_EQ(one.out.find("ATE trans    rmse 0.000000"), std::string::npos) << one.out;
+  const auto j = nlohmann::json::parse(run("eval" + files + " --json", false).out);
+  EXPECT_EQ(j["resets"], 1);
+  ASSERT_EQ(j["stretches"].size(), 2u);
+  EXPECT_EQ(j["stretches"][1]["pairs"], 10);
+  EXPECT_LT(j["ate_trans"]["rmse"].get<double>(), 1e-5);
+}
+
 TEST(Cli, ConfigImportThenCheck) {
   MCVIO_REQUIRE_SHARED(chain, "calib/kalibr/euroc_mav/kalibr_imucam_chain.yaml");
   MCVIO_REQUIRE_SHARED(imu, "calib/kalibr/euroc_mav/kalibr_imu_chain.yaml");

@@ -209,6 +209,48 @@ TEST(Estimator, ImuGapResetsAndBadStampsAreDropped) {
   EXPECT_TRUE(est.initialized());
 }
 
+TEST(Estimator, AnImuGlitchIsDroppedNotIntegrated) {
+  // One sample of 1e9 m/s^2 (a bit flip) inserted between two real ones at t = 2 s. Integrated,
+  // it is a velocity of ~5e6 m/s, which the IMU prediction carries and the failure test, which
+  // compares with that prediction, does not see. Dropped, the run is as accurate as without it.
+  test::SyntheticVioOptions o;
+  o.duration_s = 4.0;
+  const auto clean = test::makeSyntheticVio(o);
+  auto data = clean;
+  const Timestamp t0 = data.frames.front().t;
+  const auto at = std::find_if(data.imu.begin(), data.imu.end(), [&](const ImuSample& s) { return s.t - t0 >= fromSeconds(2.0); });
+  ASSERT_NE(at, data.imu.end());
+  ImuSample glitch = *at;
+  glitch.t += fromMillis(1.0);
+  glitch.accel.x() = 1e9;
+  data.imu.insert(at + 1, glitch);
+  Estimator ref_est(clean.config, {}), est(data.config, {});
+  const RunResult ref = run(clean, ref_est), r = run(data, est);
+  EXPECT_TRUE(r.failures.empty());
+  EXPECT_EQ(r.estimate.size(), ref.estimate.size());
+  // The same samples reach the estimator, so the same estimate to rounding.
+  EXPECT_NEAR(r.ate, ref.ate, 1e-9);
+  EXPECT_LT(r.ate, 0.05);
+}
+
+TEST(Estimator, FramesPastTheImusEndReset) {
+  // The IMU stops at 2 s and the frames go on: each frame's own interval (50 ms) is within
+  // estimator.max_imu_gap_s, but the time since the last sample is not. The estimator resets
+  // once and estimates nothing it would have to extrapolate for more than the allowed gap.
+  test::SyntheticVioOptions o;
+  o.duration_s = 4.0;
+  auto data = test::makeSyntheticVio(o);
+  const Timestamp t0 = data.frames.front().t, t_end = t0 + fromSeconds(2.0);
+  std::erase_if(data.imu, [&](const ImuSample& s) { return s.t > t_end; });
+  Estimator est(data.config, {});
+  const RunResult r = run(data, est);
+  ASSERT_EQ(r.failures.size(), 1u);
+  EXPECT_NE(r.failures[0].find("IMU gap of 0.100 s"), std::string::npos) << r.failures[0];
+  ASSERT_FALSE(r.estimate.empty());
+  EXPECT_LE(r.estimate.back().t, t_end + fromSeconds(data.config.estimator.max_imu_gap_s));
+  EXPECT_LT(r.ate, 0.05);
+}
+
 TEST(Estimator, EstimatesACameraTimeOffset) {
   test::SyntheticVioOptions o;
   o.duration_s = 12.0;

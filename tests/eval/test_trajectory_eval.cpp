@@ -141,3 +141,56 @@ TEST(Eval, KittiByIndex) {
   EXPECT_LT(r.ate.trans.rmse, 50.0);
   EXPECT_GT(r.rpe[0].pairs, 10u);
 }
+
+TEST(Eval, StretchesBetweenResetsAreAlignedEachOnItsOwn) {
+  // An estimate that reset once: its first 60 poses in one world frame, the rest in another
+  // (a yaw of 90 deg and 5 m apart), each with its own noise. One alignment measures the
+  // distance between the frames; per stretch, each recovers its own transform exactly and the
+  // pooled statistics are those of the two stretches' errors together.
+  const Trajectory gt = wiggly(120, 1);
+  const Trajectory noisy = wiggly(120, 2);  // the same path, other noise: errors ~1.7 mm
+  const Pose A(so3::expQuat(Vec3(0, 0, 0.3)), Vec3(1, 2, 0)), B(so3::expQuat(Vec3(0, 0, M_PI / 2)), Vec3(-4, 3, 0));
+  Trajectory est = transformed(Trajectory(noisy.begin(), noisy.begin() + 60), A, 1.0);
+  const Trajectory second = transformed(Trajectory(noisy.begin() + 60, noisy.end()), B, 1.0);
+  est.insert(est.end(), second.begin(), second.end());
+  const Timestamp reset = noisy[60].t;  // the failed frame itself is not estimated; here it is the first of the second stretch
+  const auto one = evaluate(gt, est, Alignment::PosYaw, Association::Evo, 0.001, {});
+  EXPECT_GT(one.ate.trans.rmse, 1.0);
+  const auto st = evaluateStretches(gt, est, {reset}, Alignment::PosYaw, Association::Evo, 0.001, {1.0});
+  ASSERT_EQ(st.stretches.size(), 2u);
+  EXPECT_EQ(st.stretches[0].from, gt[0].t);
+  EXPECT_EQ(st.stretches[0].to, gt[59].t);
+  EXPECT_EQ(st.stretches[1].from, gt[60].t);
+  const auto a = evaluate(gt, Trajectory(noisy.begin(), noisy.begin() + 60), Alignment::PosYaw, Association::Evo, 0.001, {1.0});
+  const auto b = evaluate(gt, Trajectory(noisy.begin() + 60, noisy.end()), Alignment::PosYaw, Association::Evo, 0.001, {1.0});
+  // Each stretch as if it had been evaluated alone in the ground truth's frame (to rounding).
+  EXPECT_NEAR(st.stretches[0].result.ate.trans.rmse, a.ate.trans.rmse, 1e-9);
+  EXPECT_NEAR(st.stretches[1].result.ate.trans.rmse, b.ate.trans.rmse, 1e-9);
+  EXPECT_LT(a.ate.trans.rmse, 0.005);
+  // Pooled: 120 pairs; the RMSE is the pair-weighted quadratic mean of the two.
+  EXPECT_EQ(st.pooled.ate.pairs, 120u);
+  EXPECT_NEAR(st.pooled.ate.trans.rmse,
+              std::sqrt((60 * a.ate.trans.rmse * a.ate.trans.rmse + 60 * b.ate.trans.rmse * b.ate.trans.rmse) / 120), 1e-9);
+  EXPECT_NEAR(st.pooled.ate.trans.max, std::max(a.ate.trans.max, b.ate.trans.max), 1e-9);
+  ASSERT_EQ(st.pooled.rpe.size(), 1u);
+  EXPECT_EQ(st.pooled.rpe[0].pairs, a.rpe[0].pairs + b.rpe[0].pairs);  // no segment spans the reset
+  EXPECT_EQ(st.skipped_poses, 0u);
+  // A stretch too short to align is left out and counted; with none left it is an error.
+  const auto short_tail = evaluateStretches(gt, est, {reset, gt[118].t}, Alignment::PosYaw, Association::Evo, 0.001, {});
+  EXPECT_EQ(short_tail.stretches.size(), 2u);
+  EXPECT_EQ(short_tail.skipped_poses, 2u);
+  EXPECT_THROW(evaluateStretches(gt, Trajectory(est.begin(), est.begin() + 2), {}, Alignment::PosYaw, Association::Evo, 0.001, {}),
+               Error);
+}
+
+TEST(Eval, ResetMarkersAreReadToTheNanosecond) {
+  const auto dir = test::tempDir("eval_reset_markers");
+  test::writeFile(dir / "t.tum",
+                  "# timestamp[s] tx ty tz qx qy qz qw\n1.0 0 0 0 0 0 0 1\n"
+                  "# reset at t=1600000006.050000001: IMU gap of 0.055 s before this frame; the poses below are in a new world frame\n"
+                  "1600000007.0 0 0 0 0 0 0 1\n# reset at t=1600000008.5: blind\n");
+  EXPECT_EQ(readResetMarkers(dir / "t.tum"), (std::vector<Timestamp>{1600000006050000001LL, 1600000008500000000LL}));
+  test::writeFile(dir / "plain.tum", "# timestamp[s] tx ty tz qx qy qz qw\n1.0 0 0 0 0 0 0 1\n");
+  EXPECT_TRUE(readResetMarkers(dir / "plain.tum").empty());
+  std::filesystem::remove_all(dir);
+}

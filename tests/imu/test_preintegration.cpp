@@ -178,6 +178,11 @@ TEST(ImuInterval, InterpolatesTheEndsAndReportsGaps) {
   EXPECT_EQ(late.back().t, 130'000'000LL);        // held past the buffer's end...
   EXPECT_NEAR(late.back().gyro.x(), 10.0, 1e-12);
   EXPECT_NEAR(gap, 0.03, 1e-12);                   // ...and reported: 100 -> 130 ms
+  // An interval wholly past the end: the frames after an IMU that stopped. Each frame's own
+  // interval (30 ms here) may be below the limit; what counts is the time since the last
+  // sample (90 ms), or a run would go on estimating on extrapolated IMU forever.
+  imuInterval(imu, 160'000'000LL, 190'000'000LL, &gap);
+  EXPECT_NEAR(gap, 0.09, 1e-12);
 }
 
 // Mean and per-sample standard deviation of both sensors (the static start and the

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "mcvio/core/error.hpp"
 #include "mcvio/io/config.hpp"
 #include "test_support.hpp"
@@ -176,6 +178,30 @@ TEST(Config, WrongTypesAndValues) {
       parseConfig(replace(kValid, "  window_size: 8", "  window_size: 8\ninitializer:\n  ground_height_m: 0.4"), "g.yaml");
   EXPECT_DOUBLE_EQ(g.initializer.ground_height_m, 0.4);
   EXPECT_DOUBLE_EQ(parseConfig(configToYaml(g), "roundtrip.yaml").initializer.ground_height_m, 0.4);
+}
+
+TEST(Config, TheImusRangesAreReadCheckedAndWrittenBack) {
+  const Config d = parseConfig(kValid, "test.yaml");
+  EXPECT_DOUBLE_EQ(d.imu.accel_range, 300.0);
+  EXPECT_DOUBLE_EQ(d.imu.gyro_range, 40.0);
+  EXPECT_EQ(configToYaml(d).find("_range"), std::string::npos);  // defaults are not written
+  const Config w = parseConfig(
+      replace(kValid, "  accelerometer_random_walk: 3.0e-3", "  accelerometer_random_walk: 3.0e-3\n  accelerometer_range: 600\n  gyroscope_range: 70"),
+      "wide.yaml");
+  EXPECT_DOUBLE_EQ(w.imu.accel_range, 600.0);
+  EXPECT_DOUBLE_EQ(w.imu.gyro_range, 70.0);
+  const Config back = parseConfig(configToYaml(w), "roundtrip.yaml");
+  EXPECT_DOUBLE_EQ(back.imu.accel_range, 600.0);
+  EXPECT_DOUBLE_EQ(back.imu.gyro_range, 70.0);
+  const std::string msg = errorOf(replace(kValid, "  accelerometer_random_walk: 3.0e-3", "  accelerometer_random_walk: 3.0e-3\n  gyroscope_range: 0"));
+  EXPECT_NE(msg.find("imu.gyroscope_range"), std::string::npos) << msg;
+  // What is not a measurement, and why: per axis, at the limit still one (a saturated sensor
+  // reads its full scale), the first offending axis named.
+  const ImuConfig& imu = d.imu;
+  EXPECT_EQ(imu.implausible(Vec3(0, 40, 0), Vec3(-300, 0, 9.81)), "");
+  EXPECT_EQ(imu.implausible(Vec3(0, 0, 0), Vec3(0, 0, 300.5)), "a_z = 300.5 m/s^2 beyond imu.accelerometer_range 300");
+  EXPECT_EQ(imu.implausible(Vec3(-40.5, 0, 0), Vec3(0, 0, 9.81)), "w_x = -40.5 rad/s beyond imu.gyroscope_range 40");
+  EXPECT_EQ(imu.implausible(Vec3(0, std::nan(""), 0), Vec3(1e9, 0, 0)), "w_y is not finite");
 }
 
 TEST(Config, SyntaxErrorGivesLine) {

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <functional>
 
 #include "mcvio/core/error.hpp"
 #include "mcvio/io/calibration_import.hpp"
@@ -259,4 +260,69 @@ TEST(EurocReader, ManyMissingImagesAreCountedAndTheFirstNamed) {
   EXPECT_EQ(w.find("gone10.png"), std::string::npos) << w;
   EXPECT_NE(w.find("and 3 more"), std::string::npos) << w;
   EXPECT_EQ(ds.missingImages().back(), "cam0/data/gone12.png");
+}
+
+// The tiny dataset's IMU: 41 samples every 5 ms from t = 1 s; `keep` chooses which are written
+// and `row` may rewrite one.
+static std::string tinyImu(const std::function<bool(int)>& keep, const std::function<std::string(int)>& row = {}) {
+  std::string imu = "#timestamp [ns],w_x,w_y,w_z,a_x,a_y,a_z\n";
+  for (int i = 0; i <= 40; ++i)
+    if (keep(i)) imu += row && !row(i).empty() ? row(i) : std::to_string(1000000000LL + i * 5000000LL) + ",0,0,0,0,0,9.81\n";
+  return imu;
+}
+
+TEST(EurocReader, AnImuSampleBeyondTheSensorsRangeIsDroppedAndNamed) {
+  // A bit flip (a_x = 1e9) and a gyro rate beyond any MEMS gyro's full scale: each is one bad
+  // row, dropped with its line named, instead of being integrated into kilometres of drift.
+  TinyDataset d("euroc_imu_glitch");
+  d.rewrite("mav0/imu0/data.csv", tinyImu([](int) { return true; }, [](int i) -> std::string {
+              if (i == 20) return "1100000000,0,0,0,1e9,0,9.81\n";
+              if (i == 30) return "1150000000,0,-41,0,0,0,9.81\n";
+              return "";
+            }));
+  const EurocDataset ds = EurocDataset::open(d.root, d.config());
+  ASSERT_EQ(ds.imu().size(), 39u);
+  for (const auto& s : ds.imu()) EXPECT_TRUE(s.t != 1100000000LL && s.t != 1150000000LL) << s.t;
+  ASSERT_EQ(ds.warnings().size(), 1u);
+  const std::string& w = ds.warnings()[0];
+  EXPECT_NE(w.find("2 IMU sample(s) beyond the sensor's range dropped"), std::string::npos) << w;
+  // Line 22 is sample 20 (a header line, then sample 0 on line 2).
+  EXPECT_NE(w.find("imu0/data.csv: 2 IMU sample(s) beyond the sensor's range dropped: "
+                   "line 22 (a_x = 1e+09 m/s^2 beyond imu.accelerometer_range 300)"),
+            std::string::npos)
+      << w;
+  EXPECT_NE(w.find("; line 32 (w_y = -41 rad/s beyond imu.gyroscope_range 40)"), std::string::npos) << w;
+  // A sensor with a wider range says so in the config, and the same rows are kept.
+  Config wide = d.config();
+  wide.imu.accel_range = 2e9;
+  wide.imu.gyro_range = 50;
+  EXPECT_EQ(EurocDataset::open(d.root, wide).imu().size(), 41u);
+}
+
+TEST(EurocReader, FramesTheImuDoesNotCoverAreWarnedOfWithTheirTimes) {
+  // Frames at 1.00, 1.05, 1.10 and 1.15 s; estimator.max_imu_gap_s is 0.05 s.
+  TinyDataset d("euroc_imu_cover");
+  auto warningsFor = [&](const std::function<bool(int)>& keep) {
+    d.rewrite("mav0/imu0/data.csv", tinyImu(keep));
+    return EurocDataset::open(d.root, d.config()).warnings();
+  };
+  EXPECT_TRUE(warningsFor([](int) { return true; }).empty());
+  // Ends at 1.05 s: the frame at 1.15 s is 0.1 s past it (1.10 s is within the 0.05 s).
+  auto w = warningsFor([](int i) { return i <= 10; });
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("the IMU ends at t=1.050000000, 0.100 s before the last image: 1 frame(s) after it cannot be estimated"),
+            std::string::npos)
+      << w[0];
+  // Starts at 1.06 s: the frames at 1.00 and 1.05 s come before it.
+  w = warningsFor([](int i) { return i >= 12; });
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("the IMU starts at t=1.060000000, 0.060 s after the first image: 2 frame(s) before it"), std::string::npos)
+      << w[0];
+  // 1.055 -> 1.145 s missing: a 0.09 s gap, named by where it starts.
+  w = warningsFor([](int i) { return i <= 11 || i >= 29; });
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("1 gap(s) longer than estimator.max_imu_gap_s (0.05 s), where the estimator will reset: 0.090 s after "
+                      "t=1.055000000"),
+            std::string::npos)
+      << w[0];
 }

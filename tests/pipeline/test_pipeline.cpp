@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "mcvio/core/error.hpp"
+#include "mcvio/eval/trajectory_eval.hpp"
 #include "mcvio/io/calibration_import.hpp"
 #include "mcvio/io/euroc_reader.hpp"
 #include "mcvio/io/image_io.hpp"
@@ -158,6 +159,20 @@ TEST(Pipeline, AnImuGapResetsWithItsReasonAndTheRunGoesOn) {
   EXPECT_LT(s.estimated_frames, s.frames);
   EXPECT_GT(s.estimated_frames, s.frames - 12);
   EXPECT_EQ(lines(o.out / "trajectory.tum"), s.estimated_frames);
+  // The reset is marked in the trajectory, and the ATE aligns each side of it on its own: the
+  // ground-truth start after the gap is in the truth's frame here, so both are as accurate as
+  // an unbroken run (< 3 cm, the bound of the plain run above), and the stretches' pairs add up.
+  const auto resets = eval::readResetMarkers(o.out / "trajectory.tum");
+  ASSERT_EQ(resets.size(), 1u);
+  ASSERT_EQ(s.ate_stretches.size(), 2u);
+  EXPECT_EQ(s.ate_stretches[0].pairs + s.ate_stretches[1].pairs, s.ate_pairs);
+  EXPECT_LT(s.ate_stretches[0].to_s, toSeconds(resets[0]));
+  EXPECT_GT(s.ate_stretches[1].from_s, toSeconds(resets[0]));
+  for (const auto& st : s.ate_stretches) EXPECT_LT(st.rmse_m, 0.03);
+  // The report aligns them the same way and says so.
+  const std::string html = report::renderHtml(o.out, std::nullopt);
+  EXPECT_NE(html.find(" m over " + std::to_string(s.ate_pairs) + " poses (posyaw alignment; 2 stretches between resets"),
+            std::string::npos);
 }
 
 TEST(Pipeline, RealTimeReplayAccountsForEveryFrame) {

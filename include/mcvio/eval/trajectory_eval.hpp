@@ -3,6 +3,7 @@
 // neighbour, or the TUM benchmark's greedy unique pairs), SE(3)/Sim(3) Umeyama alignment and
 // the 4-DoF position-and-yaw alignment used for VIO, absolute trajectory error (translation
 // and rotation) and relative pose error over path-length segments as evo defines it.
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <utility>
@@ -51,12 +52,14 @@ struct AteResult {
   Similarity align;
   Stats trans;    ///< m
   Stats rot_deg;  ///< angle of R_gt^T R_est (after alignment), degrees
+  std::vector<double> trans_errors, rot_errors_deg;  ///< per associated pair, in their order
 };
 
 struct RpeResult {
   double delta = 0;  ///< segment length [m]
   std::size_t pairs = 0;
   Stats trans, rot_deg;
+  std::vector<double> trans_errors, rot_errors_deg;  ///< per pair of segment ends
 };
 
 struct EvalResult {
@@ -66,5 +69,28 @@ struct EvalResult {
 
 EvalResult evaluate(const Trajectory& gt, const Trajectory& est, Alignment alignment, Association association,
                     double max_diff_s, const std::vector<double>& rpe_deltas);
+
+/// An estimator that resets starts a new world frame each time: one alignment across a reset
+/// measures how far apart two arbitrary frames are. Here the estimate is cut at `splits`
+/// (sorted; a pose at or after a split opens the next stretch), each stretch is evaluated on
+/// its own (its own alignment, its own RPE segments) and `pooled` holds the statistics of all
+/// their pairs together (its `align` is unused). Stretches with fewer than 3 associated poses
+/// are left out (counted in skipped_poses); throws mcvio::Error if none is left.
+struct Stretch {
+  Timestamp from = 0, to = 0;  ///< first and last pose of the stretch
+  EvalResult result;
+};
+struct StretchedEval {
+  std::vector<Stretch> stretches;
+  EvalResult pooled;
+  std::size_t skipped_poses = 0;
+};
+StretchedEval evaluateStretches(const Trajectory& gt, const Trajectory& est, const std::vector<Timestamp>& splits,
+                                Alignment alignment, Association association, double max_diff_s,
+                                const std::vector<double>& rpe_deltas);
+
+/// The times of the `# reset at t=<seconds>: ...` comment lines `mcvio run` writes into
+/// trajectory.tum where the estimator reset (empty for other files).
+std::vector<Timestamp> readResetMarkers(const std::filesystem::path& path);
 
 }  // namespace mcvio::eval

@@ -39,7 +39,15 @@ struct ImuConfig {
   double accel_noise_density = 0.0;  ///< m/s^2/sqrt(Hz)
   double accel_random_walk = 0.0;    ///< m/s^3/sqrt(Hz)
   double gravity_magnitude = 9.81;   ///< m/s^2
+  /// A sample with an axis beyond these is a glitch, not motion: dropped with a warning. Above
+  /// the full scale of common MEMS IMUs (+-24 g, +-2000 deg/s); raise them for a sensor with more.
+  double accel_range = 300.0;  ///< m/s^2, per axis
+  double gyro_range = 40.0;    ///< rad/s, per axis
   std::string topic;
+
+  /// Why the sample is not a measurement ("a_x = 1e+09 m/s^2 beyond imu.accelerometer_range
+  /// 300"), or empty if it is one (finite and in range).
+  std::string implausible(const Vec3& gyro, const Vec3& accel) const;
 };
 
 struct Config {

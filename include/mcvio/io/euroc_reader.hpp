@@ -23,8 +23,10 @@ struct EurocReaderOptions {
 class EurocDataset {
  public:
   /// Reads the CSV files (not the images). Files listed in a data.csv but absent on disk are
-  /// dropped with a warning naming them; malformed rows, timestamps that do not increase and
-  /// non-numeric fields throw mcvio::Error with file and line.
+  /// dropped with a warning naming them, and so are IMU samples beyond config.imu's ranges;
+  /// malformed rows, timestamps that do not increase and non-numeric fields throw mcvio::Error
+  /// with file and line. IMU gaps longer than estimator.max_imu_gap_s and frames before the
+  /// first or after the last IMU sample are warned of (warnings()), with their times.
   static EurocDataset open(const std::filesystem::path& dir, const Config& config, const EurocReaderOptions& options = {});
 
   const std::filesystem::path& root() const { return mav0_; }
@@ -59,13 +61,18 @@ class EurocDataset {
   std::vector<GroundTruthState> groundtruth_;
   std::vector<std::size_t> listed_;
   std::vector<std::string> missing_, warnings_;
+
+  void checkImuCoverage(const std::filesystem::path& imu_csv);
 };
 
 /// Decodes a dataset image and checks it has its camera's calibrated size; throws
 /// mcvio::Error naming the file otherwise (a reader skips such an image, the others go on).
 ImageU8Ptr decodeCalibratedImage(const CameraImage& image, const CameraConfig& camera);
 
-/// Reads an IMU data.csv (t[ns], w xyz [rad/s], a xyz [m/s^2]); stamps must increase.
-std::vector<ImuSample> readEurocImu(const std::filesystem::path& csv);
+/// Reads an IMU data.csv (t[ns], w xyz [rad/s], a xyz [m/s^2]); stamps must increase. With
+/// `limits`, samples beyond its ranges (ImuConfig::implausible) are dropped and, if any were,
+/// one message naming the file, the count and the first lines is logged and stored in `warning`.
+std::vector<ImuSample> readEurocImu(const std::filesystem::path& csv, const ImuConfig* limits = nullptr,
+                                    std::string* warning = nullptr);
 
 }  // namespace mcvio

@@ -55,8 +55,16 @@ struct RunSummary {
   std::vector<Summary> frontend_cpu_ms_per_camera;
   Summary backend_ms_per_optimization, backend_cpu_ms_per_optimization, backend_ms_per_frame;
   Summary latency_ms;                      ///< image arrival to pose out
-  std::optional<double> ate_rmse_m;        ///< posyaw alignment, when ground truth exists
+  /// posyaw alignment, when ground truth exists. A reset starts a new world frame, so each
+  /// stretch between resets is aligned on its own and this is the RMSE over all their pairs.
+  std::optional<double> ate_rmse_m;
   std::size_t ate_pairs = 0;
+  struct AteStretch {
+    double from_s = 0, to_s = 0;  ///< data time of its first and last pose [s since epoch]
+    double rmse_m = 0;
+    std::size_t pairs = 0;
+  };
+  std::vector<AteStretch> ate_stretches;  ///< one per stretch between resets that could be aligned
   std::size_t map_points = 0;
   std::string json() const;
 };
