@@ -76,6 +76,9 @@ struct Estimator::Impl {
   std::deque<ImuSample> imu;
   Timestamp last_frame_t = std::numeric_limits<Timestamp>::min();
   int dropped_imu = 0, implausible_imu = 0, dropped_frames = 0, resets = 0;
+  // (removed, kept) by the outlier test among the newest frame's landmarks, for the last frames.
+  static constexpr std::size_t kOutlierFrames = 5;
+  std::deque<std::pair<int, int>> outlier_history;
 
   // The marginalization prior and the blocks it is over.
   std::unique_ptr<ceres::CostFunction> prior;
@@ -171,6 +174,7 @@ struct Estimator::Impl {
     prior_blocks.clear();
     state_prior.reset();
     blind_since.reset();
+    outlier_history.clear();
     initialized = false;
     prop.reset();
     prop_last.reset();
@@ -365,7 +369,10 @@ struct Estimator::Impl {
 
   // Removes landmarks behind or too close to their host, and those whose reprojection
   // error somewhere exceeds the threshold.
-  void removeOutliers() {
+  // Returns how many landmarks with depth seen in the newest frame it removed and kept.
+  std::pair<int, int> removeOutliers() {
+    int removed = 0, kept = 0;
+    const std::uint64_t newest = window.empty() ? 0 : window.back()->id;
     const auto pose = cameraPose();
     const double min_inv = 1.0 / opt.max_depth_m, max_inv = 1.0 / opt.min_depth_m;
     for (auto it = features.landmarks().begin(); it != features.landmarks().end();) {
@@ -383,8 +390,10 @@ struct Estimator::Impl {
           }
         }
       }
+      if (l.has_depth && l.obs.back().frame == newest) ++(bad ? removed : kept);
       it = bad ? features.landmarks().erase(it) : std::next(it);
     }
+    return {removed, kept};
   }
 
   void repropagateIfNeeded() {
@@ -453,6 +462,16 @@ struct Estimator::Impl {
     const double dr = quat::angularDistance(T.q(), f.predicted.q()) * 180.0 / M_PI;
     if (dr > opt.max_rotation_jump_deg)
       return fmt::format("rotation jumped {:.1f} deg from the IMU prediction (estimator.max_rotation_jump_deg)", dr);
+    // Vision rejected: the outlier test keeps throwing away what the cameras see, because the
+    // state no longer fits them (the IMU carried it off; vision alone would have stopped it).
+    if (outlier_history.size() == kOutlierFrames) {
+      int removed = 0, total = 0;
+      for (const auto& [r, k] : outlier_history) removed += r, total += r + k;
+      if (total >= 30 && removed > opt.max_outlier_share * total)
+        return fmt::format("the outlier test rejected {} of the {} landmarks of the last {} frames (more than "
+                           "estimator.max_outlier_share = {}): vision and the IMU disagree",
+                           removed, total, kOutlierFrames, opt.max_outlier_share);
+    }
     // Blind: too few tracked features (seen before, with or without depth) in every camera.
     const std::vector<int> seen = trackedPerCamera(f, false);
     const bool blind = std::all_of(seen.begin(), seen.end(), [&](int n) { return n < opt.min_tracked_landmarks; });
@@ -621,7 +640,8 @@ struct Estimator::Impl {
     res.iterations = st.iterations;
     res.solve_wall_ms = st.wall_ms;
     res.solve_cpu_ms = st.cpu_ms;
-    removeOutliers();
+    outlier_history.push_back(removeOutliers());
+    if (outlier_history.size() > kOutlierFrames) outlier_history.pop_front();
     repropagateIfNeeded();
 
     Frame& newest = *window.back();

@@ -233,6 +233,37 @@ TEST(Estimator, AnImuGlitchIsDroppedNotIntegrated) {
   EXPECT_LT(r.ate, 0.05);
 }
 
+TEST(Estimator, AGlitchWithinTheSensorsRangeIsCaughtWhenVisionIsRejected) {
+  // 250 m/s^2 for one sample: within range, so it is integrated (1.25 m/s of velocity that did
+  // not happen). The IMU factor outweighs the robust visual factors, and vision is thrown
+  // away frame after frame as outliers; without a test for that the estimate ran on dead
+  // reckoning with the error for good (1.6 m ATE over 8 s). The share the outlier test
+  // rejects (0 of ~250 a frame before, 15-70 % after) resets the estimator within the 10
+  // frames it is pooled over, and the stretch after the reset is as good as an unbroken run.
+  test::SyntheticVioOptions o;
+  o.duration_s = 8.0;
+  auto data = test::makeSyntheticVio(o);
+  const Timestamp t0 = data.frames.front().t, t_glitch = t0 + fromSeconds(3.0);
+  const auto at = std::find_if(data.imu.begin(), data.imu.end(), [&](const ImuSample& s) { return s.t >= t_glitch; });
+  ASSERT_NE(at, data.imu.end());
+  at->accel.x() += 250.0;
+  Estimator est(data.config, {});
+  const RunResult r = run(data, est);
+  ASSERT_EQ(r.failures.size(), 1u);
+  EXPECT_NE(r.failures[0].find("vision and the IMU disagree"), std::string::npos) << r.failures[0];
+  Timestamp t_reset = 0;
+  for (const auto& f : r.frames)
+    if (!f.failure.empty()) t_reset = f.t;
+  EXPECT_GT(t_reset, t_glitch);
+  EXPECT_LE(t_reset, t_glitch + fromSeconds(0.5));
+  Trajectory gt, after;
+  for (const auto& s : data.truth) gt.push_back({s.t, s.T_world_body});
+  for (const auto& p : r.estimate)
+    if (p.t > t_reset) after.push_back(p);
+  ASSERT_GT(after.size(), 40u);
+  EXPECT_LT(eval::evaluate(gt, after, eval::Alignment::PosYaw, eval::Association::Evo, 0.001, {}).ate.trans.rmse, 0.02);
+}
+
 TEST(Estimator, FramesPastTheImusEndReset) {
   // The IMU stops at 2 s and the frames go on: each frame's own interval (50 ms) is within
   // estimator.max_imu_gap_s, but the time since the last sample is not. The estimator resets

@@ -170,6 +170,8 @@ TEST(Config, WrongTypesAndValues) {
   EXPECT_NE(msg.find("frontend.fb_level"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "window_size: 8", "window_size: 2"));
   EXPECT_NE(msg.find("estimator.window_size"), std::string::npos) << msg;
+  msg = errorOf(replace(kValid, "window_size: 8", "window_size: 8\n  max_outlier_share: 1.5"));
+  EXPECT_NE(msg.find("estimator.max_outlier_share"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "name: back", "name: front"));
   EXPECT_NE(msg.find("duplicate camera name"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "  window_size: 8", "  window_size: 8\ninitializer:\n  ground_height_m: -0.4"));

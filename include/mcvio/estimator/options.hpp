@@ -32,6 +32,11 @@ struct EstimatorOptions {
   int min_tracked_landmarks = 10;       ///< per camera; fewer in every camera counts as blind
   double max_blind_time_s = 3.0;        ///< IMU-only time (all cameras blind) before a reset
   double max_imu_gap_s = 0.05;          ///< a longer gap between IMU samples resets
+  /// Share of the newest frames' landmarks (with depth) that the outlier test rejects, pooled
+  /// over the last 5 frames, beyond which vision and the IMU disagree: the state went wrong
+  /// (an IMU glitch within the sensor's range) and vision is being thrown away. Measured: at
+  /// most 0.075 in one frame of a normal run (opencv tracks), 0.15-0.7 a frame after such a glitch.
+  double max_outlier_share = 0.25;
 };
 
 /// The options for an offline run (`mcvio run` without --realtime, init-rate, bench backend):
