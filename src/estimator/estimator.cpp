@@ -493,7 +493,7 @@ struct Estimator::Impl {
     for (const auto& cf : frame.cameras) {
       const int slot = slotOf(cf.camera);
       if (slot < 0) continue;
-      const Timestamp t_img = cf.t + fromSeconds(rig.time_offset[static_cast<std::size_t>(slot)]);
+      const Timestamp t_img = cf.t;  // on the IMU clock (the configured offset is the reader's)
       for (const auto& ft : cf.features) {
         if (!ft.bearing.allFinite() || ft.bearing.norm() < 0.5) continue;
         features.add(f.id, slot, ft.id, ft.bearing, ft.pixel, t_img);

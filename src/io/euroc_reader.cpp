@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <limits>
 #include <set>
 
 #include "mcvio/core/error.hpp"
@@ -52,15 +53,11 @@ std::vector<ImuSample> readEurocImu(const fs::path& csv, const ImuConfig* limits
   return out;
 }
 
-namespace {
-
-struct ImageEntry {
+struct EurocDataset::ImageEntry {
   Timestamp t;
   int slot;  // position in cameras_
   fs::path path;
 };
-
-}  // namespace
 
 EurocDataset EurocDataset::open(const fs::path& dir, const Config& config, const EurocReaderOptions& options) {
   EurocDataset ds;
@@ -144,11 +141,54 @@ EurocDataset EurocDataset::open(const fs::path& dir, const Config& config, const
     ds.frames_.push_back(std::move(frame));
     i = j;
   }
+  ds.checkSynchronisation(entries, options.sync_tolerance);
 
   ds.checkImuCoverage(imu_csv);
   const fs::path gt = ds.mav0_ / "state_groundtruth_estimate0" / "data.csv";
   if (fs::exists(gt)) ds.groundtruth_ = readEurocGroundTruth(gt);
   return ds;
+}
+
+// Cameras whose images never fall within the tolerance of the first camera's are grouped
+// into frames of one camera each: the run goes on, less accurately (a rig 3 ms out of step
+// measured 3.3 cm ATE against 0.6 cm in step). Said at opening, with the offset that would
+// put them in step when it is a constant one (hardware-triggered cameras stamped apart).
+void EurocDataset::checkSynchronisation(const std::vector<ImageEntry>& entries, Duration tolerance) {
+  if (cameras_.size() < 2) return;
+  std::vector<std::vector<Timestamp>> times(cameras_.size());
+  for (const auto& e : entries) times[static_cast<std::size_t>(e.slot)].push_back(e.t);
+  const auto& first = times[0];
+  if (first.empty()) return;
+  for (std::size_t s = 1; s < times.size(); ++s) {
+    if (times[s].empty()) continue;
+    std::vector<Duration> dt;
+    std::size_t within = 0;
+    for (Timestamp t : times[s]) {
+      const auto it = std::lower_bound(first.begin(), first.end(), t);
+      Duration best = std::numeric_limits<Duration>::max();
+      if (it != first.end()) best = *it - t;
+      if (it != first.begin() && t - *(it - 1) < (best < 0 ? -best : best)) best = *(it - 1) - t;
+      dt.push_back(-best);  // this camera's stamp minus the nearest first-camera stamp
+      within += (best < 0 ? -best : best) <= tolerance;
+    }
+    if (2 * within >= times[s].size()) continue;
+    std::sort(dt.begin(), dt.end());
+    const Duration median = dt[dt.size() / 2], q1 = dt[dt.size() / 4], q3 = dt[(3 * dt.size()) / 4];
+    const CameraConfig& cam = config_.cameras[static_cast<std::size_t>(cameras_[s])];
+    const CameraConfig& ref = config_.cameras[static_cast<std::size_t>(cameras_[0])];
+    std::string msg = fmt::format(
+        "camera {}: only {} of its {} images lie within {:.1f} ms of a {} image, so its frames are tracked apart from the "
+        "other cameras' (less accurate)",
+        cam.name, within, times[s].size(), toSeconds(tolerance) * 1e3, ref.name);
+    if (q3 - q1 <= fromMillis(1.0))
+      msg += fmt::format("; its stamps are {:.3f} ms off {}'s: if the cameras are triggered together, set its time_offset_s to {:.6f}",
+                         toSeconds(median) * 1e3, ref.name, cam.time_offset_s - toSeconds(median));
+    else
+      msg += fmt::format("; its offsets to {}'s stamps spread over {:.1f} ms (the cameras are not synchronised)", ref.name,
+                         toSeconds(q3 - q1) * 1e3);
+    spdlog::warn("{}", msg);
+    warnings_.push_back(msg);
+  }
 }
 
 // Frames the IMU does not cover cannot be estimated (the estimator declines or resets at

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <stdexcept>
 #include <nlohmann/json.hpp>
@@ -173,6 +174,55 @@ TEST(Pipeline, AnImuGapResetsWithItsReasonAndTheRunGoesOn) {
   const std::string html = report::renderHtml(o.out, std::nullopt);
   EXPECT_NE(html.find(" m over " + std::to_string(s.ate_pairs) + " poses (posyaw alignment; 2 stretches between resets"),
             std::string::npos);
+}
+
+TEST(Pipeline, ACamerasTimeOffsetIsAppliedOnce) {
+  // The same dataset with cam1's stamps written 5 ms late and its config saying so
+  // (time_offset_s = -0.005, t_imu = t_cam + offset): after the reader applies the offset the
+  // data are the original's, so the run must be too, to the byte. (The estimator used to add
+  // the offset a second time: every Kalibr calibration with a timeshift was 2x off.)
+  const fs::path src = dataset(), shifted = test::tempDir("run_time_offset_data");
+  for (const auto& e : fs::recursive_directory_iterator(src)) {
+    const fs::path to = shifted / fs::relative(e.path(), src);
+    if (e.is_directory()) fs::create_directories(to);
+    else if (e.path().filename() != "data.csv" || e.path().parent_path().filename() != "cam1") fs::create_hard_link(e.path(), to);
+  }
+  {
+    std::ifstream in(src / "mav0/cam1/data.csv");
+    std::ofstream out(shifted / "mav0/cam1/data.csv");
+    for (std::string l; std::getline(in, l);) {
+      if (l.empty() || l[0] == '#') {
+        out << l << "\n";
+        continue;
+      }
+      const auto comma = l.find(',');
+      out << std::stoll(l.substr(0, comma)) + 5'000'000LL << l.substr(comma) << "\n";
+    }
+  }
+  Config cfg = configForDataset(src, std::nullopt);
+  cfg.cameras.at(1).time_offset_s = -0.005;
+  fs::remove(shifted / "mcvio.yaml");
+  saveConfig(cfg, shifted / "mcvio.yaml");
+  const EurocDataset ds = EurocDataset::open(shifted, configForDataset(shifted, std::nullopt));
+  EXPECT_TRUE(ds.warnings().empty()) << ds.warnings().front();  // in step once offset
+  auto a = options("run_time_offset_a"), b = options("run_time_offset_b");
+  a.duration_s = b.duration_s = 3.0;
+  b.dataset = shifted;
+  const RunSummary sa = runPipeline(a), sb = runPipeline(b);
+  ASSERT_EQ(sa.estimated_frames, sb.estimated_frames);
+  std::ifstream ta(a.out / "trajectory.tum"), tb(b.out / "trajectory.tum");
+  const std::string ca((std::istreambuf_iterator<char>(ta)), {}), cb((std::istreambuf_iterator<char>(tb)), {});
+  EXPECT_GT(ca.size(), 1000u);
+  EXPECT_EQ(ca, cb);
+  // Without the offset in the config the cameras are 5 ms apart: said at opening.
+  saveConfig(configForDataset(src, std::nullopt), shifted / "mcvio.yaml");
+  const EurocDataset apart = EurocDataset::open(shifted, configForDataset(shifted, std::nullopt));
+  ASSERT_EQ(apart.warnings().size(), 1u);
+  EXPECT_NE(apart.warnings()[0].find("its stamps are 5.000 ms off cam0's: if the cameras are triggered together, set its "
+                                     "time_offset_s to -0.005000"),
+            std::string::npos)
+      << apart.warnings()[0];
+  fs::remove_all(shifted);
 }
 
 TEST(Pipeline, RealTimeReplayAccountsForEveryFrame) {

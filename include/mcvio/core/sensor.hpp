@@ -53,7 +53,7 @@ class LazyImage {
 /// One camera's image at one instant.
 struct CameraImage {
   int camera = 0;      ///< index into the config's camera list
-  Timestamp t = 0;     ///< the image's own timestamp
+  Timestamp t = 0;     ///< the image's timestamp on the IMU clock (t_cam + the camera's time_offset_s)
   LazyImage image;
 };
 

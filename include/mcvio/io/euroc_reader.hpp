@@ -62,7 +62,9 @@ class EurocDataset {
   std::vector<std::size_t> listed_;
   std::vector<std::string> missing_, warnings_;
 
+  struct ImageEntry;
   void checkImuCoverage(const std::filesystem::path& imu_csv);
+  void checkSynchronisation(const std::vector<ImageEntry>& entries, Duration tolerance);
 };
 
 /// Decodes a dataset image and checks it has its camera's calibrated size; throws
