@@ -96,49 +96,20 @@ class EngineTracker final : public CameraTracker {
     bool grid_holds_tracks = false;  // set by the thinning, so that detection need not add them again
 
     if (have_prev_ && !features_.empty()) {
-      // 1. Predict (gyro rotation), track forward, then back for the forward-backward check.
-      pts_.clear();
-      est_.clear();
-      for (const auto& f : features_) {
-        pts_.push_back({static_cast<float>(f.pixel.x()), static_cast<float>(f.pixel.y())});
-        Vec2 guess = f.pixel;
-        if (R_prev_curr && o.gyro_prediction)
-          if (auto p = cam.project(R_prev_curr->transpose() * f.bearing); p && cam.inImage(*p)) guess = *p;
-        est_.push_back({static_cast<float>(guess.x()), static_cast<float>(guess.y())});
+      tracked_from_.swap(features_);  // the previous frame's tracks; features_ gets the survivors
+      trackAndVerify(cam, R_prev_curr, rotation_accurate, dt, t);
+      // A gyro rotation that is wrong (a glitch within the gyro's range, a wrong extrinsic
+      // rotation) starts LK far off and lets RANSAC judge against it: the frame loses nearly
+      // every track (one 30 rad/s sample: 1 of 105 kept). When more than half are lost the step
+      // is taken again from the old pixels without the rotation and the pass that kept more
+      // wins. Not reached on the simulated sequences (their figures are unchanged to the digit);
+      // a frame that reaches it costs a second LK pass.
+      const bool rotation_used = R_prev_curr && (o.gyro_prediction || rotation_accurate);
+      if (rotation_used && tracked_from_.size() >= 20 && 2 * features_.size() < tracked_from_.size()) {
+        with_rotation_.swap(features_);
+        trackAndVerify(cam, std::nullopt, false, dt, t);
+        if (features_.size() < with_rotation_.size()) features_.swap(with_rotation_);
       }
-      inEngine([&] {
-        engine_->track(pts_, est_, status_, lk_, o.pyramid_levels, static_cast<float>(o.fb_threshold_px), o.fb_level);
-      });
-      // 1b. Against each track's first patch, so that the steps' errors do not accumulate.
-      refined_ = est_;
-      if (o.anchor_refinement) refineAgainstAnchors();
-      // 2. Keep tracks inside the image and the mask; bearings; 3. RANSAC on bearings. RANSAC
-      // judges the frame-to-frame step (previous pixel -> LK result), the track keeps its
-      // anchored pixel: that pixel may also remove drift accumulated earlier, which is no
-      // epipolar motion. Judging the anchored pixels dropped the tracks so corrected (simulated
-      // corridor: init rate 97 -> 87 % over 60 starts); judging both and keeping the step's
-      // pixel where only it passed kept more drift (p95 2.3 -> 2.7 px) and gained nothing.
-      kept_.clear();
-      prev_b_.clear();
-      curr_b_.clear();
-      for (std::size_t i = 0; i < features_.size(); ++i) {
-        if (status_[i] != fe::LkStatus::Tracked) continue;
-        const Vec2 px(refined_[i].x, refined_[i].y), step(est_[i].x, est_[i].y);
-        if (!area_.contains(cam, px)) continue;
-        const auto b = cam.unproject(px);
-        const auto b_step = o.anchor_refinement ? cam.unproject(step) : b;  // without anchors, the same pixel
-        if (!b || !b_step) continue;
-        prev_b_.push_back(features_[i].bearing);
-        curr_b_.push_back(*b_step);
-        kept_.push_back(frontend_detail::advanced(features_[i], px, *b, dt));
-      }
-      RansacOptions ro;
-      ro.threshold_rad = o.ransac_threshold_px / cam.focalLength();
-      ro.seed = static_cast<std::uint64_t>(t);
-      const auto inliers = ransacBearings(prev_b_, curr_b_, rotation_accurate ? R_prev_curr : std::nullopt, ro);
-      features_.clear();
-      for (std::size_t i = 0; i < kept_.size(); ++i)
-        if (inliers[i]) features_.push_back(kept_[i]);
 
       // Longest tracks first; drop tracks crowding a longer one (VINS' min-distance rule).
       if (o.min_distance_px > 0) {
@@ -233,13 +204,64 @@ class EngineTracker final : public CameraTracker {
   // Slot of a feature's anchor (in the engine), or -1.
   int anchorSlot(std::uint64_t id) const { return slot_of_.find(id); }
 
+  // Steps 1-3 from tracked_from_ (the previous frame's tracks) into features_: predict with
+  // the rotation where there is one, LK forward and back, the anchored refinement, the mask,
+  // bearings and RANSAC (with the rotation as its prior where it is accurate).
+  void trackAndVerify(const CameraModel& cam, const std::optional<Mat3>& R_prev_curr, bool rotation_accurate, double dt,
+                    Timestamp t) {
+    const auto& o = setup_.options;
+    // 1. Predict (gyro rotation), track forward, then back for the forward-backward check.
+    pts_.clear();
+    est_.clear();
+    for (const auto& f : tracked_from_) {
+      pts_.push_back({static_cast<float>(f.pixel.x()), static_cast<float>(f.pixel.y())});
+      Vec2 guess = f.pixel;
+      if (R_prev_curr && o.gyro_prediction)
+        if (auto p = cam.project(R_prev_curr->transpose() * f.bearing); p && cam.inImage(*p)) guess = *p;
+      est_.push_back({static_cast<float>(guess.x()), static_cast<float>(guess.y())});
+    }
+    inEngine([&] {
+      engine_->track(pts_, est_, status_, lk_, o.pyramid_levels, static_cast<float>(o.fb_threshold_px), o.fb_level);
+    });
+    // 1b. Against each track's first patch, so that the steps' errors do not accumulate.
+    refined_ = est_;
+    if (o.anchor_refinement) refineAgainstAnchors();
+    // 2. Keep tracks inside the image and the mask; bearings; 3. RANSAC on bearings. RANSAC
+    // judges the frame-to-frame step (previous pixel -> LK result), the track keeps its
+    // anchored pixel: that pixel may also remove drift accumulated earlier, which is no
+    // epipolar motion. Judging the anchored pixels dropped the tracks so corrected (simulated
+    // corridor: init rate 97 -> 87 % over 60 starts); judging both and keeping the step's
+    // pixel where only it passed kept more drift (p95 2.3 -> 2.7 px) and gained nothing.
+    kept_.clear();
+    prev_b_.clear();
+    curr_b_.clear();
+    for (std::size_t i = 0; i < tracked_from_.size(); ++i) {
+      if (status_[i] != fe::LkStatus::Tracked) continue;
+      const Vec2 px(refined_[i].x, refined_[i].y), step(est_[i].x, est_[i].y);
+      if (!area_.contains(cam, px)) continue;
+      const auto b = cam.unproject(px);
+      const auto b_step = o.anchor_refinement ? cam.unproject(step) : b;  // without anchors, the same pixel
+      if (!b || !b_step) continue;
+      prev_b_.push_back(tracked_from_[i].bearing);
+      curr_b_.push_back(*b_step);
+      kept_.push_back(frontend_detail::advanced(tracked_from_[i], px, *b, dt));
+    }
+    RansacOptions ro;
+    ro.threshold_rad = o.ransac_threshold_px / cam.focalLength();
+    ro.seed = static_cast<std::uint64_t>(t);
+    const auto inliers = ransacBearings(prev_b_, curr_b_, rotation_accurate ? R_prev_curr : std::nullopt, ro);
+    features_.clear();
+    for (std::size_t i = 0; i < kept_.size(); ++i)
+      if (inliers[i]) features_.push_back(kept_[i]);
+  }
+
   void refineAgainstAnchors() {
     slots_.clear();
     points_.clear();
     which_.clear();
-    for (std::size_t i = 0; i < features_.size(); ++i) {
+    for (std::size_t i = 0; i < tracked_from_.size(); ++i) {
       if (status_[i] != fe::LkStatus::Tracked) continue;
-      const int slot = anchorSlot(features_[i].id);
+      const int slot = anchorSlot(tracked_from_[i].id);
       if (slot < 0 || !anchor_valid_[static_cast<std::size_t>(slot)]) continue;
       slots_.push_back(slot);
       points_.push_back(est_[i]);
@@ -308,6 +330,7 @@ class EngineTracker final : public CameraTracker {
   bool detection_exhausted_ = false;
   int frames_since_detection_ = 0, after_detection_ = 0;
   std::vector<Feature> features_, kept_;
+  std::vector<Feature> tracked_from_, with_rotation_;  // the previous frame's tracks; the first pass's survivors
   frontend_detail::DistanceGrid grid_;  // minimum-distance tests, reused every frame
   std::vector<std::uint32_t> order_;
   // Scratch reused every frame (no allocation in the steady state).

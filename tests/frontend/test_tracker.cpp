@@ -490,6 +490,45 @@ TEST(Frontend, SimulatedSequenceTracksWithSubpixelError) {
   fs::remove_all(dir);
 }
 
+TEST(Frontend, AWrongGyroRotationDoesNotEndTheTracks) {
+  // One gyro sample of 30 rad/s (within the gyro's range, so it is integrated) turns the
+  // rotation between two frames by ~8.6 deg that did not happen. LK started from where that
+  // rotation puts the features and RANSAC judging against it ended all but one of ~105
+  // tracks; the tracker now takes such a step again from the old pixels without the rotation.
+  sim::Scenario sc = shortScenario("euroc-like", 1.5, 512, 1);
+  sc.cameras.resize(1);
+  const auto dir = simulated(sc, "frontend_gyro_glitch");
+  const Config cfg = configForDataset(dir, std::nullopt);
+  const EurocDataset ds = EurocDataset::open(dir, cfg);
+  const Timestamp t_glitch = ds.frames().front().t + fromSeconds(0.73);
+  Frontend fe(cfg, {}, "cpu", 1);
+  fe.setGyroBias(ds.groundTruth().front().bias_gyro);  // as mcvio run does: RANSAC takes the rotation as its prior
+  std::set<std::uint64_t> before;
+  double survived = -1;
+  bool glitched = false;
+  for (auto e : ds.events(EurocDataset::EventOrder::ImuCoversFrames)) {
+    if (auto* s = std::get_if<ImuSample>(&e)) {
+      if (!glitched && s->t >= t_glitch) s->gyro.z() += 30.0, glitched = true;
+      fe.addImu(*s);
+      continue;
+    }
+    const auto& frame = std::get<MultiCameraFrame>(e);
+    const FrontendFrame out = fe.process(frame);
+    std::set<std::uint64_t> ids;
+    for (const auto& f : out.cameras.at(0).features) ids.insert(f.id);
+    if (frame.t > t_glitch && survived < 0) {
+      int kept = 0;
+      for (auto id : before) kept += ids.count(id);
+      survived = static_cast<double>(kept) / static_cast<double>(before.size());
+    }
+    before = std::move(ids);
+  }
+  ASSERT_TRUE(glitched);
+  // Frame to frame, ~90 % of the tracks survive on this sequence; the glitch may cost a few.
+  EXPECT_GT(survived, 0.7);
+  fs::remove_all(dir);
+}
+
 TEST(Frontend, AnchoredTracksDoNotAccumulateTheirSteps) {
   // The same simulated sequence tracked twice: frame to frame only, and refined against each
   // track's first patch. A track's drift (its pixel against the true projection of the point
