@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <limits>
 #include <set>
 
@@ -164,12 +165,12 @@ void EurocDataset::checkSynchronisation(const std::vector<ImageEntry>& entries, 
     std::vector<Duration> dt;
     std::size_t within = 0;
     for (Timestamp t : times[s]) {
+      // This camera's stamp minus the nearest stamp of the first camera.
       const auto it = std::lower_bound(first.begin(), first.end(), t);
-      Duration best = std::numeric_limits<Duration>::max();
-      if (it != first.end()) best = *it - t;
-      if (it != first.begin() && t - *(it - 1) < (best < 0 ? -best : best)) best = *(it - 1) - t;
-      dt.push_back(-best);  // this camera's stamp minus the nearest first-camera stamp
-      within += (best < 0 ? -best : best) <= tolerance;
+      Duration d = it != first.end() ? t - *it : std::numeric_limits<Duration>::max();
+      if (it != first.begin() && std::abs(t - *(it - 1)) < std::abs(d)) d = t - *(it - 1);
+      dt.push_back(d);
+      within += std::abs(d) <= tolerance;
     }
     if (2 * within >= times[s].size()) continue;
     std::sort(dt.begin(), dt.end());

@@ -326,3 +326,21 @@ TEST(EurocReader, FramesTheImuDoesNotCoverAreWarnedOfWithTheirTimes) {
             std::string::npos)
       << w[0];
 }
+
+TEST(EurocReader, ACameraOutOfStepWithTheFirstIsWarnedOf) {
+  // cam1's stamps 3-15 ms after cam0's, by a different amount each time (free-running cameras):
+  // every frame would hold one camera. A constant offset is covered by the pipeline's test.
+  TinyDataset d("euroc_out_of_step");
+  std::string csv = "#timestamp [ns],filename\n";
+  for (int i = 0; i < 4; ++i) {
+    const long long t = 1000000000LL + i * 50000000LL + 500000LL;  // the images on disk
+    csv += std::to_string(t + 2500000LL + i * 4000000LL) + "," + std::to_string(t) + ".png\n";
+  }
+  d.rewrite("mav0/cam1/data.csv", csv);
+  const EurocDataset ds = EurocDataset::open(d.root, d.config());
+  EXPECT_EQ(ds.frames().size(), 8u);
+  ASSERT_EQ(ds.warnings().size(), 1u);
+  const std::string& w = ds.warnings()[0];
+  EXPECT_NE(w.find("camera cam1: only 0 of its 4 images lie within 2.0 ms of a cam0 image"), std::string::npos) << w;
+  EXPECT_NE(w.find("spread over 8.0 ms (the cameras are not synchronised)"), std::string::npos) << w;
+}
