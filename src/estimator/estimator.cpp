@@ -79,6 +79,7 @@ struct Estimator::Impl {
   // (removed, kept) by the outlier test among the newest frame's landmarks, for the last frames.
   static constexpr std::size_t kOutlierFrames = 5;
   std::deque<std::pair<int, int>> outlier_history;
+  std::optional<NavState> last_good;  // the newest state that passed the failure tests
 
   // The marginalization prior and the blocks it is over.
   std::unique_ptr<ceres::CostFunction> prior;
@@ -161,6 +162,26 @@ struct Estimator::Impl {
         propagateStep(*prop, *prop_last, x, config.imu.gravity_magnitude);
         prop_last = x;
       }
+  }
+
+  // A start after a reset comes in a world frame of its own: the initializer's, whose position
+  // and yaw are arbitrary (roll and pitch are gravity's). It is moved to continue from the last
+  // estimate that passed the failure tests, so that the output does not jump back to the
+  // origin and turn; what it cannot know is how far the rig moved while nothing was estimated.
+  static void continueFrom(Initialization& init, const NavState& last) {
+    auto yaw = [](const Quat& q) {
+      const Vec3 x = q * Vec3::UnitX();
+      return std::atan2(x.y(), x.x());
+    };
+    const NavState& first = init.history.empty() ? init.state : init.history.front().second;
+    const Quat Rz(Eigen::AngleAxisd(yaw(last.T_world_body.q()) - yaw(first.T_world_body.q()), Vec3::UnitZ()));
+    const Vec3 shift = last.T_world_body.p() - Rz * first.T_world_body.p();
+    auto move = [&](NavState& s) {
+      s.T_world_body = Pose((Rz * s.T_world_body.q()).normalized(), Rz * s.T_world_body.p() + shift);
+      s.v_world = Rz * s.v_world;
+    };
+    for (auto& h : init.history) move(h.second);
+    move(init.state);
   }
 
   // ---- window management ---------------------------------------------------------------
@@ -587,6 +608,7 @@ struct Estimator::Impl {
       if (!covered) return res;
       std::optional<Initialization> init = init_source ? init_source(t, frame, imu) : std::nullopt;
       if (!init) return res;
+      if (last_good && init->source != "groundtruth") continueFrom(*init, *last_good);
       startWindow(*init, frame, t);
       initialized = true;
       res.initialized = res.just_initialized = true;
@@ -658,6 +680,7 @@ struct Estimator::Impl {
     res.initialized = true;
     res.keyframe = newest.keyframe;
     res.state = newest.state();
+    last_good = res.state;
     int kf = 0;
     for (const auto& w : window) kf += w->keyframe;
     if (newest.keyframe && kf > opt.window_size) marginalizeOldest();

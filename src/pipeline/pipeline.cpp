@@ -403,7 +403,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
   std::vector<double> fe_cpu, fe_wall, be_opt, be_opt_cpu, be_frame, latency;
   std::vector<std::vector<double>> fe_cam(cams.size());
   Trajectory estimate;
-  std::vector<Timestamp> resets;  // a new world frame from each
+  std::vector<Timestamp> resets;  // a new start from each
   std::size_t done = 0;
   try {
     while (auto item = backend_q.pop()) {
@@ -447,7 +447,8 @@ RunSummary runPipeline(const PipelineOptions& o) {
       if (!r.failure.empty()) {
         summary.failures.push_back(fmt::format("t={}: {}", formatSeconds(r.t), r.failure));
         resets.push_back(r.t);
-        if (traj) traj->line("# reset at t={}: {}; the poses below are in a new world frame", formatSeconds(r.t), r.failure);
+        if (traj) traj->line("# reset at t={}: {}; the poses below are a new start (mcvio eval aligns them on their own)", formatSeconds(r.t),
+                             r.failure);
       }
       if (r.initialized) {
         ++summary.estimated_frames;

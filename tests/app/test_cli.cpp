@@ -130,7 +130,7 @@ TEST(Cli, EvalAlignsEachStretchBetweenMarkedResetsOnItsOwn) {
   for (int i = 0; i < 20; ++i) {
     const std::string t = std::to_string(1 + i * 0.1);
     gt += t + " " + std::to_string(i * 0.1) + " " + std::to_string(0.02 * i * i) + " 0 0 0 0 1\n";
-    if (i == 10) est += "# reset at t=" + t + ": blind; the poses below are in a new world frame\n";
+    if (i == 10) est += "# reset at t=" + t + ": blind; the poses below are a new start\n";
     est += t + " " + std::to_string(i * 0.1 + (i >= 10 ? 3.0 : 0.0)) + " " + std::to_string(0.02 * i * i) + " 0 0 0 0 1\n";
   }
   mcvio::test::writeFile(dir / "gt.tum", gt);

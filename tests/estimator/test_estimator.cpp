@@ -264,6 +264,59 @@ TEST(Estimator, AGlitchWithinTheSensorsRangeIsCaughtWhenVisionIsRejected) {
   EXPECT_LT(eval::evaluate(gt, after, eval::Alignment::PosYaw, eval::Association::Evo, 0.001, {}).ate.trans.rmse, 0.02);
 }
 
+TEST(Estimator, AStartAfterAResetContinuesFromTheLastEstimate) {
+  // After a reset the initializer's new start has a position and yaw of its own (here: the
+  // truth turned by 1 rad about gravity and moved 10 m). It is moved to continue from the last
+  // estimate that passed the failure tests, in position and yaw: the output does not jump
+  // back to an origin. Roll and pitch stay the start's (gravity's), and the stretch after the
+  // reset is as accurate as before it. A ground-truth start is taken as it comes.
+  test::SyntheticVioOptions o;
+  o.duration_s = 6.0;
+  auto data = test::makeSyntheticVio(o);
+  const Timestamp t0 = data.frames.front().t;
+  std::erase_if(data.imu, [&](const ImuSample& s) {
+    const double t = toSeconds(s.t - t0);
+    return t > 3.0 && t < 3.3;
+  });
+  const Quat turn(Eigen::AngleAxisd(1.0, Vec3::UnitZ()));
+  Estimator est(data.config, {});
+  int starts = 0;
+  est.setInitSource([&](Timestamp t, const FrontendFrame&, const std::deque<ImuSample>&) {
+    auto init = truthAt(data.truth, t);
+    if (init && starts++ > 0) {
+      NavState& s = init->state;
+      s.T_world_body = Pose(turn * s.T_world_body.q(), turn * s.T_world_body.p() + Vec3(10, 0, 0));
+      s.v_world = turn * s.v_world;
+      init->source = "visual-inertial";
+    }
+    return init;
+  });
+  std::size_t i = 0;
+  std::optional<NavState> before, after;
+  Trajectory second;
+  bool failed = false;
+  for (const auto& f : data.frames) {
+    while (i < data.imu.size() && data.imu[i].t <= f.t) est.addImu(data.imu[i++]);
+    const auto r = est.addFrame(f);
+    if (!r.failure.empty()) failed = true;
+    if (!r.initialized) continue;
+    if (!failed) before = r.state;
+    else if (!after) after = r.state;
+    if (failed) second.push_back({r.state.t, r.state.T_world_body});
+  }
+  ASSERT_EQ(starts, 2);
+  ASSERT_TRUE(before && after);
+  EXPECT_LT((after->T_world_body.p() - before->T_world_body.p()).norm(), 1e-9);
+  const auto heading = [](const Pose& T) {
+    const Vec3 x = T.q() * Vec3::UnitX();
+    return std::atan2(x.y(), x.x());
+  };
+  EXPECT_NEAR(heading(after->T_world_body), heading(before->T_world_body), 1e-9);
+  Trajectory gt;
+  for (const auto& s : data.truth) gt.push_back({s.t, s.T_world_body});
+  EXPECT_LT(eval::evaluate(gt, second, eval::Alignment::PosYaw, eval::Association::Evo, 0.001, {}).ate.trans.rmse, 0.02);
+}
+
 TEST(Estimator, FramesPastTheImusEndReset) {
   // The IMU stops at 2 s and the frames go on: each frame's own interval (50 ms) is within
   // estimator.max_imu_gap_s, but the time since the last sample is not. The estimator resets

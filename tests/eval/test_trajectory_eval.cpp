@@ -187,7 +187,7 @@ TEST(Eval, ResetMarkersAreReadToTheNanosecond) {
   const auto dir = test::tempDir("eval_reset_markers");
   test::writeFile(dir / "t.tum",
                   "# timestamp[s] tx ty tz qx qy qz qw\n1.0 0 0 0 0 0 0 1\n"
-                  "# reset at t=1600000006.050000001: IMU gap of 0.055 s before this frame; the poses below are in a new world frame\n"
+                  "# reset at t=1600000006.050000001: IMU gap of 0.055 s before this frame; the poses below are a new start\n"
                   "1600000007.0 0 0 0 0 0 0 1\n# reset at t=1600000008.5: blind\n");
   EXPECT_EQ(readResetMarkers(dir / "t.tum"), (std::vector<Timestamp>{1600000006050000001LL, 1600000008500000000LL}));
   test::writeFile(dir / "plain.tum", "# timestamp[s] tx ty tz qx qy qz qw\n1.0 0 0 0 0 0 0 1\n");
