@@ -32,6 +32,19 @@ std::optional<Initialization> truthAt(const std::vector<GroundTruthState>& truth
   return std::nullopt;
 }
 
+// The synthetic sequence with 0.3 s of IMU missing at t = 3 s: one reset.
+test::SyntheticVio withImuGap(double duration_s) {
+  test::SyntheticVioOptions o;
+  o.duration_s = duration_s;
+  auto data = test::makeSyntheticVio(o);
+  const Timestamp t0 = data.frames.front().t;
+  std::erase_if(data.imu, [&](const ImuSample& s) {
+    const double t = toSeconds(s.t - t0);
+    return t > 3.0 && t < 3.3;
+  });
+  return data;
+}
+
 RunResult run(const test::SyntheticVio& data, Estimator& est) {
   RunResult r;
   est.setInitSource([&](Timestamp t, const FrontendFrame&, const std::deque<ImuSample>&) { return truthAt(data.truth, t); });
@@ -171,15 +184,7 @@ TEST(Estimator, AllCamerasBlindResetsWithItsReasonAndReinitialises) {
 }
 
 TEST(Estimator, ImuGapResetsAndBadStampsAreDropped) {
-  test::SyntheticVioOptions o;
-  o.duration_s = 6.0;
-  auto data = test::makeSyntheticVio(o);
-  // 0.3 s without IMU at t = 3 s.
-  const Timestamp t0 = data.frames.front().t;
-  std::erase_if(data.imu, [&](const ImuSample& s) {
-    const double t = toSeconds(s.t - t0);
-    return t > 3.0 && t < 3.3;
-  });
+  auto data = withImuGap(6.0);
   Estimator est(data.config, {});
   est.setInitSource([&](Timestamp t, const FrontendFrame&, const std::deque<ImuSample>&) { return truthAt(data.truth, t); });
   std::size_t i = 0;
@@ -270,14 +275,7 @@ TEST(Estimator, AStartAfterAResetContinuesFromTheLastEstimate) {
   // estimate that passed the failure tests, in position and yaw: the output does not jump
   // back to an origin. Roll and pitch stay the start's (gravity's), and the stretch after the
   // reset is as accurate as before it. A ground-truth start is taken as it comes.
-  test::SyntheticVioOptions o;
-  o.duration_s = 6.0;
-  auto data = test::makeSyntheticVio(o);
-  const Timestamp t0 = data.frames.front().t;
-  std::erase_if(data.imu, [&](const ImuSample& s) {
-    const double t = toSeconds(s.t - t0);
-    return t > 3.0 && t < 3.3;
-  });
+  auto data = withImuGap(6.0);
   const Quat turn(Eigen::AngleAxisd(1.0, Vec3::UnitZ()));
   Estimator est(data.config, {});
   int starts = 0;
