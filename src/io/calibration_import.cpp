@@ -1,9 +1,11 @@
 #include "mcvio/io/calibration_import.hpp"
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 
 #include "mcvio/core/error.hpp"
@@ -227,6 +229,45 @@ Config importKalibr(const fs::path& camchain, const std::optional<fs::path>& imu
 
 // ---- basalt --------------------------------------------------------------------------------
 
+namespace {
+
+// A JSON value with the path that led to it, so that a missing key or a wrong type is named
+// ("value0.intrinsics[0].intrinsics.fx") instead of reported as nlohmann's bare message.
+struct JsonAt {
+  const nlohmann::json& v;
+  std::string path;
+  const std::string& file;
+
+  JsonAt at(const std::string& k) const {
+    const std::string p = path.empty() ? k : path + "." + k;
+    if (!v.is_object() || !v.contains(k)) throw Error(atKey(file, p), "missing key");
+    return {v.at(k), p, file};
+  }
+  JsonAt at(std::size_t i) const {
+    const std::string p = path + "[" + std::to_string(i) + "]";
+    if (!v.is_array() || i >= v.size()) throw Error(atKey(file, p), "missing (the list is too short)");
+    return {v.at(i), p, file};
+  }
+  std::size_t size() const {
+    if (!v.is_array()) throw Error(atKey(file, path), std::string("expected a list, got ") + v.type_name());
+    return v.size();
+  }
+  double number() const {
+    if (!v.is_number()) throw Error(atKey(file, path), std::string("expected a number, got ") + v.type_name() + " " + v.dump());
+    return v.get<double>();
+  }
+  int integer() const {
+    if (!v.is_number_integer()) throw Error(atKey(file, path), std::string("expected an integer, got ") + v.dump());
+    return v.get<int>();
+  }
+  std::string text() const {
+    if (!v.is_string()) throw Error(atKey(file, path), std::string("expected a string, got ") + v.dump());
+    return v.get<std::string>();
+  }
+};
+
+}  // namespace
+
 Config importBasalt(const fs::path& path) {
   std::ifstream in(path);
   if (!in) throw Error(path.string(), "cannot open file");
@@ -237,57 +278,55 @@ Config importBasalt(const fs::path& path) {
     throw Error(path.string(), std::string("JSON syntax error: ") + e.what());
   }
   const std::string src = path.string();
-  auto key = [&](const std::string& k) { return atKey(src, k); };
-  try {
-    const auto& v = j.at("value0");
-    const auto& extr = v.at("T_imu_cam");
-    const auto& intr = v.at("intrinsics");
-    const auto& res = v.at("resolution");
-    if (extr.size() != intr.size() || res.size() != intr.size())
-      throw Error(key("value0"), "T_imu_cam, intrinsics and resolution list different numbers of cameras");
-    Config cfg;
-    for (std::size_t i = 0; i < intr.size(); ++i) {
-      CameraConfig c;
-      c.name = c.folder = "cam" + std::to_string(i);
-      const auto& e = extr[i];
-      c.T_body_cam = Pose(Quat(e.at("qw").get<double>(), e.at("qx").get<double>(), e.at("qy").get<double>(), e.at("qz").get<double>()),
-                          Vec3(e.at("px").get<double>(), e.at("py").get<double>(), e.at("pz").get<double>()));
-      c.width = res[i].at(0).get<int>();
-      c.height = res[i].at(1).get<int>();
-      const std::string type = intr[i].at("camera_type").get<std::string>();
-      const auto& p = intr[i].at("intrinsics");
-      auto g = [&](const char* n) { return p.at(n).get<double>(); };
-      if (type == "ds") {
-        c.model = CameraModelType::DoubleSphere;
-        c.intrinsics = {g("fx"), g("fy"), g("cx"), g("cy"), g("xi"), g("alpha")};
-      } else if (type == "eucm") {
-        c.model = CameraModelType::Eucm;
-        c.intrinsics = {g("fx"), g("fy"), g("cx"), g("cy"), g("alpha"), g("beta")};
-      } else if (type == "kb4") {
-        c.model = CameraModelType::KannalaBrandt;
-        c.intrinsics = {g("fx"), g("fy"), g("cx"), g("cy")};
-        c.distortion = {g("k1"), g("k2"), g("k3"), g("k4")};
-      } else if (type == "pinhole") {
-        c.model = CameraModelType::PinholeRadtan;
-        c.intrinsics = {g("fx"), g("fy"), g("cx"), g("cy")};
-      } else {
-        throw Error(key("value0.intrinsics[" + std::to_string(i) + "].camera_type"), "unsupported basalt camera type '" + type + "'");
-      }
-      c.time_offset_s = v.value("cam_time_offset_ns", 0.0) * 1e-9;
-      cfg.cameras.push_back(std::move(c));
+  const JsonAt v = JsonAt{j, "", src}.at("value0");
+  const JsonAt extr = v.at("T_imu_cam"), intr = v.at("intrinsics"), res = v.at("resolution");
+  if (extr.size() != intr.size() || res.size() != intr.size())
+    throw Error(atKey(src, "value0"), "T_imu_cam, intrinsics and resolution list different numbers of cameras");
+  Config cfg;
+  for (std::size_t i = 0; i < intr.size(); ++i) {
+    CameraConfig c;
+    c.name = c.folder = "cam" + std::to_string(i);
+    const JsonAt e = extr.at(i);
+    auto n = [&](const JsonAt& o, const char* k) { return o.at(k).number(); };
+    const Quat q(n(e, "qw"), n(e, "qx"), n(e, "qy"), n(e, "qz"));
+    // A unit quaternion, as basalt writes it; another norm is a wrong or edited file, not rounding.
+    if (std::abs(q.norm() - 1.0) > 1e-3)
+      throw Error(atKey(src, e.path), fmt::format("quaternion norm {:.6f} is not 1", q.norm()));
+    c.T_body_cam = Pose(q, Vec3(n(e, "px"), n(e, "py"), n(e, "pz")));
+    c.width = res.at(i).at(0).integer();
+    c.height = res.at(i).at(1).integer();
+    const JsonAt cam = intr.at(i);
+    const std::string type = cam.at("camera_type").text();
+    const JsonAt p = cam.at("intrinsics");
+    auto g = [&](const char* k) { return n(p, k); };
+    if (type == "ds") {
+      c.model = CameraModelType::DoubleSphere;
+      c.intrinsics = {g("fx"), g("fy"), g("cx"), g("cy"), g("xi"), g("alpha")};
+    } else if (type == "eucm") {
+      c.model = CameraModelType::Eucm;
+      c.intrinsics = {g("fx"), g("fy"), g("cx"), g("cy"), g("alpha"), g("beta")};
+    } else if (type == "kb4") {
+      c.model = CameraModelType::KannalaBrandt;
+      c.intrinsics = {g("fx"), g("fy"), g("cx"), g("cy")};
+      c.distortion = {g("k1"), g("k2"), g("k3"), g("k4")};
+    } else if (type == "pinhole") {
+      c.model = CameraModelType::PinholeRadtan;
+      c.intrinsics = {g("fx"), g("fy"), g("cx"), g("cy")};
+    } else {
+      throw Error(atKey(src, cam.path + ".camera_type"), "unsupported basalt camera type '" + type + "'");
     }
-    // basalt stores continuous-time noise densities (it multiplies by sqrt(rate) itself).
-    auto first = [&](const char* n) { return v.at(n).at(0).get<double>(); };
-    cfg.imu.rate_hz = v.at("imu_update_rate").get<double>();
-    cfg.imu.accel_noise_density = first("accel_noise_std");
-    cfg.imu.gyro_noise_density = first("gyro_noise_std");
-    cfg.imu.accel_random_walk = first("accel_bias_std");
-    cfg.imu.gyro_random_walk = first("gyro_bias_std");
-    finalize(cfg, src);
-    return cfg;
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(src, std::string("unexpected basalt calibration layout: ") + e.what());
+    c.time_offset_s = v.v.contains("cam_time_offset_ns") ? v.at("cam_time_offset_ns").number() * 1e-9 : 0.0;
+    cfg.cameras.push_back(std::move(c));
   }
+  // basalt stores continuous-time noise densities (it multiplies by sqrt(rate) itself).
+  auto first = [&](const char* k) { return v.at(k).at(0).number(); };
+  cfg.imu.rate_hz = v.at("imu_update_rate").number();
+  cfg.imu.accel_noise_density = first("accel_noise_std");
+  cfg.imu.gyro_noise_density = first("gyro_noise_std");
+  cfg.imu.accel_random_walk = first("accel_bias_std");
+  cfg.imu.gyro_random_walk = first("gyro_bias_std");
+  finalize(cfg, src);
+  return cfg;
 }
 
 // ---- VINS / camodocal ----------------------------------------------------------------------

@@ -112,6 +112,40 @@ TEST(ImportBasalt, DoubleSphereEuroc) {
   EXPECT_LT((ds->project(ray).value() - Vec2(376, 240)).norm(), 3.0);
 }
 
+TEST(ImportBasalt, AMissingKeyOrAWrongValueIsNamedByItsPath) {
+  // A basalt calibration written by the test itself (one pinhole camera), then broken: each
+  // error names the JSON path, where nlohmann's own message ("key 'fx' not found", "type must
+  // be number") named nothing.
+  const auto dir = test::tempDir("basalt_errors");
+  auto write = [&](const std::string& qw, const std::string& fx, const std::string& res) {
+    test::writeFile(dir / "c.json",
+                    R"({"value0": {"T_imu_cam": [{"px": 0.1, "py": 0, "pz": 0, "qx": 0, "qy": 0, "qz": 0, "qw": )" + qw +
+                        R"(}], "intrinsics": [{"camera_type": "pinhole", "intrinsics": {)" + fx +
+                        R"("fy": 450, "cx": 376, "cy": 240}}], "resolution": [)" + res +
+                        R"(], "imu_update_rate": 200, "accel_noise_std": [0.016], "gyro_noise_std": [0.00028],
+                        "accel_bias_std": [0.001], "gyro_bias_std": [0.0001]}})");
+    return dir / "c.json";
+  };
+  auto error = [&](const std::filesystem::path& p) {
+    try {
+      importBasalt(p);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(importBasalt(write("1", "\"fx\": 450, ", "[752, 480]")).cameras.at(0).width, 752);
+  std::string m = error(write("1", "", "[752, 480]"));
+  EXPECT_NE(m.find("key 'value0.intrinsics[0].intrinsics.fx': missing key"), std::string::npos) << m;
+  m = error(write("\"one\"", "\"fx\": 450, ", "[752, 480]"));
+  EXPECT_NE(m.find("key 'value0.T_imu_cam[0].qw': expected a number, got string \"one\""), std::string::npos) << m;
+  m = error(write("2", "\"fx\": 450, ", "[752, 480]"));
+  EXPECT_NE(m.find("key 'value0.T_imu_cam[0]': quaternion norm 2.000000 is not 1"), std::string::npos) << m;
+  m = error(write("1", "\"fx\": 450, ", "[752]"));
+  EXPECT_NE(m.find("key 'value0.resolution[0][1]': missing (the list is too short)"), std::string::npos) << m;
+  std::filesystem::remove_all(dir);
+}
+
 TEST(ImportBasalt, Kb4AndEucm) {
   MCVIO_REQUIRE_SHARED(kb, "calib/basalt/t265_kb4_calib.json");
   MCVIO_REQUIRE_SHARED(eucm, "calib/basalt/euroc_eucm_calib.json");
