@@ -10,6 +10,7 @@
 #include <map>
 
 #include "mcvio/core/error.hpp"
+#include "mcvio/io/csv.hpp"
 
 namespace mcvio::eval {
 
@@ -284,22 +285,11 @@ std::vector<Timestamp> readResetMarkers(const std::filesystem::path& path) {
   static constexpr std::string_view kMarker = "# reset at t=";
   for (std::string line; std::getline(in, line);) {
     if (line.compare(0, kMarker.size(), kMarker) != 0) continue;
-    const std::string rest = line.substr(kMarker.size());
-    const auto end = rest.find_first_not_of("0123456789.");
-    const std::string num = rest.substr(0, end);
-    // Seconds with up to nine decimals, as mcvio writes them, read exactly (no double).
-    const auto dot = num.find('.');
-    try {
-      Timestamp t = std::stoll(num.substr(0, dot)) * 1'000'000'000LL;
-      if (dot != std::string::npos) {
-        std::string frac = num.substr(dot + 1, 9);
-        frac.resize(9, '0');
-        t += std::stoll(frac);
-      }
-      out.push_back(t);
-    } catch (const std::exception&) {
-      throw Error(path.string(), "unreadable reset marker: '" + line + "'");
-    }
+    const std::string_view rest = std::string_view(line).substr(kMarker.size());
+    // Seconds as mcvio writes them, read exactly (as the trajectory's own stamps are).
+    const auto t = decimalSecondsAsNanos(rest.substr(0, rest.find_first_not_of("0123456789.")));
+    if (!t) throw Error(path.string(), "unreadable reset marker: '" + line + "'");
+    out.push_back(*t);
   }
   std::sort(out.begin(), out.end());
   return out;

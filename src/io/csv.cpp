@@ -74,11 +74,10 @@ std::int64_t TableReader::integer(std::size_t i, const char* column) const {
   return v;
 }
 
-std::int64_t TableReader::secondsAsNanos(std::size_t i, const char* column) const {
-  const std::string_view f = fields_.at(i);
+std::optional<std::int64_t> decimalSecondsAsNanos(std::string_view f) {
   const bool plain = !f.empty() && f.find_first_not_of("0123456789.") == std::string_view::npos &&
                      std::count(f.begin(), f.end(), '.') <= 1 && f.size() < 30;
-  if (!plain) return static_cast<std::int64_t>(std::llround(number(i, column) * 1e9));  // signs, exponents
+  if (!plain) return std::nullopt;
   const std::size_t dot = f.find('.');
   const std::string_view whole = f.substr(0, dot);
   std::string frac(dot == std::string_view::npos ? std::string_view() : f.substr(dot + 1));
@@ -97,6 +96,11 @@ std::int64_t TableReader::secondsAsNanos(std::size_t i, const char* column) cons
   }
   for (; digits < 9; ++digits) fr *= 10;
   return ns + fr;
+}
+
+std::int64_t TableReader::secondsAsNanos(std::size_t i, const char* column) const {
+  if (const auto ns = decimalSecondsAsNanos(fields_.at(i))) return *ns;
+  return static_cast<std::int64_t>(std::llround(number(i, column) * 1e9));  // signs, exponents
 }
 
 void TableReader::expectFields(std::size_t min, std::size_t max, const char* layout) const {

@@ -17,6 +17,17 @@ namespace fs = std::filesystem;
 
 namespace mcvio {
 
+namespace {
+// The first `n` items joined by `sep` (after a leading space), and how many more there are: a
+// folder of missing images or a broken IMU file would otherwise make one log line of thousands.
+std::string firstOf(const std::vector<std::string>& items, std::size_t n, const char* sep, const char* more = "") {
+  std::string out;
+  for (std::size_t k = 0; k < std::min(n, items.size()); ++k) out += (k ? sep : " ") + items[k];
+  if (items.size() > n) out += " ... and " + std::to_string(items.size() - n) + " more" + more;
+  return out;
+}
+}  // namespace
+
 std::vector<ImuSample> readEurocImu(const fs::path& csv, const ImuConfig* limits, std::string* warning) {
   TableReader r(csv, TableReader::Separator::Comma);
   std::vector<ImuSample> out;
@@ -43,12 +54,10 @@ std::vector<ImuSample> readEurocImu(const fs::path& csv, const ImuConfig* limits
     out.push_back(s);
   }
   if (!dropped.empty()) {
-    constexpr std::size_t kNamed = 5;
-    std::string msg = csv.string() + ": " + std::to_string(dropped.size()) + " IMU sample(s) beyond the sensor's range dropped:";
-    for (std::size_t k = 0; k < std::min(kNamed, dropped.size()); ++k) msg += " " + dropped[k] + (k + 1 < dropped.size() ? ";" : "");
-    if (dropped.size() > kNamed) msg += " ... and " + std::to_string(dropped.size() - kNamed) + " more";
-    spdlog::warn("{}", msg);
+    const std::string msg = csv.string() + ": " + std::to_string(dropped.size()) +
+                            " IMU sample(s) beyond the sensor's range dropped:" + firstOf(dropped, 5, "; ");
     if (warning) *warning = msg;
+    else spdlog::warn("{}", msg);
   }
   if (out.empty()) throw Error(csv.string(), "no IMU samples");
   return out;
@@ -80,7 +89,7 @@ EurocDataset EurocDataset::open(const fs::path& dir, const Config& config, const
   {
     std::string warning;
     ds.imu_ = readEurocImu(imu_csv, &config.imu, &warning);
-    if (!warning.empty()) ds.warnings_.push_back(warning);
+    if (!warning.empty()) ds.warn(warning);
   }
 
   std::vector<ImageEntry> entries;
@@ -113,15 +122,9 @@ EurocDataset EurocDataset::open(const fs::path& dir, const Config& config, const
     }
     ds.listed_.push_back(listed);
     if (!missing_here.empty()) {
-      // The first few by name; a sequence whose folder went missing would otherwise print
-      // thousands (`mcvio info --json` lists them all).
-      constexpr std::size_t kNamed = 10;
-      std::string msg = csv.string() + " lists " + std::to_string(missing_here.size()) + " image(s) that do not exist, skipped:";
-      for (std::size_t k = 0; k < std::min(kNamed, missing_here.size()); ++k) msg += " " + missing_here[k];
-      if (missing_here.size() > kNamed)
-        msg += " ... and " + std::to_string(missing_here.size() - kNamed) + " more (mcvio info --json lists them all)";
-      ds.warnings_.push_back(msg);
-      spdlog::warn("{}", msg);
+      // The first ten by name (`mcvio info --json` lists them all).
+      ds.warn(csv.string() + " lists " + std::to_string(missing_here.size()) + " image(s) that do not exist, skipped:" +
+              firstOf(missing_here, 10, " ", " (mcvio info --json lists them all)"));
       ds.missing_.insert(ds.missing_.end(), missing_here.begin(), missing_here.end());
     }
   }
@@ -187,8 +190,7 @@ void EurocDataset::checkSynchronisation(const std::vector<ImageEntry>& entries, 
     else
       msg += fmt::format("; its offsets to {}'s stamps spread over {:.1f} ms (the cameras are not synchronised)", ref.name,
                          toSeconds(q3 - q1) * 1e3);
-    spdlog::warn("{}", msg);
-    warnings_.push_back(msg);
+    warn(msg);
   }
 }
 
@@ -196,21 +198,14 @@ void EurocDataset::checkSynchronisation(const std::vector<ImageEntry>& entries, 
 // them); said once here, with the times, rather than discovered as a failure mid-run.
 void EurocDataset::checkImuCoverage(const fs::path& imu_csv) {
   const double max_gap = config_.estimator.max_imu_gap_s;
-  auto warn = [&](const std::string& msg) {
-    spdlog::warn("{}", msg);
-    warnings_.push_back(msg);
-  };
   std::vector<std::string> gaps;
   for (std::size_t k = 1; k < imu_.size(); ++k)
     if (toSeconds(imu_[k].t - imu_[k - 1].t) > max_gap)
       gaps.push_back(fmt::format("{:.3f} s after t={}", toSeconds(imu_[k].t - imu_[k - 1].t), formatSeconds(imu_[k - 1].t)));
-  if (!gaps.empty()) {
-    std::string msg = fmt::format("{}: {} gap(s) longer than estimator.max_imu_gap_s ({:g} s), where the estimator will reset:",
-                                  imu_csv.string(), gaps.size(), max_gap);
-    for (std::size_t k = 0; k < std::min<std::size_t>(5, gaps.size()); ++k) msg += (k ? "; " : " ") + gaps[k];
-    if (gaps.size() > 5) msg += fmt::format(" ... and {} more", gaps.size() - 5);
-    warn(msg);
-  }
+  if (!gaps.empty())
+    warn(fmt::format("{}: {} gap(s) longer than estimator.max_imu_gap_s ({:g} s), where the estimator will reset:",
+                     imu_csv.string(), gaps.size(), max_gap) +
+         firstOf(gaps, 5, "; "));
   if (frames_.empty()) return;
   const auto before = std::count_if(frames_.begin(), frames_.end(), [&](const auto& f) { return f.t < imu_.front().t; });
   const auto after = std::count_if(frames_.begin(), frames_.end(),
@@ -221,6 +216,11 @@ void EurocDataset::checkImuCoverage(const fs::path& imu_csv) {
   if (after > 0)
     warn(fmt::format("{}: the IMU ends at t={}, {:.3f} s before the last image: {} frame(s) after it cannot be estimated",
                      imu_csv.string(), formatSeconds(imu_.back().t), toSeconds(frames_.back().t - imu_.back().t), after));
+}
+
+void EurocDataset::warn(const std::string& msg) {
+  spdlog::warn("{}", msg);
+  warnings_.push_back(msg);
 }
 
 std::vector<SensorEvent> EurocDataset::events(EventOrder order) const {

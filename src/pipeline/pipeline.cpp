@@ -447,8 +447,9 @@ RunSummary runPipeline(const PipelineOptions& o) {
       if (!r.failure.empty()) {
         summary.failures.push_back(fmt::format("t={}: {}", formatSeconds(r.t), r.failure));
         resets.push_back(r.t);
-        if (traj) traj->line("# reset at t={}: {}; the poses below are a new start (mcvio eval aligns them on their own)", formatSeconds(r.t),
-                             r.failure);
+        if (traj)
+          traj->line("# reset at t={}: {}; the poses below are a new start (mcvio eval aligns them on their own)",
+                     formatSeconds(r.t), r.failure);
       }
       if (r.initialized) {
         ++summary.estimated_frames;

@@ -3,11 +3,16 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
 namespace mcvio {
+
+/// Plain decimal seconds ("1311868164.363181": digits and at most one dot) as exact
+/// nanoseconds, the tenth decimal rounded; nullopt for anything else (signs, exponents).
+std::optional<std::int64_t> decimalSecondsAsNanos(std::string_view text);
 
 class TableReader {
  public:

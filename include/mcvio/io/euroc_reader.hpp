@@ -63,6 +63,7 @@ class EurocDataset {
   std::vector<std::string> missing_, warnings_;
 
   struct ImageEntry;
+  void warn(const std::string& msg);  // logged and kept in warnings()
   void checkImuCoverage(const std::filesystem::path& imu_csv);
   void checkSynchronisation(const std::vector<ImageEntry>& entries, Duration tolerance);
 };
@@ -73,7 +74,8 @@ ImageU8Ptr decodeCalibratedImage(const CameraImage& image, const CameraConfig& c
 
 /// Reads an IMU data.csv (t[ns], w xyz [rad/s], a xyz [m/s^2]); stamps must increase. With
 /// `limits`, samples beyond its ranges (ImuConfig::implausible) are dropped and, if any were,
-/// one message naming the file, the count and the first lines is logged and stored in `warning`.
+/// one message names the file, the count and the first lines: stored in `warning` if given,
+/// else logged.
 std::vector<ImuSample> readEurocImu(const std::filesystem::path& csv, const ImuConfig* limits = nullptr,
                                     std::string* warning = nullptr);
 
