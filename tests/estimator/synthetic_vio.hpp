@@ -43,6 +43,10 @@ inline SyntheticVio makeSyntheticVio(const SyntheticVioOptions& o) {
   SyntheticVio out;
   sim::Scenario sc = sim::loadScenario(o.scenario);
   out.config = sim::scenarioConfig(sc);
+  // No solver time budget: a test's estimate must not depend on how loaded or how slow (a
+  // sanitizer build) the machine is. With the 40 ms budget two runs of the same samples
+  // differed by 3e-5 m of ATE on a loaded CI machine under ASan.
+  out.config.estimator = offlineOptions(out.config.estimator);
   const Timestamp t0 = fromSeconds(1000.0);
   const auto traj = sim::makeTrajectory(sc.trajectory, t0, o.duration_s + 1.0, sc.base_dir);
   sim::ImuSynthOptions io = sc.imu_synth;
