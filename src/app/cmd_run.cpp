@@ -51,6 +51,8 @@ int runRun(const RunArgs& a) {
              s.map_points);
   fmt::print("initialised at {}\n", s.initialized_at_s ? fmt::format("{:.2f} s", *s.initialized_at_s) : "never");
   fmt::print("failures/resets {}{}\n", s.failures.size(), s.failures.empty() ? "" : ": " + fmt::format("{}", fmt::join(s.failures, "; ")));
+  if (s.imu_gaps_bridged > 0)
+    fmt::print("IMU gaps bridged on vision {} ({:.2f} s in all)\n", s.imu_gaps_bridged, s.imu_bridged_s);
   fmt::print("dropped frames {}\n", s.dropped_frames);
   for (std::size_t c = 0; c < s.cameras.size(); ++c)
     fmt::print("front-end {} CPU per frame: {}\n", s.cameras[c], ms(s.frontend_cpu_ms_per_camera[c]));

@@ -76,6 +76,7 @@ struct Estimator::Impl {
   std::deque<ImuSample> imu;
   Timestamp last_frame_t = std::numeric_limits<Timestamp>::min();
   int dropped_imu = 0, implausible_imu = 0, dropped_frames = 0, resets = 0;
+  std::optional<Timestamp> bridging_since;  ///< the start of the IMU gap being bridged on vision
   // (removed, kept) by the outlier test among the newest frame's landmarks, for the last frames.
   static constexpr std::size_t kOutlierFrames = 5;
   std::deque<std::pair<int, int>> outlier_history;
@@ -122,10 +123,17 @@ struct Estimator::Impl {
   }
 
   // ---- IMU ------------------------------------------------------------------------------
-  std::unique_ptr<Preintegration> preintegrate(const std::vector<ImuSample>& s, const Vec3& ba, const Vec3& bg) const {
+  // `uncovered` per step (uncoveredSteps): the steps an IMU gap leaves to guesswork.
+  std::unique_ptr<Preintegration> preintegrate(const std::vector<ImuSample>& s, const std::vector<bool>& uncovered,
+                                               const Vec3& ba, const Vec3& bg) const {
     auto pre = std::make_unique<Preintegration>(s.front(), ba, bg, config.imu);
-    for (std::size_t k = 1; k < s.size(); ++k) pre->add(s[k]);
+    for (std::size_t k = 1; k < s.size(); ++k) pre->add(s[k], uncovered[k - 1]);
     return pre;
+  }
+  std::unique_ptr<Preintegration> preintegrate(Timestamp t0, Timestamp t1, const Vec3& ba, const Vec3& bg,
+                                               double* max_gap) const {
+    const auto s = imuInterval(imu, t0, t1, max_gap);
+    return preintegrate(s, uncoveredSteps(imu, s, opt.max_imu_gap_s), ba, bg);
   }
 
   void pruneImu() {
@@ -195,6 +203,7 @@ struct Estimator::Impl {
     prior_blocks.clear();
     state_prior.reset();
     blind_since.reset();
+    bridging_since.reset();
     outlier_history.clear();
     initialized = false;
     prop.reset();
@@ -255,8 +264,11 @@ struct Estimator::Impl {
     std::vector<ImuSample> s = prev.pre->samples();
     const auto& more = cur.pre->samples();
     s.insert(s.end(), more.begin() + 1, more.end());
+    std::vector<bool> uncovered = prev.pre->uncoveredSteps();
+    const auto& more_uncovered = cur.pre->uncoveredSteps();
+    uncovered.insert(uncovered.end(), more_uncovered.begin(), more_uncovered.end());
     const Frame& before = *window[window.size() - 3];
-    cur.pre = preintegrate(s, before.ba(), before.bg());
+    cur.pre = preintegrate(s, uncovered, before.ba(), before.bg());
     features.removeFrame(prev.id, cameraPose());
     window.erase(window.end() - 2);
   }
@@ -469,9 +481,21 @@ struct Estimator::Impl {
 
   // ---- failure detection ---------------------------------------------------------------
   std::string detectFailure(const Frame& f, double max_gap) {
-    if (max_gap > opt.max_imu_gap_s)
-      return fmt::format("IMU gap of {:.3f} s before this frame (more than estimator.max_imu_gap_s = {})", max_gap,
-                         opt.max_imu_gap_s);
+    if (max_gap > opt.max_imu_gap_s) {
+      // An IMU gap the cameras can carry (estimator.max_imu_bridge_s): the frame's interval
+      // carries the unknown motion's noise (Preintegration::add), so vision sets its motion,
+      // which it can where one camera alone has enough landmarks to place the frame.
+      if (max_gap > opt.max_imu_bridge_s)
+        return fmt::format("IMU gap of {:.3f} s before this frame (more than estimator.{} = {})", max_gap,
+                           opt.max_imu_bridge_s > opt.max_imu_gap_s ? "max_imu_bridge_s" : "max_imu_gap_s",
+                           std::max(opt.max_imu_bridge_s, opt.max_imu_gap_s));
+      const std::vector<int> seen = trackedPerCamera(f, true);
+      const int most = *std::max_element(seen.begin(), seen.end());
+      if (most < opt.min_tracked_landmarks)
+        return fmt::format("IMU gap of {:.3f} s before this frame (more than estimator.max_imu_gap_s = {}) and too few "
+                           "landmarks to bridge it on vision ({} in the best camera, estimator.min_tracked_landmarks = {})",
+                           max_gap, opt.max_imu_gap_s, most, opt.min_tracked_landmarks);
+    }
     if (f.ba().norm() > opt.max_accel_bias)
       return fmt::format("accelerometer bias {:.2f} m/s^2 beyond estimator.max_accel_bias", f.ba().norm());
     if (f.bg().norm() > opt.max_gyro_bias)
@@ -507,6 +531,20 @@ struct Estimator::Impl {
     return {};
   }
 
+  // Says when the estimate starts to run on vision across an IMU gap and, at the first frame
+  // the IMU covers again, how long that was.
+  void noteBridging(Timestamp prev_t, double uncovered_s) {
+    if (uncovered_s > 0 && !bridging_since) {
+      bridging_since = prev_t;
+      spdlog::warn("estimator: IMU gap after t={}: the cameras carry the estimate until the IMU is back",
+                   formatSeconds(prev_t));
+    } else if (uncovered_s == 0 && bridging_since) {
+      spdlog::info("estimator: IMU gap bridged on vision from t={} to t={} ({:.3f} s)", formatSeconds(*bridging_since),
+                   formatSeconds(prev_t), toSeconds(prev_t - *bridging_since));
+      bridging_since.reset();
+    }
+  }
+
   // ---- per frame -----------------------------------------------------------------------
   Timestamp stateTime(const FrontendFrame& frame) const { return rig.stateTime(frame); }
 
@@ -526,7 +564,8 @@ struct Estimator::Impl {
   // frame), the IMU is quiet and the estimate is already slow. Without it a standing rig,
   // whose features never get parallax to be triangulated, drifts on the IMU alone.
   bool atRest(const Frame& cur) {
-    if (window.size() < 2 || cur.v().norm() > 0.2) return false;
+    // (Across an IMU gap the samples are held or interpolated: quiet, but not at rest.)
+    if (window.size() < 2 || cur.v().norm() > 0.2 || cur.pre->uncoveredTime() > 0) return false;
     const Frame& prev = *window[window.size() - 2];
     int common = 0;
     for (const auto& [id, l] : features.landmarks())
@@ -554,9 +593,7 @@ struct Estimator::Impl {
       setState(*f, frames[k].second);
       f->predicted = frames[k].second.T_world_body;
       if (!window.empty()) {
-        double gap;
-        const auto s = imuInterval(imu, window.back()->t, f->t, &gap);
-        f->pre = preintegrate(s, window.back()->ba(), window.back()->bg());
+        f->pre = preintegrate(window.back()->t, f->t, window.back()->ba(), window.back()->bg(), nullptr);
       }
       addObservations(*f, *frames[k].first);
       window.push_back(std::move(f));
@@ -625,11 +662,12 @@ struct Estimator::Impl {
     // Preintegrate and predict.
     const Frame& last = *window.back();
     double max_gap = 0;
-    const auto samples = imuInterval(imu, last.t, t, &max_gap);
     auto f = std::make_unique<Frame>();
     f->id = next_frame_id++;
     f->t = t;
-    f->pre = preintegrate(samples, last.ba(), last.bg());
+    f->pre = preintegrate(last.t, t, last.ba(), last.bg(), &max_gap);
+    const double uncovered_s = f->pre->uncoveredTime();  // this frame's own, before a merge
+    const Timestamp prev_t = last.t;
     Vec3 p, v;
     Quat q;
     const Pose Tl = fromBlock(last.pose);
@@ -677,6 +715,8 @@ struct Estimator::Impl {
       res.cpu_ms = cpuMs() - c0;
       return res;
     }
+    noteBridging(prev_t, uncovered_s);
+    res.imu_bridged_s = uncovered_s;
     res.initialized = true;
     res.keyframe = newest.keyframe;
     res.state = newest.state();

@@ -19,10 +19,14 @@ ImuFactor::ImuFactor(const Preintegration& pre)
   jv_ba_ = J.block<3, 3>(6, 9);
   jv_bg_ = J.block<3, 3>(6, 12);
   // The bias blocks' covariance grows from zero; a floor keeps the information finite.
+  // Whitened by the covariance's own Cholesky factor, cov = L L^T: sqrt_info = L^-1, whose
+  // square is the information, without the explicit inverse of a matrix whose variances span
+  // ten decades inside an IMU gap (the guessed motion's against the gyro bias's); inverted
+  // first, a nearly singular one there factored into weights of 1e19.
   Mat15 cov = pre.covariance();
   for (int k = 0; k < 15; ++k) cov(k, k) = std::max(cov(k, k), 1e-12);
-  const Mat15 info = cov.inverse();
-  sqrt_info_ = Eigen::LLT<Mat15>(info).matrixL().transpose();
+  const Eigen::LLT<Mat15> llt(cov);
+  sqrt_info_ = llt.matrixL().solve(Mat15::Identity());
   gravity_ = Vec3(0, 0, -pre.gravityMagnitude());
 }
 

@@ -43,6 +43,32 @@ std::vector<ImuSample> imuInterval(const std::deque<ImuSample>& imu, Timestamp t
   return out;
 }
 
+std::vector<bool> uncoveredSteps(const std::deque<ImuSample>& imu, const std::vector<ImuSample>& interval,
+                                 double tolerated_gap_s) {
+  std::vector<bool> out(interval.size() > 1 ? interval.size() - 1 : 0, imu.empty());
+  if (imu.empty()) return out;
+  const auto later = [](const ImuSample& s, Timestamp t) { return s.t < t; };
+  for (std::size_t k = 0; k + 1 < interval.size(); ++k) {
+    const Timestamp a = interval[k].t, b = interval[k + 1].t;
+    // The raw samples either side of the step: the last at or before a, the first at or after b.
+    const auto hi = std::lower_bound(imu.begin(), imu.end(), b, later);
+    auto lo = std::upper_bound(imu.begin(), imu.end(), a, [](Timestamp t, const ImuSample& s) { return t < s.t; });
+    const bool has_lo = lo != imu.begin();
+    if (has_lo) --lo;
+    double span;
+    if (has_lo && hi != imu.end())
+      span = toSeconds(hi->t - lo->t);
+    else if (has_lo)
+      span = toSeconds(b - lo->t);  // past the last sample: held since it
+    else if (hi != imu.end())
+      span = toSeconds(hi->t - a);  // before the first sample
+    else
+      span = toSeconds(b - a);
+    out[k] = span > tolerated_gap_s;
+  }
+  return out;
+}
+
 ImuStats imuStats(const std::vector<ImuSample>& samples) {
   ImuStats st;
   st.count = samples.size();

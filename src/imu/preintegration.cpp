@@ -1,6 +1,7 @@
 #include "mcvio/imu/preintegration.hpp"
 
 #include "mcvio/core/error.hpp"
+#include "mcvio/imu/imu_interval.hpp"
 
 namespace mcvio {
 
@@ -13,26 +14,46 @@ Preintegration::Preintegration(const ImuSample& first, const Vec3& ba, const Vec
   samples_.push_back(first);
 }
 
-void Preintegration::add(const ImuSample& s) {
+void Preintegration::add(const ImuSample& s, bool uncovered) {
   if (s.t <= samples_.back().t)
     throw Error(atTime("imu", s.t), "sample is not after the previous one (" + formatSeconds(samples_.back().t) + " s)");
-  step(samples_.back(), s);
+  step(samples_.back(), s, uncovered);
   samples_.push_back(s);
+  uncovered_.push_back(uncovered);
 }
 
 void Preintegration::repropagate(const Vec3& ba, const Vec3& bg) {
   ba_ = ba;
   bg_ = bg;
-  sum_dt_ = 0;
+  sum_dt_ = uncovered_dt_ = 0;
   dp_.setZero();
   dv_.setZero();
   dq_.setIdentity();
   jacobian_.setIdentity();
   covariance_.setZero();
-  for (std::size_t i = 1; i < samples_.size(); ++i) step(samples_[i - 1], samples_[i]);
+  for (std::size_t i = 1; i < samples_.size(); ++i) step(samples_[i - 1], samples_[i], uncovered_[i - 1]);
 }
 
-void Preintegration::step(const ImuSample& s0, const ImuSample& s1) {
+void Preintegration::step(const ImuSample& s0, const ImuSample& s1, bool uncovered) {
+  // A step across a gap is cut into steps of at most kMaxUncoveredStepS between the
+  // interpolated samples: as one midpoint step its position and velocity noise would both come
+  // from the same two samples, fully correlated, and the covariance singular (the continuous
+  // model's correlation is 0.87).
+  const Timestamp span = s1.t - s0.t, max_step = fromSeconds(kMaxUncoveredStepS);
+  if (uncovered && span > max_step) {
+    const Timestamp n = (span + max_step - 1) / max_step;  // in integer time: a gap cut by frames gets the same steps
+    ImuSample a = s0;
+    for (Timestamp k = 1; k <= n; ++k) {
+      const ImuSample b = k == n ? s1 : interpolateImu(s0, s1, s0.t + span * k / n);
+      integrate(a, b, true);
+      a = b;
+    }
+    return;
+  }
+  integrate(s0, s1, uncovered);
+}
+
+void Preintegration::integrate(const ImuSample& s0, const ImuSample& s1, bool uncovered) {
   const double dt = toSeconds(s1.t - s0.t);
   const Vec3 a0 = s0.accel - ba_, a1 = s1.accel - ba_;
   const Vec3 w = 0.5 * (s0.gyro + s1.gyro) - bg_;
@@ -74,9 +95,14 @@ void Preintegration::step(const ImuSample& s0, const ImuSample& s1) {
   // 2 sigma^2 / dt makes the step's mean measurement carry sigma^2 / dt, so that the
   // integrated noise grows as sigma^2 T, as continuous white noise does (per-sample
   // sigma^2 / dt would halve it: the midpoint steps share samples). Checked by Monte Carlo.
+  // An uncovered step adds the unknown motion's density, so that the guess over a gap grows
+  // as sigma^2 T however the gap's time is cut into steps (by the frames in it).
   Eigen::Matrix<double, 18, 1> q;
-  const double na = 2.0 * noise_.accel_noise_density * noise_.accel_noise_density / dt;
-  const double ng = 2.0 * noise_.gyro_noise_density * noise_.gyro_noise_density / dt;
+  const double qa = noise_.accel_noise_density * noise_.accel_noise_density +
+                    (uncovered ? kUnknownAccelDensity * kUnknownAccelDensity : 0.0);
+  const double qg = noise_.gyro_noise_density * noise_.gyro_noise_density +
+                    (uncovered ? kUnknownGyroDensity * kUnknownGyroDensity : 0.0);
+  const double na = 2.0 * qa / dt, ng = 2.0 * qg / dt;
   const double wa = noise_.accel_random_walk * noise_.accel_random_walk * dt;
   const double wg = noise_.gyro_random_walk * noise_.gyro_random_walk * dt;
   q << na, na, na, ng, ng, ng, na, na, na, ng, ng, ng, wa, wa, wa, wg, wg, wg;
@@ -85,6 +111,7 @@ void Preintegration::step(const ImuSample& s0, const ImuSample& s1) {
   dv_ += acc * dt;
   dq_ = q1;
   sum_dt_ += dt;
+  if (uncovered) uncovered_dt_ += dt;
   jacobian_ = F * jacobian_;
   covariance_ = F * covariance_ * F.transpose() + G * q.asDiagonal() * G.transpose();
 }

@@ -105,6 +105,8 @@ void Config::validate() const {
   check(e.min_tracked_landmarks >= 0, "estimator.min_tracked_landmarks", "must not be negative");
   check(e.max_blind_time_s > 0, "estimator.max_blind_time_s", "must be positive");
   check(e.max_imu_gap_s > 0, "estimator.max_imu_gap_s", "must be positive");
+  check(e.max_imu_bridge_s >= 0 && std::isfinite(e.max_imu_bridge_s), "estimator.max_imu_bridge_s",
+        "must be a time in seconds (at most estimator.max_imu_gap_s: every gap resets)");
   check(e.max_outlier_share > 0 && e.max_outlier_share <= 1, "estimator.max_outlier_share", "must be in (0, 1]");
   check(initializer.min_tracked_features > 0, "initializer.min_tracked_features", "must be positive");
   check(initializer.min_parallax_px > 0, "initializer.min_parallax_px", "must be positive");
@@ -238,6 +240,7 @@ void estimatorFields(O& e, V&& v) {
   v("min_tracked_landmarks", e.min_tracked_landmarks);
   v("max_blind_time_s", e.max_blind_time_s);
   v("max_imu_gap_s", e.max_imu_gap_s);
+  v("max_imu_bridge_s", e.max_imu_bridge_s);
   v("max_outlier_share", e.max_outlier_share);
 }
 

@@ -197,25 +197,42 @@ void EurocDataset::checkSynchronisation(const std::vector<ImageEntry>& entries, 
 // Frames the IMU does not cover cannot be estimated (the estimator declines or resets at
 // them); said once here, with the times, rather than discovered as a failure mid-run.
 void EurocDataset::checkImuCoverage(const fs::path& imu_csv) {
-  const double max_gap = config_.estimator.max_imu_gap_s;
-  std::vector<std::string> gaps;
+  const double max_gap = config_.estimator.max_imu_gap_s, max_bridge = config_.estimator.max_imu_bridge_s;
+  std::vector<std::string> bridged, resets;
   for (std::size_t k = 1; k < imu_.size(); ++k)
-    if (toSeconds(imu_[k].t - imu_[k - 1].t) > max_gap)
-      gaps.push_back(fmt::format("{:.3f} s after t={}", toSeconds(imu_[k].t - imu_[k - 1].t), formatSeconds(imu_[k - 1].t)));
-  if (!gaps.empty())
-    warn(fmt::format("{}: {} gap(s) longer than estimator.max_imu_gap_s ({:g} s), where the estimator will reset:",
-                     imu_csv.string(), gaps.size(), max_gap) +
-         firstOf(gaps, 5, "; "));
+    if (const double gap = toSeconds(imu_[k].t - imu_[k - 1].t); gap > max_gap)
+      (gap > max_bridge ? resets : bridged)
+          .push_back(fmt::format("{:.3f} s after t={}", gap, formatSeconds(imu_[k - 1].t)));
+  if (!bridged.empty())
+    warn(fmt::format("{}: {} gap(s) longer than estimator.max_imu_gap_s ({:g} s), which the estimator bridges on vision "
+                     "where a camera sees enough landmarks (else it resets):",
+                     imu_csv.string(), bridged.size(), max_gap) +
+         firstOf(bridged, 5, "; "));
+  if (!resets.empty())
+    warn(fmt::format("{}: {} gap(s) longer than estimator.{} ({:g} s), where the estimator will reset:", imu_csv.string(),
+                     resets.size(), max_bridge > max_gap ? "max_imu_bridge_s" : "max_imu_gap_s", std::max(max_gap, max_bridge)) +
+         firstOf(resets, 5, "; "));
   if (frames_.empty()) return;
   const auto before = std::count_if(frames_.begin(), frames_.end(), [&](const auto& f) { return f.t < imu_.front().t; });
+  const double carried = std::max(max_gap, max_bridge);  // past the IMU's end, what vision alone carries
   const auto after = std::count_if(frames_.begin(), frames_.end(),
-                                   [&](const auto& f) { return toSeconds(f.t - imu_.back().t) > max_gap; });
+                                   [&](const auto& f) { return toSeconds(f.t - imu_.back().t) > carried; });
+  const auto on_vision = std::count_if(frames_.begin(), frames_.end(), [&](const auto& f) {
+    const double past = toSeconds(f.t - imu_.back().t);
+    return past > max_gap && past <= carried;
+  });
   if (before > 0)
     warn(fmt::format("{}: the IMU starts at t={}, {:.3f} s after the first image: {} frame(s) before it cannot be estimated",
                      imu_csv.string(), formatSeconds(imu_.front().t), toSeconds(imu_.front().t - frames_.front().t), before));
-  if (after > 0)
-    warn(fmt::format("{}: the IMU ends at t={}, {:.3f} s before the last image: {} frame(s) after it cannot be estimated",
-                     imu_csv.string(), formatSeconds(imu_.back().t), toSeconds(frames_.back().t - imu_.back().t), after));
+  if (after > 0 || on_vision > 0) {
+    std::string what;
+    if (on_vision > 0)
+      what = fmt::format("{} frame(s) within estimator.max_imu_bridge_s ({:g} s) of it rest on vision alone", on_vision,
+                         max_bridge);
+    if (after > 0) what += fmt::format("{}{} frame(s) after it cannot be estimated", what.empty() ? "" : "; ", after);
+    warn(fmt::format("{}: the IMU ends at t={}, {:.3f} s before the last image: {}", imu_csv.string(),
+                     formatSeconds(imu_.back().t), toSeconds(frames_.back().t - imu_.back().t), what));
+  }
 }
 
 void EurocDataset::warn(const std::string& msg) {

@@ -101,6 +101,8 @@ std::string RunSummary::json() const {
   j["init_source"] = init_source;
   j["dropped_frames"] = dropped_frames;
   j["failures"] = failures;
+  j["imu_gaps_bridged"] = imu_gaps_bridged;
+  j["imu_bridged_s"] = imu_bridged_s;
   j["duration_s"] = duration_s;
   j["wall_s"] = wall_s;
   j["realtime_factor"] = realtime_factor;
@@ -404,6 +406,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
   std::vector<std::vector<double>> fe_cam(cams.size());
   Trajectory estimate;
   std::vector<Timestamp> resets;  // a new start from each
+  double bridging_s = 0;          // of the IMU gap being carried by vision
   std::size_t done = 0;
   try {
     while (auto item = backend_q.pop()) {
@@ -444,6 +447,14 @@ RunSummary runPipeline(const PipelineOptions& o) {
         summary.initialized_at_s = toSeconds(r.t - t_begin);
         summary.init_source = r.init_source;
       }
+      // A gap counts as bridged once the IMU covers a frame again (or the data ends in it);
+      // one that ends in a reset is a failure.
+      if (r.imu_bridged_s > 0) {
+        bridging_s += r.imu_bridged_s;
+      } else if (bridging_s > 0) {
+        if (r.failure.empty()) ++summary.imu_gaps_bridged, summary.imu_bridged_s += bridging_s;
+        bridging_s = 0;
+      }
       if (!r.failure.empty()) {
         summary.failures.push_back(fmt::format("t={}: {}", formatSeconds(r.t), r.failure));
         resets.push_back(r.t);
@@ -473,6 +484,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
       }
       if (o.progress) o.progress(++done, total_frames);
     }
+    if (bridging_s > 0) ++summary.imu_gaps_bridged, summary.imu_bridged_s += bridging_s;  // carried to the data's end
   } catch (...) {
     fail(std::current_exception());
   }

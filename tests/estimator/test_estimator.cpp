@@ -32,15 +32,15 @@ std::optional<Initialization> truthAt(const std::vector<GroundTruthState>& truth
   return std::nullopt;
 }
 
-// The synthetic sequence with 0.3 s of IMU missing at t = 3 s: one reset.
-test::SyntheticVio withImuGap(double duration_s) {
+// No IMU samples in (from, to) seconds after the first frame.
+test::SyntheticVio withImuGap(double duration_s, double from = 3.0, double to = 3.3) {
   test::SyntheticVioOptions o;
   o.duration_s = duration_s;
   auto data = test::makeSyntheticVio(o);
   const Timestamp t0 = data.frames.front().t;
   std::erase_if(data.imu, [&](const ImuSample& s) {
     const double t = toSeconds(s.t - t0);
-    return t > 3.0 && t < 3.3;
+    return t > from && t < to;
   });
   return data;
 }
@@ -184,7 +184,13 @@ TEST(Estimator, AllCamerasBlindResetsWithItsReasonAndReinitialises) {
 }
 
 TEST(Estimator, ImuGapResetsAndBadStampsAreDropped) {
+  // An IMU gap while the cameras see nothing (the features of its frames taken out): nothing
+  // can carry the estimate across it, so it resets.
   auto data = withImuGap(6.0);
+  const Timestamp t0 = data.frames.front().t;
+  for (auto& f : data.frames)
+    if (f.t - t0 > fromSeconds(3.0) && f.t - t0 < fromSeconds(3.3))
+      for (auto& cf : f.cameras) cf.features.clear();
   Estimator est(data.config, {});
   est.setInitSource([&](Timestamp t, const FrontendFrame&, const std::deque<ImuSample>&) { return truthAt(data.truth, t); });
   std::size_t i = 0;
@@ -209,9 +215,68 @@ TEST(Estimator, ImuGapResetsAndBadStampsAreDropped) {
     if (++k % 4 == 0) dropped += !est.addFrame(f).initialized;
   }
   ASSERT_EQ(failures.size(), 1u);
-  EXPECT_NE(failures[0].find("IMU gap"), std::string::npos) << failures[0];
+  EXPECT_NE(failures[0].find("IMU gap of 0.100 s before this frame (more than estimator.max_imu_gap_s = 0.05) and too few "
+                             "landmarks to bridge it on vision (0 in the best camera"),
+            std::string::npos)
+      << failures[0];
   EXPECT_EQ(dropped, static_cast<int>(data.frames.size()) / 4);
   EXPECT_TRUE(est.initialized());
+}
+
+TEST(Estimator, AnImuGapIsBridgedOnVision) {
+  // 0.3 s without IMU samples (a driver's hiccup) while both cameras track: the frames in it
+  // rest on vision (their intervals carry the unknown motion's noise), the run goes on without
+  // a reset, and the estimate over the gap is as good as the rest of the run.
+  const auto data = withImuGap(6.0);
+  test::SyntheticVioOptions o;
+  o.duration_s = 6.0;
+  const auto clean = test::makeSyntheticVio(o);
+  Estimator est(data.config, {}), ref_est(clean.config, {});
+  const RunResult r = run(data, est), ref = run(clean, ref_est);
+  EXPECT_TRUE(r.failures.empty()) << r.failures.front();
+  EXPECT_EQ(r.estimate.size(), ref.estimate.size());
+  // Frames at 3.05-3.30 s: the first one's 50 ms since the last sample are within
+  // estimator.max_imu_gap_s; the other five bridge 0.05 s each (the last one the stretch
+  // from 3.25 s to the first sample after the gap, at 3.30 s).
+  double bridged = 0;
+  int frames = 0;
+  for (const auto& f : r.frames) {
+    bridged += f.imu_bridged_s;
+    frames += f.imu_bridged_s > 0;
+  }
+  EXPECT_EQ(frames, 5);
+  EXPECT_NEAR(bridged, 0.25, 1e-6);
+  // Vision places each frame to millimetres (1 px on landmarks a few metres away, ~100 of
+  // them); the error over the gap stays at the run's level, well below what the guessed
+  // motion alone would allow (1.1 m/s of velocity over 0.3 s).
+  EXPECT_LT(r.ate, 2.0 * ref.ate + 0.002);
+  const Timestamp t0 = data.frames.front().t;
+  double worst = 0;  // started from the truth, so in its frame
+  for (const auto& p : r.estimate)
+    if (p.t - t0 >= fromSeconds(2.9) && p.t - t0 <= fromSeconds(3.4))
+      worst = std::max(worst, (p.pose.p() - truthAt(data.truth, p.t)->state.T_world_body.p()).norm());
+  EXPECT_LT(worst, 0.02);
+  // Bridging off: the same gap resets.
+  Config no_bridge = data.config;
+  no_bridge.estimator.max_imu_bridge_s = 0;
+  Estimator strict(no_bridge, {});
+  const RunResult s = run(data, strict);
+  ASSERT_EQ(s.failures.size(), 1u);
+  EXPECT_NE(s.failures[0].find("IMU gap of 0.100 s before this frame (more than estimator.max_imu_gap_s = 0.05)"),
+            std::string::npos)
+      << s.failures[0];
+}
+
+TEST(Estimator, AnImuGapLongerThanTheBridgeResets) {
+  const auto data = withImuGap(6.0, 3.0, 3.8);
+  Estimator est(data.config, {});
+  const RunResult r = run(data, est);
+  // Held since the sample at 3.0 s, the frame at 3.55 s is 0.55 s past it.
+  ASSERT_EQ(r.failures.size(), 1u);
+  EXPECT_NE(r.failures[0].find("IMU gap of 0.550 s before this frame (more than estimator.max_imu_bridge_s = 0.5)"),
+            std::string::npos)
+      << r.failures[0];
+  EXPECT_LT(r.ate, 0.05);
 }
 
 TEST(Estimator, AnImuGlitchIsDroppedNotIntegrated) {
@@ -274,8 +339,9 @@ TEST(Estimator, AStartAfterAResetContinuesFromTheLastEstimate) {
   // truth turned by 1 rad about gravity and moved 10 m). It is moved to continue from the last
   // estimate that passed the failure tests, in position and yaw: the output does not jump
   // back to an origin. Roll and pitch stay the start's (gravity's), and the stretch after the
-  // reset is as accurate as before it. A ground-truth start is taken as it comes.
-  auto data = withImuGap(6.0);
+  // reset is as accurate as before it. A ground-truth start is taken as it comes. The reset:
+  // an IMU gap of 0.8 s, longer than vision bridges.
+  auto data = withImuGap(6.0, 3.0, 3.8);
   const Quat turn(Eigen::AngleAxisd(1.0, Vec3::UnitZ()));
   Estimator est(data.config, {});
   int starts = 0;
@@ -317,8 +383,8 @@ TEST(Estimator, AStartAfterAResetContinuesFromTheLastEstimate) {
 
 TEST(Estimator, FramesPastTheImusEndReset) {
   // The IMU stops at 2 s and the frames go on: each frame's own interval (50 ms) is within
-  // estimator.max_imu_gap_s, but the time since the last sample is not. The estimator resets
-  // once and estimates nothing it would have to extrapolate for more than the allowed gap.
+  // estimator.max_imu_gap_s, but the time since the last sample is not. Vision carries the
+  // estimate for estimator.max_imu_bridge_s; then it resets once and estimates nothing further.
   test::SyntheticVioOptions o;
   o.duration_s = 4.0;
   auto data = test::makeSyntheticVio(o);
@@ -327,9 +393,9 @@ TEST(Estimator, FramesPastTheImusEndReset) {
   Estimator est(data.config, {});
   const RunResult r = run(data, est);
   ASSERT_EQ(r.failures.size(), 1u);
-  EXPECT_NE(r.failures[0].find("IMU gap of 0.100 s"), std::string::npos) << r.failures[0];
+  EXPECT_NE(r.failures[0].find("IMU gap of 0.550 s"), std::string::npos) << r.failures[0];
   ASSERT_FALSE(r.estimate.empty());
-  EXPECT_LE(r.estimate.back().t, t_end + fromSeconds(data.config.estimator.max_imu_gap_s));
+  EXPECT_LE(r.estimate.back().t, t_end + fromSeconds(data.config.estimator.max_imu_bridge_s));
   EXPECT_LT(r.ate, 0.05);
 }
 

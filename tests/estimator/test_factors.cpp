@@ -115,12 +115,14 @@ TEST(ImuFactor, MatchesThePreintegrationResidualAndNumericJacobians) {
     std::vector<double*> params = {pi.data(), sbi.data(), pj.data(), sbj.data()};
     double r[15];
     ASSERT_TRUE(cost->Evaluate(params.data(), r, nullptr));
-    // The same residual as the (independent, double) preintegration code, whitened.
+    // The same residual as the (independent, double) preintegration code, whitened: its
+    // squared norm is the Mahalanobis distance r^T cov^-1 r, here by an LDLT solve (the factor
+    // whitens by the inverse Cholesky factor; any square root of the information gives it).
     const Vec15 ref = pre.residual(Ti.p(), Ti.q(), vi, bai, bgi, Tj.p(), Tj.q(), vj, baj, bgj);
     Mat15 cov = pre.covariance();
     for (int k = 0; k < 15; ++k) cov(k, k) = std::max(cov(k, k), 1e-12);
-    const Mat15 L = Eigen::LLT<Mat15>(cov.inverse()).matrixL().transpose();
-    EXPECT_LT((Eigen::Map<Vec15>(r) - L * ref).norm(), 1e-6 * std::max(1.0, (L * ref).norm()));
+    const double mahalanobis = ref.dot(cov.ldlt().solve(ref));
+    EXPECT_NEAR(Eigen::Map<Vec15>(r).squaredNorm(), mahalanobis, 1e-6 * std::max(1.0, mahalanobis));
     expectJacobiansMatch(*cost, {pm.get(), nullptr, pm.get(), nullptr}, params);
   }
   // At the true states the whitened residual is small (noise-free data: integration error only).

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <deque>
 #include <random>
 
@@ -157,6 +158,55 @@ TEST(Preintegration, RejectsSamplesOutOfOrder) {
   EXPECT_LT(r.norm(), 1e-12);
 }
 
+TEST(Preintegration, AGapCarriesTheUnknownMotionsNoiseWhateverItsSteps) {
+  // In free fall across a 0.3 s gap (zero specific force, so that the rotation's noise does not
+  // reach the velocity through it): as one uncovered step (two samples) or cut by frames into six
+  // of 50 ms, the covariance is the continuous white-noise model's with the unknown motion's
+  // density added to the sensor's, q = sigma^2 + k^2: var(v) = q T, var(p) = q T^3 / 3, their
+  // correlation sqrt(3) / 2, var(theta) = q_g T. Both are cut into the same 5 ms steps, so they
+  // agree to rounding; 5 ms steps of T = 0.3 s put the discrete var(p) (dt / T)^2 / 4 = 0.007 %
+  // below the continuous one, the rest is exact.
+  const ImuConfig cfg = euroc();
+  const Vec3 g = Vec3::Zero();
+  const Timestamp T = fromSeconds(0.3);
+  Preintegration one({0, Vec3::Zero(), g}, Vec3::Zero(), Vec3::Zero(), cfg);
+  one.add({T, Vec3::Zero(), g}, true);
+  Preintegration six({0, Vec3::Zero(), g}, Vec3::Zero(), Vec3::Zero(), cfg);
+  for (int k = 1; k <= 6; ++k) six.add({T * k / 6, Vec3::Zero(), g}, true);
+  EXPECT_NEAR(one.uncoveredTime(), 0.3, 1e-12);
+  EXPECT_NEAR(six.uncoveredTime(), 0.3, 1e-12);
+  EXPECT_LT((one.covariance() - six.covariance()).norm(), 1e-12 * one.covariance().norm());
+  const double qa = cfg.accel_noise_density * cfg.accel_noise_density +
+                    Preintegration::kUnknownAccelDensity * Preintegration::kUnknownAccelDensity;
+  const double qg = cfg.gyro_noise_density * cfg.gyro_noise_density +
+                    Preintegration::kUnknownGyroDensity * Preintegration::kUnknownGyroDensity;
+  // The bias random walks add their T^3 / 3 terms (7e-8 of var(v)).
+  const double var_v = qa * 0.3 + cfg.accel_random_walk * cfg.accel_random_walk * 0.027 / 3;
+  const double var_theta = qg * 0.3 + cfg.gyro_random_walk * cfg.gyro_random_walk * 0.027 / 3;
+  const Mat15& C = one.covariance();
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(C(6 + a, 6 + a) / var_v, 1.0, 1e-8) << a;  // the walk's discrete sum: 2e-9
+    EXPECT_NEAR(C(a, a) / (qa * 0.027 / 3), 1.0, 2e-4) << a;
+    EXPECT_NEAR(C(a, 6 + a) / std::sqrt(C(a, a) * C(6 + a, 6 + a)), std::sqrt(3.0) / 2, 1e-4) << a;
+    EXPECT_NEAR(C(3 + a, 3 + a) / var_theta, 1.0, 1e-8) << a;
+  }
+  // Positive definite, so the IMU factor can whiten by its Cholesky factor; also for one
+  // frame's 50 ms wholly inside a gap (as one midpoint step it was singular: its position
+  // and velocity noise came from the same two samples).
+  Preintegration frame({0, Vec3::Zero(), g}, Vec3::Zero(), Vec3::Zero(), cfg);
+  frame.add({fromSeconds(0.05), Vec3::Zero(), g}, true);
+  EXPECT_EQ(Eigen::LLT<Mat15>(C).info(), Eigen::Success);
+  EXPECT_EQ(Eigen::LLT<Mat15>(frame.covariance()).info(), Eigen::Success);
+  // The same samples, covered: the sensor's noise alone.
+  Preintegration covered({0, Vec3::Zero(), g}, Vec3::Zero(), Vec3::Zero(), cfg);
+  covered.add({T, Vec3::Zero(), g});
+  EXPECT_EQ(covered.uncoveredTime(), 0.0);
+  EXPECT_LT(covered.covariance()(6, 6), 1e-5 * C(6, 6));
+  // Repropagated about other biases, the steps stay uncovered.
+  one.repropagate(Vec3(0.1, 0, 0), Vec3::Zero());
+  EXPECT_NEAR(one.covariance()(6, 6) / var_v, 1.0, 1e-8);
+}
+
 // The interval helper the estimator and the initializer share: end points interpolated at
 // exactly t0 and t1, raw samples in between, gaps reported (also a buffer that ends early).
 TEST(ImuInterval, InterpolatesTheEndsAndReportsGaps) {
@@ -183,6 +233,26 @@ TEST(ImuInterval, InterpolatesTheEndsAndReportsGaps) {
   // sample (90 ms), or a run would go on estimating on extrapolated IMU forever.
   imuInterval(imu, 160'000'000LL, 190'000'000LL, &gap);
   EXPECT_NEAR(gap, 0.09, 1e-12);
+}
+
+// Which steps of an interval the raw samples do not cover: those in a gap longer than the
+// tolerated one, past the last sample or before the first by more than it.
+TEST(ImuInterval, UncoveredStepsAreThoseOfAGap) {
+  std::deque<ImuSample> imu;
+  for (int k = 0; k <= 10; ++k)
+    if (k != 6) imu.push_back({k * 10'000'000LL, Vec3(k, 0, 0), Vec3::Zero()});  // 100 Hz, 50 -> 70 ms
+  const auto s = imuInterval(imu, 45'000'000LL, 75'000'000LL);  // 45, 50, 70, 75 ms
+  ASSERT_EQ(s.size(), 4u);
+  EXPECT_EQ(uncoveredSteps(imu, s, 0.015), (std::vector<bool>{false, true, false}));
+  EXPECT_EQ(uncoveredSteps(imu, s, 0.021), (std::vector<bool>{false, false, false}));  // 20 ms is tolerated
+  // Past the end (100 ms): held, and uncovered once more than the tolerance past it.
+  const auto late = imuInterval(imu, 95'000'000LL, 130'000'000LL);  // 95, 100, 130 ms
+  EXPECT_EQ(uncoveredSteps(imu, late, 0.02), (std::vector<bool>{false, true}));
+  EXPECT_EQ(uncoveredSteps(imu, late, 0.031), (std::vector<bool>{false, false}));
+  EXPECT_EQ(uncoveredSteps(imu, imuInterval(imu, 140'000'000LL, 150'000'000LL), 0.045), (std::vector<bool>{true}));
+  // Before the first sample (0 ms).
+  EXPECT_EQ(uncoveredSteps(imu, imuInterval(imu, -30'000'000LL, 10'000'000LL), 0.02), (std::vector<bool>{true, false}));
+  EXPECT_EQ(uncoveredSteps({}, s, 0.02), (std::vector<bool>{true, true, true}));
 }
 
 // Mean and per-sample standard deviation of both sensors (the static start and the

@@ -301,14 +301,24 @@ TEST(EurocReader, AnImuSampleBeyondTheSensorsRangeIsDroppedAndNamed) {
 
 TEST(EurocReader, FramesTheImuDoesNotCoverAreWarnedOfWithTheirTimes) {
   // Frames at 1.00, 1.05, 1.10 and 1.15 s; estimator.max_imu_gap_s is 0.05 s.
+  // estimator.max_imu_bridge_s is 0.5 s, or 0.08 s where `bridge` says so.
   TinyDataset d("euroc_imu_cover");
-  auto warningsFor = [&](const std::function<bool(int)>& keep) {
+  auto warningsFor = [&](const std::function<bool(int)>& keep, double bridge = 0.5) {
     d.rewrite("mav0/imu0/data.csv", tinyImu(keep));
-    return EurocDataset::open(d.root, d.config()).warnings();
+    Config cfg = d.config();
+    cfg.estimator.max_imu_bridge_s = bridge;
+    return EurocDataset::open(d.root, cfg).warnings();
   };
   EXPECT_TRUE(warningsFor([](int) { return true; }).empty());
-  // Ends at 1.05 s: the frame at 1.15 s is 0.1 s past it (1.10 s is within the 0.05 s).
+  // Ends at 1.05 s: the frame at 1.15 s is 0.1 s past it (1.10 s is within the 0.05 s): it
+  // rests on vision, or with a bridge shorter than that it cannot be estimated.
   auto w = warningsFor([](int i) { return i <= 10; });
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("the IMU ends at t=1.050000000, 0.100 s before the last image: 1 frame(s) within "
+                      "estimator.max_imu_bridge_s (0.5 s) of it rest on vision alone"),
+            std::string::npos)
+      << w[0];
+  w = warningsFor([](int i) { return i <= 10; }, 0.08);
   ASSERT_EQ(w.size(), 1u);
   EXPECT_NE(w[0].find("the IMU ends at t=1.050000000, 0.100 s before the last image: 1 frame(s) after it cannot be estimated"),
             std::string::npos)
@@ -318,11 +328,18 @@ TEST(EurocReader, FramesTheImuDoesNotCoverAreWarnedOfWithTheirTimes) {
   ASSERT_EQ(w.size(), 1u);
   EXPECT_NE(w[0].find("the IMU starts at t=1.060000000, 0.060 s after the first image: 2 frame(s) before it"), std::string::npos)
       << w[0];
-  // 1.055 -> 1.145 s missing: a 0.09 s gap, named by where it starts.
+  // 1.055 -> 1.145 s missing: a 0.09 s gap, named by where it starts; bridged, or beyond a
+  // 0.08 s bridge a reset.
   w = warningsFor([](int i) { return i <= 11 || i >= 29; });
   ASSERT_EQ(w.size(), 1u);
-  EXPECT_NE(w[0].find("1 gap(s) longer than estimator.max_imu_gap_s (0.05 s), where the estimator will reset: 0.090 s after "
-                      "t=1.055000000"),
+  EXPECT_NE(w[0].find("1 gap(s) longer than estimator.max_imu_gap_s (0.05 s), which the estimator bridges on vision where "
+                      "a camera sees enough landmarks (else it resets): 0.090 s after t=1.055000000"),
+            std::string::npos)
+      << w[0];
+  w = warningsFor([](int i) { return i <= 11 || i >= 29; }, 0.08);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("1 gap(s) longer than estimator.max_imu_bridge_s (0.08 s), where the estimator will reset: 0.090 s "
+                      "after t=1.055000000"),
             std::string::npos)
       << w[0];
 }

@@ -126,36 +126,61 @@ TEST(Pipeline, WritesEveryOutputAndFollowsTheTruth) {
   }
 }
 
-TEST(Pipeline, OneCameraBlackForTenSecondsDoesNotStopTheRun) {
-  auto o = options("run_black");
-  o.faults.push_back(parseStreamFault("black:cam1:1.5:11.5", configForDataset(o.dataset, std::nullopt)));
-  const RunSummary s = runPipeline(o);
-  EXPECT_TRUE(s.failures.empty()) << s.failures.front();
-  EXPECT_EQ(s.estimated_frames, s.frames);
-  ASSERT_TRUE(s.ate_rmse_m.has_value());
-  // cam0 alone over 60 s measures ~3 cm (docs/benchmarks.md); 13 s, mostly on one camera: 5 cm.
-  EXPECT_LT(*s.ate_rmse_m, 0.05);
+namespace {
+
+RunSummary runWithFault(const std::string& name, const std::string& fault) {
+  auto o = options(name);
+  o.faults.push_back(parseStreamFault(fault, configForDataset(o.dataset, std::nullopt)));
+  return runPipeline(o);
 }
 
-TEST(Pipeline, DroppedFramesOfOneCameraDoNotStopTheRun) {
-  // cam0 delivers nothing for 2 s (the frames carry cam1 only), then comes back.
-  auto o = options("run_drop");
-  o.faults.push_back(parseStreamFault("drop:cam0:3:5", configForDataset(o.dataset, std::nullopt)));
-  const RunSummary s = runPipeline(o);
+// A run the fault did not break: no reset, every frame estimated, the ATE below a bound.
+void expectUnbroken(const RunSummary& s, double max_ate_m) {
   EXPECT_TRUE(s.failures.empty()) << s.failures.front();
   EXPECT_EQ(s.frames, 261u);
   EXPECT_EQ(s.estimated_frames, s.frames);
   ASSERT_TRUE(s.ate_rmse_m.has_value());
-  EXPECT_LT(*s.ate_rmse_m, 0.05);
+  EXPECT_LT(*s.ate_rmse_m, max_ate_m);
+}
+
+}  // namespace
+
+TEST(Pipeline, OneCameraBlackForTenSecondsDoesNotStopTheRun) {
+  // cam0 alone over 60 s measures ~3 cm (docs/benchmarks.md); 13 s, mostly on one camera: 5 cm.
+  expectUnbroken(runWithFault("run_black", "black:cam1:1.5:11.5"), 0.05);
+}
+
+TEST(Pipeline, DroppedFramesOfOneCameraDoNotStopTheRun) {
+  // cam0 delivers nothing for 2 s (the frames carry cam1 only), then comes back.
+  expectUnbroken(runWithFault("run_drop", "drop:cam0:3:5"), 0.05);
+}
+
+TEST(Pipeline, AnImuGapIsBridgedOnVision) {
+  // 0.4 s without IMU while both cameras track (the front-end's own tracks): no reset, every
+  // frame estimated, as accurate as the plain run (< 3 cm), and the summary says so.
+  const RunSummary s = runWithFault("run_imu_bridge", "imu-gap:3:3.4");
+  expectUnbroken(s, 0.03);
+  EXPECT_EQ(s.imu_gaps_bridged, 1u);
+  // The fault takes the samples in [3.0, 3.4) s: the frame at 3.05 s is 55 ms past the last
+  // one (2.995 s), so from 3.00 s to the first sample after the gap (3.40 s).
+  EXPECT_NEAR(s.imu_bridged_s, 0.40, 1e-6);
+  const auto j = nlohmann::json::parse(s.json());
+  EXPECT_EQ(j["imu_gaps_bridged"].get<int>(), 1);
 }
 
 TEST(Pipeline, AnImuGapResetsWithItsReasonAndTheRunGoesOn) {
+  // 0.8 s: longer than estimator.max_imu_bridge_s.
   auto o = options("run_imu_gap");
-  o.faults.push_back(parseStreamFault("imu-gap:3:3.4", configForDataset(o.dataset, std::nullopt)));
+  o.faults.push_back(parseStreamFault("imu-gap:3:3.8", configForDataset(o.dataset, std::nullopt)));
   const RunSummary s = runPipeline(o);
-  // One reset: no new start is attempted until the IMU covers a frame again.
+  // One reset: no new start is attempted until the IMU covers a frame again. Vision carried
+  // the first 0.5 s of the gap, which does not count as a bridged one.
+  EXPECT_EQ(s.imu_gaps_bridged, 0u);
   ASSERT_EQ(s.failures.size(), 1u);
-  EXPECT_NE(s.failures.front().find("IMU gap"), std::string::npos) << s.failures.front();
+  // At 3.50 s, 0.505 s after the last sample (2.995 s).
+  EXPECT_NE(s.failures.front().find("IMU gap of 0.505 s before this frame (more than estimator.max_imu_bridge_s = 0.5)"),
+            std::string::npos)
+      << s.failures.front();
   // Frames inside the gap are not estimated; after it the ground truth starts it again.
   EXPECT_LT(s.estimated_frames, s.frames);
   EXPECT_GT(s.estimated_frames, s.frames - 12);

@@ -64,6 +64,7 @@ struct EstimatorFrameResult {
   double solve_wall_ms = 0, solve_cpu_ms = 0;  ///< the optimisation alone
   double wall_ms = 0, cpu_ms = 0;              ///< all of addFrame (marginalization included)
   bool optimized = false;
+  double imu_bridged_s = 0;       ///< seconds of this frame's interval in an IMU gap, carried by vision
   std::string failure;            ///< non-empty: a failure was detected here and the estimator reset
 };
 

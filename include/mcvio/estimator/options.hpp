@@ -31,7 +31,12 @@ struct EstimatorOptions {
   double max_rotation_jump_deg = 20.0;  ///< same, rotation
   int min_tracked_landmarks = 10;       ///< per camera; fewer in every camera counts as blind
   double max_blind_time_s = 3.0;        ///< IMU-only time (all cameras blind) before a reset
-  double max_imu_gap_s = 0.05;          ///< a longer gap between IMU samples resets
+  double max_imu_gap_s = 0.05;          ///< a longer gap between IMU samples is a gap: bridged on vision or reset
+  /// The longest IMU gap the cameras carry: its frames' intervals carry the unknown motion's
+  /// noise and vision sets their motion, where one camera has min_tracked_landmarks landmarks
+  /// (with depth) in every frame of it. A longer gap, or one with too few landmarks, resets.
+  /// At most max_imu_gap_s: every gap resets.
+  double max_imu_bridge_s = 0.5;
   /// Share of the newest frames' landmarks (with depth) that the outlier test rejects, pooled
   /// over the last 5 frames, beyond which vision and the IMU disagree: the state went wrong
   /// (an IMU glitch within the sensor's range) and vision is being thrown away. Measured: at

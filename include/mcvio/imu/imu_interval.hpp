@@ -18,6 +18,14 @@ ImuSample interpolateImu(const ImuSample& a, const ImuSample& b, Timestamp t);
 /// starting after t0 as a gap up to it.
 std::vector<ImuSample> imuInterval(const std::deque<ImuSample>& imu, Timestamp t0, Timestamp t1, double* max_gap_s = nullptr);
 
+/// Per step of `interval` (imuInterval's output; step k runs from sample k to k + 1): whether
+/// it lies in a stretch the raw samples do not cover, that is between two raw samples more
+/// than `tolerated_gap_s` apart, or more than that past the last raw sample or before the
+/// first. Such a step's motion is a guess (interpolated or held), which the preintegration
+/// must not weigh as a measurement.
+std::vector<bool> uncoveredSteps(const std::deque<ImuSample>& imu, const std::vector<ImuSample>& interval,
+                                 double tolerated_gap_s);
+
 /// Mean and standard deviation (RMS about the mean, per sample) of gyro and accelerometer
 /// over some samples: how the initializer's static start and the estimator's zero-velocity
 /// test tell a rig at rest.

@@ -26,12 +26,25 @@ class Preintegration {
   Preintegration(const ImuSample& first, const Vec3& bias_accel, const Vec3& bias_gyro, const ImuConfig& noise);
 
   /// Adds the next sample (midpoint rule between the previous sample and this one).
-  void add(const ImuSample& s);
+  /// `uncovered`: the step to it bridges a stretch without raw samples (an IMU gap; see
+  /// uncoveredSteps): its motion is a guess, so it carries the unknown motion's noise
+  /// (kUnknownAccelDensity, kUnknownGyroDensity) on top of the sensor's, and the factor built on
+  /// this interval leaves the motion to vision.
+  void add(const ImuSample& s, bool uncovered = false);
+  /// White-noise densities of the motion an IMU gap hides, against the interpolated or held
+  /// samples that stand in for it: over a 0.3 s gap 1.1 m/s of velocity and 16 deg of
+  /// rotation at one sigma, about a handheld rig's or a drone's changes in that time, and
+  /// hundreds of times what a 1 px bearing on a landmark constrains.
+  static constexpr double kUnknownAccelDensity = 2.0;  ///< [m/s^2/sqrt(Hz)]
+  static constexpr double kUnknownGyroDensity = 0.5;   ///< [rad/s/sqrt(Hz)]
+  static constexpr double kMaxUncoveredStepS = 0.005;  ///< a gap is integrated in steps of at most this
   /// Integrates everything again about new bias estimates (when they moved too far for the
   /// first-order correction to hold).
   void repropagate(const Vec3& bias_accel, const Vec3& bias_gyro);
 
   double dt() const { return sum_dt_; }
+  /// Seconds of the interval in uncovered steps (0 for an interval the IMU covers).
+  double uncoveredTime() const { return uncovered_dt_; }
   const Vec3& deltaP() const { return dp_; }
   const Quat& deltaQ() const { return dq_; }
   const Vec3& deltaV() const { return dv_; }
@@ -55,14 +68,18 @@ class Preintegration {
   void predict(const Vec3& Pi, const Quat& Qi, const Vec3& Vi, Vec3& Pj, Quat& Qj, Vec3& Vj) const;
 
   const std::vector<ImuSample>& samples() const { return samples_; }
+  /// Per step (samples()[k] to [k + 1]): whether it was added as uncovered.
+  const std::vector<bool>& uncoveredSteps() const { return uncovered_; }
 
  private:
-  void step(const ImuSample& a, const ImuSample& b);
+  void step(const ImuSample& a, const ImuSample& b, bool uncovered);       // cuts a gap into short steps
+  void integrate(const ImuSample& a, const ImuSample& b, bool uncovered);  // one midpoint step
   ImuConfig noise_;
   Vec3 gravity_;
   Vec3 ba_, bg_;
   std::vector<ImuSample> samples_;
-  double sum_dt_ = 0;
+  std::vector<bool> uncovered_;
+  double sum_dt_ = 0, uncovered_dt_ = 0;
   Vec3 dp_ = Vec3::Zero(), dv_ = Vec3::Zero();
   Quat dq_ = Quat::Identity();
   Mat15 jacobian_ = Mat15::Identity(), covariance_ = Mat15::Zero();

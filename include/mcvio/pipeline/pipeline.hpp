@@ -50,6 +50,8 @@ struct RunSummary {
   std::optional<double> initialized_at_s;  ///< seconds from the start of the data used
   std::string init_source;                 ///< how the (first) initialisation was made
   std::vector<std::string> failures;       ///< "t=...: reason"
+  std::size_t imu_gaps_bridged = 0;        ///< IMU gaps the cameras carried across (estimator.max_imu_bridge_s); not one that ended in a reset
+  double imu_bridged_s = 0;                ///< their time, in all
   double duration_s = 0, wall_s = 0, realtime_factor = 0;
   Summary frontend_cpu_ms_per_frame, frontend_wall_ms_per_frame;
   std::vector<Summary> frontend_cpu_ms_per_camera;
