@@ -88,8 +88,9 @@ TEST(FivePoint, RansacRecoversThePoseWith30PercentOutliers) {
 namespace {
 
 // Runs the initializer frame by frame on synthetic tracks; returns the result and its time.
+// The frames of the first `dark_s` seconds from the start carry no features (a lens cap).
 std::optional<std::pair<Initialization, double>> initialise(const test::SyntheticVio& data, std::vector<int> cams,
-                                                            double start_s) {
+                                                            double start_s, double dark_s = 0) {
   Initializer init(data.config, cams);
   std::deque<ImuSample> imu;
   std::size_t i = 0;
@@ -103,9 +104,12 @@ std::optional<std::pair<Initialization, double>> initialise(const test::Syntheti
     FrontendFrame sub;
     sub.t = f.t;
     for (const auto& cf : f.cameras)
-      if (std::find(cams.begin(), cams.end(), cf.camera) != cams.end()) sub.cameras.push_back(cf);
+      if (std::find(cams.begin(), cams.end(), cf.camera) != cams.end()) {
+        sub.cameras.push_back(cf);
+        if (f.t < t0 + fromSeconds(dark_s)) sub.cameras.back().features.clear();
+      }
     if (auto r = init.addFrame(f.t, sub, imu)) return std::make_pair(*r, toSeconds(f.t - t0));
-    if (toSeconds(f.t - t0) > 4.0) break;
+    if (toSeconds(f.t - t0) > 4.0 + dark_s) break;
   }
   return std::nullopt;
 }
@@ -220,6 +224,23 @@ TEST(Initializer, LinearAlignmentRecoversScaleGravityAndVelocitiesFromExactInput
   EXPECT_NEAR(j->scale_sigma, r->scale_sigma / std::sqrt(2.0), 0.1 * r->scale_sigma);
 }
 
+TEST(Initializer, StartsAfterADarkSpell) {
+  // The first second without features in any camera (a lens cap, a blind spell before a
+  // reset), then the usual tracks: it initialises as soon after the dark as a plain start from
+  // there. The dark first frame used to stay the window's oldest, with no parallax to any later
+  // frame: nothing initialised in the 4 s after it.
+  test::SyntheticVioOptions o;
+  o.duration_s = 8.0;
+  const auto data = test::makeSyntheticVio(o);
+  const auto plain = initialise(data, {0, 1}, 1.0);
+  const auto r = initialise(data, {0, 1}, 0.0, 1.0);
+  ASSERT_TRUE(plain && r);
+  // From the first frame after the dark the window is the plain start's: the same frame.
+  EXPECT_NEAR(r->second - 1.0, plain->second, 0.026);
+  const auto& gt = truthAt(data, r->first.state.t);
+  EXPECT_NEAR(r->first.state.v_world.norm(), gt.v_world.norm(), 0.1 * gt.v_world.norm() + 0.05);
+}
+
 TEST(Initializer, InitialisesAFisheyeRigAndSaysWhyItCannotWithoutFeatures) {
   test::SyntheticVioOptions o;
   o.scenario = "helmet-fisheye";
@@ -234,7 +255,8 @@ TEST(Initializer, InitialisesAFisheyeRigAndSaysWhyItCannotWithoutFeatures) {
   EXPECT_NEAR(r->first.state.v_world.norm(), gt.v_world.norm(), 0.1 * gt.v_world.norm() + 0.05);
   EXPECT_LT(r->second, 3.0);
 
-  // No features at all: every attempt fails and says which check failed for which camera.
+  // No features at all: every attempt fails and says why (no frame ties to the one before,
+  // so the window keeps starting again), naming the camera.
   Initializer init(data.config, {0, 1});
   std::deque<ImuSample> imu;
   std::size_t i = 0;
@@ -250,8 +272,9 @@ TEST(Initializer, InitialisesAFisheyeRigAndSaysWhyItCannotWithoutFeatures) {
     EXPECT_FALSE(init.addFrame(f.t, f, imu));
   }
   const std::string why = init.lastFailure();
-  EXPECT_NE(why.find(data.config.cameras[0].name + ":"), std::string::npos) << why;
-  EXPECT_NE(why.find("correspondences"), std::string::npos) << why;
+  EXPECT_NE(why.find("the newest frame shares 0 features with the one before in " + data.config.cameras[0].name),
+            std::string::npos)
+      << why;
 }
 
 TEST(Initializer, WaitsWhileTheAlignedScaleIsUncertainAndSaysSo) {

@@ -155,6 +155,23 @@ TEST(Pipeline, DroppedFramesOfOneCameraDoNotStopTheRun) {
   expectUnbroken(runWithFault("run_drop", "drop:cam0:3:5"), 0.05);
 }
 
+TEST(Pipeline, ADarkStartInitialisesOnceTheCamerasSee) {
+  // Both cameras black for the first second (a lens cap, an exposure settling), with the
+  // built-in initialisation: it starts after the dark within the plain run's bound (3 s, the
+  // test below) and is as accurate (5 cm). It used to never start.
+  auto o = options("run_dark_start");
+  o.init = "auto";
+  const Config cfg = configForDataset(o.dataset, std::nullopt);
+  o.faults = {parseStreamFault("black:cam0:0:1", cfg), parseStreamFault("black:cam1:0:1", cfg)};
+  const RunSummary s = runPipeline(o);
+  ASSERT_TRUE(s.initialized_at_s.has_value());
+  EXPECT_GT(*s.initialized_at_s, 1.0);
+  EXPECT_LT(*s.initialized_at_s, 1.0 + 3.0);
+  EXPECT_TRUE(s.failures.empty()) << s.failures.front();
+  ASSERT_TRUE(s.ate_rmse_m.has_value());
+  EXPECT_LT(*s.ate_rmse_m, 0.05);
+}
+
 TEST(Pipeline, AnImuGapIsBridgedOnVision) {
   // 0.4 s without IMU while both cameras track (the front-end's own tracks): no reset, every
   // frame estimated, as accurate as the plain run (< 3 cm), and the summary says so.

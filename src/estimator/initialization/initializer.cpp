@@ -284,10 +284,31 @@ std::optional<Initialization> Initializer::addFrame(Timestamp t, const FrontendF
   if (window_.size() >= 2) {
     const WindowFrame& prev = window_[window_.size() - 2];
     double best = 0;
-    for (std::size_t s = 0; s < cameras_.size(); ++s) best = std::max(best, parallaxPx(static_cast<int>(s), prev, window_.back(), imu, nullptr));
-    // Enough parallax, and spaced so that a full window can span min_window_span_s.
-    const double spacing = opt_.min_window_span_s / std::max(1, config_.estimator.window_size);
-    newest_kept_ = best >= config_.estimator.keyframe_parallax_px && toSeconds(window_.back().t - prev.t) >= 0.9 * spacing;
+    int linked = -1;  // the most features any camera shares between the two
+    std::size_t linked_slot = 0;
+    for (std::size_t s = 0; s < cameras_.size(); ++s) {
+      int common = 0;
+      best = std::max(best, parallaxPx(static_cast<int>(s), prev, window_.back(), imu, &common));
+      if (common > linked) linked = common, linked_slot = s;
+    }
+    restarted_.clear();
+    if (linked < config_.estimator.min_tracked_landmarks) {
+      restarted_ = fmt::format("the newest frame shares {} features with the one before in {}, its best camera (fewer "
+                               "than estimator.min_tracked_landmarks = {}): the window starts again from it",
+                               linked, config_.cameras[static_cast<std::size_t>(cameras_[linked_slot])].name,
+                               config_.estimator.min_tracked_landmarks);
+      // The newest frame has (almost) nothing in common with the last one kept: the window
+      // before it cannot be tied to what comes next, and measured against a frame without
+      // features no later frame ever has parallax. It starts again from the newest. (Kept,
+      // a first frame taken in the dark — a lens cap, a blind spell before a reset — held
+      // the window for good: 12 s of good frames after a 1 s dark start, none estimated.)
+      window_.erase(window_.begin(), window_.end() - 1);
+      newest_kept_ = true;
+    } else {
+      // Enough parallax, and spaced so that a full window can span min_window_span_s.
+      const double spacing = opt_.min_window_span_s / std::max(1, config_.estimator.window_size);
+      newest_kept_ = best >= config_.estimator.keyframe_parallax_px && toSeconds(window_.back().t - prev.t) >= 0.9 * spacing;
+    }
   }
   while (static_cast<int>(window_.size()) > config_.estimator.window_size + 1) window_.pop_front();
 
@@ -351,7 +372,7 @@ std::optional<Initialization> Initializer::tryStatic(const std::deque<ImuSample>
 std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<ImuSample>& imu, InitAttempt& attempt) {
   std::size_t n = window_.size();
   if (n < 2) {
-    attempt.reason = "one frame so far";
+    attempt.reason = restarted_.empty() ? "one frame so far" : restarted_;
     return std::nullopt;
   }
   const WindowFrame& newest = window_.back();

@@ -94,6 +94,7 @@ class Initializer {
   const std::vector<Pose>& T_body_cam_;
   std::deque<WindowFrame> window_;
   bool newest_kept_ = true;
+  std::string restarted_;  ///< why the window last started again from its newest frame (empty: it did not)
   std::vector<InitAttempt> attempts_;
 };
 
