@@ -54,6 +54,8 @@ int runRun(const RunArgs& a) {
   if (s.imu_gaps_bridged > 0)
     fmt::print("IMU gaps bridged on vision {} ({:.2f} s in all)\n", s.imu_gaps_bridged, s.imu_bridged_s);
   fmt::print("dropped frames {}\n", s.dropped_frames);
+  if (s.repeated_images > 0)
+    fmt::print("repeated camera images left out {} (a camera that repeats its last image)\n", s.repeated_images);
   for (std::size_t c = 0; c < s.cameras.size(); ++c)
     fmt::print("front-end {} CPU per frame: {}\n", s.cameras[c], ms(s.frontend_cpu_ms_per_camera[c]));
   fmt::print("front-end ({}{}) CPU per frame, all cameras: {}\n", s.frontend, s.frontend_profile.empty() ? "" : ", " + s.frontend_profile,
@@ -96,7 +98,7 @@ void addRunCommand(CLI::App& app, Commands& commands) {
   sub->add_option("--start", args->start, "start this many seconds into the sequence")->check(nonNegative());
   sub->add_option("--duration", args->duration, "run this many seconds (default: to the end)")->check(positive());
   sub->add_option("--fault", args->faults,
-                  "inject a fault: drop:CAM:FROM:TO, black:CAM:FROM:TO or imu-gap:FROM:TO (seconds from the start)");
+                  "inject a fault: drop:CAM:FROM:TO, black:CAM:FROM:TO, freeze:CAM:FROM:TO or imu-gap:FROM:TO (seconds from the start)");
   sub->add_flag("--json", args->json, "print the summary as JSON on stdout");
   sub->add_flag("--quiet", args->quiet, "no progress display");
   commands.push_back({sub, [args] { return runRun(*args); }});

@@ -95,6 +95,7 @@ Frontend::Frontend(const Config& config, std::vector<int> cameras, const std::st
       trackers_.push_back(makeCameraTracker(backend_, std::move(s)));
   }
   last_t_.assign(cameras_.size(), 0);
+  last_image_.resize(cameras_.size());
   const std::size_t hw = std::max(1u, std::thread::hardware_concurrency());
   const std::size_t n = threads > 0 ? static_cast<std::size_t>(threads) : std::min(hw, cameras_.size());
   pool_ = std::make_unique<ThreadPool>(n);
@@ -135,12 +136,26 @@ FrontendFrame Frontend::process(const MultiCameraFrame& frame) {
     if (it == cameras_.end()) continue;
     // A camera image that cannot be decoded (truncated file) or is not the calibrated size is
     // skipped with its name; the other cameras of the frame still count.
+    const auto slot = static_cast<std::size_t>(it - cameras_.begin());
+    ImageU8Ptr image;
     try {
-      jobs.push_back({static_cast<std::size_t>(it - cameras_.begin()),
-                      decodeCalibratedImage(*im, config_.cameras[static_cast<std::size_t>(im->camera)]), im->t});
+      image = decodeCalibratedImage(*im, config_.cameras[static_cast<std::size_t>(im->camera)]);
     } catch (const Error& e) {
       spdlog::warn("{}; image skipped", e.what());
+      continue;
     }
+    // A repeat costs a full compare; a new image differs within its first bytes.
+    const ImageU8Ptr& last = last_image_[slot];
+    if (last && (last == image || (last->width == image->width && last->height == image->height &&
+                                   std::equal(last->pixels.begin(), last->pixels.end(), image->pixels.begin())))) {
+      if (++repeated_images_ <= 5 || repeated_images_ % 100 == 0)
+        spdlog::warn("{} at t={}: the same image as the camera's previous one (a stalled driver, or black frames); left "
+                     "out ({} so far)",
+                     im->image.source(), formatSeconds(im->t), repeated_images_);
+      continue;
+    }
+    last_image_[slot] = image;
+    jobs.push_back({slot, std::move(image), im->t});
   }
   std::vector<CameraFeatures> results(jobs.size());
   pool_->parallelFor(jobs.size(), [&](std::size_t i) {

@@ -8,6 +8,7 @@
 #include <condition_variable>
 #include <cstdio>
 #include <exception>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -49,8 +50,10 @@ StreamFault parseStreamFault(const std::string& text, const Config& config) {
     f.kind = StreamFault::Kind::ImuGap;
     f.from_s = number(parts[1]);
     f.to_s = number(parts[2]);
-  } else if (parts.size() == 4 && (parts[0] == "drop" || parts[0] == "black")) {
-    f.kind = parts[0] == "drop" ? StreamFault::Kind::DropCamera : StreamFault::Kind::BlackCamera;
+  } else if (parts.size() == 4 && (parts[0] == "drop" || parts[0] == "black" || parts[0] == "freeze")) {
+    f.kind = parts[0] == "drop"    ? StreamFault::Kind::DropCamera
+             : parts[0] == "black" ? StreamFault::Kind::BlackCamera
+                                   : StreamFault::Kind::FreezeCamera;
     f.camera = -1;
     for (std::size_t c = 0; c < config.cameras.size(); ++c)
       if (config.cameras[c].name == parts[1] || std::to_string(c) == parts[1]) f.camera = static_cast<int>(c);
@@ -58,7 +61,7 @@ StreamFault parseStreamFault(const std::string& text, const Config& config) {
     f.from_s = number(parts[2]);
     f.to_s = number(parts[3]);
   } else {
-    throw Error("--fault " + text, "expected drop:CAM:FROM:TO, black:CAM:FROM:TO or imu-gap:FROM:TO");
+    throw Error("--fault " + text, "expected drop:CAM:FROM:TO, black:CAM:FROM:TO, freeze:CAM:FROM:TO or imu-gap:FROM:TO");
   }
   if (!(f.to_s > f.from_s)) throw Error("--fault " + text, "the span must end after it starts");
   return f;
@@ -100,6 +103,7 @@ std::string RunSummary::json() const {
   j["initialized_at_s"] = initialized_at_s ? nlohmann::json(*initialized_at_s) : nlohmann::json(nullptr);
   j["init_source"] = init_source;
   j["dropped_frames"] = dropped_frames;
+  j["repeated_images"] = repeated_images;
   j["failures"] = failures;
   j["imu_gaps_bridged"] = imu_gaps_bridged;
   j["imu_bridged_s"] = imu_bridged_s;
@@ -203,6 +207,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
   const Timestamp t_end = o.duration_s > 0 ? t_begin + fromSeconds(o.duration_s) : std::numeric_limits<Timestamp>::max();
   std::vector<SensorEvent> stream;
   std::size_t total_frames = 0;
+  std::map<int, LazyImage> last_image;  // per camera, for freeze faults
   for (auto& e : events) {
     const Timestamp t = eventTime(e);
     if (t < t_begin || t > t_end) continue;
@@ -215,8 +220,14 @@ RunSummary runPipeline(const PipelineOptions& o) {
     auto& frame = std::get<MultiCameraFrame>(e);
     for (auto& im : frame.images) {
       if (!im) continue;
+      bool frozen = false;
       for (const auto& f : o.faults) {
         if (f.camera != im->camera || !inSpan(im->t, t_first, f)) continue;
+        if (f.kind == StreamFault::Kind::FreezeCamera) {
+          // The camera's last image before the span, again and again (a driver that stalls).
+          frozen = true;
+          if (const auto last = last_image.find(im->camera); last != last_image.end()) im->image = last->second;
+        }
         if (f.kind == StreamFault::Kind::DropCamera) {
           im.reset();
           break;
@@ -226,6 +237,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
           im->image = LazyImage::fromImage(ImageU8(cc.width, cc.height, 0), "black (injected fault)");
         }
       }
+      if (im && !frozen) last_image[im->camera] = im->image;
     }
     if (frame.count() == 0) continue;
     stream.push_back(std::move(frame));
@@ -501,6 +513,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
 
   // Summary and the end-of-run outputs (also after an error: what was estimated stays).
   summary.dropped_frames = dropped.load();
+  summary.repeated_images = frontend.repeatedImages();  // the front-end thread has joined
   const Timestamp t_last = eventTime(stream.back());
   summary.duration_s = toSeconds(t_last - eventTime(stream.front()));
   summary.realtime_factor = summary.wall_s > 0 ? summary.duration_s / summary.wall_s : 0;

@@ -707,3 +707,49 @@ TEST(Frontend, BadInputIsReported) {
   fe.addImu({10, Vec3::Zero(), Vec3::Zero()});
   EXPECT_THROW(fe.addImu({5, Vec3::Zero(), Vec3::Zero()}), Error);
 }
+
+TEST(Frontend, AnImageThatRepeatsThePreviousOneIsLeftOut) {
+  // A stalled driver hands out its last image again: the same bytes in a new buffer. Tracked,
+  // it would say nothing moved; it is left out of the frame (counted, with a warning), and the
+  // next new image is tracked from the last real one.
+  Config cfg = sim::scenarioConfig(sim::loadScenario("mono"));
+  const int w = cfg.cameras[0].width, h = cfg.cameras[0].height;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> grey(20, 235);
+  std::vector<double> cells(static_cast<std::size_t>((w / 8 + 2) * (h / 8 + 2)));
+  for (auto& c : cells) c = grey(rng);
+  // Blobs 8 px across (bilinear between random cell values), shifted by `dx` px.
+  auto texture = [&](double dx) {
+    ImageU8 im(w, h);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const double u = (x + dx) / 8.0 + 1, v = y / 8.0;
+        const int i = static_cast<int>(u), j = static_cast<int>(v);
+        const double a = u - i, b = v - j;
+        auto c = [&](int ci, int cj) { return cells[static_cast<std::size_t>(cj * (w / 8 + 2) + ci)]; };
+        const double val = (1 - a) * (1 - b) * c(i, j) + a * (1 - b) * c(i + 1, j) + (1 - a) * b * c(i, j + 1) + a * b * c(i + 1, j + 1);
+        im.pixels[static_cast<std::size_t>(y * w + x)] = static_cast<std::uint8_t>(val);
+      }
+    return im;
+  };
+  Frontend fe(cfg, {}, "cpu", 1);
+  auto frameAt = [](Timestamp t, ImageU8 image) {
+    MultiCameraFrame f;
+    f.t = t;
+    f.images.push_back(CameraImage{0, t, LazyImage::fromImage(std::move(image))});
+    return f;
+  };
+  const ImageU8 first = texture(0);
+  const FrontendFrame a = fe.process(frameAt(fromMillis(50), first));
+  ASSERT_EQ(a.cameras.size(), 1u);
+  ASSERT_GT(a.cameras[0].features.size(), 50u);
+  EXPECT_TRUE(fe.process(frameAt(fromMillis(100), first)).cameras.empty());  // a copy: new buffer, same bytes
+  EXPECT_TRUE(fe.process(frameAt(fromMillis(150), first)).cameras.empty());
+  EXPECT_EQ(fe.repeatedImages(), 2u);
+  const FrontendFrame b = fe.process(frameAt(fromMillis(200), texture(1.5)));
+  ASSERT_EQ(b.cameras.size(), 1u);
+  int tracked = 0;
+  for (const auto& f : b.cameras[0].features) tracked += f.track_length == 2;
+  EXPECT_GT(tracked, static_cast<int>(a.cameras[0].features.size()) / 2);
+  EXPECT_EQ(fe.repeatedImages(), 2u);
+}

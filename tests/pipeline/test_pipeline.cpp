@@ -155,6 +155,20 @@ TEST(Pipeline, DroppedFramesOfOneCameraDoNotStopTheRun) {
   expectUnbroken(runWithFault("run_drop", "drop:cam0:3:5"), 0.05);
 }
 
+TEST(Pipeline, CamerasRepeatingTheirLastImageDoNotStopTheRun) {
+  // Both cameras' drivers stall for a second, handing out their last image again: the repeats
+  // are left out (20 frames each), the IMU carries the second, and the run goes on. Tracked,
+  // they told the estimator the rig stood still (docs/benchmarks.md, 12 s of euroc-like: a
+  // reset at once and 39 frames lost; a 2 s stall reset twice, after a false static start).
+  auto o = options("run_freeze");
+  const Config cfg = configForDataset(o.dataset, std::nullopt);
+  o.faults = {parseStreamFault("freeze:cam0:4:5", cfg), parseStreamFault("freeze:cam1:4:5", cfg)};
+  const RunSummary s = runPipeline(o);
+  EXPECT_EQ(s.repeated_images, 40u);
+  expectUnbroken(s, 0.05);
+  EXPECT_THROW(parseStreamFault("freeze:cam9:4:5", cfg), Error);
+}
+
 TEST(Pipeline, ADarkStartInitialisesOnceTheCamerasSee) {
   // Both cameras black for the first second (a lens cap, an exposure settling), with the
   // built-in initialisation: it starts after the dark within the plain run's bound (3 s, the

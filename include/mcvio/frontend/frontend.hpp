@@ -34,8 +34,13 @@ class Frontend {
   /// The estimator's gyro bias: from now on rotations are bias-corrected and also serve the
   /// outlier test (before, only the prediction of where features go).
   void setGyroBias(const Vec3& bias);
-  /// Tracks every camera image of the frame. Decodes the images (not timed).
+  /// Tracks every camera image of the frame. Decodes the images (not timed). An image equal
+  /// to its camera's previous one byte for byte (a stalled driver repeating its last frame; a
+  /// real sensor's noise never repeats) is left out of the frame, with a warning, as if it had
+  /// not come: tracked, its zero motion would tell the estimator the rig stands still.
   FrontendFrame process(const MultiCameraFrame& frame);
+  /// Images left out so far as repeats of their camera's previous one.
+  std::size_t repeatedImages() const { return repeated_images_; }
 
   const std::string& backend() const { return backend_; }
   /// The cpu / cuda trackers' profile (frontend.profile, or the one `backend` named); empty
@@ -50,6 +55,8 @@ class Frontend {
   std::string backend_;
   std::vector<std::unique_ptr<CameraTracker>> trackers_;
   std::vector<Timestamp> last_t_;
+  std::vector<ImageU8Ptr> last_image_;  ///< per slot, for the repeat test
+  std::size_t repeated_images_ = 0;
   std::deque<ImuSample> imu_;
   std::optional<Vec3> gyro_bias_;
   std::unique_ptr<ThreadPool> pool_;

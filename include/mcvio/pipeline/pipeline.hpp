@@ -20,11 +20,12 @@ namespace mcvio {
 /// missing or black over a time span, or the IMU missing over a span. Times in seconds from
 /// the start of the sequence.
 struct StreamFault {
-  enum class Kind { DropCamera, BlackCamera, ImuGap } kind = Kind::DropCamera;
+  enum class Kind { DropCamera, BlackCamera, FreezeCamera, ImuGap } kind = Kind::DropCamera;
   int camera = 0;  ///< config camera index (camera faults)
   double from_s = 0, to_s = 0;
 };
-/// Parses "drop:CAM:FROM:TO", "black:CAM:FROM:TO" or "imu-gap:FROM:TO" (CAM: index or name).
+/// Parses "drop:CAM:FROM:TO", "black:CAM:FROM:TO", "freeze:CAM:FROM:TO" (the last image before
+/// FROM repeated) or "imu-gap:FROM:TO" (CAM: index or name).
 StreamFault parseStreamFault(const std::string& text, const Config& config);
 
 struct PipelineOptions {
@@ -50,6 +51,7 @@ struct RunSummary {
   std::optional<double> initialized_at_s;  ///< seconds from the start of the data used
   std::string init_source;                 ///< how the (first) initialisation was made
   std::vector<std::string> failures;       ///< "t=...: reason"
+  std::size_t repeated_images = 0;         ///< camera images equal to their camera's previous one, left out
   std::size_t imu_gaps_bridged = 0;        ///< IMU gaps the cameras carried across (estimator.max_imu_bridge_s); not one that ended in a reset
   double imu_bridged_s = 0;                ///< their time, in all
   double duration_s = 0, wall_s = 0, realtime_factor = 0;
