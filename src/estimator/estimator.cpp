@@ -485,10 +485,9 @@ struct Estimator::Impl {
       // An IMU gap the cameras can carry (estimator.max_imu_bridge_s): the frame's interval
       // carries the unknown motion's noise (Preintegration::add), so vision sets its motion,
       // which it can where one camera alone has enough landmarks to place the frame.
-      if (max_gap > opt.max_imu_bridge_s)
+      if (max_gap > opt.longestCarriedImuGap())
         return fmt::format("IMU gap of {:.3f} s before this frame (more than estimator.{} = {})", max_gap,
-                           opt.max_imu_bridge_s > opt.max_imu_gap_s ? "max_imu_bridge_s" : "max_imu_gap_s",
-                           std::max(opt.max_imu_bridge_s, opt.max_imu_gap_s));
+                           opt.longestCarriedImuGapKey(), opt.longestCarriedImuGap());
       const std::vector<int> seen = trackedPerCamera(f, true);
       const int most = *std::max_element(seen.begin(), seen.end());
       if (most < opt.min_tracked_landmarks)

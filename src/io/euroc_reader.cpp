@@ -197,11 +197,12 @@ void EurocDataset::checkSynchronisation(const std::vector<ImageEntry>& entries, 
 // Frames the IMU does not cover cannot be estimated (the estimator declines or resets at
 // them); said once here, with the times, rather than discovered as a failure mid-run.
 void EurocDataset::checkImuCoverage(const fs::path& imu_csv) {
-  const double max_gap = config_.estimator.max_imu_gap_s, max_bridge = config_.estimator.max_imu_bridge_s;
+  const EstimatorOptions& e = config_.estimator;
+  const double max_gap = e.max_imu_gap_s, carried = e.longestCarriedImuGap();
   std::vector<std::string> bridged, resets;
   for (std::size_t k = 1; k < imu_.size(); ++k)
     if (const double gap = toSeconds(imu_[k].t - imu_[k - 1].t); gap > max_gap)
-      (gap > max_bridge ? resets : bridged)
+      (gap > carried ? resets : bridged)
           .push_back(fmt::format("{:.3f} s after t={}", gap, formatSeconds(imu_[k - 1].t)));
   if (!bridged.empty())
     warn(fmt::format("{}: {} gap(s) longer than estimator.max_imu_gap_s ({:g} s), which the estimator bridges on vision "
@@ -210,11 +211,10 @@ void EurocDataset::checkImuCoverage(const fs::path& imu_csv) {
          firstOf(bridged, 5, "; "));
   if (!resets.empty())
     warn(fmt::format("{}: {} gap(s) longer than estimator.{} ({:g} s), where the estimator will reset:", imu_csv.string(),
-                     resets.size(), max_bridge > max_gap ? "max_imu_bridge_s" : "max_imu_gap_s", std::max(max_gap, max_bridge)) +
+                     resets.size(), e.longestCarriedImuGapKey(), carried) +
          firstOf(resets, 5, "; "));
   if (frames_.empty()) return;
   const auto before = std::count_if(frames_.begin(), frames_.end(), [&](const auto& f) { return f.t < imu_.front().t; });
-  const double carried = std::max(max_gap, max_bridge);  // past the IMU's end, what vision alone carries
   const auto after = std::count_if(frames_.begin(), frames_.end(),
                                    [&](const auto& f) { return toSeconds(f.t - imu_.back().t) > carried; });
   const auto on_vision = std::count_if(frames_.begin(), frames_.end(), [&](const auto& f) {
@@ -228,7 +228,7 @@ void EurocDataset::checkImuCoverage(const fs::path& imu_csv) {
     std::string what;
     if (on_vision > 0)
       what = fmt::format("{} frame(s) within estimator.max_imu_bridge_s ({:g} s) of it rest on vision alone", on_vision,
-                         max_bridge);
+                         e.max_imu_bridge_s);
     if (after > 0) what += fmt::format("{}{} frame(s) after it cannot be estimated", what.empty() ? "" : "; ", after);
     warn(fmt::format("{}: the IMU ends at t={}, {:.3f} s before the last image: {}", imu_csv.string(),
                      formatSeconds(imu_.back().t), toSeconds(frames_.back().t - imu_.back().t), what));

@@ -1,5 +1,6 @@
 #pragma once
 // Back-end options (the `estimator:` and `initializer:` blocks of the config).
+#include <algorithm>
 
 namespace mcvio {
 
@@ -37,6 +38,10 @@ struct EstimatorOptions {
   /// (with depth) in every frame of it. A longer gap, or one with too few landmarks, resets.
   /// At most max_imu_gap_s: every gap resets.
   double max_imu_bridge_s = 0.5;
+  /// The longest IMU gap that does not reset, and the key that sets it: the bridge, unless it
+  /// is no longer than max_imu_gap_s (then every gap resets).
+  double longestCarriedImuGap() const { return std::max(max_imu_gap_s, max_imu_bridge_s); }
+  const char* longestCarriedImuGapKey() const { return max_imu_bridge_s > max_imu_gap_s ? "max_imu_bridge_s" : "max_imu_gap_s"; }
   /// Share of the newest frames' landmarks (with depth) that the outlier test rejects, pooled
   /// over the last 5 frames, beyond which vision and the IMU disagree: the state went wrong
   /// (an IMU glitch within the sensor's range) and vision is being thrown away. Measured: at
