@@ -63,7 +63,7 @@ add_library(mcvio_estimator
 target_link_libraries(mcvio_estimator PUBLIC mcvio_imu mcvio_frontend Ceres::ceres PRIVATE spdlog::spdlog fmt::fmt)
 
 add_library(mcvio_eval eval/trajectory_eval.cpp eval/cloud_eval.cpp)
-target_link_libraries(mcvio_eval PUBLIC mcvio_io)
+target_link_libraries(mcvio_eval PUBLIC mcvio_io PRIVATE fmt::fmt)
 
 add_library(mcvio_report report/svg_plot.cpp report/report.cpp)
 target_link_libraries(mcvio_report PUBLIC mcvio_eval PRIVATE fmt::fmt nlohmann_json::nlohmann_json)

@@ -143,12 +143,16 @@ int runEvalCloud(const CloudArgs& a) {
     nlohmann::json j = {{"points", r.points},         {"registered", r.registered},
                         {"registered_share", r.points ? double(r.registered) / r.points : 0.0},
                         {"distance", statsJson(r.distance)}, {"scale", r.transform.scale},
-                        {"icp_iterations", r.icp_iterations}, {"point_to_plane", map.normals.size() == map.points.size()}};
+                        {"icp_iterations", r.icp_iterations}, {"point_to_plane", map.normals.size() == map.points.size()},
+                        {"map_spacing_m", r.map_spacing_m},   {"search_radius_m", r.search_radius_m}};
     fmt::print("{}\n", j.dump(2));
     return 0;
   }
   fmt::print("{} of {} points registered within {} m ({}), ICP iterations {}\n", r.registered, r.points, a.max_dist,
-             map.normals.size() == map.points.size() ? "distance to the map surface" : "distance to the nearest map point",
+             map.normals.size() == map.points.size()
+                 ? fmt::format("distance to the map surface; map samples {:.3f} m apart, searched to {:.3f} m", r.map_spacing_m,
+                               r.search_radius_m)
+                 : "distance to the nearest map point",
              r.icp_iterations);
   fmt::print("distance     rmse {:.6f}  mean {:.6f}  median {:.6f}  std {:.6f}  min {:.6f}  max {:.6f} m\n", r.distance.rmse,
              r.distance.mean, r.distance.median, r.distance.std, r.distance.min, r.distance.max);

@@ -474,7 +474,7 @@ struct Estimator::Impl {
     const auto pose = cameraPose();
     for (const auto& [id, l] : features.landmarks())
       if (l.has_depth && l.obs.front().frame == old.id && l.obs.size() >= 3)
-        finalized_points.push_back({l.id, l.camera, static_cast<int>(l.obs.size()), features.worldPoint(l, pose)});
+        finalized_points.push_back({l.id, l.camera, static_cast<int>(l.obs.size()), features.worldPoint(l, pose), old.t});
     features.removeFrame(old.id, pose);
     window.pop_front();
   }
@@ -783,7 +783,8 @@ std::vector<MapPoint> Estimator::windowPoints() const {
   const auto pose = impl_->cameraPose();
   for (const auto& [id, l] : impl_->features.landmarks())
     if (l.has_depth && l.obs.size() >= 3)
-      out.push_back({l.id, l.camera, static_cast<int>(l.obs.size()), impl_->features.worldPoint(l, pose)});
+      if (const Frame* host = impl_->frameById(l.obs.front().frame))
+        out.push_back({l.id, l.camera, static_cast<int>(l.obs.size()), impl_->features.worldPoint(l, pose), host->t});
   return out;
 }
 int Estimator::resets() const { return impl_->resets; }

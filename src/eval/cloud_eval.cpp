@@ -1,5 +1,10 @@
 #include "mcvio/eval/cloud_eval.hpp"
 
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <nanoflann.hpp>
 
 #include "mcvio/core/error.hpp"
@@ -20,26 +25,56 @@ using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<
 
 }  // namespace
 
+double mapSpacing(const PointCloud& map) {
+  if (map.points.size() < 2) return 0.0;
+  CloudAdaptor adaptor{map.points};
+  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  tree.buildIndex();
+  // Every k-th point (at most ~2000 of them): the nearest other point's distance.
+  const std::size_t step = std::max<std::size_t>(1, map.points.size() / 2000);
+  std::vector<double> d;
+  for (std::size_t i = 0; i < map.points.size(); i += step) {
+    unsigned idx[2] = {0, 0};
+    double d2[2] = {0, 0};
+    tree.knnSearch(map.points[i].data(), 2, idx, d2);
+    d.push_back(std::sqrt(d2[1]));
+  }
+  return computeStats(std::move(d)).median;
+}
+
 CloudResult evaluateCloud(const PointCloud& map, const PointCloud& cloud, const Similarity& initial, double max_dist, bool icp) {
   if (map.points.empty()) throw Error("eval-cloud", "the map has no points");
   if (cloud.points.empty()) throw Error("eval-cloud", "the cloud has no points");
+  if (!(max_dist > 0)) throw Error("eval-cloud", "--max-dist must be positive");
   CloudAdaptor adaptor{map.points};
   KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
   tree.buildIndex();
   CloudResult r;
   r.points = cloud.points.size();
   r.transform = initial;
-  auto nearest = [&](const Vec3& q, std::size_t& idx, double& d2) {
-    unsigned i = 0;  // nanoflann 1.4's default index type
-    tree.knnSearch(q.data(), 1, &i, &d2);
-    idx = i;
-  };
-  const double max2 = max_dist * max_dist;
-  // With normals in the map the distance is to the surface through the nearest map point
-  // (point-to-plane), independent of how densely the map is sampled; without, to the point.
+  // With normals in the map the distance is to the surface (point-to-plane), independent of
+  // how densely the map is sampled; without, to the nearest map point. A point on the
+  // surface of a map sampled every 16 cm lies up to ~11 cm from every sample, so with
+  // normals the samples searched reach max_dist + 2 x the map's spacing, and of the nearest
+  // four within that the one whose plane is closest gives the distance (near an edge the
+  // nearest sample may be on the other face).
   const bool planes = map.normals.size() == map.points.size();
-  auto distance = [&](const Vec3& q, std::size_t idx, double d2) {
-    return planes ? std::abs(map.normals[idx].dot(q - map.points[idx])) : std::sqrt(d2);
+  r.map_spacing_m = planes ? mapSpacing(map) : 0.0;
+  r.search_radius_m = planes ? max_dist + 2.0 * r.map_spacing_m : max_dist;
+  const double reach2 = r.search_radius_m * r.search_radius_m;
+  constexpr std::size_t kNeighbours = 4;
+  // The map sample that registers q and its distance, or false when none is close enough.
+  auto match = [&](const Vec3& q, std::size_t& best, double& dist) {
+    unsigned idx[kNeighbours];
+    double d2[kNeighbours];
+    const std::size_t n = tree.knnSearch(q.data(), planes ? kNeighbours : 1, idx, d2);
+    dist = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < n; ++k) {
+      if (d2[k] > reach2) break;  // sorted by distance
+      const double e = planes ? std::abs(map.normals[idx[k]].dot(q - map.points[idx[k]])) : std::sqrt(d2[k]);
+      if (e < dist) dist = e, best = idx[k];
+    }
+    return dist <= max_dist;
   };
   if (icp && planes) {
     // Point-to-plane ICP (linearised rotation), composed onto the initial similarity.
@@ -49,10 +84,9 @@ CloudResult evaluateCloud(const PointCloud& map, const PointCloud& cloud, const 
       std::size_t used = 0;
       for (const auto& p : cloud.points) {
         const Vec3 q = r.transform.apply(p);
-        std::size_t idx;
-        double d2;
-        nearest(q, idx, d2);
-        if (d2 > max2) continue;
+        std::size_t idx = 0;
+        double e;
+        if (!match(q, idx, e)) continue;
         const Vec3& nrm = map.normals[idx];
         Eigen::Matrix<double, 6, 1> row;
         row << q.cross(nrm), nrm;
@@ -74,10 +108,9 @@ CloudResult evaluateCloud(const PointCloud& map, const PointCloud& cloud, const 
       std::vector<Vec3> src, dst;
       for (const auto& p : cloud.points) {
         const Vec3 q = r.transform.apply(p);
-        std::size_t idx;
-        double d2;
-        nearest(q, idx, d2);
-        if (d2 <= max2) src.push_back(q), dst.push_back(map.points[idx]);
+        std::size_t idx = 0;
+        double e;
+        if (match(q, idx, e)) src.push_back(q), dst.push_back(map.points[idx]);
       }
       if (src.size() < 3) break;
       const Similarity step = umeyama(src, dst, false);
@@ -89,14 +122,32 @@ CloudResult evaluateCloud(const PointCloud& map, const PointCloud& cloud, const 
   }
   std::vector<double> d;
   for (const auto& p : cloud.points) {
-    std::size_t idx;
-    double d2;
-    const Vec3 q = r.transform.apply(p);
-    nearest(q, idx, d2);
-    if (d2 <= max2) d.push_back(distance(q, idx, d2));
+    std::size_t idx = 0;
+    double e;
+    if (match(r.transform.apply(p), idx, e)) d.push_back(e);
   }
   r.registered = d.size();
   r.distance = computeStats(d);
+  return r;
+}
+
+CloudResult evaluateRunCloud(const PointCloud& map, const std::vector<TimedPoint>& points, const StretchedEval& ev,
+                             double max_dist) {
+  PointCloud aligned;
+  std::size_t unaligned = 0;
+  for (const auto& tp : points) {
+    const auto st = std::find_if(ev.stretches.begin(), ev.stretches.end(),
+                                 [&](const Stretch& s) { return s.from <= tp.t && tp.t <= s.to; });
+    if (st == ev.stretches.end()) {
+      ++unaligned;
+      continue;
+    }
+    aligned.points.push_back(st->result.ate.align.apply(tp.p));
+  }
+  if (aligned.points.empty())
+    throw Error("eval-cloud", fmt::format("none of the {} points lies in an aligned stretch of the trajectory", points.size()));
+  CloudResult r = evaluateCloud(map, aligned, Similarity{}, max_dist, false);
+  r.unaligned = unaligned;
   return r;
 }
 

@@ -39,6 +39,7 @@ BackendBenchResult runBackendBench(const BackendBenchOptions& o) {
   r.dataset = std::filesystem::absolute(o.dataset).string();
   r.windows = o.windows;
   r.window_s = o.window_s;
+  r.has_map = std::filesystem::exists(o.dataset / "map.ply");
   auto subset = [&](std::string name, std::string frontend, std::vector<int> cams) {
     BackendBenchSubset b;
     b.name = std::move(name);
@@ -85,6 +86,10 @@ BackendBenchResult runBackendBench(const BackendBenchOptions& o) {
       s.start_s.push_back(p.start_s);
       s.ate_m.push_back(run.ate_rmse_m ? *run.ate_rmse_m : std::numeric_limits<double>::quiet_NaN());
       s.resets += run.failures.size();
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      s.cloud_points.push_back(run.cloud ? double(run.cloud->points) : nan);
+      s.cloud_registered.push_back(run.cloud ? double(run.cloud->registered) : nan);
+      s.cloud_rmse_m.push_back(run.cloud ? run.cloud->rmse_m : nan);
       if (run.backend_ms_per_optimization.count > 0) {
         medians.push_back(run.backend_ms_per_optimization.median);
         p95s.push_back(run.backend_ms_per_optimization.p95);
@@ -100,6 +105,9 @@ BackendBenchResult runBackendBench(const BackendBenchOptions& o) {
     s.backend_ms.median = medianOf(medians);
     s.backend_ms.p95 = medianOf(p95s);
     s.backend_ms.count = medians.size();
+    s.cloud_points_median = medianOf(s.cloud_points);
+    s.cloud_registered_median = medianOf(s.cloud_registered);
+    s.cloud_rmse_median_m = medianOf(s.cloud_rmse_m);
   }
   // Paired ratios, window by window.
   const auto& a = r.subsets.front().ate_m;
@@ -137,6 +145,18 @@ std::string BackendBenchResult::json() const {
                                        {"per_window", per}}},
                             {"backend_ms", {{"median", num(s.backend_ms.median)}, {"p95", num(s.backend_ms.p95)}}},
                             {"resets", s.resets}});
+    if (has_map) {
+      auto perWindow = [&](const std::vector<double>& v) {
+        nlohmann::json a = nlohmann::json::array();
+        for (double x : v) a.push_back(num(x));
+        return a;
+      };
+      j["subsets"].back()["cloud"] = {
+          {"max_dist_m", RunSummary::kCloudMaxDistM},
+          {"points", {{"median", num(s.cloud_points_median)}, {"per_window", perWindow(s.cloud_points)}}},
+          {"registered", {{"median", num(s.cloud_registered_median)}, {"per_window", perWindow(s.cloud_registered)}}},
+          {"rmse_m", {{"median", num(s.cloud_rmse_median_m)}, {"per_window", perWindow(s.cloud_rmse_m)}}}};
+    }
   }
   if (!true_tracks_skipped.empty()) j["true_tracks_skipped"] = true_tracks_skipped;
   j["ratio_to_true_tracks"] = ratio_to_true_tracks ? num(*ratio_to_true_tracks) : nlohmann::json(nullptr);

@@ -17,6 +17,7 @@
 #include "mcvio/core/bounded_queue.hpp"
 #include "mcvio/core/error.hpp"
 #include "mcvio/estimator/initialization/initializer.hpp"
+#include "mcvio/eval/cloud_eval.hpp"
 #include "mcvio/eval/trajectory_eval.hpp"
 #include "mcvio/frontend/frontend.hpp"
 #include "mcvio/io/calibration_import.hpp"
@@ -130,6 +131,14 @@ std::string RunSummary::json() const {
     j["ate_stretches"] = seg;
   }
   j["map_points"] = map_points;
+  if (cloud)
+    j["cloud"] = {{"points", cloud->points},
+                  {"registered", cloud->registered},
+                  {"registered_share", cloud->points ? double(cloud->registered) / double(cloud->points) : 0.0},
+                  {"unaligned", cloud->unaligned},
+                  {"max_dist_m", kCloudMaxDistM},
+                  {"rmse_m", cloud->rmse_m},
+                  {"median_m", cloud->median_m}};
   return j.dump(2);
 }
 
@@ -541,6 +550,18 @@ RunSummary runPipeline(const PipelineOptions& o) {
       summary.ate_pairs = ev.pooled.ate.pairs;
       for (const auto& st : ev.stretches)
         summary.ate_stretches.push_back({toSeconds(st.from), toSeconds(st.to), st.result.ate.trans.rmse, st.result.ate.pairs});
+      // The paper's point-cloud figure where the dataset has its map (the simulator's map.ply).
+      const auto map_file = o.dataset / "map.ply";
+      if (!points.empty() && std::filesystem::exists(map_file)) {
+        try {
+          std::vector<eval::TimedPoint> timed;
+          for (const auto& p : points) timed.push_back({p.t_host, p.p_world});
+          const auto c = eval::evaluateRunCloud(readPly(map_file), timed, ev, RunSummary::kCloudMaxDistM);
+          summary.cloud = RunSummary::Cloud{c.points, c.registered, c.unaligned, c.distance.rmse, c.distance.median};
+        } catch (const Error& e) {
+          spdlog::warn("point cloud not evaluated against {}: {}", map_file.string(), e.what());
+        }
+      }
     } catch (const Error& e) {
       spdlog::warn("ATE not computed: {}", e.what());
     }

@@ -96,3 +96,75 @@ TEST(CloudEval, PointToPointIcpReducesAMisalignment) {
   EXPECT_GT(after.icp_iterations, 1);
   EXPECT_THROW(evaluateCloud(PointCloud{}, cloud, off, 0.1, false), Error);
 }
+
+TEST(CloudEval, ASparselySampledMapRegistersPointsBetweenItsSamples) {
+  // A floor sampled every 20 cm, with normals. Points on the surface between the samples are
+  // up to 14 cm from every sample, yet 0 from the surface: with a 5 cm cut they all register
+  // (before the search reached past the nearest sample's distance, most of them did not),
+  // and a point's distance is its height above the floor whatever the sampling.
+  PointCloud map;
+  for (double x = 0; x <= 4.0 + 1e-9; x += 0.2)
+    for (double y = 0; y <= 4.0 + 1e-9; y += 0.2) {
+      map.points.emplace_back(x, y, 0);
+      map.normals.push_back(Vec3::UnitZ());
+    }
+  EXPECT_NEAR(mapSpacing(map), 0.2, 1e-9);
+  PointCloud cloud;
+  std::mt19937 g(3);
+  std::uniform_real_distribution<double> u(0.5, 3.5);
+  for (int i = 0; i < 500; ++i) cloud.points.emplace_back(u(g), u(g), 0.0);
+  const CloudResult on = evaluateCloud(map, cloud, Similarity{}, 0.05, false);
+  EXPECT_EQ(on.registered, 500u);
+  EXPECT_LT(on.distance.max, 1e-12);
+  EXPECT_NEAR(on.search_radius_m, 0.05 + 2 * 0.2, 1e-9);
+  // 4 cm above: registered at 4 cm; 6 cm above: beyond the cut.
+  PointCloud above;
+  for (int i = 0; i < 100; ++i) above.points.emplace_back(u(g), u(g), 0.04);
+  for (int i = 0; i < 100; ++i) above.points.emplace_back(u(g), u(g), 0.06);
+  const CloudResult r = evaluateCloud(map, above, Similarity{}, 0.05, false);
+  EXPECT_EQ(r.registered, 100u);
+  EXPECT_NEAR(r.distance.rmse, 0.04, 1e-12);
+  // Far from the map (1 m above it), nothing registers, however flat the plane extends.
+  PointCloud far;
+  far.points.emplace_back(2.0, 2.0, 1.0);
+  EXPECT_EQ(evaluateCloud(map, far, Similarity{}, 0.05, false).registered, 0u);
+  EXPECT_THROW(evaluateCloud(map, far, Similarity{}, 0.0, false), Error);
+}
+
+TEST(CloudEval, ARunsPointsAreAlignedStretchByStretch) {
+  // Two stretches of a run that reset between them, each in its own world frame: a point is
+  // taken into the map by its own stretch's alignment; one anchored between the stretches
+  // (in no evaluated stretch) is left out and counted.
+  PointCloud map = room();
+  for (const auto& p : map.points) {
+    Vec3 n = Vec3::UnitZ();
+    if (p.y() == 0 || p.y() == 3) n = Vec3::UnitY();
+    else if (p.x() == 0 || p.x() == 4) n = Vec3::UnitX();
+    map.normals.push_back(n);
+  }
+  StretchedEval ev;
+  ev.stretches.resize(2);
+  ev.stretches[0].from = 0, ev.stretches[0].to = 100;
+  ev.stretches[1].from = 200, ev.stretches[1].to = 300;
+  ev.stretches[0].result.ate.align.T = Pose(so3::expQuat(Vec3(0, 0, 0.3)), Vec3(1, 0, 0));
+  ev.stretches[1].result.ate.align.T = Pose(so3::expQuat(Vec3(0, 0, -1.2)), Vec3(0, 2, 0.1));
+  std::vector<TimedPoint> pts;
+  std::mt19937 g(4);
+  std::uniform_int_distribution<std::size_t> pick(0, map.points.size() - 1);
+  for (int i = 0; i < 300; ++i) {
+    const int k = i % 2;
+    const Vec3 m = map.points[pick(g)];
+    pts.push_back({k ? Timestamp(250) : Timestamp(50), ev.stretches[static_cast<std::size_t>(k)].result.ate.align.T.inverse() * m});
+  }
+  pts.push_back({150, Vec3(100, 100, 100)});  // between the stretches
+  const CloudResult r = evaluateRunCloud(map, pts, ev, 0.05);
+  EXPECT_EQ(r.points, 300u);
+  EXPECT_EQ(r.unaligned, 1u);
+  EXPECT_EQ(r.registered, 300u);
+  EXPECT_LT(r.distance.max, 1e-9);
+  // One alignment for all: the second stretch's points land elsewhere.
+  StretchedEval one = ev;
+  one.stretches[1].result.ate.align = one.stretches[0].result.ate.align;
+  EXPECT_LT(evaluateRunCloud(map, pts, one, 0.05).registered, 250u);
+  EXPECT_THROW(evaluateRunCloud(map, {{150, Vec3::Zero()}}, ev, 0.05), Error);
+}

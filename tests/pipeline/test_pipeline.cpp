@@ -12,10 +12,12 @@
 #include <nlohmann/json.hpp>
 
 #include "mcvio/core/error.hpp"
+#include "mcvio/eval/cloud_eval.hpp"
 #include "mcvio/eval/trajectory_eval.hpp"
 #include "mcvio/io/calibration_import.hpp"
 #include "mcvio/io/euroc_reader.hpp"
 #include "mcvio/io/image_io.hpp"
+#include "mcvio/io/point_cloud_io.hpp"
 #include "mcvio/io/trajectory_io.hpp"
 #include "mcvio/pipeline/backend_bench.hpp"
 #include "mcvio/pipeline/init_rate.hpp"
@@ -101,6 +103,27 @@ TEST(Pipeline, WritesEveryOutputAndFollowsTheTruth) {
   // well under that. 3 cm leaves room for the noise of a short run.
   ASSERT_TRUE(s.ate_rmse_m.has_value());
   EXPECT_LT(*s.ate_rmse_m, 0.03);
+  // The landmarks against the simulator's map: what `mcvio eval-cloud` computes from the files
+  // written (one stretch: its alignment is the whole run's posyaw one), and near the walls. A
+  // landmark 3 m away, triangulated over the ~0.5 m a window spans with 1 px (1/460 rad) of
+  // bearing error, is ~4 cm off along its ray, of which the wall's normal sees a part: a
+  // median of about a centimetre, a tail beyond the 10 cm cut.
+  ASSERT_TRUE(s.cloud.has_value());
+  EXPECT_EQ(s.cloud->points, s.map_points);
+  EXPECT_EQ(s.cloud->unaligned, 0u);
+  EXPECT_GT(s.cloud->registered, 0.85 * double(s.cloud->points));
+  EXPECT_LT(s.cloud->median_m, 0.02);
+  {
+    const EurocDataset ds = EurocDataset::open(o.dataset, configForDataset(o.dataset, std::nullopt));
+    Trajectory gt;
+    for (const auto& g : ds.groundTruth()) gt.push_back({g.t, g.T_world_body});
+    const auto align =
+        eval::evaluate(gt, readTrajectory(o.out / "trajectory.tum"), eval::Alignment::PosYaw, eval::Association::Evo, 0.01, {}).ate.align;
+    const auto c = eval::evaluateCloud(readPly(o.dataset / "map.ply"), readPly(o.out / "points.ply"), align, 0.1, false);
+    EXPECT_EQ(c.registered, s.cloud->registered);
+    EXPECT_NEAR(c.distance.rmse, s.cloud->rmse_m, 1e-6);  // the trajectory file's printed digits
+    EXPECT_EQ(j["cloud"]["registered"], s.cloud->registered);
+  }
 
   // The report: self-contained (no scripts, nothing fetched), every plot present, the
   // ground truth found through the dataset recorded in summary.json.
@@ -226,6 +249,12 @@ TEST(Pipeline, AnImuGapResetsWithItsReasonAndTheRunGoesOn) {
   EXPECT_LT(s.ate_stretches[0].to_s, toSeconds(resets[0]));
   EXPECT_GT(s.ate_stretches[1].from_s, toSeconds(resets[0]));
   for (const auto& st : s.ate_stretches) EXPECT_LT(st.rmse_m, 0.03);
+  // Every landmark is anchored in a frame of one of the stretches and measured through its
+  // alignment, as near the walls as in the unbroken run.
+  ASSERT_TRUE(s.cloud.has_value());
+  EXPECT_EQ(s.cloud->unaligned, 0u);
+  EXPECT_EQ(s.cloud->points, s.map_points);
+  EXPECT_GT(s.cloud->registered, 0.85 * double(s.cloud->points));
   // The report aligns them the same way and says so.
   const std::string html = report::renderHtml(o.out, std::nullopt);
   EXPECT_NE(html.find(" m over " + std::to_string(s.ate_pairs) + " poses (posyaw alignment; 2 stretches between resets"),
@@ -527,6 +556,11 @@ TEST(Pipeline, BackendBenchRunsEverySubsetOnTheSameWindows) {
   const RunSummary one = runPipeline(p);
   ASSERT_TRUE(one.ate_rmse_m.has_value());
   EXPECT_NEAR(*one.ate_rmse_m, r.subsets[2].ate_m[1], 1e-9);  // to rounding, as OfflineRunsAreReproducible
+  // The point-cloud figures are that run's too (the dataset has the simulator's map.ply).
+  ASSERT_TRUE(r.has_map && one.cloud.has_value());
+  EXPECT_EQ(one.cloud->registered, r.subsets[2].cloud_registered[1]);
+  EXPECT_NEAR(one.cloud->rmse_m, r.subsets[2].cloud_rmse_m[1], 1e-9);
+  for (const auto& sub : r.subsets) EXPECT_TRUE(std::isfinite(sub.cloud_rmse_median_m)) << sub.name;
   double q[2];
   for (int k = 0; k < 2; ++k) q[k] = r.subsets[0].ate_m[k] / std::min(r.subsets[1].ate_m[k], r.subsets[2].ate_m[k]);
   EXPECT_NEAR(*r.ratio_to_best_single, std::max(q[0], q[1]), 1e-12);

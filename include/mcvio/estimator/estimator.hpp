@@ -73,6 +73,7 @@ struct MapPoint {
   int camera = 0;
   int observations = 0;
   Vec3 p_world = Vec3::Zero();
+  Timestamp t_host = 0;  ///< time of the window frame it is anchored in (after a reset, tells which world frame it is in)
 };
 
 class Estimator {

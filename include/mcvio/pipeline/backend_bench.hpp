@@ -5,7 +5,9 @@
 // a ground-truth start, and every camera subset is run on the same windows: all cameras,
 // each camera alone, and — on simulated data with range images — all cameras fed the
 // simulator's true tracks with its pixel noise. Comparisons are of medians over windows and
-// of per-window ratios (paired: the same window for both).
+// of per-window ratios (paired: the same window for both). Where the dataset has its map
+// (map.ply), each run's landmarks are measured against it too: the paper's Table IV.
+#include <cmath>
 #include <filesystem>
 #include <functional>
 #include <optional>
@@ -35,6 +37,10 @@ struct BackendBenchSubset {
   double ate_min_m = 0, ate_max_m = 0;  ///< likewise (NaN when no window has one)
   Summary backend_ms;             ///< median: of the windows' medians; p95: of their p95s
   std::size_t resets = 0;
+  /// The paper's point-cloud figure (RunSummary::cloud) per window, where the dataset has its
+  /// map.ply (NaN where a window has none), and the medians over the windows.
+  std::vector<double> cloud_points, cloud_registered, cloud_rmse_m;
+  double cloud_points_median = NAN, cloud_registered_median = NAN, cloud_rmse_median_m = NAN;
 };
 
 struct BackendBenchResult {
@@ -43,6 +49,7 @@ struct BackendBenchResult {
   double window_s = 0;
   std::vector<BackendBenchSubset> subsets;  ///< all cameras first, then each alone, then true tracks
   std::string true_tracks_skipped;          ///< why there is no true-track subset (empty if there is)
+  bool has_map = false;                     ///< the dataset has map.ply: the subsets carry the point-cloud figures
   /// Median over windows of ATE(all cameras) / ATE(true tracks), and of ATE(all) / min over
   /// single cameras of their ATE in the same window.
   std::optional<double> ratio_to_true_tracks, ratio_to_best_single;

@@ -70,6 +70,15 @@ struct RunSummary {
   };
   std::vector<AteStretch> ate_stretches;  ///< one per stretch between resets that could be aligned
   std::size_t map_points = 0;
+  /// The landmarks against the dataset's map (`map.ply`, which the simulator writes), the
+  /// paper's point-cloud figure: each stretch's points through that stretch's ATE alignment,
+  /// no ICP, registered within kCloudMaxDistM of the map's surface (eval::evaluateRunCloud).
+  static constexpr double kCloudMaxDistM = 0.1;
+  struct Cloud {
+    std::size_t points = 0, registered = 0, unaligned = 0;
+    double rmse_m = 0, median_m = 0;  ///< of the registered points' distances
+  };
+  std::optional<Cloud> cloud;
   std::string json() const;
 };
 
