@@ -211,6 +211,12 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
   row("latency image to pose (median / p95)", cell(s, "latency_ms", "median", " ms") + " / " + cell(s, "latency_ms", "p95", " ms"));
   row("real-time factor", cell(s, "realtime_factor"));
   row("ATE RMSE", cell(s, "ate_rmse_m", nullptr, " m"));
+  if (s.contains("cloud") && s["cloud"].is_object()) {
+    const auto& c = s["cloud"];
+    row("landmarks near the map (registered / all, RMSE)",
+        fmt::format("{} / {} within {} m of the map's surface, RMSE {:.4f} m", c.value("registered", 0), c.value("points", 0),
+                    c.value("max_dist_m", 0.0), c.value("rmse_m", 0.0)));
+  }
   table += "</table>\n";
   std::string failures;
   if (s.contains("failures"))

@@ -137,6 +137,8 @@ TEST(Pipeline, WritesEveryOutputAndFollowsTheTruth) {
   EXPECT_EQ(no_ns.find("http"), std::string::npos);
   EXPECT_NE(html.find("ground truth"), std::string::npos);
   EXPECT_NE(html.find("ATE RMSE"), std::string::npos);
+  EXPECT_NE(html.find(std::to_string(s.cloud->registered) + " / " + std::to_string(s.cloud->points) + " within 0.1 m of the map"),
+            std::string::npos);
   std::ofstream(o.out / "report.html") << html;
   // In a real browser, where one is installed.
   for (const char* browser : {"chromium", "chromium-browser", "google-chrome"}) {
