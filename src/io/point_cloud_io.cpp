@@ -11,6 +11,13 @@ namespace fs = std::filesystem;
 
 namespace mcvio {
 
+std::array<std::uint8_t, 3> cameraColor(int k) {
+  static constexpr std::uint8_t kColors[8][3] = {{0x1f, 0x77, 0xb4}, {0xff, 0x7f, 0x0e}, {0x2c, 0xa0, 0x2c}, {0xd6, 0x27, 0x28},
+                                                 {0x94, 0x67, 0xbd}, {0x8c, 0x56, 0x4b}, {0xe3, 0x77, 0xc2}, {0x7f, 0x7f, 0x7f}};
+  const auto& c = kColors[static_cast<std::size_t>(((k % 8) + 8) % 8)];
+  return {c[0], c[1], c[2]};
+}
+
 void writePly(const fs::path& path, const PointCloud& cloud, bool ascii) {
   if (!cloud.colors.empty() && cloud.colors.size() != cloud.points.size())
     throw Error(path.string(), "point cloud has " + std::to_string(cloud.colors.size()) + " colours for " +
@@ -23,10 +30,15 @@ void writePly(const fs::path& path, const PointCloud& cloud, bool ascii) {
   if (nrm && cloud.normals.size() != cloud.points.size())
     throw Error(path.string(), "point cloud has " + std::to_string(cloud.normals.size()) + " normals for " +
                                    std::to_string(cloud.points.size()) + " points");
+  const bool tim = !cloud.times.empty();
+  if (tim && cloud.times.size() != cloud.points.size())
+    throw Error(path.string(), "point cloud has " + std::to_string(cloud.times.size()) + " times for " +
+                                   std::to_string(cloud.points.size()) + " points");
   out << "ply\nformat " << (ascii ? "ascii" : "binary_little_endian") << " 1.0\ncomment written by mcvio\n"
       << "element vertex " << cloud.points.size() << "\nproperty double x\nproperty double y\nproperty double z\n";
   if (nrm) out << "property double nx\nproperty double ny\nproperty double nz\n";
   if (rgb) out << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  if (tim) out << "property double t\n";
   out << "end_header\n";
   for (std::size_t i = 0; i < cloud.points.size(); ++i) {
     const Vec3& p = cloud.points[i];
@@ -39,11 +51,16 @@ void writePly(const fs::path& path, const PointCloud& cloud, bool ascii) {
         out << buf;
       }
       if (rgb) out << ' ' << int(cloud.colors[i][0]) << ' ' << int(cloud.colors[i][1]) << ' ' << int(cloud.colors[i][2]);
+      if (tim) {
+        std::snprintf(buf, sizeof buf, " %.17g", cloud.times[i]);
+        out << buf;
+      }
       out << '\n';
     } else {
       out.write(reinterpret_cast<const char*>(p.data()), 3 * sizeof(double));
       if (nrm) out.write(reinterpret_cast<const char*>(cloud.normals[i].data()), 3 * sizeof(double));
       if (rgb) out.write(reinterpret_cast<const char*>(cloud.colors[i].data()), 3);
+      if (tim) out.write(reinterpret_cast<const char*>(&cloud.times[i]), sizeof(double));
     }
   }
   if (!out) throw Error(path.string(), "write failed");
@@ -123,7 +140,7 @@ PointCloud readPly(const fs::path& path) {
     }
   }
   if (!seen_format) throw Error(src, "PLY header has no format line");
-  int ix = -1, iy = -1, iz = -1, ir = -1, ig = -1, ib = -1, inx = -1, iny = -1, inz = -1, stride = 0;
+  int ix = -1, iy = -1, iz = -1, ir = -1, ig = -1, ib = -1, inx = -1, iny = -1, inz = -1, it = -1, stride = 0;
   std::vector<int> offset;
   for (std::size_t i = 0; i < props.size(); ++i) {
     offset.push_back(stride);
@@ -133,6 +150,7 @@ PointCloud readPly(const fs::path& path) {
     if (n == "x") ix = k; else if (n == "y") iy = k; else if (n == "z") iz = k;
     else if (n == "nx") inx = k; else if (n == "ny") iny = k; else if (n == "nz") inz = k;
     else if (n == "red") ir = k; else if (n == "green") ig = k; else if (n == "blue") ib = k;
+    else if (n == "t") it = k;
   }
   if (ix < 0 || iy < 0 || iz < 0) throw Error(src, "PLY vertices have no x, y, z properties");
   const bool rgb = ir >= 0 && ig >= 0 && ib >= 0;
@@ -157,6 +175,7 @@ PointCloud readPly(const fs::path& path) {
     if (rgb)
       cloud.colors.push_back({static_cast<std::uint8_t>(values[ir]), static_cast<std::uint8_t>(values[ig]),
                               static_cast<std::uint8_t>(values[ib])});
+    if (it >= 0) cloud.times.push_back(values[it]);
   }
   return cloud;
 }

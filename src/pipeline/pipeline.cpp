@@ -570,8 +570,14 @@ RunSummary runPipeline(const PipelineOptions& o) {
     StreamFile kf(o.out / "keyframes.tum");
     kf.line("# timestamp[s] tx ty tz qx qy qz qw  (keyframes, final estimates)");
     for (const auto& k : keyframes) kf.line("{}", tumLine(k));
+    // Coloured by camera (as the report draws them) and stamped with their host frame's time,
+    // which tells a reader which stretch between resets, so which world frame, a point is in.
     PointCloud cloud;
-    for (const auto& p : points) cloud.points.push_back(p.p_world);
+    for (const auto& p : points) {
+      cloud.points.push_back(p.p_world);
+      cloud.colors.push_back(cameraColor(p.camera));
+      cloud.times.push_back(toSeconds(p.t_host));
+    }
     writePly(o.out / "points.ply", cloud);
     StreamFile js(o.out / "summary.json");
     js.line("{}", summary.json());

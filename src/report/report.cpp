@@ -2,13 +2,18 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "mcvio/core/error.hpp"
 #include "mcvio/eval/trajectory_eval.hpp"
+#include "mcvio/io/point_cloud_io.hpp"
 #include "mcvio/io/trajectory_io.hpp"
 #include "mcvio/report/svg_plot.hpp"
 
@@ -66,6 +71,8 @@ Table readTiming(const fs::path& path) {
   }
   return t;
 }
+
+std::string hexColor(const std::array<std::uint8_t, 3>& c) { return fmt::format("#{:02x}{:02x}{:02x}", c[0], c[1], c[2]); }
 
 std::string figure(const std::string& svg, const std::string& caption) {
   return fmt::format("<figure>{}<figcaption>{}</figcaption></figure>\n", svg, caption);
@@ -161,6 +168,96 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
     body += figure(linePlot(ps, {err}), "after posyaw alignment");
   }
 
+  // The landmarks from above, each through its stretch's alignment (points.ply stamps them with
+  // their host frame's time), over the walls of the dataset's map where it has one.
+  if (fs::exists(run / "points.ply")) {
+    const PointCloud pts = readPly(run / "points.ply");
+    std::vector<std::string> names;
+    if (s.contains("cameras"))
+      for (const auto& c : s["cameras"]) names.push_back(c.get<std::string>());
+    // One layer per camera, in the run's camera order (points.ply colours them by camera).
+    std::vector<std::array<std::uint8_t, 3>> colors;
+    std::vector<Series> by_camera;
+    auto layerOf = [&](const std::array<std::uint8_t, 3>& c, const std::string& name) -> Series& {
+      for (std::size_t k = 0; k < colors.size(); ++k)
+        if (colors[k] == c) return by_camera[k];
+      colors.push_back(c);
+      by_camera.push_back(Series{name, hexColor(c), {}, false, true});
+      return by_camera.back();
+    };
+    for (std::size_t k = 0; k < names.size(); ++k) layerOf(cameraColor(static_cast<int>(k)), names[k]);
+    Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
+    std::vector<double> xs, ys;
+    for (std::size_t i = 0; i < pts.points.size(); ++i) {
+      Vec3 p = pts.points[i];
+      if (pts.times.size() == pts.points.size()) {
+        // Host times are frame times; a millisecond covers their rounding to seconds.
+        const Timestamp t = fromSeconds(pts.times[i]);
+        for (const auto& st : stretches)
+          if (t + fromSeconds(1e-3) >= st.from && t - fromSeconds(1e-3) <= st.to) {
+            p = st.result.ate.align.apply(p);
+            break;
+          }
+      }
+      const auto color = pts.colors.size() == pts.points.size() ? pts.colors[i] : cameraColor(0);
+      layerOf(color, "landmarks").points.push_back({p.x(), p.y()});
+      xs.push_back(p.x()), ys.push_back(p.y());
+    }
+    // The view spans the landmarks' 1st to 99th percentiles and a margin: a few far points
+    // triangulated from little parallax would otherwise shrink the scene to a corner.
+    std::size_t outside = 0;
+    if (!xs.empty()) {
+      auto span = [](std::vector<double> v, double& a, double& b) {
+        std::sort(v.begin(), v.end());
+        a = v[static_cast<std::size_t>(0.01 * static_cast<double>(v.size() - 1))];
+        b = v[static_cast<std::size_t>(0.99 * static_cast<double>(v.size() - 1))];
+        const double m = 0.2 * (b - a) + 0.5;
+        a -= m, b += m;
+      };
+      span(xs, lo.x(), hi.x());
+      span(ys, lo.y(), hi.y());
+      lo.z() = -std::numeric_limits<double>::max(), hi.z() = std::numeric_limits<double>::max();
+      for (auto& sr : by_camera) {
+        const std::size_t n = sr.points.size();
+        sr.points.erase(std::remove_if(sr.points.begin(), sr.points.end(),
+                                       [&](const std::pair<double, double>& q) {
+                                         return q.first < lo.x() || q.first > hi.x() || q.second < lo.y() || q.second > hi.y();
+                                       }),
+                        sr.points.end());
+        outside += n - sr.points.size();
+      }
+    }
+    std::vector<Series> layers;
+    std::string caption = "landmarks from above, coloured by camera";
+    if (s.contains("dataset") && !pts.points.empty()) {
+      const fs::path map_file = fs::path(s["dataset"].get<std::string>()) / "map.ply";
+      if (fs::exists(map_file)) {
+        const PointCloud map = readPly(map_file);
+        if (map.normals.size() == map.points.size()) {
+          // The walls only (a top view of floor and ceiling samples is a filled rectangle),
+          // where the landmarks are.
+          Series walls{"map (walls)", "#bbbbbb", {}, false, true};
+          for (std::size_t i = 0; i < map.points.size(); ++i) {
+            const Vec3& q = map.points[i];
+            if (std::abs(map.normals[i].z()) < 0.3 && q.x() >= lo.x() && q.x() <= hi.x() && q.y() >= lo.y() && q.y() <= hi.y())
+              walls.points.push_back({q.x(), q.y()});
+          }
+          layers.push_back(std::move(walls));
+          caption += ", over the map's walls (map.ply, grey)";
+        }
+      }
+    }
+    for (auto& sr : by_camera)
+      if (!sr.points.empty()) layers.push_back(std::move(sr));
+    if (!stretches.empty()) caption += "; each stretch through the trajectory's alignment";
+    if (outside > 0) caption += fmt::format("; {} far landmarks outside the view", outside);
+    if (s.contains("cloud") && s["cloud"].is_object())
+      caption += fmt::format("; {} of {} within {} m of the map's surface", s["cloud"].value("registered", 0),
+                             s["cloud"].value("points", 0), s["cloud"].value("max_dist_m", 0.0));
+    body += "<h2>Landmarks</h2>\n";
+    body += figure(linePlot(plotSpec("Landmarks, top view", "x [m]", "y [m]", 1140, 560, true), layers), caption);
+  }
+
   // Timing.
   body += "<h2>Timing</h2>\n";
   const auto fe = timing.column("frontend_cpu_ms"), be = timing.column("backend_wall_ms"), solve = timing.column("solve_wall_ms");
@@ -174,14 +271,14 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
   // Features per camera over time.
   body += "<h2>Features</h2>\n";
   const auto t = timing.column("t_s");
-  const char* palette[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"};
   std::vector<Series> feats;
   std::size_t ci = 0;
   for (const auto& c : timing.columns) {
     if (c.rfind("features_", 0) != 0) continue;
     const std::string name = c.substr(9);
     const auto nf = timing.column(c), nt = timing.column("tracked_" + name);
-    Series a{name + " features", palette[ci % 8], {}}, b{name + " in the window", palette[ci % 8], {}, true};
+    const std::string color = hexColor(cameraColor(static_cast<int>(ci)));
+    Series a{name + " features", color, {}}, b{name + " in the window", color, {}, true};
     for (std::size_t i = 0; i < t.size() && i < nf.size(); ++i) a.points.push_back({t[i] - t0, nf[i]});
     for (std::size_t i = 0; i < t.size() && i < nt.size(); ++i) b.points.push_back({t[i] - t0, nt[i]});
     feats.push_back(a);

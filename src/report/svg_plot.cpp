@@ -110,14 +110,24 @@ std::string linePlot(const PlotSpec& s, const std::vector<Series>& series) {
   int legend_y = f.top + 14;
   for (const auto& sr : series) {
     std::string pts;
-    // At most ~2000 vertices per line: a browser draws that instantly.
-    const std::size_t stride = std::max<std::size_t>(1, sr.points.size() / 2000);
-    for (std::size_t i = 0; i < sr.points.size(); i += stride) {
-      const auto& [x, y] = sr.points[i];
-      if (std::isfinite(x) && std::isfinite(y)) pts += fmt::format("{:.1f},{:.1f} ", f.px(x), f.py(y));
+    if (sr.dots) {
+      // One path of zero-length round-capped segments: a dot each, ~12 bytes a point.
+      const std::size_t stride = std::max<std::size_t>(1, sr.points.size() / 4000);
+      for (std::size_t i = 0; i < sr.points.size(); i += stride) {
+        const auto& [x, y] = sr.points[i];
+        if (std::isfinite(x) && std::isfinite(y)) pts += fmt::format("M{:.1f} {:.1f}h0", f.px(x), f.py(y));
+      }
+      out += fmt::format(R"(<path fill="none" stroke="{}" stroke-width="2" stroke-linecap="round" d="{}"/>)", sr.color, pts);
+    } else {
+      // At most ~2000 vertices per line: a browser draws that instantly.
+      const std::size_t stride = std::max<std::size_t>(1, sr.points.size() / 2000);
+      for (std::size_t i = 0; i < sr.points.size(); i += stride) {
+        const auto& [x, y] = sr.points[i];
+        if (std::isfinite(x) && std::isfinite(y)) pts += fmt::format("{:.1f},{:.1f} ", f.px(x), f.py(y));
+      }
+      out += fmt::format(R"(<polyline fill="none" stroke="{}" stroke-width="1.5"{} points="{}"/>)", sr.color,
+                         sr.dashed ? R"( stroke-dasharray="5 3")" : "", pts);
     }
-    out += fmt::format(R"(<polyline fill="none" stroke="{}" stroke-width="1.5"{} points="{}"/>)", sr.color,
-                       sr.dashed ? R"( stroke-dasharray="5 3")" : "", pts);
     if (!sr.label.empty()) {
       out += fmt::format(R"(<line x1="{0}" y1="{1}" x2="{2}" y2="{1}" stroke="{3}" stroke-width="2"/>)", f.w - f.right - 130,
                          legend_y - 4, f.w - f.right - 110, sr.color);

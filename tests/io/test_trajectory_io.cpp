@@ -115,6 +115,7 @@ TEST(PointCloudIo, PlyRoundTripAsciiAndBinary) {
   for (int i = 0; i < 100; ++i) {
     c.points.emplace_back(0.1 * i, -0.2 * i, std::sin(i));
     c.colors.push_back({std::uint8_t(i), std::uint8_t(2 * i), 7});
+    c.times.push_back(1600000000.0 + 0.05 * i);  // a landmark's host time, seconds since the epoch
   }
   for (bool ascii : {true, false}) {
     const fs::path p = dir / (ascii ? "a.ply" : "b.ply");
@@ -122,9 +123,11 @@ TEST(PointCloudIo, PlyRoundTripAsciiAndBinary) {
     const PointCloud r = readPly(p);
     ASSERT_EQ(r.points.size(), c.points.size());
     ASSERT_EQ(r.colors.size(), c.colors.size());
+    ASSERT_EQ(r.times.size(), c.times.size());
     for (std::size_t i = 0; i < c.points.size(); ++i) {
       EXPECT_LE((r.points[i] - c.points[i]).norm(), ascii ? 1e-8 : 0.0);  // binary is exact
       EXPECT_EQ(r.colors[i], c.colors[i]);
+      EXPECT_EQ(r.times[i], c.times[i]);  // 17 significant digits round-trip a double
     }
   }
   // A binary file cut short is reported, not padded.

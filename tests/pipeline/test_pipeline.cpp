@@ -130,7 +130,7 @@ TEST(Pipeline, WritesEveryOutputAndFollowsTheTruth) {
   const std::string html = report::renderHtml(o.out, std::nullopt);
   std::size_t svgs = 0;
   for (std::size_t p = html.find("<svg"); p != std::string::npos; p = html.find("<svg", p + 1)) ++svgs;
-  EXPECT_EQ(svgs, 7u);  // top, side, error, three histograms, features
+  EXPECT_EQ(svgs, 8u);  // top, side, error, landmarks, three histograms, features
   EXPECT_EQ(html.find("<script"), std::string::npos);
   std::string no_ns = html;
   for (std::size_t p; (p = no_ns.find("http://www.w3.org/2000/svg")) != std::string::npos;) no_ns.erase(p, 26);
@@ -139,6 +139,20 @@ TEST(Pipeline, WritesEveryOutputAndFollowsTheTruth) {
   EXPECT_NE(html.find("ATE RMSE"), std::string::npos);
   EXPECT_NE(html.find(std::to_string(s.cloud->registered) + " / " + std::to_string(s.cloud->points) + " within 0.1 m of the map"),
             std::string::npos);
+  // The landmarks drawn over the map's walls, one layer per camera (points.ply colours them).
+  EXPECT_NE(html.find("over the map's walls"), std::string::npos);
+  EXPECT_NE(html.find(">cam0</text>"), std::string::npos);
+  EXPECT_NE(html.find(">cam1</text>"), std::string::npos);
+  {
+    const PointCloud written = readPly(o.out / "points.ply");
+    ASSERT_EQ(written.times.size(), written.points.size());
+    ASSERT_EQ(written.colors.size(), written.points.size());
+    // Every landmark's host time is a frame of the run.
+    const auto traj = readTrajectory(o.out / "trajectory.tum");
+    for (double t : written.times)
+      EXPECT_TRUE(std::any_of(traj.begin(), traj.end(), [&](const StampedPose& p) { return std::abs(toSeconds(p.t) - t) < 1e-6; }))
+          << t;
+  }
   std::ofstream(o.out / "report.html") << html;
   // In a real browser, where one is installed.
   for (const char* browser : {"chromium", "chromium-browser", "google-chrome"}) {

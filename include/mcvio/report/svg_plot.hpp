@@ -11,6 +11,7 @@ struct Series {
   std::string label, color;
   std::vector<std::pair<double, double>> points;
   bool dashed = false;
+  bool dots = false;  ///< a scatter of unconnected points (at most ~4000 drawn) instead of a line
 };
 
 struct PlotSpec {
