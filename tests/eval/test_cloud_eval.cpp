@@ -24,6 +24,18 @@ PointCloud room() {
   return c;
 }
 
+// The same room with each point's surface normal, as the simulator's map.ply has them.
+PointCloud roomWithNormals() {
+  PointCloud map = room();
+  for (const auto& p : map.points) {
+    Vec3 n = Vec3::UnitZ();
+    if (p.y() == 0 || p.y() == 3) n = Vec3::UnitY();
+    else if (p.x() == 0 || p.x() == 4) n = Vec3::UnitX();
+    map.normals.push_back(n);
+  }
+  return map;
+}
+
 }  // namespace
 
 TEST(CloudEval, AlignedNoisyCloudGivesTheNoise) {
@@ -55,13 +67,7 @@ TEST(CloudEval, AlignedNoisyCloudGivesTheNoise) {
 TEST(CloudEval, PointToPlaneWithNormalsAndIcp) {
   // The same room with normals: distances are to the surface, so a cloud of exact surface
   // points (not map points) scores zero, and point-to-plane ICP removes a misalignment.
-  PointCloud map = room();
-  for (const auto& p : map.points) {
-    Vec3 n = Vec3::UnitZ();
-    if (p.y() == 0 || p.y() == 3) n = Vec3::UnitY();
-    else if (p.x() == 0 || p.x() == 4) n = Vec3::UnitX();
-    map.normals.push_back(n);
-  }
+  const PointCloud map = roomWithNormals();
   PointCloud cloud;
   std::mt19937 g(2);
   std::uniform_real_distribution<double> u(0.2, 2.8);
@@ -135,13 +141,7 @@ TEST(CloudEval, ARunsPointsAreAlignedStretchByStretch) {
   // Two stretches of a run that reset between them, each in its own world frame: a point is
   // taken into the map by its own stretch's alignment; one anchored between the stretches
   // (in no evaluated stretch) is left out and counted.
-  PointCloud map = room();
-  for (const auto& p : map.points) {
-    Vec3 n = Vec3::UnitZ();
-    if (p.y() == 0 || p.y() == 3) n = Vec3::UnitY();
-    else if (p.x() == 0 || p.x() == 4) n = Vec3::UnitX();
-    map.normals.push_back(n);
-  }
+  const PointCloud map = roomWithNormals();
   StretchedEval ev;
   ev.stretches.resize(2);
   ev.stretches[0].from = 0, ev.stretches[0].to = 100;
