@@ -347,15 +347,17 @@ int runBenchBackendCmd(const BackendArgs& a) {
   }
   fmt::print("back-end on {}: {} windows of {:.0f} s, ground-truth start, offline\n", r.dataset, r.windows, r.window_s);
   fmt::print("{:<22} {:>12} {:>12} {:>12} {:>16} {:>7}{}\n", "subset", "ATE cm med", "min", "max", "backend ms med/95", "resets",
-             r.has_map ? fmt::format(" {:>16} {:>13}", "cloud reg/points", "cloud RMSE cm") : "");
+             r.has_map ? fmt::format(" {:>16} {:>13} {:>9}", "cloud reg/points", "cloud RMSE cm", "after ICP") : "");
   for (const auto& s : r.subsets)
     fmt::print("{:<22} {:>12.2f} {:>12.2f} {:>12.2f} {:>16} {:>7}{}\n", s.name, 100 * s.ate.median, 100 * s.ate_min_m, 100 * s.ate_max_m,
                fmt::format("{:.2f}/{:.2f}", s.backend_ms.median, s.backend_ms.p95), s.resets,
-               r.has_map ? fmt::format(" {:>16} {:>13.2f}", fmt::format("{:.0f}/{:.0f}", s.cloud_registered_median, s.cloud_points_median),
-                                       100 * s.cloud_rmse_median_m)
+               r.has_map ? fmt::format(" {:>16} {:>13.2f} {:>9.2f}",
+                                       fmt::format("{:.0f}/{:.0f}", s.cloud_registered_median, s.cloud_points_median),
+                                       100 * s.cloud_rmse_median_m, 100 * s.cloud_icp_rmse_median_m)
                          : "");
   if (r.has_map)
-    fmt::print("cloud: landmarks within {:.2f} m of the map's surface (map.ply), each window's median; RMSE of those, no ICP\n",
+    fmt::print("cloud: landmarks within {:.2f} m of the map's surface (map.ply), median over the windows; RMSE of those as "
+               "estimated and after point-to-plane ICP\n",
                RunSummary::kCloudMaxDistM);
   if (!r.true_tracks_skipped.empty()) fmt::print("true tracks: skipped, {}\n", r.true_tracks_skipped);
   if (r.ratio_to_best_single) fmt::print("ATE all cameras / best single camera, median over windows: {:.2f}\n", *r.ratio_to_best_single);

@@ -80,8 +80,10 @@ int runRun(const RunArgs& a) {
     fmt::print(")\n");
   }
   if (s.cloud)
-    fmt::print("point cloud: {} of {} landmarks within {:.2f} m of the map's surface, RMSE {:.4f} m, median {:.4f} m{}\n",
+    fmt::print("point cloud: {} of {} landmarks within {:.2f} m of the map's surface, RMSE {:.4f} m, median {:.4f} m; "
+               "after ICP {} and {:.4f} m{}\n",
                s.cloud->registered, s.cloud->points, RunSummary::kCloudMaxDistM, s.cloud->rmse_m, s.cloud->median_m,
+               s.cloud->icp_registered, s.cloud->icp_rmse_m,
                s.cloud->unaligned ? fmt::format(" ({} in no aligned stretch left out)", s.cloud->unaligned) : "");
   if (!a.out.empty()) fmt::print("outputs in {}\n", a.out);
   return 0;

@@ -132,7 +132,7 @@ CloudResult evaluateCloud(const PointCloud& map, const PointCloud& cloud, const 
 }
 
 CloudResult evaluateRunCloud(const PointCloud& map, const std::vector<TimedPoint>& points, const StretchedEval& ev,
-                             double max_dist) {
+                             double max_dist, bool icp) {
   PointCloud aligned;
   std::size_t unaligned = 0;
   for (const auto& tp : points) {
@@ -146,7 +146,7 @@ CloudResult evaluateRunCloud(const PointCloud& map, const std::vector<TimedPoint
   }
   if (aligned.points.empty())
     throw Error("eval-cloud", fmt::format("none of the {} points lies in an aligned stretch of the trajectory", points.size()));
-  CloudResult r = evaluateCloud(map, aligned, Similarity{}, max_dist, false);
+  CloudResult r = evaluateCloud(map, aligned, Similarity{}, max_dist, icp);
   r.unaligned = unaligned;
   return r;
 }

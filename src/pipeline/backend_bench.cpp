@@ -90,6 +90,7 @@ BackendBenchResult runBackendBench(const BackendBenchOptions& o) {
       s.cloud_points.push_back(run.cloud ? double(run.cloud->points) : nan);
       s.cloud_registered.push_back(run.cloud ? double(run.cloud->registered) : nan);
       s.cloud_rmse_m.push_back(run.cloud ? run.cloud->rmse_m : nan);
+      s.cloud_icp_rmse_m.push_back(run.cloud ? run.cloud->icp_rmse_m : nan);
       if (run.backend_ms_per_optimization.count > 0) {
         medians.push_back(run.backend_ms_per_optimization.median);
         p95s.push_back(run.backend_ms_per_optimization.p95);
@@ -108,6 +109,7 @@ BackendBenchResult runBackendBench(const BackendBenchOptions& o) {
     s.cloud_points_median = medianOf(s.cloud_points);
     s.cloud_registered_median = medianOf(s.cloud_registered);
     s.cloud_rmse_median_m = medianOf(s.cloud_rmse_m);
+    s.cloud_icp_rmse_median_m = medianOf(s.cloud_icp_rmse_m);
   }
   // Paired ratios, window by window.
   const auto& a = r.subsets.front().ate_m;
@@ -155,7 +157,8 @@ std::string BackendBenchResult::json() const {
           {"max_dist_m", RunSummary::kCloudMaxDistM},
           {"points", {{"median", num(s.cloud_points_median)}, {"per_window", perWindow(s.cloud_points)}}},
           {"registered", {{"median", num(s.cloud_registered_median)}, {"per_window", perWindow(s.cloud_registered)}}},
-          {"rmse_m", {{"median", num(s.cloud_rmse_median_m)}, {"per_window", perWindow(s.cloud_rmse_m)}}}};
+          {"rmse_m", {{"median", num(s.cloud_rmse_median_m)}, {"per_window", perWindow(s.cloud_rmse_m)}}},
+          {"icp_rmse_m", {{"median", num(s.cloud_icp_rmse_median_m)}, {"per_window", perWindow(s.cloud_icp_rmse_m)}}}};
     }
   }
   if (!true_tracks_skipped.empty()) j["true_tracks_skipped"] = true_tracks_skipped;

@@ -138,7 +138,8 @@ std::string RunSummary::json() const {
                   {"unaligned", cloud->unaligned},
                   {"max_dist_m", kCloudMaxDistM},
                   {"rmse_m", cloud->rmse_m},
-                  {"median_m", cloud->median_m}};
+                  {"median_m", cloud->median_m},
+                  {"icp", {{"registered", cloud->icp_registered}, {"rmse_m", cloud->icp_rmse_m}}}};
   return j.dump(2);
 }
 
@@ -556,8 +557,11 @@ RunSummary runPipeline(const PipelineOptions& o) {
         try {
           std::vector<eval::TimedPoint> timed;
           for (const auto& p : points) timed.push_back({p.t_host, p.p_world});
-          const auto c = eval::evaluateRunCloud(readPly(map_file), timed, ev, RunSummary::kCloudMaxDistM);
-          summary.cloud = RunSummary::Cloud{c.points, c.registered, c.unaligned, c.distance.rmse, c.distance.median};
+          const PointCloud map = readPly(map_file);
+          const auto c = eval::evaluateRunCloud(map, timed, ev, RunSummary::kCloudMaxDistM);
+          const auto ci = eval::evaluateRunCloud(map, timed, ev, RunSummary::kCloudMaxDistM, true);
+          summary.cloud = RunSummary::Cloud{c.points,         c.registered,    c.unaligned, c.distance.rmse, c.distance.median,
+                                            ci.registered, ci.distance.rmse};
         } catch (const Error& e) {
           spdlog::warn("point cloud not evaluated against {}: {}", map_file.string(), e.what());
         }

@@ -166,5 +166,14 @@ TEST(CloudEval, ARunsPointsAreAlignedStretchByStretch) {
   StretchedEval one = ev;
   one.stretches[1].result.ate.align = one.stretches[0].result.ate.align;
   EXPECT_LT(evaluateRunCloud(map, pts, one, 0.05).registered, 250u);
+  // Both stretches' alignments 2 cm off along a diagonal the room's three wall directions all
+  // see: the cloud is off the walls by up to 2 cm, and ICP's one rigid correction takes it back.
+  StretchedEval shifted = ev;
+  for (auto& st : shifted.stretches) st.result.ate.align.T = Pose(Quat::Identity(), Vec3(0.02, 0.02, 0.02) / std::sqrt(3.0)) * st.result.ate.align.T;
+  const CloudResult off = evaluateRunCloud(map, pts, shifted, 0.05);
+  const CloudResult fixed = evaluateRunCloud(map, pts, shifted, 0.05, true);
+  EXPECT_GT(off.distance.rmse, 0.005);
+  EXPECT_LT(fixed.distance.rmse, 1e-6);
+  EXPECT_EQ(fixed.unaligned, 1u);
   EXPECT_THROW(evaluateRunCloud(map, {{150, Vec3::Zero()}}, ev, 0.05), Error);
 }

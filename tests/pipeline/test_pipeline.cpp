@@ -113,6 +113,10 @@ TEST(Pipeline, WritesEveryOutputAndFollowsTheTruth) {
   EXPECT_EQ(s.cloud->unaligned, 0u);
   EXPECT_GT(s.cloud->registered, 0.85 * double(s.cloud->points));
   EXPECT_LT(s.cloud->median_m, 0.02);
+  // ICP moves the cloud to fit the walls better, or leaves it: over 13 s from a true start
+  // there is little drift to take out, so the same share registers.
+  EXPECT_LE(s.cloud->icp_rmse_m, s.cloud->rmse_m * 1.01);
+  EXPECT_GT(s.cloud->icp_registered, 0.98 * double(s.cloud->registered));
   {
     const EurocDataset ds = EurocDataset::open(o.dataset, configForDataset(o.dataset, std::nullopt));
     Trajectory gt;

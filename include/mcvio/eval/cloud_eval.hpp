@@ -37,9 +37,10 @@ struct TimedPoint {
 /// The landmarks of a run against the map. An estimator that resets starts a new world frame
 /// each time, so each point is taken into the map's frame by the alignment of the stretch
 /// (`evaluateStretches`) whose poses span its time; points in no evaluated stretch are left out
-/// and counted in `unaligned`. No ICP: the figure is the run's own map, drift included.
+/// and counted in `unaligned`. Without ICP the figure is the run's own map, drift included;
+/// with it (one rigid correction for all the aligned points) the map's shape.
 /// Throws mcvio::Error when no point is left.
 CloudResult evaluateRunCloud(const PointCloud& map, const std::vector<TimedPoint>& points, const StretchedEval& ev,
-                             double max_dist);
+                             double max_dist, bool icp = false);
 
 }  // namespace mcvio::eval

@@ -39,8 +39,8 @@ struct BackendBenchSubset {
   std::size_t resets = 0;
   /// The paper's point-cloud figure (RunSummary::cloud) per window, where the dataset has its
   /// map.ply (NaN where a window has none), and the medians over the windows.
-  std::vector<double> cloud_points, cloud_registered, cloud_rmse_m;
-  double cloud_points_median = NAN, cloud_registered_median = NAN, cloud_rmse_median_m = NAN;
+  std::vector<double> cloud_points, cloud_registered, cloud_rmse_m, cloud_icp_rmse_m;
+  double cloud_points_median = NAN, cloud_registered_median = NAN, cloud_rmse_median_m = NAN, cloud_icp_rmse_median_m = NAN;
 };
 
 struct BackendBenchResult {

@@ -72,11 +72,14 @@ struct RunSummary {
   std::size_t map_points = 0;
   /// The landmarks against the dataset's map (`map.ply`, which the simulator writes), the
   /// paper's point-cloud figure: each stretch's points through that stretch's ATE alignment,
-  /// no ICP, registered within kCloudMaxDistM of the map's surface (eval::evaluateRunCloud).
+  /// registered within kCloudMaxDistM of the map's surface (eval::evaluateRunCloud); without
+  /// ICP (the map as the run built it, drift included) and after point-to-plane ICP (its shape).
   static constexpr double kCloudMaxDistM = 0.1;
   struct Cloud {
     std::size_t points = 0, registered = 0, unaligned = 0;
     double rmse_m = 0, median_m = 0;  ///< of the registered points' distances
+    std::size_t icp_registered = 0;
+    double icp_rmse_m = 0;            ///< the same after ICP
   };
   std::optional<Cloud> cloud;
   std::string json() const;
