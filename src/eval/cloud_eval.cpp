@@ -25,30 +25,42 @@ using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<
 
 }  // namespace
 
-double mapSpacing(const PointCloud& map) {
-  if (map.points.size() < 2) return 0.0;
-  CloudAdaptor adaptor{map.points};
-  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-  tree.buildIndex();
+namespace {
+
+// The map's k-d tree, built once for every evaluation against that map.
+struct MapTree {
+  explicit MapTree(const PointCloud& m) : map(m), adaptor{m.points}, tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {
+    tree.buildIndex();
+  }
+  const PointCloud& map;
+  CloudAdaptor adaptor;
+  KdTree tree;
+};
+
+double spacingOf(const MapTree& m) {
+  const auto& pts = m.map.points;
+  if (pts.size() < 2) return 0.0;
   // Every k-th point (at most ~2000 of them): the nearest other point's distance.
-  const std::size_t step = std::max<std::size_t>(1, map.points.size() / 2000);
+  const std::size_t step = std::max<std::size_t>(1, pts.size() / 2000);
   std::vector<double> d;
-  for (std::size_t i = 0; i < map.points.size(); i += step) {
+  for (std::size_t i = 0; i < pts.size(); i += step) {
     unsigned idx[2] = {0, 0};
     double d2[2] = {0, 0};
-    tree.knnSearch(map.points[i].data(), 2, idx, d2);
+    m.tree.knnSearch(pts[i].data(), 2, idx, d2);
     d.push_back(std::sqrt(d2[1]));
   }
   return computeStats(std::move(d)).median;
 }
 
-CloudResult evaluateCloud(const PointCloud& map, const PointCloud& cloud, const Similarity& initial, double max_dist, bool icp) {
+void checkInputs(const PointCloud& map, const PointCloud& cloud, double max_dist) {
   if (map.points.empty()) throw Error("eval-cloud", "the map has no points");
   if (cloud.points.empty()) throw Error("eval-cloud", "the cloud has no points");
   if (!(max_dist > 0)) throw Error("eval-cloud", "--max-dist must be positive");
-  CloudAdaptor adaptor{map.points};
-  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-  tree.buildIndex();
+}
+
+CloudResult evaluateOn(const MapTree& m, double spacing, const PointCloud& cloud, const Similarity& initial, double max_dist,
+                       bool icp) {
+  const PointCloud& map = m.map;
   CloudResult r;
   r.points = cloud.points.size();
   r.transform = initial;
@@ -59,7 +71,7 @@ CloudResult evaluateCloud(const PointCloud& map, const PointCloud& cloud, const 
   // four within that the one whose plane is closest gives the distance (near an edge the
   // nearest sample may be on the other face).
   const bool planes = map.normals.size() == map.points.size();
-  r.map_spacing_m = planes ? mapSpacing(map) : 0.0;
+  r.map_spacing_m = planes ? spacing : 0.0;
   r.search_radius_m = planes ? max_dist + 2.0 * r.map_spacing_m : max_dist;
   const double reach2 = r.search_radius_m * r.search_radius_m;
   constexpr std::size_t kNeighbours = 4;
@@ -67,7 +79,7 @@ CloudResult evaluateCloud(const PointCloud& map, const PointCloud& cloud, const 
   auto match = [&](const Vec3& q, std::size_t& best, double& dist) {
     unsigned idx[kNeighbours];
     double d2[kNeighbours];
-    const std::size_t n = tree.knnSearch(q.data(), planes ? kNeighbours : 1, idx, d2);
+    const std::size_t n = m.tree.knnSearch(q.data(), planes ? kNeighbours : 1, idx, d2);
     dist = std::numeric_limits<double>::infinity();
     for (std::size_t k = 0; k < n; ++k) {
       if (d2[k] > reach2) break;  // sorted by distance
@@ -131,23 +143,32 @@ CloudResult evaluateCloud(const PointCloud& map, const PointCloud& cloud, const 
   return r;
 }
 
-CloudResult evaluateRunCloud(const PointCloud& map, const std::vector<TimedPoint>& points, const StretchedEval& ev,
-                             double max_dist, bool icp) {
+}  // namespace
+
+double mapSpacing(const PointCloud& map) { return spacingOf(MapTree(map)); }
+
+CloudResult evaluateCloud(const PointCloud& map, const PointCloud& cloud, const Similarity& initial, double max_dist, bool icp) {
+  checkInputs(map, cloud, max_dist);
+  const MapTree m(map);
+  const bool planes = map.normals.size() == map.points.size();
+  return evaluateOn(m, planes ? spacingOf(m) : 0.0, cloud, initial, max_dist, icp);
+}
+
+RunCloudResult evaluateRunCloud(const PointCloud& map, const std::vector<TimedPoint>& points, const StretchedEval& ev,
+                                double max_dist) {
+  RunCloudResult r;
   PointCloud aligned;
-  std::size_t unaligned = 0;
   for (const auto& tp : points) {
-    const auto st = std::find_if(ev.stretches.begin(), ev.stretches.end(),
-                                 [&](const Stretch& s) { return s.from <= tp.t && tp.t <= s.to; });
-    if (st == ev.stretches.end()) {
-      ++unaligned;
-      continue;
-    }
-    aligned.points.push_back(st->result.ate.align.apply(tp.p));
+    if (const Stretch* st = stretchAt(ev.stretches, tp.t)) aligned.points.push_back(st->result.ate.align.apply(tp.p));
+    else ++r.unaligned;
   }
   if (aligned.points.empty())
     throw Error("eval-cloud", fmt::format("none of the {} points lies in an aligned stretch of the trajectory", points.size()));
-  CloudResult r = evaluateCloud(map, aligned, Similarity{}, max_dist, icp);
-  r.unaligned = unaligned;
+  checkInputs(map, aligned, max_dist);
+  const MapTree m(map);
+  const double spacing = map.normals.size() == map.points.size() ? spacingOf(m) : 0.0;
+  r.estimated = evaluateOn(m, spacing, aligned, Similarity{}, max_dist, false);
+  r.after_icp = evaluateOn(m, spacing, aligned, Similarity{}, max_dist, true);
   return r;
 }
 

@@ -232,6 +232,12 @@ EvalResult evaluate(const Trajectory& gt, const Trajectory& est, Alignment align
   return r;
 }
 
+const Stretch* stretchAt(const std::vector<Stretch>& stretches, Timestamp t, Timestamp slack) {
+  for (const auto& st : stretches)
+    if (t + slack >= st.from && t - slack <= st.to) return &st;
+  return nullptr;
+}
+
 StretchedEval evaluateStretches(const Trajectory& gt, const Trajectory& est, const std::vector<Timestamp>& splits,
                                 Alignment alignment, Association association, double max_diff_s,
                                 const std::vector<double>& rpe_deltas) {

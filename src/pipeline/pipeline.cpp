@@ -557,11 +557,10 @@ RunSummary runPipeline(const PipelineOptions& o) {
         try {
           std::vector<eval::TimedPoint> timed;
           for (const auto& p : points) timed.push_back({p.t_host, p.p_world});
-          const PointCloud map = readPly(map_file);
-          const auto c = eval::evaluateRunCloud(map, timed, ev, RunSummary::kCloudMaxDistM);
-          const auto ci = eval::evaluateRunCloud(map, timed, ev, RunSummary::kCloudMaxDistM, true);
-          summary.cloud = RunSummary::Cloud{c.points,         c.registered,    c.unaligned, c.distance.rmse, c.distance.median,
-                                            ci.registered, ci.distance.rmse};
+          const auto c = eval::evaluateRunCloud(readPly(map_file), timed, ev, RunSummary::kCloudMaxDistM);
+          summary.cloud = RunSummary::Cloud{c.estimated.points,        c.estimated.registered,    c.unaligned,
+                                            c.estimated.distance.rmse, c.estimated.distance.median, c.after_icp.registered,
+                                            c.after_icp.distance.rmse};
         } catch (const Error& e) {
           spdlog::warn("point cloud not evaluated against {}: {}", map_file.string(), e.what());
         }

@@ -6,7 +6,6 @@
 #include <array>
 #include <cmath>
 #include <fstream>
-#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -121,10 +120,9 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
   // Each stretch between the estimator's resets is in its own world frame and gets its own
   // alignment (as in `mcvio eval`); a pose outside every aligned stretch is drawn unaligned.
   std::vector<eval::Stretch> stretches;
-  auto alignOf = [&](Timestamp t) {
-    for (const auto& st : stretches)
-      if (t >= st.from && t <= st.to) return st.result.ate.align;
-    return eval::Similarity{};
+  auto alignOf = [&](Timestamp t, Timestamp slack = 0) {
+    const eval::Stretch* st = eval::stretchAt(stretches, t, slack);
+    return st ? st->result.ate.align : eval::Similarity{};
   };
   if (!gt.empty() && est.size() >= 3) {
     try {
@@ -186,19 +184,11 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
       return by_camera.back();
     };
     for (std::size_t k = 0; k < names.size(); ++k) layerOf(cameraColor(static_cast<int>(k)), names[k]);
-    Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
     std::vector<double> xs, ys;
     for (std::size_t i = 0; i < pts.points.size(); ++i) {
       Vec3 p = pts.points[i];
-      if (pts.times.size() == pts.points.size()) {
-        // Host times are frame times; a millisecond covers their rounding to seconds.
-        const Timestamp t = fromSeconds(pts.times[i]);
-        for (const auto& st : stretches)
-          if (t + fromSeconds(1e-3) >= st.from && t - fromSeconds(1e-3) <= st.to) {
-            p = st.result.ate.align.apply(p);
-            break;
-          }
-      }
+      // Host times are frame times; a millisecond covers their rounding to seconds.
+      if (pts.times.size() == pts.points.size()) p = alignOf(fromSeconds(pts.times[i]), fromSeconds(1e-3)).apply(p);
       const auto color = pts.colors.size() == pts.points.size() ? pts.colors[i] : cameraColor(0);
       layerOf(color, "landmarks").points.push_back({p.x(), p.y()});
       xs.push_back(p.x()), ys.push_back(p.y());
@@ -206,6 +196,8 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
     // The view spans the landmarks' 1st to 99th percentiles and a margin: a few far points
     // triangulated from little parallax would otherwise shrink the scene to a corner.
     std::size_t outside = 0;
+    double x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+    auto inView = [&](double x, double y) { return x >= x0 && x <= x1 && y >= y0 && y <= y1; };
     if (!xs.empty()) {
       auto span = [](std::vector<double> v, double& a, double& b) {
         std::sort(v.begin(), v.end());
@@ -214,15 +206,12 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
         const double m = 0.2 * (b - a) + 0.5;
         a -= m, b += m;
       };
-      span(xs, lo.x(), hi.x());
-      span(ys, lo.y(), hi.y());
-      lo.z() = -std::numeric_limits<double>::max(), hi.z() = std::numeric_limits<double>::max();
+      span(xs, x0, x1);
+      span(ys, y0, y1);
       for (auto& sr : by_camera) {
         const std::size_t n = sr.points.size();
         sr.points.erase(std::remove_if(sr.points.begin(), sr.points.end(),
-                                       [&](const std::pair<double, double>& q) {
-                                         return q.first < lo.x() || q.first > hi.x() || q.second < lo.y() || q.second > hi.y();
-                                       }),
+                                       [&](const std::pair<double, double>& q) { return !inView(q.first, q.second); }),
                         sr.points.end());
         outside += n - sr.points.size();
       }
@@ -239,7 +228,7 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
           Series walls{"map (walls)", "#bbbbbb", {}, false, true};
           for (std::size_t i = 0; i < map.points.size(); ++i) {
             const Vec3& q = map.points[i];
-            if (std::abs(map.normals[i].z()) < 0.3 && q.x() >= lo.x() && q.x() <= hi.x() && q.y() >= lo.y() && q.y() <= hi.y())
+            if (std::abs(map.normals[i].z()) < 0.3 && inView(q.x(), q.y()))
               walls.points.push_back({q.x(), q.y()});
           }
           layers.push_back(std::move(walls));

@@ -157,23 +157,23 @@ TEST(CloudEval, ARunsPointsAreAlignedStretchByStretch) {
     pts.push_back({k ? Timestamp(250) : Timestamp(50), ev.stretches[static_cast<std::size_t>(k)].result.ate.align.T.inverse() * m});
   }
   pts.push_back({150, Vec3(100, 100, 100)});  // between the stretches
-  const CloudResult r = evaluateRunCloud(map, pts, ev, 0.05);
+  const RunCloudResult run = evaluateRunCloud(map, pts, ev, 0.05);
+  const CloudResult& r = run.estimated;
   EXPECT_EQ(r.points, 300u);
-  EXPECT_EQ(r.unaligned, 1u);
+  EXPECT_EQ(run.unaligned, 1u);
   EXPECT_EQ(r.registered, 300u);
   EXPECT_LT(r.distance.max, 1e-9);
   // One alignment for all: the second stretch's points land elsewhere.
   StretchedEval one = ev;
   one.stretches[1].result.ate.align = one.stretches[0].result.ate.align;
-  EXPECT_LT(evaluateRunCloud(map, pts, one, 0.05).registered, 250u);
+  EXPECT_LT(evaluateRunCloud(map, pts, one, 0.05).estimated.registered, 250u);
   // Both stretches' alignments 2 cm off along a diagonal the room's three wall directions all
   // see: the cloud is off the walls by up to 2 cm, and ICP's one rigid correction takes it back.
   StretchedEval shifted = ev;
   for (auto& st : shifted.stretches) st.result.ate.align.T = Pose(Quat::Identity(), Vec3(0.02, 0.02, 0.02) / std::sqrt(3.0)) * st.result.ate.align.T;
-  const CloudResult off = evaluateRunCloud(map, pts, shifted, 0.05);
-  const CloudResult fixed = evaluateRunCloud(map, pts, shifted, 0.05, true);
-  EXPECT_GT(off.distance.rmse, 0.005);
-  EXPECT_LT(fixed.distance.rmse, 1e-6);
-  EXPECT_EQ(fixed.unaligned, 1u);
+  const RunCloudResult moved = evaluateRunCloud(map, pts, shifted, 0.05);
+  EXPECT_GT(moved.estimated.distance.rmse, 0.005);
+  EXPECT_LT(moved.after_icp.distance.rmse, 1e-6);
+  EXPECT_EQ(moved.unaligned, 1u);
   EXPECT_THROW(evaluateRunCloud(map, {{150, Vec3::Zero()}}, ev, 0.05), Error);
 }

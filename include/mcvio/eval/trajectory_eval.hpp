@@ -85,6 +85,9 @@ struct StretchedEval {
   EvalResult pooled;
   std::size_t skipped_poses = 0;
 };
+/// The stretch whose poses span t (from - slack to to + slack), or nullptr.
+const Stretch* stretchAt(const std::vector<Stretch>& stretches, Timestamp t, Timestamp slack = 0);
+
 StretchedEval evaluateStretches(const Trajectory& gt, const Trajectory& est, const std::vector<Timestamp>& splits,
                                 Alignment alignment, Association association, double max_diff_s,
                                 const std::vector<double>& rpe_deltas);
