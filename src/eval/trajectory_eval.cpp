@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <string_view>
 #include <tuple>
 #include <map>
@@ -232,9 +233,9 @@ EvalResult evaluate(const Trajectory& gt, const Trajectory& est, Alignment align
   return r;
 }
 
-const Stretch* stretchAt(const std::vector<Stretch>& stretches, Timestamp t, Timestamp slack) {
+const Stretch* stretchAt(const std::vector<Stretch>& stretches, Timestamp t) {
   for (const auto& st : stretches)
-    if (t + slack >= st.from && t - slack <= st.to) return &st;
+    if (t >= st.frame_from && t < st.frame_to) return &st;
   return nullptr;
 }
 
@@ -268,7 +269,16 @@ StretchedEval evaluateStretches(const Trajectory& gt, const Trajectory& est, con
       append(all.rpe[k].trans_errors, r.rpe[k].trans_errors);
       append(all.rpe[k].rot_errors_deg, r.rpe[k].rot_errors_deg);
     }
-    out.stretches.push_back({part.front().t, part.back().t, std::move(r)});
+    Stretch st;
+    st.from = part.front().t;
+    st.to = part.back().t;
+    // The splits around it (a pose at or after a split is past it).
+    const auto after = std::upper_bound(splits.begin(), splits.end(), part.back().t);
+    if (after != splits.end()) st.frame_to = *after;
+    const auto before = std::upper_bound(splits.begin(), splits.end(), part.front().t);
+    if (before != splits.begin()) st.frame_from = *std::prev(before);
+    st.result = std::move(r);
+    out.stretches.push_back(std::move(st));
   }
   if (out.stretches.empty())
     throw Error("eval", "no stretch between resets has 3 associated poses (check the time bases and --max-diff)");

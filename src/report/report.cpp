@@ -120,8 +120,8 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
   // Each stretch between the estimator's resets is in its own world frame and gets its own
   // alignment (as in `mcvio eval`); a pose outside every aligned stretch is drawn unaligned.
   std::vector<eval::Stretch> stretches;
-  auto alignOf = [&](Timestamp t, Timestamp slack = 0) {
-    const eval::Stretch* st = eval::stretchAt(stretches, t, slack);
+  auto alignOf = [&](Timestamp t) {
+    const eval::Stretch* st = eval::stretchAt(stretches, t);
     return st ? st->result.ate.align : eval::Similarity{};
   };
   if (!gt.empty() && est.size() >= 3) {
@@ -187,8 +187,9 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
     std::vector<double> xs, ys;
     for (std::size_t i = 0; i < pts.points.size(); ++i) {
       Vec3 p = pts.points[i];
-      // Host times are frame times; a millisecond covers their rounding to seconds.
-      if (pts.times.size() == pts.points.size()) p = alignOf(fromSeconds(pts.times[i]), fromSeconds(1e-3)).apply(p);
+      // Through the stretch of its host frame's world frame (host frames lie a frame period or
+      // more from any reset, so the seconds' rounding in the PLY cannot move one across).
+      if (pts.times.size() == pts.points.size()) p = alignOf(fromSeconds(pts.times[i])).apply(p);
       const auto color = pts.colors.size() == pts.points.size() ? pts.colors[i] : cameraColor(0);
       layerOf(color, "landmarks").points.push_back({p.x(), p.y()});
       xs.push_back(p.x()), ys.push_back(p.y());

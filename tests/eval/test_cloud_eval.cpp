@@ -138,14 +138,16 @@ TEST(CloudEval, ASparselySampledMapRegistersPointsBetweenItsSamples) {
 }
 
 TEST(CloudEval, ARunsPointsAreAlignedStretchByStretch) {
-  // Two stretches of a run that reset between them, each in its own world frame: a point is
-  // taken into the map by its own stretch's alignment; one anchored between the stretches
-  // (in no evaluated stretch) is left out and counted.
+  // Two stretches of a run that reset at 120 and at 180, each in its own world frame, the
+  // stretch between them left out (too few poses): a point is taken into the map by the
+  // alignment of the world frame it was estimated in, also one hosted before its stretch's
+  // first pose (the initializer's frames, here 190 before a first pose at 200); one hosted
+  // in the left-out stretch is counted and left out.
   const PointCloud map = roomWithNormals();
   StretchedEval ev;
   ev.stretches.resize(2);
-  ev.stretches[0].from = 0, ev.stretches[0].to = 100;
-  ev.stretches[1].from = 200, ev.stretches[1].to = 300;
+  ev.stretches[0].from = 0, ev.stretches[0].to = 100, ev.stretches[0].frame_to = 120;
+  ev.stretches[1].from = 200, ev.stretches[1].to = 300, ev.stretches[1].frame_from = 180;
   ev.stretches[0].result.ate.align.T = Pose(so3::expQuat(Vec3(0, 0, 0.3)), Vec3(1, 0, 0));
   ev.stretches[1].result.ate.align.T = Pose(so3::expQuat(Vec3(0, 0, -1.2)), Vec3(0, 2, 0.1));
   std::vector<TimedPoint> pts;
@@ -154,9 +156,10 @@ TEST(CloudEval, ARunsPointsAreAlignedStretchByStretch) {
   for (int i = 0; i < 300; ++i) {
     const int k = i % 2;
     const Vec3 m = map.points[pick(g)];
-    pts.push_back({k ? Timestamp(250) : Timestamp(50), ev.stretches[static_cast<std::size_t>(k)].result.ate.align.T.inverse() * m});
+    const Timestamp t_host = k ? (i % 3 ? Timestamp(250) : Timestamp(190)) : (i % 3 ? Timestamp(50) : Timestamp(110));
+    pts.push_back({t_host, ev.stretches[static_cast<std::size_t>(k)].result.ate.align.T.inverse() * m});
   }
-  pts.push_back({150, Vec3(100, 100, 100)});  // between the stretches
+  pts.push_back({150, Vec3(100, 100, 100)});  // in the stretch left out
   const RunCloudResult run = evaluateRunCloud(map, pts, ev, 0.05);
   const CloudResult& r = run.estimated;
   EXPECT_EQ(r.points, 300u);

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "mcvio/core/error.hpp"
@@ -161,6 +162,15 @@ TEST(Eval, StretchesBetweenResetsAreAlignedEachOnItsOwn) {
   EXPECT_EQ(st.stretches[0].from, gt[0].t);
   EXPECT_EQ(st.stretches[0].to, gt[59].t);
   EXPECT_EQ(st.stretches[1].from, gt[60].t);
+  // Their world frames meet at the reset: a landmark hosted before the second stretch's first
+  // pose but after the reset (the initializer's frames) is in the second.
+  EXPECT_EQ(st.stretches[0].frame_from, std::numeric_limits<Timestamp>::min());
+  EXPECT_EQ(st.stretches[0].frame_to, reset);
+  EXPECT_EQ(st.stretches[1].frame_from, reset);
+  EXPECT_EQ(st.stretches[1].frame_to, std::numeric_limits<Timestamp>::max());
+  EXPECT_EQ(stretchAt(st.stretches, gt[0].t - 1000), &st.stretches[0]);
+  EXPECT_EQ(stretchAt(st.stretches, reset - 1), &st.stretches[0]);
+  EXPECT_EQ(stretchAt(st.stretches, reset), &st.stretches[1]);
   const auto a = evaluate(gt, Trajectory(noisy.begin(), noisy.begin() + 60), Alignment::PosYaw, Association::Evo, 0.001, {1.0});
   const auto b = evaluate(gt, Trajectory(noisy.begin() + 60, noisy.end()), Alignment::PosYaw, Association::Evo, 0.001, {1.0});
   // Each stretch as if it had been evaluated alone in the ground truth's frame (to rounding).
@@ -179,6 +189,8 @@ TEST(Eval, StretchesBetweenResetsAreAlignedEachOnItsOwn) {
   const auto short_tail = evaluateStretches(gt, est, {reset, gt[118].t}, Alignment::PosYaw, Association::Evo, 0.001, {});
   EXPECT_EQ(short_tail.stretches.size(), 2u);
   EXPECT_EQ(short_tail.skipped_poses, 2u);
+  EXPECT_EQ(short_tail.stretches[1].frame_to, gt[118].t);
+  EXPECT_EQ(stretchAt(short_tail.stretches, gt[119].t), nullptr);
   EXPECT_THROW(evaluateStretches(gt, Trajectory(est.begin(), est.begin() + 2), {}, Alignment::PosYaw, Association::Evo, 0.001, {}),
                Error);
 }

@@ -227,6 +227,11 @@ TEST(Pipeline, ADarkStartInitialisesOnceTheCamerasSee) {
   EXPECT_TRUE(s.failures.empty()) << s.failures.front();
   ASSERT_TRUE(s.ate_rmse_m.has_value());
   EXPECT_LT(*s.ate_rmse_m, 0.05);
+  // The initializer's frames precede the first pose written; the landmarks hosted in them are
+  // in the same world frame and measured with the rest (none left out as unaligned).
+  ASSERT_TRUE(s.cloud.has_value());
+  EXPECT_EQ(s.cloud->points, s.map_points);
+  EXPECT_EQ(s.cloud->unaligned, 0u);
 }
 
 TEST(Pipeline, AnImuGapIsBridgedOnVision) {

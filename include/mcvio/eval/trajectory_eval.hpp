@@ -4,6 +4,7 @@
 // the 4-DoF position-and-yaw alignment used for VIO, absolute trajectory error (translation
 // and rotation) and relative pose error over path-length segments as evo defines it.
 #include <filesystem>
+#include <limits>
 #include <optional>
 #include <string>
 #include <utility>
@@ -78,6 +79,11 @@ EvalResult evaluate(const Trajectory& gt, const Trajectory& est, Alignment align
 /// are left out (counted in skipped_poses); throws mcvio::Error if none is left.
 struct Stretch {
   Timestamp from = 0, to = 0;  ///< first and last pose of the stretch
+  /// The span of its world frame: from the split before it (or the beginning of time) to the
+  /// split after it, exclusive (or the end). A landmark hosted in a frame in that span was
+  /// estimated in this frame, also before the stretch's first pose: the initializer's frames
+  /// precede the first pose it outputs.
+  Timestamp frame_from = std::numeric_limits<Timestamp>::min(), frame_to = std::numeric_limits<Timestamp>::max();
   EvalResult result;
 };
 struct StretchedEval {
@@ -85,8 +91,9 @@ struct StretchedEval {
   EvalResult pooled;
   std::size_t skipped_poses = 0;
 };
-/// The stretch whose poses span t (from - slack to to + slack), or nullptr.
-const Stretch* stretchAt(const std::vector<Stretch>& stretches, Timestamp t, Timestamp slack = 0);
+/// The stretch in whose world frame a pose or a landmark hosted at t lies (frame_from <= t <
+/// frame_to), or nullptr (a stretch left out for too few poses).
+const Stretch* stretchAt(const std::vector<Stretch>& stretches, Timestamp t);
 
 StretchedEval evaluateStretches(const Trajectory& gt, const Trajectory& est, const std::vector<Timestamp>& splits,
                                 Alignment alignment, Association association, double max_diff_s,
