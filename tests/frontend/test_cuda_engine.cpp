@@ -2,6 +2,7 @@
 // where no device is usable.
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <memory>
 #include <string>
 
@@ -147,6 +148,42 @@ TEST_CASE("cuda: anchored refinement within 0.05 px of the CPU engine, outputs f
   CHECK_MSG(both + 5 >= used.size(), both << " refined by both");
   CHECK_MSG(worst < 0.05, "worst difference " << worst << " px");
   CHECK_MSG(worst_truth < 0.1, "worst error " << worst_truth << " px");
+}
+
+TEST_CASE("cuda: an engine per camera, images pushed back to back without a call between") {
+  // Each camera has its own engine (its own stream); the second is made after the first has
+  // created the context. A frame that neither tracks nor detects ends with no synchronising
+  // call, so the next image's upload reuses the staging buffer while the last may be in
+  // flight: the tracks must still come from the last two images pushed.
+  std::string why;
+  if (!deviceOrSkip(why)) SKIP(why);
+  auto [a, b, cpu, gpu] = enginePair(8, -2.5, 1.75);
+  auto gpu2 = makeCudaEngine();
+  const ImageU8 other = test_images::textured(752, 480, 99);
+  cpu->pushImage(a, 3);
+  cpu->pushImage(b, 3);
+  for (auto* e : {gpu.get(), gpu2.get()})
+    for (const ImageU8* img : std::initializer_list<const ImageU8*>{&other, &a, &other, &a, &b}) e->pushImage(*img, 3);
+  const std::vector<Point2f> pts = cornersOf(a);
+  LkOptions o;
+  o.window = 15;
+  std::vector<Point2f> ec = pts;
+  std::vector<LkStatus> sc;
+  cpu->track(pts, ec, sc, o, 3, 1.0f, 1);
+  for (auto* e : {gpu.get(), gpu2.get()}) {
+    std::vector<Point2f> eg = pts;
+    std::vector<LkStatus> sg;
+    e->track(pts, eg, sg, o, 3, 1.0f, 1);
+    std::size_t both = 0;
+    double worst = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      if (sc[i] == LkStatus::Tracked && sg[i] == LkStatus::Tracked) {
+        ++both;
+        worst = std::max(worst, static_cast<double>(std::hypot(ec[i].x - eg[i].x, ec[i].y - eg[i].y)));
+      }
+    CHECK_MSG(both + 2 >= pts.size(), both << " of " << pts.size() << " tracked by both");
+    CHECK_MSG(worst < 0.05, "worst difference " << worst << " px");
+  }
 }
 
 TEST_CASE("cuda: availability is reported") {

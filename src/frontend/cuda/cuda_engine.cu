@@ -451,11 +451,22 @@ dim3 grid2d(int w, int h, dim3 block) { return dim3((w + block.x - 1) / block.x,
 class CudaEngine final : public TrackerEngine {
  public:
   CudaEngine() {
-    // Wait for the GPU by blocking on the driver, not by spinning a CPU core.
-    cudaSetDeviceFlags(cudaDeviceScheduleBlockingSync);
+    // Wait for the GPU by blocking on the driver, not by spinning a CPU core. Once per
+    // process, before the first engine's stream creates the context: older runtimes refuse
+    // the flags on an active device (cudaErrorSetOnActiveProcess), and a refusal must not
+    // linger as the runtime's last error for the next launch check to report.
+    static const bool blocking_sync = [] {
+      const bool ok = cudaSetDeviceFlags(cudaDeviceScheduleBlockingSync) == cudaSuccess;
+      cudaGetLastError();
+      return ok;
+    }();
+    (void)blocking_sync;
     check(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking), "cudaStreamCreate");
+    check(cudaEventCreateWithFlags(&uploaded_, cudaEventDisableTiming | cudaEventBlockingSync), "cudaEventCreate");
   }
   ~CudaEngine() override {
+    cudaStreamSynchronize(stream_);
+    cudaEventDestroy(uploaded_);
     freeStore();
     for (auto* pyr : {&pyr_[0], &pyr_[1]})
       for (auto& l : *pyr)
@@ -478,12 +489,16 @@ class CudaEngine final : public TrackerEngine {
       }
       w = (w + 1) / 2, h = (h + 1) / 2;
     }
+    // The staging buffer is reused: the previous image's copy out of it must have finished
+    // (a frame with no tracks and no detection ends without a synchronising call).
+    check(cudaEventSynchronize(uploaded_), "previous upload");
     staging_.reserve(image.pixels.size());
     std::memcpy(staging_.ptr, image.pixels.data(), image.pixels.size());
     DeviceLevel& base = pyr[0];
     check(cudaMemcpy2DAsync(base.origin(), static_cast<std::size_t>(base.stride), staging_.ptr, static_cast<std::size_t>(image.width),
                             static_cast<std::size_t>(image.width), static_cast<std::size_t>(image.height), cudaMemcpyHostToDevice, stream_),
           "upload");
+    check(cudaEventRecord(uploaded_, stream_), "upload event");
     const dim3 block(32, 8);
     for (int l = 0; l <= levels; ++l) {
       DeviceLevel& d = pyr[static_cast<std::size_t>(l)];
@@ -555,10 +570,13 @@ class CudaEngine final : public TrackerEngine {
     check(cudaMemsetAsync(counters_.ptr, 0, 2 * sizeof(unsigned), stream_), "counters");
     const std::uint8_t* d_mask = nullptr;
     if (mask) {
-      mask_.reserve(n);
-      if (mask != last_mask_) {  // the tracker's mask does not change between frames
+      // The tracker's mask does not change between frames: uploaded again only for another
+      // mask or another level's size (which may also have moved the buffer).
+      if (mask != last_mask_ || n != last_mask_size_) {
+        mask_.reserve(n);
         check(cudaMemcpyAsync(mask_.ptr, mask, n, cudaMemcpyHostToDevice, stream_), "mask");
         last_mask_ = mask;
+        last_mask_size_ = n;
       }
       d_mask = mask_.ptr;
     }
@@ -697,6 +715,7 @@ class CudaEngine final : public TrackerEngine {
   DeviceBuffer<std::uint8_t> job_flags_;
   DeviceBuffer<AnchorResult> job_results_;
   cudaStream_t stream_{};
+  cudaEvent_t uploaded_{};  // recorded after each image's copy out of staging_
   std::vector<DeviceLevel> pyr_[2];
   int cur_ = 0;
   PinnedBuffer<std::uint8_t> staging_;
@@ -711,6 +730,7 @@ class CudaEngine final : public TrackerEngine {
   DeviceBuffer<Corner> corners_;
   DeviceBuffer<std::uint8_t> mask_;
   const std::uint8_t* last_mask_ = nullptr;
+  std::size_t last_mask_size_ = 0;
 };
 
 }  // namespace
