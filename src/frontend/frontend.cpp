@@ -47,9 +47,17 @@ Frontend::Frontend(const Config& config, std::vector<int> cameras, const std::st
     if (!applyFrontendProfile(config_.frontend, profile))
       throw Error("--frontend", "'" + entry + "': the profile must be accurate or fast");
   }
+  // The CUDA engine's LK is translational only; the affine refinement of the window is the
+  // cpu engine's.
+  const bool cuda_can = config_.frontend.lk_affine_iterations == 0;
+  if (backend_ == "cuda" && !cuda_can)
+    throw Error("frontend.lk_affine_iterations", "the cuda backend has no affine LK refinement: set it to 0, or use --frontend cpu");
   if (backend_ == "auto") {
     std::string why;
-    if (fe::cudaEngineAvailable(&why)) {
+    if (!cuda_can) {
+      spdlog::info("frontend: frontend.lk_affine_iterations is the cpu backend's; using the cpu backend");
+      backend_ = "cpu";
+    } else if (fe::cudaEngineAvailable(&why)) {
       backend_ = "cuda";
     } else {
       spdlog::info("frontend: cuda backend unavailable ({}); using the cpu backend", why);

@@ -695,6 +695,19 @@ TEST(Frontend, BadInputIsReported) {
   EXPECT_THROW(Frontend(cfg, {3}, "cpu"), Error);
   EXPECT_THROW(Frontend(cfg, {}, "vpi"), Error);
   EXPECT_THROW(Frontend(cfg, {}, "cuda"), Error);  // no CUDA backend in this build: a clear error
+  {
+    // The affine LK refinement is the cpu engine's only: cuda refuses it by its key (before
+    // looking for a device, so on any machine), auto takes the cpu backend.
+    Config affine = cfg;
+    affine.frontend.lk_affine_iterations = 2;
+    try {
+      Frontend(affine, {}, "cuda");
+      ADD_FAILURE() << "the cuda backend accepted frontend.lk_affine_iterations";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.where(), "frontend.lk_affine_iterations");
+    }
+    EXPECT_EQ(Frontend(affine, {}, "auto", 1).backend(), "cpu");
+  }
   Frontend fe(cfg, {}, "cpu", 1);
   MultiCameraFrame frame;
   frame.t = 1;
