@@ -122,9 +122,13 @@ class EngineTracker final : public CameraTracker {
 
     // 4. Top up with Harris corners spread by the quad-tree. When the last detection could
     // not fill the budget (the view has no more corners 30 px apart), detect again only
-    // once tracks were lost or a few frames passed: it would find the same corners.
+    // once tracks were lost or a few frames passed: it would find the same corners. A camera
+    // with nothing to track detects at every frame: the first image after a black-out or a
+    // lens cap must give corners at once, or the estimator's blind spell runs on (a 3 s
+    // black-out then reset it at the second frame back).
     const int wanted = o.max_features - static_cast<int>(features_.size());
-    const bool stale = frames_since_detection_ >= 4 || static_cast<int>(features_.size()) + 2 < after_detection_;
+    const bool stale = features_.empty() || frames_since_detection_ >= 4 ||
+                       static_cast<int>(features_.size()) + 2 < after_detection_;
     if (wanted > 0 && (!detection_exhausted_ || stale)) {
       frames_since_detection_ = 0;
       const int L = o.detection_level;

@@ -765,4 +765,16 @@ TEST(Frontend, AnImageThatRepeatsThePreviousOneIsLeftOut) {
   for (const auto& f : b.cameras[0].features) tracked += f.track_length == 2;
   EXPECT_GT(tracked, static_cast<int>(a.cameras[0].features.size()) / 2);
   EXPECT_EQ(fe.repeatedImages(), 2u);
+  // A black-out (a lens cap, an exposure gone to zero): the first black image ends every
+  // track and its detection finds nothing; the ones after it repeat it and are left out. The
+  // first textured image after it gives a full set of corners at once, not some frames later
+  // (the detection that found nothing is not taken as the view having no corners).
+  const FrontendFrame black = fe.process(frameAt(fromMillis(250), ImageU8(w, h, 0)));
+  ASSERT_EQ(black.cameras.size(), 1u);
+  EXPECT_TRUE(black.cameras[0].features.empty());
+  for (int k = 0; k < 5; ++k) EXPECT_TRUE(fe.process(frameAt(fromMillis(300 + 50 * k), ImageU8(w, h, 0))).cameras.empty());
+  const FrontendFrame back = fe.process(frameAt(fromMillis(600), texture(3.0)));
+  ASSERT_EQ(back.cameras.size(), 1u);
+  EXPECT_GT(back.cameras[0].features.size(), 50u);
+  EXPECT_EQ(back.cameras[0].new_features, static_cast<int>(back.cameras[0].features.size()));
 }
