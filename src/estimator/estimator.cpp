@@ -57,6 +57,23 @@ double cpuMs() { return threadCpuMs(); }
 
 }  // namespace
 
+// The turn about the vertical that takes the start's first attitude to `last`'s: the rotation
+// about z nearest to their relative rotation (both have gravity's roll and pitch). Not the
+// heading of a body axis: EuRoC's IMU x axis points up, where its heading is whatever the
+// tilt makes it.
+void continueFrom(Initialization& init, const NavState& last) {
+  const NavState& first = init.history.empty() ? init.state : init.history.front().second;
+  const Mat3 R = last.T_world_body.q().toRotationMatrix() * first.T_world_body.q().toRotationMatrix().transpose();
+  const Quat Rz(Eigen::AngleAxisd(std::atan2(R(1, 0) - R(0, 1), R(0, 0) + R(1, 1)), Vec3::UnitZ()));
+  const Vec3 shift = last.T_world_body.p() - Rz * first.T_world_body.p();
+  auto move = [&](NavState& s) {
+    s.T_world_body = Pose((Rz * s.T_world_body.q()).normalized(), Rz * s.T_world_body.p() + shift);
+    s.v_world = Rz * s.v_world;
+  };
+  for (auto& h : init.history) move(h.second);
+  move(init.state);
+}
+
 struct Estimator::Impl {
   Config config;
   EstimatorOptions opt;
@@ -172,24 +189,30 @@ struct Estimator::Impl {
       }
   }
 
-  // A start after a reset comes in a world frame of its own: the initializer's, whose position
-  // and yaw are arbitrary (roll and pitch are gravity's). It is moved to continue from the last
-  // estimate that passed the failure tests, so that the output does not jump back to the
-  // origin and turn; what it cannot know is how far the rig moved while nothing was estimated.
-  static void continueFrom(Initialization& init, const NavState& last) {
-    auto yaw = [](const Quat& q) {
-      const Vec3 x = q * Vec3::UnitX();
-      return std::atan2(x.y(), x.x());
-    };
-    const NavState& first = init.history.empty() ? init.state : init.history.front().second;
-    const Quat Rz(Eigen::AngleAxisd(yaw(last.T_world_body.q()) - yaw(first.T_world_body.q()), Vec3::UnitZ()));
-    const Vec3 shift = last.T_world_body.p() - Rz * first.T_world_body.p();
-    auto move = [&](NavState& s) {
-      s.T_world_body = Pose((Rz * s.T_world_body.q()).normalized(), Rz * s.T_world_body.p() + shift);
-      s.v_world = Rz * s.v_world;
-    };
-    for (auto& h : init.history) move(h.second);
-    move(init.state);
+  // The first frame time of a start (its oldest history frame's, else its own).
+  static Timestamp startTime(const Initialization& init) {
+    return init.history.empty() ? init.state.t : init.history.front().second.t;
+  }
+
+  // `s` carried forward to time t on the IMU alone (its biases held), where the buffer still
+  // covers [s.t, t] without a gap; else `s` as it is. A start after a reset continues from
+  // this: the rig moved and turned while nothing was estimated (the blind spell's end, the
+  // initializer's frames), which the gyro knows well and the accelerometer roughly; from the
+  // last estimate as it was, that motion was lost (both cameras black 5 s on euroc-like: the
+  // new start 52 deg off in yaw).
+  NavState deadReckoned(const NavState& s, Timestamp t) const {
+    if (t <= s.t || imu.empty() || imu.front().t > s.t || imu.back().t < t) return s;
+    double gap = 0;
+    const auto pre = preintegrate(s.t, t, s.bias_accel, s.bias_gyro, &gap);
+    if (gap > opt.max_imu_gap_s) return s;
+    Vec3 p, v;
+    Quat q;
+    pre->predict(s.T_world_body.p(), s.T_world_body.q(), s.v_world, p, q, v);
+    NavState out = s;
+    out.t = t;
+    out.T_world_body = Pose(q.normalized(), p);
+    out.v_world = v;
+    return out;
   }
 
   // ---- window management ---------------------------------------------------------------
@@ -644,7 +667,10 @@ struct Estimator::Impl {
       if (!covered) return res;
       std::optional<Initialization> init = init_source ? init_source(t, frame, imu) : std::nullopt;
       if (!init) return res;
-      if (last_good && init->source != "groundtruth") continueFrom(*init, *last_good);
+      // A start after a reset comes in the initializer's world frame; it continues from the
+      // last good estimate, carried on the IMU to the start's first frame, so that the output
+      // neither jumps back to where the rig was when nothing was estimated any more nor turns.
+      if (last_good && init->source != "groundtruth") continueFrom(*init, deadReckoned(*last_good, startTime(*init)));
       startWindow(*init, frame, t);
       initialized = true;
       res.initialized = res.just_initialized = true;

@@ -183,6 +183,84 @@ TEST(Estimator, AllCamerasBlindResetsWithItsReasonAndReinitialises) {
   EXPECT_TRUE(est.initialized());
 }
 
+TEST(Estimator, ANewStartContinuesWhereTheRigIsNotWhereItWas) {
+  // Both cameras dark from 4 to 9 s: the estimator resets after 3 s of blindness (at 7 s)
+  // and starts again once they see (at 9 s). The new start comes in a world frame of its own
+  // (here the truth turned 1 rad about the vertical and moved 5 m, as an initializer's
+  // arbitrary frame); it is moved to continue from the last good estimate carried on the IMU
+  // across the 2 s nothing was estimated. The rig flies ~1 m/s: from the last estimate as
+  // it was, the new start was 1.6 m off; carried on the IMU (the simulated IMU's noise, its
+  // biases known from the window: a few centimetres over 5 s) it lands within 0.15 m and
+  // 0.5 deg of heading of where the rig is.
+  test::SyntheticVioOptions o;
+  o.duration_s = 12.0;
+  o.camera_on = [](int, double t) { return !(t >= 4.0 && t < 9.0); };
+  const auto data = test::makeSyntheticVio(o);
+  Estimator est(data.config, {});
+  const Pose other(so3::expQuat(Vec3(0, 0, 1.0)), Vec3(5, -3, 0));
+  int starts = 0;
+  est.setInitSource([&](Timestamp t, const FrontendFrame& frame, const std::deque<ImuSample>&) -> std::optional<Initialization> {
+    std::size_t seen = 0;  // an initializer needs the cameras to see
+    for (const auto& c : frame.cameras) seen += c.features.size();
+    if (seen < 20) return std::nullopt;
+    auto init = truthAt(data.truth, t);
+    if (init && starts++ > 0) {
+      init->state.T_world_body = other * init->state.T_world_body;
+      init->state.v_world = other.q() * init->state.v_world;
+      init->source = "test: an arbitrary world frame";
+    }
+    return init;
+  });
+  std::size_t i = 0;
+  std::optional<EstimatorFrameResult> restart;
+  for (const auto& f : data.frames) {
+    while (i < data.imu.size() && data.imu[i].t <= f.t) est.addImu(data.imu[i++]);
+    const auto r = est.addFrame(f);
+    if (r.just_initialized && starts > 1 && !restart) restart = r;
+  }
+  ASSERT_EQ(est.resets(), 1);
+  ASSERT_TRUE(restart.has_value());
+  EXPECT_GT(toSeconds(restart->t - data.frames.front().t), 8.9);
+  const auto truth = truthAt(data.truth, restart->t);
+  ASSERT_TRUE(truth.has_value());
+  const Pose& T = restart->state.T_world_body;
+  const Pose& G = truth->state.T_world_body;
+  EXPECT_LT((T.p() - G.p()).norm(), 0.15);
+  const Mat3 R = T.R() * G.R().transpose();
+  EXPECT_LT(std::abs(std::atan2(R(1, 0) - R(0, 1), R(0, 0) + R(1, 1))) * 180 / M_PI, 0.5);
+  EXPECT_LT((restart->state.v_world - truth->state.v_world).norm(), 0.1);
+}
+
+TEST(Estimator, ContinueFromTurnsAStartAboutTheVerticalWhateverTheBodyAxes) {
+  // EuRoC's IMU has its x axis up: the heading of that axis is set by the tilt, not by the
+  // turn. A start whose first attitude is the earlier estimate's turned by 40 deg about the
+  // vertical, with 3 deg of tilt in another direction, is turned back by 40 deg (to the
+  // tilt's second-order effect), its history and velocities with it, and its first position
+  // put on the earlier estimate's.
+  const Quat x_up = Quat::FromTwoVectors(Vec3::UnitX(), Vec3::UnitZ());
+  NavState last;
+  last.t = fromSeconds(10);
+  last.T_world_body = Pose(so3::expQuat(Vec3(0.03, 0.0, 0.0)) * x_up, Vec3(1, 2, 3));
+  const double turn = 40 * M_PI / 180;
+  Initialization init;
+  NavState first;
+  first.t = last.t;
+  first.T_world_body = Pose(so3::expQuat(Vec3(0, 0, -turn)) * so3::expQuat(Vec3(0.0, 0.03, 0.0)) * x_up, Vec3(-4, 0, 1));
+  init.history.push_back({FrontendFrame{}, first});
+  init.state = first;
+  init.state.t = last.t + fromSeconds(0.5);
+  init.state.T_world_body = Pose(first.T_world_body.q(), first.T_world_body.p() + first.T_world_body.q() * Vec3(0, 0, 0.5));
+  init.state.v_world = Vec3(1, 0, 0);
+  continueFrom(init, last);
+  const NavState& moved = init.history.front().second;
+  EXPECT_LT((moved.T_world_body.p() - last.T_world_body.p()).norm(), 1e-12);
+  const Mat3 R = last.T_world_body.R() * moved.T_world_body.R().transpose();
+  EXPECT_LT(std::abs(std::atan2(R(1, 0) - R(0, 1), R(0, 0) + R(1, 1))) * 180 / M_PI, 0.1);
+  // The later state keeps its place and velocity relative to the first, turned by 40 deg.
+  EXPECT_NEAR((init.state.T_world_body.p() - moved.T_world_body.p()).norm(), 0.5, 1e-12);
+  EXPECT_NEAR(std::atan2(init.state.v_world.y(), init.state.v_world.x()), turn, 0.1 * M_PI / 180);
+}
+
 TEST(Estimator, ImuGapResetsAndBadStampsAreDropped) {
   // An IMU gap while the cameras see nothing (the features of its frames taken out): nothing
   // can carry the estimate across it, so it resets.
@@ -340,7 +418,8 @@ TEST(Estimator, AStartAfterAResetContinuesFromTheLastEstimate) {
   // estimate that passed the failure tests, in position and yaw: the output does not jump
   // back to an origin. Roll and pitch stay the start's (gravity's), and the stretch after the
   // reset is as accurate as before it. A ground-truth start is taken as it comes. The reset:
-  // an IMU gap of 0.8 s, longer than vision bridges.
+  // an IMU gap of 0.8 s, longer than vision bridges, so the last estimate cannot be carried
+  // to the new start on the IMU and is taken as it was.
   auto data = withImuGap(6.0, 3.0, 3.8);
   const Quat turn(Eigen::AngleAxisd(1.0, Vec3::UnitZ()));
   Estimator est(data.config, {});
@@ -371,11 +450,10 @@ TEST(Estimator, AStartAfterAResetContinuesFromTheLastEstimate) {
   ASSERT_EQ(starts, 2);
   ASSERT_TRUE(before && after);
   EXPECT_LT((after->T_world_body.p() - before->T_world_body.p()).norm(), 1e-9);
-  const auto heading = [](const Pose& T) {
-    const Vec3 x = T.q() * Vec3::UnitX();
-    return std::atan2(x.y(), x.x());
-  };
-  EXPECT_NEAR(heading(after->T_world_body), heading(before->T_world_body), 1e-9);
+  // The turn about the vertical between the two attitudes (continueFrom's measure of heading,
+  // which does not depend on the body's axes) is none.
+  const Mat3 R = before->T_world_body.R() * after->T_world_body.R().transpose();
+  EXPECT_NEAR(std::atan2(R(1, 0) - R(0, 1), R(0, 0) + R(1, 1)), 0.0, 1e-9);
   Trajectory gt;
   for (const auto& s : data.truth) gt.push_back({s.t, s.T_world_body});
   EXPECT_LT(eval::evaluate(gt, second, eval::Alignment::PosYaw, eval::Association::Evo, 0.001, {}).ate.trans.rmse, 0.02);

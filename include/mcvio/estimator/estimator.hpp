@@ -76,6 +76,14 @@ struct MapPoint {
   Timestamp t_host = 0;  ///< time of the window frame it is anchored in (after a reset, tells which world frame it is in)
 };
 
+/// Moves a start made in a world frame of its own (the initializer's: arbitrary position and
+/// yaw, gravity's roll and pitch) into the frame of an earlier estimate: its states turned
+/// about the vertical and shifted so that its first state (the oldest history frame's, else
+/// `init.state`) has `last`'s position and heading. `last` should be at that state's time
+/// (the estimator carries its last good estimate there on the IMU). The heading is the turn
+/// about z nearest to the two attitudes' relative rotation, whatever the body axes.
+void continueFrom(Initialization& init, const NavState& last);
+
 class Estimator {
  public:
   /// `cameras`: config camera indices the front-end delivers (their order = camera slots).
