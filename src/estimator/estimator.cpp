@@ -197,17 +197,27 @@ struct Estimator::Impl {
   // `s` carried forward to time t on the IMU alone (its biases held), where the buffer still
   // covers [s.t, t] without a gap; else `s` as it is. A start after a reset continues from
   // this: the rig moved and turned while nothing was estimated (the blind spell's end, the
-  // initializer's frames), which the gyro knows well and the accelerometer roughly; from the
-  // last estimate as it was, that motion was lost (both cameras black 5 s on euroc-like: the
-  // new start 52 deg off in yaw).
+  // initializer's frames). The gyro knows the turn well over any such time; the
+  // accelerometer's position drifts with the square of it, so the position is carried for
+  // max_blind_time_s at most (the IMU-only time the estimator trusts itself) and held after.
+  // Both cameras black for 5 / 8 s, the run read with one alignment over the reset: simulated
+  // IMU 1.78 / 2.41 m off held, 0.036 / 1.36 m so; the real V1_01 IMU 0.42 / 0.65 m held,
+  // 0.40 / 0.99 m carried all the way, 0.40 / 0.56 m so — and its heading 39 / 76 deg off
+  // held, 2.6 / 2.8 deg carried (docs/estimator.md).
   NavState deadReckoned(const NavState& s, Timestamp t) const {
     if (t <= s.t || imu.empty() || imu.front().t > s.t || imu.back().t < t) return s;
     double gap = 0;
-    const auto pre = preintegrate(s.t, t, s.bias_accel, s.bias_gyro, &gap);
+    const auto turn = preintegrate(s.t, t, s.bias_accel, s.bias_gyro, &gap);
     if (gap > opt.max_imu_gap_s) return s;
-    Vec3 p, v;
-    Quat q;
-    pre->predict(s.T_world_body.p(), s.T_world_body.q(), s.v_world, p, q, v);
+    Vec3 p, v, p_held, v_held;
+    Quat q, q_held;
+    turn->predict(s.T_world_body.p(), s.T_world_body.q(), s.v_world, p, q, v);
+    const Timestamp t_held = s.t + fromSeconds(opt.max_blind_time_s);
+    if (t > t_held) {
+      preintegrate(s.t, t_held, s.bias_accel, s.bias_gyro, nullptr)
+          ->predict(s.T_world_body.p(), s.T_world_body.q(), s.v_world, p_held, q_held, v_held);
+      p = p_held, v = v_held;
+    }
     NavState out = s;
     out.t = t;
     out.T_world_body = Pose(q.normalized(), p);
