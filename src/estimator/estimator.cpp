@@ -107,6 +107,7 @@ struct Estimator::Impl {
   std::uint64_t state_prior_frame = 0;
 
   std::optional<Timestamp> blind_since;
+  bool blind_grace_used = false;  // the blind spell's one frame of new corners past its limit
   std::vector<NavState> finalized_keyframes;
   std::vector<MapPoint> finalized_points;
 
@@ -236,6 +237,7 @@ struct Estimator::Impl {
     prior_blocks.clear();
     state_prior.reset();
     blind_since.reset();
+    blind_grace_used = false;
     bridging_since.reset();
     outlier_history.clear();
     initialized = false;
@@ -287,6 +289,14 @@ struct Estimator::Impl {
     for (const auto& [id, l] : features.landmarks())
       if ((l.has_depth || !with_depth) && l.obs.size() >= 2 && l.obs.back().frame == f.id)
         ++n[static_cast<std::size_t>(l.camera)];
+    return n;
+  }
+
+  // Landmarks first seen in frame f, per camera slot.
+  std::vector<int> newPerCamera(const Frame& f) const {
+    std::vector<int> n(cameras.size(), 0);
+    for (const auto& [id, l] : features.landmarks())
+      if (l.obs.size() == 1 && l.obs.front().frame == f.id) ++n[static_cast<std::size_t>(l.camera)];
     return n;
   }
 
@@ -551,14 +561,26 @@ struct Estimator::Impl {
     }
     // Blind: too few tracked features (seen before, with or without depth) in every camera.
     const std::vector<int> seen = trackedPerCamera(f, false);
-    const bool blind = std::all_of(seen.begin(), seen.end(), [&](int n) { return n < opt.min_tracked_landmarks; });
+    auto few = [&](const std::vector<int>& n) {
+      return std::all_of(n.begin(), n.end(), [&](int k) { return k < opt.min_tracked_landmarks; });
+    };
+    const bool blind = few(seen);
     if (!blind) {
       blind_since.reset();
+      blind_grace_used = false;
     } else if (!blind_since) {
       blind_since = f.t;
     } else if (toSeconds(f.t - *blind_since) > opt.max_blind_time_s) {
-      return fmt::format("fewer than {} tracked landmarks in every camera for {:.1f} s (estimator.max_blind_time_s)",
-                         opt.min_tracked_landmarks, toSeconds(f.t - *blind_since));
+      // The first frame back from a black-out holds only new corners, which no earlier frame
+      // saw: the cameras see, and the next frame says whether they track. It gets that frame
+      // once per blind spell (a 3 s black-out on the helmet's 24.5 Hz cameras ended on the
+      // frame that passed the limit, and reset).
+      if (blind_grace_used || few(newPerCamera(f))) {
+        blind_grace_used = false;
+        return fmt::format("fewer than {} tracked landmarks in every camera for {:.1f} s (estimator.max_blind_time_s)",
+                           opt.min_tracked_landmarks, toSeconds(f.t - *blind_since));
+      }
+      blind_grace_used = true;
     }
     return {};
   }

@@ -183,6 +183,23 @@ TEST(Estimator, AllCamerasBlindResetsWithItsReasonAndReinitialises) {
   EXPECT_TRUE(est.initialized());
 }
 
+TEST(Estimator, CamerasBackOnTheFrameThatPassesTheBlindLimitDoNotReset) {
+  // Both cameras dark from 4 s until 7.05 s, the first frame more than max_blind_time_s (3 s)
+  // after the spell began: that frame holds only corners no earlier frame saw. It is given
+  // the next frame to track them, which they do: no reset, every frame estimated, and the
+  // 3 s carried on the IMU alone cost little (< 5 cm over the 12 s against ~1 cm unbroken).
+  test::SyntheticVioOptions o;
+  o.duration_s = 12.0;
+  o.camera_on = [](int, double t) { return !(t >= 4.0 && t < 7.04); };
+  const auto data = test::makeSyntheticVio(o);
+  Estimator est(data.config, {});
+  const auto r = run(data, est);
+  EXPECT_TRUE(r.failures.empty()) << r.failures.front();
+  EXPECT_EQ(est.resets(), 0);
+  EXPECT_EQ(r.estimate.size(), data.frames.size());
+  EXPECT_LT(r.ate, 0.05);
+}
+
 TEST(Estimator, ANewStartContinuesWhereTheRigIsNotWhereItWas) {
   // Both cameras dark from 4 to 9 s: the estimator resets after 3 s of blindness (at 7 s)
   // and starts again once they see (at 9 s). The new start comes in a world frame of its own
