@@ -53,6 +53,8 @@ int runRun(const RunArgs& a) {
   fmt::print("failures/resets {}{}\n", s.failures.size(), s.failures.empty() ? "" : ": " + fmt::format("{}", fmt::join(s.failures, "; ")));
   if (s.imu_gaps_bridged > 0)
     fmt::print("IMU gaps bridged on vision {} ({:.2f} s in all)\n", s.imu_gaps_bridged, s.imu_bridged_s);
+  if (s.blind_spells > 0)
+    fmt::print("every camera blind, the IMU alone carrying the estimate: {} spell(s), {:.2f} s in all\n", s.blind_spells, s.blind_s);
   fmt::print("dropped frames {}\n", s.dropped_frames);
   if (s.repeated_images > 0)
     fmt::print("repeated camera images left out {} (a camera that repeats its last image)\n", s.repeated_images);

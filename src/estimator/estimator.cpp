@@ -108,6 +108,7 @@ struct Estimator::Impl {
 
   std::optional<Timestamp> blind_since;
   bool blind_grace_used = false;  // the blind spell's one frame of new corners past its limit
+  bool frame_blind = false;       // the newest frame's blindness, as the failure test found it
   std::vector<NavState> finalized_keyframes;
   std::vector<MapPoint> finalized_points;
 
@@ -565,6 +566,7 @@ struct Estimator::Impl {
       return std::all_of(n.begin(), n.end(), [&](int k) { return k < opt.min_tracked_landmarks; });
     };
     const bool blind = few(seen);
+    frame_blind = blind;
     if (!blind) {
       blind_since.reset();
       blind_grace_used = false;
@@ -763,7 +765,9 @@ struct Estimator::Impl {
 
     Frame& newest = *window.back();
     res.tracked = trackedPerCamera(newest, true);
+    frame_blind = false;
     const std::string failure = detectFailure(newest, max_gap);
+    res.blind = frame_blind;
     if (!failure.empty()) {
       res.failure = failure;
       res.state = newest.state();

@@ -108,6 +108,8 @@ std::string RunSummary::json() const {
   j["failures"] = failures;
   j["imu_gaps_bridged"] = imu_gaps_bridged;
   j["imu_bridged_s"] = imu_bridged_s;
+  j["blind_spells"] = blind_spells;
+  j["blind_s"] = blind_s;
   j["duration_s"] = duration_s;
   j["wall_s"] = wall_s;
   j["realtime_factor"] = realtime_factor;
@@ -429,6 +431,8 @@ RunSummary runPipeline(const PipelineOptions& o) {
   Trajectory estimate;
   std::vector<Timestamp> resets;  // a new start from each
   double bridging_s = 0;          // of the IMU gap being carried by vision
+  bool in_blind = false;          // every camera blind since blind_from, the last frame that saw
+  Timestamp blind_from = 0, last_estimated_t = 0;
   std::size_t done = 0;
   try {
     while (auto item = backend_q.pop()) {
@@ -477,6 +481,16 @@ RunSummary runPipeline(const PipelineOptions& o) {
         if (r.failure.empty()) ++summary.imu_gaps_bridged, summary.imu_bridged_s += bridging_s;
         bridging_s = 0;
       }
+      // A blind spell runs from the last frame that saw (the previous estimated one) to the
+      // first that sees again or the reset that ends it.
+      if (r.blind && r.optimized) {
+        if (!in_blind) in_blind = true, blind_from = last_estimated_t, ++summary.blind_spells;
+        if (!r.failure.empty()) summary.blind_s += toSeconds(r.t - blind_from), in_blind = false;
+      } else if (in_blind) {
+        if (r.optimized) summary.blind_s += toSeconds(r.t - blind_from);
+        in_blind = false;
+      }
+      if (r.initialized || !r.failure.empty()) last_estimated_t = r.t;
       if (!r.failure.empty()) {
         summary.failures.push_back(fmt::format("t={}: {}", formatSeconds(r.t), r.failure));
         resets.push_back(r.t);
@@ -507,6 +521,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
       if (o.progress) o.progress(++done, total_frames);
     }
     if (bridging_s > 0) ++summary.imu_gaps_bridged, summary.imu_bridged_s += bridging_s;  // carried to the data's end
+    if (in_blind) summary.blind_s += toSeconds(last_estimated_t - blind_from);          // blind to the data's end
   } catch (...) {
     fail(std::current_exception());
   }

@@ -212,6 +212,24 @@ TEST(Pipeline, CamerasRepeatingTheirLastImageDoNotStopTheRun) {
   EXPECT_THROW(parseStreamFault("freeze:cam9:4:5", cfg), Error);
 }
 
+TEST(Pipeline, BothCamerasBlackForThreeSecondsAreCarriedOnTheImu) {
+  // A black-out of every camera as long as estimator.max_blind_time_s (3 s): the IMU carries
+  // the estimate, the cameras take it back from the first frame they see again, nothing
+  // resets, and the summary says how long the IMU alone carried it — from the last frame
+  // that saw (3.95 s) to the first that tracks again (7.05 s: 7.00 s holds only new corners).
+  // 13 s with 3 s on the IMU alone: 5 cm (the 30 s run measures 0.86 cm, docs/benchmarks.md).
+  auto o = options("run_blackout");
+  const Config cfg = configForDataset(o.dataset, std::nullopt);
+  o.faults = {parseStreamFault("black:cam0:4:7", cfg), parseStreamFault("black:cam1:4:7", cfg)};
+  const RunSummary s = runPipeline(o);
+  expectUnbroken(s, 0.05);
+  EXPECT_EQ(s.blind_spells, 1u);
+  EXPECT_NEAR(s.blind_s, 3.10, 1e-6);
+  const auto j = nlohmann::json::parse(s.json());
+  EXPECT_EQ(j["blind_spells"].get<int>(), 1);
+  EXPECT_NEAR(j["blind_s"].get<double>(), 3.10, 1e-6);
+}
+
 TEST(Pipeline, ADarkStartInitialisesOnceTheCamerasSee) {
   // Both cameras black for the first second (a lens cap, an exposure settling), with the
   // built-in initialisation: it starts after the dark within the plain run's bound (3 s, the

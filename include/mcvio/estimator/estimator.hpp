@@ -65,6 +65,7 @@ struct EstimatorFrameResult {
   double wall_ms = 0, cpu_ms = 0;              ///< all of addFrame (marginalization included)
   bool optimized = false;
   double imu_bridged_s = 0;       ///< seconds of this frame's interval in an IMU gap, carried by vision
+  bool blind = false;             ///< every camera below estimator.min_tracked_landmarks tracked: the IMU alone carried this frame
   std::string failure;            ///< non-empty: a failure was detected here and the estimator reset
 };
 

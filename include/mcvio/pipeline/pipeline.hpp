@@ -54,6 +54,11 @@ struct RunSummary {
   std::size_t repeated_images = 0;         ///< camera images equal to their camera's previous one, left out
   std::size_t imu_gaps_bridged = 0;        ///< IMU gaps the cameras carried across (estimator.max_imu_bridge_s); not one that ended in a reset
   double imu_bridged_s = 0;                ///< their time, in all
+  /// Spells of estimated frames in which every camera was blind (estimator.min_tracked_landmarks),
+  /// carried by the IMU alone (up to estimator.max_blind_time_s, then a reset), and their time
+  /// in all: from the last frame that saw to the first that tracks again (or the reset).
+  std::size_t blind_spells = 0;
+  double blind_s = 0;
   double duration_s = 0, wall_s = 0, realtime_factor = 0;
   Summary frontend_cpu_ms_per_frame, frontend_wall_ms_per_frame;
   std::vector<Summary> frontend_cpu_ms_per_camera;
