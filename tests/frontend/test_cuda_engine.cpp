@@ -152,8 +152,8 @@ TEST_CASE("cuda: anchored refinement within 0.05 px of the CPU engine, outputs f
 
 TEST_CASE("cuda: an engine per camera, images pushed back to back without a call between") {
   // Each camera has its own engine (its own stream); the second is made after the first has
-  // created the context. A frame that neither tracks nor detects ends with no synchronising
-  // call, so the next image's upload reuses the staging buffer while the last may be in
+  // created the context. Nothing obliges a caller to make a synchronising call between two
+  // images, so the next image's upload may reuse the staging buffer while the last is in
   // flight: the tracks must still come from the last two images pushed.
   std::string why;
   if (!deviceOrSkip(why)) SKIP(why);

@@ -490,7 +490,7 @@ class CudaEngine final : public TrackerEngine {
       w = (w + 1) / 2, h = (h + 1) / 2;
     }
     // The staging buffer is reused: the previous image's copy out of it must have finished
-    // (a frame with no tracks and no detection ends without a synchronising call).
+    // (nothing obliges a caller to make a synchronising call between two images).
     check(cudaEventSynchronize(uploaded_), "previous upload");
     staging_.reserve(image.pixels.size());
     std::memcpy(staging_.ptr, image.pixels.data(), image.pixels.size());
