@@ -55,6 +55,11 @@ void setState(Frame& f, const NavState& s) {
 
 double cpuMs() { return threadCpuMs(); }
 
+// A start's first state: its oldest history frame's, else its own.
+const NavState& firstState(const Initialization& init) {
+  return init.history.empty() ? init.state : init.history.front().second;
+}
+
 }  // namespace
 
 // The turn about the vertical that takes the start's first attitude to `last`'s: the rotation
@@ -62,7 +67,7 @@ double cpuMs() { return threadCpuMs(); }
 // heading of a body axis: EuRoC's IMU x axis points up, where its heading is whatever the
 // tilt makes it.
 void continueFrom(Initialization& init, const NavState& last) {
-  const NavState& first = init.history.empty() ? init.state : init.history.front().second;
+  const NavState& first = firstState(init);
   const Mat3 R = last.T_world_body.q().toRotationMatrix() * first.T_world_body.q().toRotationMatrix().transpose();
   const Quat Rz(Eigen::AngleAxisd(std::atan2(R(1, 0) - R(0, 1), R(0, 0) + R(1, 1)), Vec3::UnitZ()));
   const Vec3 shift = last.T_world_body.p() - Rz * first.T_world_body.p();
@@ -108,7 +113,6 @@ struct Estimator::Impl {
 
   std::optional<Timestamp> blind_since;
   bool blind_grace_used = false;  // the blind spell's one frame of new corners past its limit
-  bool frame_blind = false;       // the newest frame's blindness, as the failure test found it
   std::vector<NavState> finalized_keyframes;
   std::vector<MapPoint> finalized_points;
 
@@ -191,11 +195,6 @@ struct Estimator::Impl {
       }
   }
 
-  // The first frame time of a start (its oldest history frame's, else its own).
-  static Timestamp startTime(const Initialization& init) {
-    return init.history.empty() ? init.state.t : init.history.front().second.t;
-  }
-
   // `s` carried forward to time t on the IMU alone (its biases held), where the buffer still
   // covers [s.t, t] without a gap; else `s` as it is. A start after a reset continues from
   // this: the rig moved and turned while nothing was estimated (the blind spell's end, the
@@ -211,14 +210,14 @@ struct Estimator::Impl {
     double gap = 0;
     const auto turn = preintegrate(s.t, t, s.bias_accel, s.bias_gyro, &gap);
     if (gap > opt.max_imu_gap_s) return s;
-    Vec3 p, v, p_held, v_held;
-    Quat q, q_held;
+    Vec3 p, v;
+    Quat q;
     turn->predict(s.T_world_body.p(), s.T_world_body.q(), s.v_world, p, q, v);
     const Timestamp t_held = s.t + fromSeconds(opt.max_blind_time_s);
-    if (t > t_held) {
+    if (t > t_held) {  // the position and velocity of t_held, the attitude of t
+      Quat q_held;
       preintegrate(s.t, t_held, s.bias_accel, s.bias_gyro, nullptr)
-          ->predict(s.T_world_body.p(), s.T_world_body.q(), s.v_world, p_held, q_held, v_held);
-      p = p_held, v = v_held;
+          ->predict(s.T_world_body.p(), s.T_world_body.q(), s.v_world, p, q_held, v);
     }
     NavState out = s;
     out.t = t;
@@ -560,13 +559,18 @@ struct Estimator::Impl {
                            "estimator.max_outlier_share = {}): vision and the IMU disagree",
                            removed, total, kOutlierFrames, opt.max_outlier_share);
     }
-    // Blind: too few tracked features (seen before, with or without depth) in every camera.
-    const std::vector<int> seen = trackedPerCamera(f, false);
-    auto few = [&](const std::vector<int>& n) {
-      return std::all_of(n.begin(), n.end(), [&](int k) { return k < opt.min_tracked_landmarks; });
-    };
-    const bool blind = few(seen);
-    frame_blind = blind;
+    return {};
+  }
+
+  // Whether every camera has fewer than min_tracked_landmarks in `per_camera`.
+  bool fewInEveryCamera(const std::vector<int>& per_camera) const {
+    return std::all_of(per_camera.begin(), per_camera.end(), [&](int k) { return k < opt.min_tracked_landmarks; });
+  }
+
+  // The blind spell's clock, run by each frame that passed the other failure tests; `blind`:
+  // too few tracked features (seen before, with or without depth) in every camera. The reason
+  // once the spell is longer than max_blind_time_s, else empty.
+  std::string blindSpellFailure(const Frame& f, bool blind) {
     if (!blind) {
       blind_since.reset();
       blind_grace_used = false;
@@ -577,11 +581,9 @@ struct Estimator::Impl {
       // saw: the cameras see, and the next frame says whether they track. It gets that frame
       // once per blind spell (a 3 s black-out on the helmet's 24.5 Hz cameras ended on the
       // frame that passed the limit, and reset).
-      if (blind_grace_used || few(newPerCamera(f))) {
-        blind_grace_used = false;
+      if (blind_grace_used || fewInEveryCamera(newPerCamera(f)))
         return fmt::format("fewer than {} tracked landmarks in every camera for {:.1f} s (estimator.max_blind_time_s)",
                            opt.min_tracked_landmarks, toSeconds(f.t - *blind_since));
-      }
       blind_grace_used = true;
     }
     return {};
@@ -704,7 +706,7 @@ struct Estimator::Impl {
       // A start after a reset comes in the initializer's world frame; it continues from the
       // last good estimate, carried on the IMU to the start's first frame, so that the output
       // neither jumps back to where the rig was when nothing was estimated any more nor turns.
-      if (last_good && init->source != "groundtruth") continueFrom(*init, deadReckoned(*last_good, startTime(*init)));
+      if (last_good && init->source != "groundtruth") continueFrom(*init, deadReckoned(*last_good, firstState(*init).t));
       startWindow(*init, frame, t);
       initialized = true;
       res.initialized = res.just_initialized = true;
@@ -765,9 +767,11 @@ struct Estimator::Impl {
 
     Frame& newest = *window.back();
     res.tracked = trackedPerCamera(newest, true);
-    frame_blind = false;
-    const std::string failure = detectFailure(newest, max_gap);
-    res.blind = frame_blind;
+    std::string failure = detectFailure(newest, max_gap);
+    if (failure.empty()) {
+      res.blind = fewInEveryCamera(trackedPerCamera(newest, false));
+      failure = blindSpellFailure(newest, res.blind);
+    }
     if (!failure.empty()) {
       res.failure = failure;
       res.state = newest.state();

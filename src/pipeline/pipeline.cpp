@@ -482,7 +482,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
         bridging_s = 0;
       }
       // A blind spell runs from the last frame that saw (the previous estimated one) to the
-      // first that sees again or the reset that ends it.
+      // first that tracks again or the reset that ends it.
       if (r.blind && r.optimized) {
         if (!in_blind) in_blind = true, blind_from = last_estimated_t, ++summary.blind_spells;
         if (!r.failure.empty()) summary.blind_s += toSeconds(r.t - blind_from), in_blind = false;
