@@ -119,6 +119,10 @@ struct Estimator::Impl {
   // IMU-rate propagation from the newest estimate.
   std::optional<NavState> prop;
   std::optional<ImuSample> prop_last;
+  // Set after a reset, while nothing is estimated: the propagation carries the last good
+  // estimate on the IMU alone, until this time (max_blind_time_s after the cameras last
+  // anchored it) or the new start, whichever comes first.
+  std::optional<Timestamp> dead_reckon_until;
 
   Impl(const Config& c, std::vector<int> cams)
       : config(c), opt(c.estimator), rig(CameraRig::fromConfig(c, std::move(cams))), cameras(rig.cameras), focal(rig.focal) {
@@ -182,17 +186,40 @@ struct Estimator::Impl {
   void resetPropagation() {
     prop.reset();
     prop_last.reset();
-    if (!initialized || window.empty()) return;
-    prop = window.back()->state();
-    double gap;
-    const auto s = imuInterval(imu, prop->t, prop->t, &gap);
-    if (s.empty()) return;
-    prop_last = s.front();
+    dead_reckon_until.reset();
+    if (initialized && !window.empty()) propagateFrom(window.back()->state());
+  }
+
+  // The propagation restarted at `s`, carried over the samples already buffered after it.
+  void propagateFrom(const NavState& s) {
+    const auto start = imuInterval(imu, s.t, s.t);
+    if (start.empty()) return;
+    prop = s;
+    prop_last = start.front();
     for (const auto& x : imu)
-      if (x.t > prop->t) {
-        propagateStep(*prop, *prop_last, x, config.imu.gravity_magnitude);
-        prop_last = x;
-      }
+      if (x.t > prop->t && !advancePropagation(x)) return;
+  }
+
+  // One sample's step of the propagation; false (and the propagation ended) where a dead
+  // reckoning runs past its time or over a gap in the samples.
+  bool advancePropagation(const ImuSample& x) {
+    const bool gap = toSeconds(x.t - prop_last->t) > opt.max_imu_gap_s;
+    if (dead_reckon_until && (gap || x.t > *dead_reckon_until)) {
+      if (gap)
+        spdlog::warn("estimator: the IMU-rate output stops at t={}: nothing estimated since the reset, and an IMU gap "
+                     "follows", formatSeconds(prop->t));
+      else
+        spdlog::warn("estimator: the IMU-rate output stops at t={}: nothing estimated since the reset, and the IMU "
+                     "alone is trusted for {:.1f} s after the cameras last saw (estimator.max_blind_time_s)",
+                     formatSeconds(prop->t), opt.max_blind_time_s);
+      prop.reset();
+      prop_last.reset();
+      dead_reckon_until.reset();
+      return false;
+    }
+    propagateStep(*prop, *prop_last, x, config.imu.gravity_magnitude);
+    prop_last = x;
+    return true;
   }
 
   // `s` carried forward to time t on the IMU alone (its biases held), where the buffer still
@@ -229,6 +256,9 @@ struct Estimator::Impl {
   // ---- window management ---------------------------------------------------------------
   void reset(const std::string& reason, Timestamp t) {
     if (!reason.empty()) spdlog::warn("estimator reset at t={}: {}", formatSeconds(t), reason);
+    // The cameras last anchored the estimate at the blind spell's start, if there was one.
+    std::optional<Timestamp> seen_at = blind_since;
+    if (!seen_at && last_good) seen_at = last_good->t;
     for (const auto& f : window)
       if (f->keyframe) finalized_keyframes.push_back(f->state());
     window.clear();
@@ -241,9 +271,13 @@ struct Estimator::Impl {
     bridging_since.reset();
     outlier_history.clear();
     initialized = false;
-    prop.reset();
-    prop_last.reset();
     ++resets;
+    // The IMU-rate output goes on from the last good estimate, flagged, until the new start.
+    resetPropagation();
+    if (last_good && seen_at) {
+      dead_reckon_until = *seen_at + fromSeconds(opt.max_blind_time_s);
+      propagateFrom(*last_good);
+    }
   }
 
   // Rotation-compensated parallax between two frames, in pixels at each camera's focal
@@ -797,7 +831,7 @@ struct Estimator::Impl {
     return res;
   }
 
-  std::optional<NavState> addImu(const ImuSample& s) {
+  std::optional<ImuRateState> addImu(const ImuSample& s) {
     if (!imu.empty() && s.t <= imu.back().t) {
       if (++dropped_imu <= 5 || dropped_imu % 1000 == 0)
         spdlog::warn("estimator: IMU sample at t={} is not after the previous one (t={}); dropped ({} so far)",
@@ -817,10 +851,8 @@ struct Estimator::Impl {
       // Keep a bounded history for the next initialisation attempt.
       while (imu.size() > 2 && toSeconds(imu.back().t - imu.front().t) > 30.0) imu.pop_front();
     }
-    if (!prop || !prop_last || s.t <= prop->t) return std::nullopt;
-    propagateStep(*prop, *prop_last, s, config.imu.gravity_magnitude);
-    prop_last = s;
-    return prop;
+    if (!prop || !prop_last || s.t <= prop->t || !advancePropagation(s)) return std::nullopt;
+    return ImuRateState{*prop, dead_reckon_until.has_value() || blind_since.has_value()};
   }
 };
 
@@ -828,7 +860,7 @@ Estimator::Estimator(const Config& config, std::vector<int> cameras)
     : impl_(std::make_unique<Impl>(config, std::move(cameras))) {}
 Estimator::~Estimator() = default;
 void Estimator::setInitSource(InitSource source) { impl_->init_source = std::move(source); }
-std::optional<NavState> Estimator::addImu(const ImuSample& s) { return impl_->addImu(s); }
+std::optional<ImuRateState> Estimator::addImu(const ImuSample& s) { return impl_->addImu(s); }
 EstimatorFrameResult Estimator::addFrame(const FrontendFrame& frame) { return impl_->addFrame(frame); }
 bool Estimator::initialized() const { return impl_->initialized; }
 std::optional<Vec3> Estimator::gyroBias() const {

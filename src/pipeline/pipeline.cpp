@@ -433,11 +433,21 @@ RunSummary runPipeline(const PipelineOptions& o) {
   double bridging_s = 0;          // of the IMU gap being carried by vision
   bool in_blind = false;          // every camera blind since blind_from, the last frame that saw
   Timestamp blind_from = 0, last_estimated_t = 0;
+  bool dead_reckoning = false;    // the IMU-rate output carries the last good estimate after a reset
   std::size_t done = 0;
   try {
     while (auto item = backend_q.pop()) {
       if (auto* imu = std::get_if<ImuSample>(&*item)) {
-        if (const auto s = estimator.addImu(*imu); s && traj_imu) traj_imu->line("{}", tumLine(*s));
+        if (const auto s = estimator.addImu(*imu); s && traj_imu) {
+          if (s->dead_reckoned && !dead_reckoning)
+            traj_imu->line("# t={}: dead reckoning: the cameras do not anchor the estimate (every camera blind, or a "
+                           "reset); the lines below are the IMU's alone, for estimator.max_blind_time_s at most",
+                           formatSeconds(s->state.t));
+          else if (!s->dead_reckoned && dead_reckoning)
+            traj_imu->line("# t={}: the cameras anchor the estimate again", formatSeconds(s->state.t));
+          dead_reckoning = s->dead_reckoned;
+          traj_imu->line("{}", tumLine(s->state));
+        }
         continue;
       }
       FrameMsg& msg = std::get<FrameMsg>(*item);
@@ -539,7 +549,11 @@ RunSummary runPipeline(const PipelineOptions& o) {
   // Summary and the end-of-run outputs (also after an error: what was estimated stays).
   summary.dropped_frames = dropped.load();
   summary.repeated_images = frontend.repeatedImages();  // the front-end thread has joined
-  const Timestamp t_last = eventTime(stream.back());
+  // The data's span up to its last camera frame: IMU samples past it cost nothing, and a
+  // sequence whose images end early would otherwise count its IMU's tail as time processed.
+  const auto last_frame = std::find_if(stream.rbegin(), stream.rend(),
+                                       [](const auto& e) { return std::holds_alternative<MultiCameraFrame>(e); });
+  const Timestamp t_last = eventTime(last_frame != stream.rend() ? *last_frame : stream.back());
   summary.duration_s = toSeconds(t_last - eventTime(stream.front()));
   summary.realtime_factor = summary.wall_s > 0 ? summary.duration_s / summary.wall_s : 0;
   summary.frontend_cpu_ms_per_frame = summarize(fe_cpu);

@@ -3,6 +3,9 @@
 // with a reason on failures, rejects bad input, estimates a time offset.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <random>
+
 #include "estimator/synthetic_vio.hpp"
 #include "mcvio/estimator/estimator.hpp"
 #include "mcvio/estimator/feature_manager.hpp"
@@ -16,7 +19,7 @@ struct RunResult {
   Trajectory estimate;
   std::vector<EstimatorFrameResult> frames;
   std::vector<std::string> failures;
-  std::vector<NavState> propagated;
+  std::vector<ImuRateState> propagated;
   double ate = 0;
 };
 
@@ -134,8 +137,16 @@ TEST(Estimator, FollowsTheTruthWithTwoCamerasFromAGroundTruthStart) {
   // random walk in the unobservable position and yaw; 20 s and a 26 m path give ~1-2 cm.
   // The bound leaves a factor of ~3 over the measured value.
   EXPECT_LT(r.ate, 0.05);
-  // The IMU-rate output follows as well: between frames it is the propagated estimate.
+  // The IMU-rate output follows as well: between frames it is the newest estimate carried
+  // 50 ms at most on the IMU (biases known: well under a millimetre more than the estimate's
+  // own error), never flagged as dead reckoning.
   ASSERT_GT(r.propagated.size(), data.frames.size() * 5);
+  for (const auto& s : r.propagated) {
+    ASSERT_FALSE(s.dead_reckoned);
+    const auto truth = truthAt(data.truth, s.state.t);
+    ASSERT_TRUE(truth.has_value());
+    EXPECT_LT((s.state.T_world_body.p() - truth->state.T_world_body.p()).norm(), 0.05);
+  }
   // Keyframes are a fraction of the frames (parallax threshold), and the window slides.
   int keyframes = 0;
   for (const auto& f : r.frames) keyframes += f.keyframe;
@@ -198,6 +209,16 @@ TEST(Estimator, CamerasBackOnTheFrameThatPassesTheBlindLimitDoNotReset) {
   EXPECT_EQ(est.resets(), 0);
   EXPECT_EQ(r.estimate.size(), data.frames.size());
   EXPECT_LT(r.ate, 0.05);
+  // The IMU-rate output is flagged as dead reckoning from the first blind frame (4 s) until
+  // the frame whose tracks count again (the second after 7.04 s), and only then.
+  std::size_t flagged = 0;
+  for (const auto& s : r.propagated) {
+    const double t = toSeconds(s.state.t - data.frames.front().t);
+    if (t <= 4.0 || t > 7.15) EXPECT_FALSE(s.dead_reckoned) << t;
+    if (t > 4.05 && t <= 7.05) EXPECT_TRUE(s.dead_reckoned) << t;
+    flagged += s.dead_reckoned;
+  }
+  EXPECT_NEAR(static_cast<double>(flagged), 200.0 * 3.1, 20.0);
 }
 
 TEST(Estimator, ANewStartContinuesWhereTheRigIsNotWhereItWas) {
@@ -427,6 +448,86 @@ TEST(Estimator, AGlitchWithinTheSensorsRangeIsCaughtWhenVisionIsRejected) {
     if (p.t > t_reset) after.push_back(p);
   ASSERT_GT(after.size(), 40u);
   EXPECT_LT(eval::evaluate(gt, after, eval::Alignment::PosYaw, eval::Association::Evo, 0.001, {}).ate.trans.rmse, 0.02);
+}
+
+TEST(Estimator, AfterAResetTheImuRateOutputIsDeadReckonedAndFlaggedUntilTheNewStart) {
+  // Vision goes wrong for 0.5 s from 3 s (each camera's feature ids shuffled: every track
+  // jumps to another landmark's pixel) and the estimator resets. The IMU is fine, so the
+  // IMU-rate output carries the last good estimate on it, flagged, while the initializer has
+  // nothing (here it refuses for `refuse_s` after the reset). The simulated IMU with its
+  // biases known adds little; the position's error is the last estimate's (~1 cm, the test
+  // above) and its velocity's (~1-2 cm/s) times the time carried (measured: 1.4 cm after
+  // 1.5 s, 4.1 cm after 3 s; bound 2 cm + 2 cm/s). After the new start the output is the estimate's again,
+  // unflagged. Refused for longer, the output stops max_blind_time_s (3 s) after the last good
+  // estimate, and nothing comes until the new start.
+  for (const double refuse_s : {1.5, 5.0}) {
+    SCOPED_TRACE(refuse_s);
+    test::SyntheticVioOptions o;
+    o.duration_s = 12.0;
+    auto data = test::makeSyntheticVio(o);
+    const Timestamp t0 = data.frames.front().t;
+    std::mt19937 rng(7);
+    for (auto& f : data.frames)
+      if (f.t - t0 >= fromSeconds(3.0) && f.t - t0 < fromSeconds(3.5))
+        for (auto& cf : f.cameras) {
+          std::vector<std::uint64_t> ids;
+          for (const auto& x : cf.features) ids.push_back(x.id);
+          std::shuffle(ids.begin(), ids.end(), rng);
+          for (std::size_t k = 0; k < ids.size(); ++k) cf.features[k].id = ids[k];
+        }
+    Estimator est(data.config, {});
+    std::optional<Timestamp> reset_at, restart_at, last_good;
+    est.setInitSource([&](Timestamp t, const FrontendFrame&, const std::deque<ImuSample>&) -> std::optional<Initialization> {
+      if (reset_at && t < *reset_at + fromSeconds(refuse_s)) return std::nullopt;
+      return truthAt(data.truth, t);
+    });
+    std::vector<ImuRateState> out;
+    std::size_t i = 0;
+    for (const auto& f : data.frames) {
+      while (i < data.imu.size() && data.imu[i].t <= f.t)
+        if (auto s = est.addImu(data.imu[i++])) out.push_back(*s);
+      const auto r = est.addFrame(f);
+      if (!r.failure.empty()) {
+        ASSERT_FALSE(reset_at.has_value()) << r.failure;
+        reset_at = r.t;
+      } else if (r.initialized && !reset_at) {
+        last_good = r.t;
+      }
+      if (reset_at && r.just_initialized && !restart_at) restart_at = r.t;
+    }
+    ASSERT_TRUE(reset_at && restart_at && last_good);
+    EXPECT_LT(*reset_at, t0 + fromSeconds(3.6));
+    std::size_t flagged = 0;
+    Timestamp last_flagged = 0;
+    for (const auto& s : out) {
+      const Timestamp t = s.state.t;
+      // Flagged exactly between the reset and the new start; nothing else there.
+      if (t > *reset_at && t <= *restart_at) {
+        ASSERT_TRUE(s.dead_reckoned) << formatSeconds(t);
+      } else {
+        ASSERT_FALSE(s.dead_reckoned) << formatSeconds(t);
+      }
+      if (!s.dead_reckoned) continue;
+      ++flagged;
+      last_flagged = t;
+      const auto truth = truthAt(data.truth, t);
+      ASSERT_TRUE(truth.has_value());
+      const double dt = toSeconds(t - *last_good);
+      EXPECT_LT((s.state.T_world_body.p() - truth->state.T_world_body.p()).norm(), 0.02 + 0.02 * dt) << formatSeconds(t);
+      EXPECT_LT((s.state.v_world - truth->state.v_world).norm(), 0.05) << formatSeconds(t);
+    }
+    const auto carried = toSeconds(last_flagged - *reset_at);
+    if (refuse_s < 3.0) {
+      // Every IMU sample (200 Hz) from the reset to the new start.
+      EXPECT_NEAR(carried, toSeconds(*restart_at - *reset_at), 0.01);
+      EXPECT_NEAR(static_cast<double>(flagged), 200.0 * carried, 2.0);
+    } else {
+      EXPECT_NEAR(toSeconds(last_flagged - *last_good), 3.0, 0.01);
+      EXPECT_GT(toSeconds(*restart_at - last_flagged), 1.0);
+    }
+    // The output goes on after the new start.
+    EXPECT_TRUE(std::any_of(out.begin(), out.end(), [&](const ImuRateState& s) { return s.state.t > *restart_at; }));
+  }
 }
 
 TEST(Estimator, AStartAfterAResetContinuesFromTheLastEstimate) {

@@ -198,6 +198,19 @@ TEST(Pipeline, DroppedFramesOfOneCameraDoNotStopTheRun) {
   expectUnbroken(runWithFault("run_drop", "drop:cam0:3:5"), 0.05);
 }
 
+TEST(Pipeline, TheDataSpanEndsWithTheLastImage) {
+  // Both cameras deliver nothing after 8 s of the 13 s, the IMU goes on to the end: the run's
+  // work ends with the last frame (7.95 s), and so do the span it reports and the real-time
+  // factor taken from it (it counted the IMU's 5 s more, and said 1.6 times too fast).
+  auto o = options("run_images_end");
+  const Config cfg = configForDataset(o.dataset, std::nullopt);
+  o.faults = {parseStreamFault("drop:cam0:8:14", cfg), parseStreamFault("drop:cam1:8:14", cfg)};
+  const RunSummary s = runPipeline(o);
+  EXPECT_EQ(s.frames, 160u);
+  EXPECT_NEAR(s.duration_s, 7.95, 1e-6);
+  EXPECT_NEAR(s.realtime_factor, s.duration_s / s.wall_s, 1e-9);
+}
+
 TEST(Pipeline, CamerasRepeatingTheirLastImageDoNotStopTheRun) {
   // Both cameras' drivers stall for a second, handing out their last image again: the repeats
   // are left out (20 frames each), the IMU carries the second, and the run goes on. Tracked,
@@ -228,6 +241,23 @@ TEST(Pipeline, BothCamerasBlackForThreeSecondsAreCarriedOnTheImu) {
   const auto j = nlohmann::json::parse(s.json());
   EXPECT_EQ(j["blind_spells"].get<int>(), 1);
   EXPECT_NEAR(j["blind_s"].get<double>(), 3.10, 1e-6);
+  // The IMU-rate output says where it is dead reckoning: from the first blind frame (4.00 s)
+  // to the first that tracks again (7.05 s), the IMU's 200 Hz lines between the two marks.
+  std::ifstream in(o.out / "trajectory_imu.tum");
+  std::vector<std::string> marks;
+  std::size_t between = 0;
+  for (std::string l; std::getline(in, l);) {
+    if (l.find("dead reckoning") != std::string::npos || l.find("anchor the estimate again") != std::string::npos)
+      marks.push_back(l);
+    else if (marks.size() == 1 && !l.empty() && l[0] != '#')
+      ++between;
+  }
+  ASSERT_EQ(marks.size(), 2u);
+  const double t0 = toSeconds(readTrajectory(o.out / "trajectory.tum").front().t) - *s.initialized_at_s;
+  const auto markTime = [&](const std::string& l) { return std::stod(l.substr(4)) - t0; };
+  EXPECT_NEAR(markTime(marks[0]), 4.0, 0.01) << marks[0];
+  EXPECT_NEAR(markTime(marks[1]), 7.05, 0.01) << marks[1];
+  EXPECT_NEAR(static_cast<double>(between), 200.0 * 3.05, 2.0);
 }
 
 TEST(Pipeline, ADarkStartInitialisesOnceTheCamerasSee) {

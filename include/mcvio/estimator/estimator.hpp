@@ -35,6 +35,17 @@ struct NavState {
   Vec3 bias_gyro = Vec3::Zero();
 };
 
+/// The IMU-rate output: the newest estimate carried forward on the IMU samples since it.
+struct ImuRateState {
+  NavState state;
+  /// The cameras do not anchor `state`: every camera is blind and the IMU alone carries the
+  /// estimate (a blind spell), or the estimator reset and has not started again, and `state`
+  /// is the last good estimate carried on the IMU. Either way for at most
+  /// estimator.max_blind_time_s after the cameras last anchored it; after that, nothing is
+  /// output until the new start. A consumer that cannot fly on this should hold or hand over.
+  bool dead_reckoned = false;
+};
+
 /// A starting state: the frame's, and optionally the states of earlier frames (with their
 /// features) that become the first window; `sigmas` are the standard deviations of
 /// [p, theta, v, b_a, b_g] of the prior on the oldest of them (it also fixes the gauge).
@@ -95,8 +106,9 @@ class Estimator {
 
   void setInitSource(InitSource source);
   /// Adds an IMU sample (time order; out-of-order or duplicate samples are dropped with a
-  /// warning). Returns the IMU-rate state propagated from the newest estimate.
-  std::optional<NavState> addImu(const ImuSample& s);
+  /// warning). Returns the IMU-rate state propagated from the newest estimate; after a reset,
+  /// until the new start, the last good one dead-reckoned (flagged) for a while, then nothing.
+  std::optional<ImuRateState> addImu(const ImuSample& s);
   /// Processes a frame's features. Needs the IMU up to the frame's time (held otherwise).
   EstimatorFrameResult addFrame(const FrontendFrame& frame);
 

@@ -59,7 +59,7 @@ struct RunSummary {
   /// in all: from the last frame that saw to the first that tracks again (or the reset).
   std::size_t blind_spells = 0;
   double blind_s = 0;
-  double duration_s = 0, wall_s = 0, realtime_factor = 0;
+  double duration_s = 0, wall_s = 0, realtime_factor = 0;  ///< duration_s: from the data's start to its last camera frame
   Summary frontend_cpu_ms_per_frame, frontend_wall_ms_per_frame;
   std::vector<Summary> frontend_cpu_ms_per_camera;
   Summary backend_ms_per_optimization, backend_cpu_ms_per_optimization, backend_ms_per_frame;
