@@ -198,27 +198,243 @@ bool inSpan(Timestamp t, Timestamp t0, const StreamFault& f) {
   return s >= f.from_s && s < f.to_s;
 }
 
-}  // namespace
+// A frame's front-end figures by camera slot (the run's camera order); zero where a camera
+// delivered nothing.
+struct FrameCameras {
+  std::vector<double> cpu_ms;
+  std::vector<int> features;
+  std::vector<bool> present;
 
-RunSummary runPipeline(const PipelineOptions& o) {
-  const Config cfg = configForDataset(o.dataset, o.config.empty() ? std::nullopt : std::optional<fs::path>(o.config));
-  EurocReaderOptions ro;
-  ro.cameras = o.cameras;
-  const EurocDataset ds = EurocDataset::open(o.dataset, cfg, ro);  // it logs its own warnings
-  const std::vector<int> cams = ds.cameras();
+  FrameCameras(const FrontendFrame& frame, const std::vector<int>& cams)
+      : cpu_ms(cams.size(), 0), features(cams.size(), 0), present(cams.size(), false) {
+    for (const auto& cf : frame.cameras) {
+      const auto slot = static_cast<std::size_t>(std::find(cams.begin(), cams.end(), cf.camera) - cams.begin());
+      cpu_ms[slot] = cf.cpu_ms;
+      features[slot] = static_cast<int>(cf.features.size());
+      present[slot] = true;
+    }
+  }
+};
 
-  RunSummary summary;
-  summary.dataset = fs::absolute(o.dataset).string();
-  for (int c : cams) summary.cameras.push_back(cfg.cameras[static_cast<std::size_t>(c)].name);
+// The outputs written as the run goes, flushed per line (kept if it stops early); none
+// without an output folder.
+class RunFiles {
+ public:
+  RunFiles(const fs::path& out, const std::vector<std::string>& cameras) : out_(out) {
+    if (out.empty()) return;
+    fs::create_directories(out);
+    traj_ = std::make_unique<StreamFile>(out / "trajectory.tum");
+    traj_imu_ = std::make_unique<StreamFile>(out / "trajectory_imu.tum");
+    vio_ = std::make_unique<StreamFile>(out / "vio.csv");
+    timing_ = std::make_unique<StreamFile>(out / "timing.csv");
+    traj_->line("# timestamp[s] tx ty tz qx qy qz qw  (body in the world, every frame)");
+    traj_imu_->line("# timestamp[s] tx ty tz qx qy qz qw  (IMU-rate propagation from the newest estimate)");
+    vio_->line("#timestamp[ns],p_x,p_y,p_z,q_w,q_x,q_y,q_z,v_x,v_y,v_z");
+    std::string head = "t_s,frontend_wall_ms,frontend_cpu_ms";
+    for (const auto& n : cameras) head += ",cpu_ms_" + n + ",features_" + n + ",tracked_" + n;
+    head += ",backend_wall_ms,backend_cpu_ms,solve_wall_ms,solve_cpu_ms,iterations,keyframe,landmarks,latency_ms";
+    timing_->line("{}", head);
+  }
 
-  // The part of the sequence to run, with the faults applied.
-  std::vector<SensorEvent> events = ds.events();
-  if (events.empty()) throw Error(o.dataset.string(), "no sensor data");
+  // An IMU-rate state, with a mark where a stretch of dead reckoning begins or ends.
+  void imuRate(const ImuRateState& s) {
+    if (!traj_imu_) return;
+    if (s.dead_reckoned && !dead_reckoning_)
+      traj_imu_->line("# t={}: dead reckoning: the cameras do not anchor the estimate (every camera blind, or a "
+                      "reset); the lines below are the IMU's alone, for estimator.max_blind_time_s at most",
+                      formatSeconds(s.state.t));
+    else if (!s.dead_reckoned && dead_reckoning_)
+      traj_imu_->line("# t={}: the cameras anchor the estimate again", formatSeconds(s.state.t));
+    dead_reckoning_ = s.dead_reckoned;
+    traj_imu_->line("{}", tumLine(s.state));
+  }
+
+  void reset(Timestamp t, const std::string& reason) {
+    if (traj_)
+      traj_->line("# reset at t={}: {}; the poses below are a new start (mcvio eval aligns them on their own)",
+                  formatSeconds(t), reason);
+  }
+
+  void estimate(const NavState& s) {
+    if (!traj_) return;
+    traj_->line("{}", tumLine(s));
+    const Quat& q = s.T_world_body.q();
+    const Vec3& p = s.T_world_body.p();
+    const Vec3& v = s.v_world;
+    vio_->line("{},{:.6f},{:.6f},{:.6f},{:.9f},{:.9f},{:.9f},{:.9f},{:.6f},{:.6f},{:.6f}", s.t, p.x(), p.y(), p.z(), q.w(),
+               q.x(), q.y(), q.z(), v.x(), v.y(), v.z());
+  }
+
+  // A frame's stage times and feature counts.
+  void timing(const FrameMsg& msg, const FrameCameras& cams, const EstimatorFrameResult& r, double latency_ms) {
+    if (!timing_) return;
+    std::string row = fmt::format("{},{:.3f},{:.3f}", formatSeconds(r.t), msg.frontend_wall_ms, msg.frontend_cpu_ms);
+    for (std::size_t c = 0; c < cams.cpu_ms.size(); ++c)
+      row += fmt::format(",{:.3f},{},{}", cams.cpu_ms[c], cams.features[c], c < r.tracked.size() ? r.tracked[c] : 0);
+    row += fmt::format(",{:.3f},{:.3f},{:.3f},{:.3f},{},{},{},{:.3f}", r.wall_ms, r.cpu_ms, r.solve_wall_ms, r.solve_cpu_ms,
+                       r.iterations, r.keyframe ? 1 : 0, r.landmarks, latency_ms);
+    timing_->line("{}", row);
+  }
+
+  // The outputs of the run's end: the keyframes' and landmarks' final estimates, the summary.
+  void endOfRun(const std::vector<NavState>& keyframes, const std::vector<MapPoint>& points, const RunSummary& summary) {
+    if (out_.empty()) return;
+    StreamFile kf(out_ / "keyframes.tum");
+    kf.line("# timestamp[s] tx ty tz qx qy qz qw  (keyframes, final estimates)");
+    for (const auto& k : keyframes) kf.line("{}", tumLine(k));
+    // Coloured by camera (as the report draws them) and stamped with their host frame's time,
+    // which tells a reader which stretch between resets, so which world frame, a point is in.
+    PointCloud cloud;
+    for (const auto& p : points) {
+      cloud.points.push_back(p.p_world);
+      cloud.colors.push_back(cameraColor(p.camera));
+      cloud.times.push_back(toSeconds(p.t_host));
+    }
+    writePly(out_ / "points.ply", cloud);
+    StreamFile js(out_ / "summary.json");
+    js.line("{}", summary.json());
+  }
+
+ private:
+  fs::path out_;
+  std::unique_ptr<StreamFile> traj_, traj_imu_, vio_, timing_;
+  bool dead_reckoning_ = false;  // the IMU-rate output's last line was dead reckoning
+};
+
+// What the summary counts frame by frame: frames, stage times, the estimate and its resets,
+// IMU gaps bridged on vision, blind spells.
+class RunTally {
+ public:
+  RunTally(RunSummary& summary, std::size_t cameras, Timestamp t_begin)
+      : s_(summary), t_begin_(t_begin), fe_cam_(cameras) {}
+
+  void frame(const FrameMsg& msg, const FrameCameras& cams, const EstimatorFrameResult& r, double latency_ms) {
+    ++s_.frames;
+    fe_cpu_.push_back(msg.frontend_cpu_ms);
+    fe_wall_.push_back(msg.frontend_wall_ms);
+    be_frame_.push_back(r.wall_ms);
+    latency_.push_back(latency_ms);
+    for (std::size_t c = 0; c < cams.present.size(); ++c)
+      if (cams.present[c]) fe_cam_[c].push_back(cams.cpu_ms[c]);
+    if (r.optimized) {
+      ++s_.optimizations;
+      be_opt_.push_back(r.solve_wall_ms);
+      be_opt_cpu_.push_back(r.solve_cpu_ms);
+    }
+    if (r.just_initialized && !s_.initialized_at_s) {
+      s_.initialized_at_s = toSeconds(r.t - t_begin_);
+      s_.init_source = r.init_source;
+    }
+    // A gap counts as bridged once the IMU covers a frame again (or the data ends in it);
+    // one that ends in a reset is a failure.
+    if (r.imu_bridged_s > 0) {
+      bridging_s_ += r.imu_bridged_s;
+    } else if (bridging_s_ > 0) {
+      if (r.failure.empty()) ++s_.imu_gaps_bridged, s_.imu_bridged_s += bridging_s_;
+      bridging_s_ = 0;
+    }
+    // A blind spell runs from the last frame that saw (the previous estimated one) to the
+    // first that tracks again or the reset that ends it.
+    if (r.blind && r.optimized) {
+      if (!in_blind_) in_blind_ = true, blind_from_ = last_estimated_t_, ++s_.blind_spells;
+      if (!r.failure.empty()) s_.blind_s += toSeconds(r.t - blind_from_), in_blind_ = false;
+    } else if (in_blind_) {
+      if (r.optimized) s_.blind_s += toSeconds(r.t - blind_from_);
+      in_blind_ = false;
+    }
+    if (r.initialized || !r.failure.empty()) last_estimated_t_ = r.t;
+    if (!r.failure.empty()) {
+      s_.failures.push_back(fmt::format("t={}: {}", formatSeconds(r.t), r.failure));
+      resets_.push_back(r.t);
+    }
+    if (r.initialized) {
+      ++s_.estimated_frames;
+      estimate_.push_back({r.state.t, r.state.T_world_body});
+    }
+  }
+
+  // A gap or a blind spell the data ended in counts to its end.
+  void dataEnded() {
+    if (bridging_s_ > 0) ++s_.imu_gaps_bridged, s_.imu_bridged_s += bridging_s_, bridging_s_ = 0;
+    if (in_blind_) s_.blind_s += toSeconds(last_estimated_t_ - blind_from_), in_blind_ = false;
+  }
+
+  void summarizeTimes() {
+    s_.frontend_cpu_ms_per_frame = summarize(fe_cpu_);
+    s_.frontend_wall_ms_per_frame = summarize(fe_wall_);
+    for (auto& v : fe_cam_) s_.frontend_cpu_ms_per_camera.push_back(summarize(v));
+    s_.backend_ms_per_optimization = summarize(be_opt_);
+    s_.backend_cpu_ms_per_optimization = summarize(be_opt_cpu_);
+    s_.backend_ms_per_frame = summarize(be_frame_);
+    s_.latency_ms = summarize(latency_);
+  }
+
+  const Trajectory& estimate() const { return estimate_; }
+  const std::vector<Timestamp>& resets() const { return resets_; }  // a new start from each
+
+ private:
+  RunSummary& s_;
+  Timestamp t_begin_;
+  std::vector<double> fe_cpu_, fe_wall_, be_opt_, be_opt_cpu_, be_frame_, latency_;
+  std::vector<std::vector<double>> fe_cam_;
+  Trajectory estimate_;
+  std::vector<Timestamp> resets_;
+  double bridging_s_ = 0;  // of the IMU gap being carried by vision
+  bool in_blind_ = false;  // every camera blind since blind_from_, the last frame that saw
+  Timestamp blind_from_ = 0, last_estimated_t_ = 0;
+};
+
+// Starts from the ground truth at the frame's time (`--init groundtruth`), with a tight prior.
+InitSource groundTruthInitSource(const std::vector<GroundTruthState>& gt) {
+  return [&gt](Timestamp t, const FrontendFrame&, const std::deque<ImuSample>&) -> std::optional<Initialization> {
+    const auto s = groundTruthAt(gt, t);
+    if (!s) return std::nullopt;
+    Initialization start;
+    start.state = *s;
+    start.source = "groundtruth";
+    start.sigmas << 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 0.02, 0.02, 0.02, 0.05, 0.05, 0.05, 3e-3, 3e-3, 3e-3;
+    return start;
+  };
+}
+
+// The ATE against the ground truth, each stretch between resets aligned on its own, and
+// where the dataset has its map (the simulator's map.ply) the paper's point-cloud figure.
+void evaluateAgainstTruth(RunSummary& summary, const std::vector<GroundTruthState>& truth, const RunTally& tally,
+                          const std::vector<MapPoint>& points, const fs::path& map_file) {
+  const Trajectory& estimate = tally.estimate();
+  if (estimate.size() < 3) return;
+  Trajectory gt;
+  for (const auto& s : truth) gt.push_back({s.t, s.T_world_body});
+  try {
+    // Each stretch between resets aligned on its own (evaluateStretches says why).
+    const auto ev = eval::evaluateStretches(gt, estimate, tally.resets(), eval::Alignment::PosYaw, eval::Association::Evo, 0.01, {});
+    summary.ate_rmse_m = ev.pooled.ate.trans.rmse;
+    summary.ate_pairs = ev.pooled.ate.pairs;
+    for (const auto& st : ev.stretches)
+      summary.ate_stretches.push_back({toSeconds(st.from), toSeconds(st.to), st.result.ate.trans.rmse, st.result.ate.pairs});
+    if (points.empty() || !fs::exists(map_file)) return;
+    try {
+      std::vector<eval::TimedPoint> timed;
+      for (const auto& p : points) timed.push_back({p.t_host, p.p_world});
+      const auto c = eval::evaluateRunCloud(readPly(map_file), timed, ev, RunSummary::kCloudMaxDistM);
+      summary.cloud = RunSummary::Cloud{c.estimated.points,        c.estimated.registered,    c.unaligned,
+                                        c.estimated.distance.rmse, c.estimated.distance.median, c.after_icp.registered,
+                                        c.after_icp.distance.rmse};
+    } catch (const Error& e) {
+      spdlog::warn("point cloud not evaluated against {}: {}", map_file.string(), e.what());
+    }
+  } catch (const Error& e) {
+    spdlog::warn("ATE not computed: {}", e.what());
+  }
+}
+
+// The events of [start_s, start_s + duration_s] of the data (not empty), with the injected
+// faults applied (their spans in seconds from the data's first event).
+std::vector<SensorEvent> runStream(std::vector<SensorEvent> events, const PipelineOptions& o, const Config& cfg) {
   const Timestamp t_first = eventTime(events.front());
   const Timestamp t_begin = t_first + fromSeconds(o.start_s);
   const Timestamp t_end = o.duration_s > 0 ? t_begin + fromSeconds(o.duration_s) : std::numeric_limits<Timestamp>::max();
   std::vector<SensorEvent> stream;
-  std::size_t total_frames = 0;
   std::map<int, LazyImage> last_image;  // per camera, for freeze faults
   for (auto& e : events) {
     const Timestamp t = eventTime(e);
@@ -253,9 +469,36 @@ RunSummary runPipeline(const PipelineOptions& o) {
     }
     if (frame.count() == 0) continue;
     stream.push_back(std::move(frame));
-    ++total_frames;
   }
-  if (total_frames == 0) throw Error(o.dataset.string(), "no camera frames in the selected part of the sequence");
+  return stream;
+}
+
+}  // namespace
+
+RunSummary runPipeline(const PipelineOptions& o) {
+  const Config cfg = configForDataset(o.dataset, o.config.empty() ? std::nullopt : std::optional<fs::path>(o.config));
+  EurocReaderOptions ro;
+  ro.cameras = o.cameras;
+  const EurocDataset ds = EurocDataset::open(o.dataset, cfg, ro);  // it logs its own warnings
+  const std::vector<int> cams = ds.cameras();
+
+  RunSummary summary;
+  summary.dataset = fs::absolute(o.dataset).string();
+  for (int c : cams) summary.cameras.push_back(cfg.cameras[static_cast<std::size_t>(c)].name);
+
+  // The part of the sequence to run, with the faults applied.
+  std::vector<SensorEvent> events = ds.events();
+  if (events.empty()) throw Error(o.dataset.string(), "no sensor data");
+  const Timestamp t_begin = eventTime(events.front()) + fromSeconds(o.start_s);
+  const double data_s = toSeconds(eventTime(events.back()) - eventTime(events.front()));
+  std::vector<SensorEvent> stream = runStream(std::move(events), o, cfg);
+  const std::size_t total_frames = static_cast<std::size_t>(
+      std::count_if(stream.begin(), stream.end(), [](const SensorEvent& e) { return std::holds_alternative<MultiCameraFrame>(e); }));
+  if (total_frames == 0)
+    throw Error(o.dataset.string(), fmt::format("no camera frames in the selected part of the sequence (from {:.3f} s{}; "
+                                                "the data spans {:.3f} s)",
+                                                o.start_s, o.duration_s > 0 ? fmt::format(" for {:.3f} s", o.duration_s) : "",
+                                                data_s));
 
   Frontend frontend(cfg, cams, o.frontend, o.frontend_threads, o.dataset);
   summary.frontend = frontend.backend();
@@ -266,38 +509,14 @@ RunSummary runPipeline(const PipelineOptions& o) {
   const bool has_gt = ds.hasGroundTruth();
   if (o.init == "groundtruth") {
     if (!has_gt) throw Error(o.dataset.string(), "--init groundtruth needs mav0/state_groundtruth_estimate0/data.csv");
-    const auto& gt = ds.groundTruth();
-    estimator.setInitSource([&gt](Timestamp t, const FrontendFrame&, const std::deque<ImuSample>&) -> std::optional<Initialization> {
-      const auto s = groundTruthAt(gt, t);
-      if (!s) return std::nullopt;
-      Initialization start;
-      start.state = *s;
-      start.source = "groundtruth";
-      start.sigmas << 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 0.02, 0.02, 0.02, 0.05, 0.05, 0.05, 3e-3, 3e-3, 3e-3;
-      return start;
-    });
+    estimator.setInitSource(groundTruthInitSource(ds.groundTruth()));
   } else if (o.init == "auto") {
     estimator.setInitSource(makeBuiltinInitSource(cfg, cams));
   } else {
     throw Error("--init " + o.init, "unknown initialisation; expected auto or groundtruth");
   }
 
-  // Outputs, written as they come.
-  std::unique_ptr<StreamFile> traj, traj_imu, vio, timing;
-  if (!o.out.empty()) {
-    fs::create_directories(o.out);
-    traj = std::make_unique<StreamFile>(o.out / "trajectory.tum");
-    traj_imu = std::make_unique<StreamFile>(o.out / "trajectory_imu.tum");
-    vio = std::make_unique<StreamFile>(o.out / "vio.csv");
-    timing = std::make_unique<StreamFile>(o.out / "timing.csv");
-    traj->line("# timestamp[s] tx ty tz qx qy qz qw  (body in the world, every frame)");
-    traj_imu->line("# timestamp[s] tx ty tz qx qy qz qw  (IMU-rate propagation from the newest estimate)");
-    vio->line("#timestamp[ns],p_x,p_y,p_z,q_w,q_x,q_y,q_z,v_x,v_y,v_z");
-    std::string head = "t_s,frontend_wall_ms,frontend_cpu_ms";
-    for (const auto& n : summary.cameras) head += ",cpu_ms_" + n + ",features_" + n + ",tracked_" + n;
-    head += ",backend_wall_ms,backend_cpu_ms,solve_wall_ms,solve_cpu_ms,iterations,keyframe,landmarks,latency_ms";
-    timing->line("{}", head);
-  }
+  RunFiles files(o.out, summary.cameras);
 
   // Source -> front-end -> back-end, bounded queues. In real time at most two frames are in
   // flight; a newer one is dropped (and reported) rather than queued.
@@ -426,35 +645,18 @@ RunSummary runPipeline(const PipelineOptions& o) {
   });
 
   // The back-end runs here.
-  std::vector<double> fe_cpu, fe_wall, be_opt, be_opt_cpu, be_frame, latency;
-  std::vector<std::vector<double>> fe_cam(cams.size());
-  Trajectory estimate;
-  std::vector<Timestamp> resets;  // a new start from each
-  double bridging_s = 0;          // of the IMU gap being carried by vision
-  bool in_blind = false;          // every camera blind since blind_from, the last frame that saw
-  Timestamp blind_from = 0, last_estimated_t = 0;
-  bool dead_reckoning = false;    // the IMU-rate output carries the last good estimate after a reset
+  RunTally tally(summary, cams.size(), t_begin);
   std::size_t done = 0;
   try {
     while (auto item = backend_q.pop()) {
       if (auto* imu = std::get_if<ImuSample>(&*item)) {
-        if (const auto s = estimator.addImu(*imu); s && traj_imu) {
-          if (s->dead_reckoned && !dead_reckoning)
-            traj_imu->line("# t={}: dead reckoning: the cameras do not anchor the estimate (every camera blind, or a "
-                           "reset); the lines below are the IMU's alone, for estimator.max_blind_time_s at most",
-                           formatSeconds(s->state.t));
-          else if (!s->dead_reckoned && dead_reckoning)
-            traj_imu->line("# t={}: the cameras anchor the estimate again", formatSeconds(s->state.t));
-          dead_reckoning = s->dead_reckoned;
-          traj_imu->line("{}", tumLine(s->state));
-        }
+        if (const auto s = estimator.addImu(*imu)) files.imuRate(*s);
         continue;
       }
       FrameMsg& msg = std::get<FrameMsg>(*item);
       const EstimatorFrameResult r = estimator.addFrame(msg.features);
       --in_flight;
       const double lat = std::chrono::duration<double, std::milli>(Clock::now() - msg.arrival).count();
-      ++summary.frames;
       {
         const auto bg = estimator.gyroBias();
         std::lock_guard lock(bias_mutex);
@@ -462,76 +664,14 @@ RunSummary runPipeline(const PipelineOptions& o) {
         bias_after.push_back(shared_bias);
       }
       bias_cv.notify_all();
-      fe_cpu.push_back(msg.frontend_cpu_ms);
-      fe_wall.push_back(msg.frontend_wall_ms);
-      be_frame.push_back(r.wall_ms);
-      latency.push_back(lat);
-      std::vector<int> nfeat(cams.size(), 0);
-      std::vector<double> cam_cpu(cams.size(), 0);
-      for (const auto& cf : msg.features.cameras) {
-        const auto slot = static_cast<std::size_t>(std::find(cams.begin(), cams.end(), cf.camera) - cams.begin());
-        nfeat[slot] = static_cast<int>(cf.features.size());
-        cam_cpu[slot] = cf.cpu_ms;
-        fe_cam[slot].push_back(cf.cpu_ms);
-      }
-      if (r.optimized) {
-        ++summary.optimizations;
-        be_opt.push_back(r.solve_wall_ms);
-        be_opt_cpu.push_back(r.solve_cpu_ms);
-      }
-      if (r.just_initialized && !summary.initialized_at_s) {
-        summary.initialized_at_s = toSeconds(r.t - t_begin);
-        summary.init_source = r.init_source;
-      }
-      // A gap counts as bridged once the IMU covers a frame again (or the data ends in it);
-      // one that ends in a reset is a failure.
-      if (r.imu_bridged_s > 0) {
-        bridging_s += r.imu_bridged_s;
-      } else if (bridging_s > 0) {
-        if (r.failure.empty()) ++summary.imu_gaps_bridged, summary.imu_bridged_s += bridging_s;
-        bridging_s = 0;
-      }
-      // A blind spell runs from the last frame that saw (the previous estimated one) to the
-      // first that tracks again or the reset that ends it.
-      if (r.blind && r.optimized) {
-        if (!in_blind) in_blind = true, blind_from = last_estimated_t, ++summary.blind_spells;
-        if (!r.failure.empty()) summary.blind_s += toSeconds(r.t - blind_from), in_blind = false;
-      } else if (in_blind) {
-        if (r.optimized) summary.blind_s += toSeconds(r.t - blind_from);
-        in_blind = false;
-      }
-      if (r.initialized || !r.failure.empty()) last_estimated_t = r.t;
-      if (!r.failure.empty()) {
-        summary.failures.push_back(fmt::format("t={}: {}", formatSeconds(r.t), r.failure));
-        resets.push_back(r.t);
-        if (traj)
-          traj->line("# reset at t={}: {}; the poses below are a new start (mcvio eval aligns them on their own)",
-                     formatSeconds(r.t), r.failure);
-      }
-      if (r.initialized) {
-        ++summary.estimated_frames;
-        estimate.push_back({r.state.t, r.state.T_world_body});
-        if (traj) {
-          traj->line("{}", tumLine(r.state));
-          const Quat& q = r.state.T_world_body.q();
-          const Vec3& p = r.state.T_world_body.p();
-          const Vec3& v = r.state.v_world;
-          vio->line("{},{:.6f},{:.6f},{:.6f},{:.9f},{:.9f},{:.9f},{:.9f},{:.6f},{:.6f},{:.6f}", r.state.t, p.x(), p.y(),
-                    p.z(), q.w(), q.x(), q.y(), q.z(), v.x(), v.y(), v.z());
-        }
-      }
-      if (timing) {
-        std::string row = fmt::format("{},{:.3f},{:.3f}", formatSeconds(r.t), msg.frontend_wall_ms, msg.frontend_cpu_ms);
-        for (std::size_t c = 0; c < cams.size(); ++c)
-          row += fmt::format(",{:.3f},{},{}", cam_cpu[c], nfeat[c], c < r.tracked.size() ? r.tracked[c] : 0);
-        row += fmt::format(",{:.3f},{:.3f},{:.3f},{:.3f},{},{},{},{:.3f}", r.wall_ms, r.cpu_ms, r.solve_wall_ms,
-                           r.solve_cpu_ms, r.iterations, r.keyframe ? 1 : 0, r.landmarks, lat);
-        timing->line("{}", row);
-      }
+      const FrameCameras per_camera(msg.features, cams);
+      tally.frame(msg, per_camera, r, lat);
+      if (!r.failure.empty()) files.reset(r.t, r.failure);
+      if (r.initialized) files.estimate(r.state);
+      files.timing(msg, per_camera, r, lat);
       if (o.progress) o.progress(++done, total_frames);
     }
-    if (bridging_s > 0) ++summary.imu_gaps_bridged, summary.imu_bridged_s += bridging_s;  // carried to the data's end
-    if (in_blind) summary.blind_s += toSeconds(last_estimated_t - blind_from);          // blind to the data's end
+    tally.dataEnded();
   } catch (...) {
     fail(std::current_exception());
   }
@@ -556,13 +696,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
   const Timestamp t_last = eventTime(last_frame != stream.rend() ? *last_frame : stream.back());
   summary.duration_s = toSeconds(t_last - eventTime(stream.front()));
   summary.realtime_factor = summary.wall_s > 0 ? summary.duration_s / summary.wall_s : 0;
-  summary.frontend_cpu_ms_per_frame = summarize(fe_cpu);
-  summary.frontend_wall_ms_per_frame = summarize(fe_wall);
-  for (auto& v : fe_cam) summary.frontend_cpu_ms_per_camera.push_back(summarize(v));
-  summary.backend_ms_per_optimization = summarize(be_opt);
-  summary.backend_cpu_ms_per_optimization = summarize(be_opt_cpu);
-  summary.backend_ms_per_frame = summarize(be_frame);
-  summary.latency_ms = summarize(latency);
+  tally.summarizeTimes();
   std::vector<NavState> keyframes = estimator.takeFinalizedKeyframes();
   for (const auto& k : estimator.windowKeyframes()) keyframes.push_back(k);
   std::sort(keyframes.begin(), keyframes.end(), [](const NavState& a, const NavState& b) { return a.t < b.t; });
@@ -570,50 +704,8 @@ RunSummary runPipeline(const PipelineOptions& o) {
   std::vector<MapPoint> points = estimator.takeFinalizedPoints();
   for (const auto& p : estimator.windowPoints()) points.push_back(p);
   summary.map_points = points.size();
-  if (has_gt && estimate.size() >= 3) {
-    Trajectory gt;
-    for (const auto& s : ds.groundTruth()) gt.push_back({s.t, s.T_world_body});
-    try {
-      // Each stretch between resets aligned on its own (evaluateStretches says why).
-      const auto ev = eval::evaluateStretches(gt, estimate, resets, eval::Alignment::PosYaw, eval::Association::Evo, 0.01, {});
-      summary.ate_rmse_m = ev.pooled.ate.trans.rmse;
-      summary.ate_pairs = ev.pooled.ate.pairs;
-      for (const auto& st : ev.stretches)
-        summary.ate_stretches.push_back({toSeconds(st.from), toSeconds(st.to), st.result.ate.trans.rmse, st.result.ate.pairs});
-      // The paper's point-cloud figure where the dataset has its map (the simulator's map.ply).
-      const auto map_file = o.dataset / "map.ply";
-      if (!points.empty() && std::filesystem::exists(map_file)) {
-        try {
-          std::vector<eval::TimedPoint> timed;
-          for (const auto& p : points) timed.push_back({p.t_host, p.p_world});
-          const auto c = eval::evaluateRunCloud(readPly(map_file), timed, ev, RunSummary::kCloudMaxDistM);
-          summary.cloud = RunSummary::Cloud{c.estimated.points,        c.estimated.registered,    c.unaligned,
-                                            c.estimated.distance.rmse, c.estimated.distance.median, c.after_icp.registered,
-                                            c.after_icp.distance.rmse};
-        } catch (const Error& e) {
-          spdlog::warn("point cloud not evaluated against {}: {}", map_file.string(), e.what());
-        }
-      }
-    } catch (const Error& e) {
-      spdlog::warn("ATE not computed: {}", e.what());
-    }
-  }
-  if (!o.out.empty()) {
-    StreamFile kf(o.out / "keyframes.tum");
-    kf.line("# timestamp[s] tx ty tz qx qy qz qw  (keyframes, final estimates)");
-    for (const auto& k : keyframes) kf.line("{}", tumLine(k));
-    // Coloured by camera (as the report draws them) and stamped with their host frame's time,
-    // which tells a reader which stretch between resets, so which world frame, a point is in.
-    PointCloud cloud;
-    for (const auto& p : points) {
-      cloud.points.push_back(p.p_world);
-      cloud.colors.push_back(cameraColor(p.camera));
-      cloud.times.push_back(toSeconds(p.t_host));
-    }
-    writePly(o.out / "points.ply", cloud);
-    StreamFile js(o.out / "summary.json");
-    js.line("{}", summary.json());
-  }
+  if (has_gt) evaluateAgainstTruth(summary, ds.groundTruth(), tally, points, o.dataset / "map.ply");
+  files.endOfRun(keyframes, points, summary);
   if (error) std::rethrow_exception(error);
   return summary;
 }
