@@ -97,6 +97,8 @@ CalibrationFormat detectCalibrationFormat(const fs::path& path) {
 Config importEurocDataset(const fs::path& dir) {
   const fs::path mav0 = mav0Of(dir);
   if (!fs::is_directory(mav0)) throw Error(dir.string(), "not a dataset folder");
+  if (!fs::exists(mav0 / "imu0"))
+    throw Error(dir.string(), "not a dataset: no mcvio.yaml, and no mav0/imu0 (EuRoC's ASL layout: mav0/imu0, mav0/cam0, ...)");
   Config cfg;
   const fs::path imu_yaml = mav0 / "imu0" / "sensor.yaml";
   if (!fs::exists(imu_yaml)) throw Error(imu_yaml.string(), "missing: an EuRoC dataset needs imu0/sensor.yaml");

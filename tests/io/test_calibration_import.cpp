@@ -39,6 +39,19 @@ TEST(ImportEuroc, SensorYamlOfRealV101) {
   EXPECT_NEAR((c.cameras[0].T_body_cam.p() - c.cameras[1].T_body_cam.p()).norm(), 0.110, 0.002);
 }
 
+TEST(ImportEuroc, AFolderThatIsNoDatasetSaysWhatItLacks) {
+  // An empty folder (a wrong path one level off, an unpacked archive's parent): the folder and
+  // the layout it lacks are named, not some file inside a layout it never had.
+  const auto dir = test::tempDir("not_a_dataset");
+  try {
+    configForDataset(dir, std::nullopt);
+    FAIL();
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find(dir.string() + ": not a dataset: no mcvio.yaml, and no mav0/imu0"), std::string::npos) << msg;
+  }
+}
+
 TEST(ImportKalibr, EurocAgreesWithSensorYaml) {
   MCVIO_REQUIRE_SHARED(chain, "calib/kalibr/euroc_mav/kalibr_imucam_chain.yaml");
   MCVIO_REQUIRE_SHARED(imu, "calib/kalibr/euroc_mav/kalibr_imu_chain.yaml");
