@@ -171,11 +171,15 @@ TEST(Pipeline, WritesEveryOutputAndFollowsTheTruth) {
 
 namespace {
 
-RunSummary runWithFault(const std::string& name, const std::string& fault) {
+// A run's options with faults injected ("black:cam0:4:7", ...).
+PipelineOptions withFaults(const std::string& name, std::initializer_list<const char*> faults) {
   auto o = options(name);
-  o.faults.push_back(parseStreamFault(fault, configForDataset(o.dataset, std::nullopt)));
-  return runPipeline(o);
+  const Config cfg = configForDataset(o.dataset, std::nullopt);
+  for (const char* f : faults) o.faults.push_back(parseStreamFault(f, cfg));
+  return o;
 }
+
+RunSummary runWithFault(const std::string& name, const char* fault) { return runPipeline(withFaults(name, {fault})); }
 
 // A run the fault did not break: no reset, every frame estimated, the ATE below a bound.
 void expectUnbroken(const RunSummary& s, double max_ate_m) {
@@ -202,9 +206,7 @@ TEST(Pipeline, TheDataSpanEndsWithTheLastImage) {
   // Both cameras deliver nothing after 8 s of the 13 s, the IMU goes on to the end: the run's
   // work ends with the last frame (7.95 s), and so do the span it reports and the real-time
   // factor taken from it (it counted the IMU's 5 s more, and said 1.6 times too fast).
-  auto o = options("run_images_end");
-  const Config cfg = configForDataset(o.dataset, std::nullopt);
-  o.faults = {parseStreamFault("drop:cam0:8:14", cfg), parseStreamFault("drop:cam1:8:14", cfg)};
+  auto o = withFaults("run_images_end", {"drop:cam0:8:14", "drop:cam1:8:14"});
   const RunSummary s = runPipeline(o);
   EXPECT_EQ(s.frames, 160u);
   EXPECT_NEAR(s.duration_s, 7.95, 1e-6);
@@ -216,13 +218,10 @@ TEST(Pipeline, CamerasRepeatingTheirLastImageDoNotStopTheRun) {
   // are left out (20 frames each), the IMU carries the second, and the run goes on. Tracked,
   // they told the estimator the rig stood still (docs/benchmarks.md, 12 s of euroc-like: a
   // reset at once and 39 frames lost; a 2 s stall reset twice, after a false static start).
-  auto o = options("run_freeze");
-  const Config cfg = configForDataset(o.dataset, std::nullopt);
-  o.faults = {parseStreamFault("freeze:cam0:4:5", cfg), parseStreamFault("freeze:cam1:4:5", cfg)};
-  const RunSummary s = runPipeline(o);
+  const RunSummary s = runPipeline(withFaults("run_freeze", {"freeze:cam0:4:5", "freeze:cam1:4:5"}));
   EXPECT_EQ(s.repeated_images, 40u);
   expectUnbroken(s, 0.05);
-  EXPECT_THROW(parseStreamFault("freeze:cam9:4:5", cfg), Error);
+  EXPECT_THROW(parseStreamFault("freeze:cam9:4:5", configForDataset(dataset(), std::nullopt)), Error);
 }
 
 TEST(Pipeline, BothCamerasBlackForThreeSecondsAreCarriedOnTheImu) {
@@ -231,9 +230,7 @@ TEST(Pipeline, BothCamerasBlackForThreeSecondsAreCarriedOnTheImu) {
   // resets, and the summary says how long the IMU alone carried it — from the last frame
   // that saw (3.95 s) to the first that tracks again (7.05 s: 7.00 s holds only new corners).
   // 13 s with 3 s on the IMU alone: 5 cm (the 30 s run measures 0.86 cm, docs/benchmarks.md).
-  auto o = options("run_blackout");
-  const Config cfg = configForDataset(o.dataset, std::nullopt);
-  o.faults = {parseStreamFault("black:cam0:4:7", cfg), parseStreamFault("black:cam1:4:7", cfg)};
+  auto o = withFaults("run_blackout", {"black:cam0:4:7", "black:cam1:4:7"});
   const RunSummary s = runPipeline(o);
   expectUnbroken(s, 0.05);
   EXPECT_EQ(s.blind_spells, 1u);
@@ -264,10 +261,8 @@ TEST(Pipeline, ADarkStartInitialisesOnceTheCamerasSee) {
   // Both cameras black for the first second (a lens cap, an exposure settling), with the
   // built-in initialisation: it starts after the dark within the plain run's bound (3 s, the
   // test below) and is as accurate (5 cm). It used to never start.
-  auto o = options("run_dark_start");
+  auto o = withFaults("run_dark_start", {"black:cam0:0:1", "black:cam1:0:1"});
   o.init = "auto";
-  const Config cfg = configForDataset(o.dataset, std::nullopt);
-  o.faults = {parseStreamFault("black:cam0:0:1", cfg), parseStreamFault("black:cam1:0:1", cfg)};
   const RunSummary s = runPipeline(o);
   ASSERT_TRUE(s.initialized_at_s.has_value());
   EXPECT_GT(*s.initialized_at_s, 1.0);
@@ -297,8 +292,7 @@ TEST(Pipeline, AnImuGapIsBridgedOnVision) {
 
 TEST(Pipeline, AnImuGapResetsWithItsReasonAndTheRunGoesOn) {
   // 0.8 s: longer than estimator.max_imu_bridge_s.
-  auto o = options("run_imu_gap");
-  o.faults.push_back(parseStreamFault("imu-gap:3:3.8", configForDataset(o.dataset, std::nullopt)));
+  auto o = withFaults("run_imu_gap", {"imu-gap:3:3.8"});
   const RunSummary s = runPipeline(o);
   // One reset: no new start is attempted until the IMU covers a frame again. Vision carried
   // the first 0.5 s of the gap, which does not count as a bridged one.
