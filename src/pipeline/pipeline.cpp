@@ -249,10 +249,12 @@ class RunFiles {
     traj_imu_->line("{}", tumLine(s.state));
   }
 
+  // Marked in both trajectories, so that mcvio eval aligns each stretch of either on its own.
   void reset(Timestamp t, const std::string& reason) {
-    if (traj_)
-      traj_->line("# reset at t={}: {}; the poses below are a new start (mcvio eval aligns them on their own)",
-                  formatSeconds(t), reason);
+    for (auto* f : {traj_.get(), traj_imu_.get()})
+      if (f)
+        f->line("# reset at t={}: {}; the poses below are a new start (mcvio eval aligns them on their own)",
+                formatSeconds(t), reason);
   }
 
   void estimate(const NavState& s) {

@@ -311,6 +311,7 @@ TEST(Pipeline, AnImuGapResetsWithItsReasonAndTheRunGoesOn) {
   // an unbroken run (< 3 cm, the bound of the plain run above), and the stretches' pairs add up.
   const auto resets = eval::readResetMarkers(o.out / "trajectory.tum");
   ASSERT_EQ(resets.size(), 1u);
+  EXPECT_EQ(eval::readResetMarkers(o.out / "trajectory_imu.tum"), resets);  // the IMU-rate output's too
   ASSERT_EQ(s.ate_stretches.size(), 2u);
   EXPECT_EQ(s.ate_stretches[0].pairs + s.ate_stretches[1].pairs, s.ate_pairs);
   EXPECT_LT(s.ate_stretches[0].to_s, toSeconds(resets[0]));
