@@ -214,8 +214,12 @@ TEST(Estimator, CamerasBackOnTheFrameThatPassesTheBlindLimitDoNotReset) {
   std::size_t flagged = 0;
   for (const auto& s : r.propagated) {
     const double t = toSeconds(s.state.t - data.frames.front().t);
-    if (t <= 4.0 || t > 7.15) EXPECT_FALSE(s.dead_reckoned) << t;
-    if (t > 4.05 && t <= 7.05) EXPECT_TRUE(s.dead_reckoned) << t;
+    if (t <= 4.0 || t > 7.15) {
+      EXPECT_FALSE(s.dead_reckoned) << t;
+    }
+    if (t > 4.05 && t <= 7.05) {
+      EXPECT_TRUE(s.dead_reckoned) << t;
+    }
     flagged += s.dead_reckoned;
   }
   EXPECT_NEAR(static_cast<double>(flagged), 200.0 * 3.1, 20.0);
