@@ -795,7 +795,15 @@ struct Estimator::Impl {
     res.iterations = st.iterations;
     res.solve_wall_ms = st.wall_ms;
     res.solve_cpu_ms = st.cpu_ms;
-    outlier_history.push_back(removeOutliers());
+    // At rest the zero-velocity factor holds the state, and the only landmarks with depth are
+    // the few that pixel noise triangulated with no baseline: what the outlier test rejects of
+    // them says nothing about vision and the IMU, and the failure test pools only frames in
+    // motion (synthetic tracks on the real V1_01 IMU, standing: 3-8 such landmarks a frame, 13
+    // of 43 rejected over 5 frames, and "vision and the IMU disagree" reset it 2.5 s into the
+    // stand).
+    const auto outliers = removeOutliers();
+    if (cur.at_rest) outlier_history.clear();
+    else outlier_history.push_back(outliers);
     if (outlier_history.size() > kOutlierFrames) outlier_history.pop_front();
     repropagateIfNeeded();
 

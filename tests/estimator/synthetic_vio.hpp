@@ -1,15 +1,17 @@
 #pragma once
 // Feature tracks without rendering, for back-end tests: a built-in scenario's trajectory,
-// cameras and IMU; landmarks on the walls, floor and ceiling of a room around the path (a
-// convex room: nothing occludes); each camera keeps up to `max_features` tracks like a
-// tracker (a track ends when its point leaves the image, or at random with
-// `track_loss` per frame, and a new id starts when a point is picked up again), with
-// Gaussian pixel noise.
+// cameras and IMU (synthesized, or a replayed flight's own real IMU); landmarks on the walls,
+// floor and ceiling of a room around the path (a convex room: nothing occludes); each camera
+// keeps up to `max_features` tracks like a tracker (a track ends when its point leaves the
+// image, or at random with `track_loss` per frame, and a new id starts when a point is picked
+// up again), with Gaussian pixel noise, independent per frame or correlated along a track.
 #include <functional>
 #include <map>
 #include <random>
 
 #include "mcvio/frontend/frontend.hpp"
+#include "mcvio/io/euroc_reader.hpp"
+#include "mcvio/io/trajectory_io.hpp"
 #include "mcvio/sim/imu_synth.hpp"
 #include "mcvio/sim/scenario.hpp"
 #include "mcvio/sim/trajectory.hpp"
@@ -28,6 +30,10 @@ struct SyntheticVioOptions {
   std::string scenario = "euroc-like";
   double duration_s = 20.0;
   double pixel_noise = 0.5;
+  /// Frame-to-frame correlation of a track's pixel noise (AR(1)): 0, independent every frame;
+  /// near 1, as a real tracker's error, which changes little between frames (a still image's
+  /// tracks stand still).
+  double noise_correlation = 0.0;
   int max_features = 150;
   double track_loss = 0.02;
   double time_offset_s = 0.0;  ///< images taken this much after their stamps (IMU clock)
@@ -47,17 +53,30 @@ inline SyntheticVio makeSyntheticVio(const SyntheticVioOptions& o) {
   // sanitizer build) the machine is. With the 40 ms budget two runs of the same samples
   // differed by 3e-5 m of ATE on a loaded CI machine under ASan.
   out.config.estimator = offlineOptions(out.config.estimator);
-  const Timestamp t0 = fromSeconds(1000.0);
-  const auto traj = sim::makeTrajectory(sc.trajectory, t0, o.duration_s + 1.0, sc.base_dir);
-  sim::ImuSynthOptions io = sc.imu_synth;
-  io.seed = o.seed;
-  const auto imu = sim::synthesizeImu(traj, t0, t0 + fromSeconds(o.duration_s + 0.5), out.config.imu, io);
-  out.imu = imu.samples;
-  out.truth = imu.truth;
+  Timestamp t0 = fromSeconds(1000.0);
+  sim::TrajectorySpec spec = sc.trajectory;
+  if (spec.type == "replay") spec.file = sim::resolveDataPath(spec.file, sc.base_dir).string();  // a recorded flight
+  const bool real_imu = sc.imu_source == "real";  // the flight's own IMU, on its clock
+  if (real_imu) t0 = readEurocGroundTruth(spec.file).front().t + fromSeconds(spec.start_offset_s);
+  const auto traj = sim::makeTrajectory(spec, t0, o.duration_s + 1.0, sc.base_dir);
+  if (real_imu) {
+    for (const auto& s : readEurocImu(sim::resolveDataPath(sc.real_imu_file, sc.base_dir)))
+      if (s.t >= t0 && s.t <= t0 + fromSeconds(o.duration_s + 0.5)) out.imu.push_back(s);
+    for (const auto& s : out.imu) {
+      const auto st = traj.evaluate(s.t);
+      out.truth.push_back({s.t, st.T_world_body, st.v_world, Vec3::Zero(), Vec3::Zero()});
+    }
+  } else {
+    sim::ImuSynthOptions io = sc.imu_synth;
+    io.seed = o.seed;
+    const auto imu = sim::synthesizeImu(traj, t0, t0 + fromSeconds(o.duration_s + 0.5), out.config.imu, io);
+    out.imu = imu.samples;
+    out.truth = imu.truth;
+  }
 
   // The room: the trajectory's bounding box grown by 2.5 m, floor at z = 0.
   Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
-  for (const auto& s : imu.truth) {
+  for (const auto& s : out.truth) {
     lo = lo.cwiseMin(s.T_world_body.p());
     hi = hi.cwiseMax(s.T_world_body.p());
   }
@@ -84,7 +103,7 @@ inline SyntheticVio makeSyntheticVio(const SyntheticVioOptions& o) {
   std::normal_distribution<double> noise(0, o.pixel_noise);
   std::uint64_t next_id = 1;
   std::vector<std::map<int, std::uint64_t>> tracks(models.size());  // point -> feature id
-  std::vector<std::map<int, Vec2>> last_px(models.size());
+  std::vector<std::map<std::uint64_t, Vec2>> track_noise(models.size());  // feature id -> its current pixel error
   const double rate = out.config.cameras.front().rate_hz > 0 ? out.config.cameras.front().rate_hz : 20.0;
   for (int k = 0;; ++k) {
     const double ts = k / rate;
@@ -121,18 +140,25 @@ inline SyntheticVio makeSyntheticVio(const SyntheticVioOptions& o) {
         kept[pid] = next_id++;
       }
       tracks[c] = kept;
+      std::map<std::uint64_t, Vec2> next_noise;
       CameraFeatures cf;
       cf.camera = static_cast<int>(c);
       cf.t = t;
       for (const auto& [pid, id] : kept) {
         Feature f;
         f.id = id;
-        f.pixel = visible[pid] + Vec2(noise(rng), noise(rng));
+        const Vec2 fresh(noise(rng), noise(rng));
+        const auto prev = track_noise[c].find(id);
+        const double rho = o.noise_correlation;
+        const Vec2 err = prev == track_noise[c].end() ? fresh : Vec2(rho * prev->second + std::sqrt(1 - rho * rho) * fresh);
+        next_noise[id] = err;
+        f.pixel = visible[pid] + err;
         const auto b = models[c]->unproject(f.pixel);
         if (!b) continue;
         f.bearing = *b;
         cf.features.push_back(f);
       }
+      track_noise[c] = std::move(next_noise);
       frame.cameras.push_back(std::move(cf));
     }
     out.frames.push_back(std::move(frame));

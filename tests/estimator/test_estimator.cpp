@@ -9,7 +9,9 @@
 #include "estimator/synthetic_vio.hpp"
 #include "mcvio/estimator/estimator.hpp"
 #include "mcvio/estimator/feature_manager.hpp"
+#include "mcvio/estimator/initialization/initializer.hpp"
 #include "mcvio/eval/trajectory_eval.hpp"
+#include "test_support.hpp"
 
 using namespace mcvio;
 
@@ -531,6 +533,43 @@ TEST(Estimator, AfterAResetTheImuRateOutputIsDeadReckonedAndFlaggedUntilTheNewSt
     }
     // The output goes on after the new start.
     EXPECT_TRUE(std::any_of(out.begin(), out.end(), [&](const ImuRateState& s) { return s.state.t > *restart_at; }));
+  }
+}
+
+TEST(Estimator, AStandingRigIsNotResetByLandmarksTriangulatedFromNoise) {
+  // The first 5 s of EuRoC V1_01, the drone standing on the floor with its rotors running: the
+  // real IMU, the tracks synthetic with a real tracker's error (0.5 px, changing little from
+  // frame to frame: correlation 0.95), the built-in start (static). With no baseline, the
+  // only landmarks with depth are the few that the noise triangulates (3-8 a frame) and
+  // the outlier test rejects some of them every frame; pooled over 5 frames, that was more
+  // than max_outlier_share of so few, and "vision and the IMU disagree" reset the estimator
+  // 2.5 s into the stand (seed 3; the other seeds alike). At rest the zero-velocity factor
+  // holds the state, and the test does not apply: no reset, every frame estimated.
+  MCVIO_REQUIRE_SHARED(gt_file, "euroc/V1_01_micro/mav0/state_groundtruth_estimate0/data.csv");
+  for (const std::uint64_t seed : {2, 3, 5}) {
+    SCOPED_TRACE(seed);
+    test::SyntheticVioOptions o;
+    o.scenario = "euroc-v101-real-imu";
+    o.duration_s = 5.0;  // the drone takes off at 5.1 s
+    o.seed = seed;
+    o.noise_correlation = 0.95;
+    const auto data = test::makeSyntheticVio(o);
+    Estimator est(data.config, {});
+    est.setInitSource(makeBuiltinInitSource(data.config, {0, 1}));
+    std::size_t i = 0, estimated = 0, first = 0;
+    std::vector<std::string> failures;
+    for (std::size_t k = 0; k < data.frames.size(); ++k) {
+      while (i < data.imu.size() && data.imu[i].t <= data.frames[k].t) est.addImu(data.imu[i++]);
+      const auto r = est.addFrame(data.frames[k]);
+      if (!r.failure.empty()) failures.push_back(r.failure);
+      if (r.just_initialized && !first) first = k;
+      estimated += r.initialized;
+    }
+    EXPECT_TRUE(failures.empty()) << failures.front();
+    EXPECT_EQ(est.resets(), 0);
+    ASSERT_GT(first, 0u);
+    EXPECT_LT(first, 25u);  // the static start needs its 1 s window
+    EXPECT_EQ(estimated, data.frames.size() - first);
   }
 }
 
