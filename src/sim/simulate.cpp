@@ -124,6 +124,26 @@ struct RenderJob {
 
 }  // namespace
 
+RealImuFlight loadRealImuFlight(const Scenario& sc, double duration_s) {
+  TrajectorySpec spec = sc.trajectory;
+  spec.file = resolveDataPath(spec.file, sc.base_dir).string();
+  const auto gt = readEurocGroundTruth(spec.file);
+  RealImuFlight f;
+  f.t0 = gt.front().t + fromSeconds(spec.start_offset_s);
+  f.trajectory = makeTrajectory(spec, f.t0, duration_s);
+  const Timestamp t_end = f.t0 + fromSeconds(duration_s);
+  for (const auto& s : readEurocImu(resolveDataPath(sc.real_imu_file, sc.base_dir)))
+    if (s.t >= f.t0 && s.t <= t_end) f.imu.push_back(s);
+  if (f.imu.empty()) throw Error(sc.real_imu_file, "no IMU samples in the simulated time span");
+  for (const auto& s : f.imu) {
+    const SplineState st = f.trajectory.evaluate(s.t);
+    GroundTruthState g{s.t, st.T_world_body, st.v_world, Vec3::Zero(), Vec3::Zero()};
+    realBiases(gt, s.t, g.bias_gyro, g.bias_accel);
+    f.truth.push_back(g);
+  }
+  return f;
+}
+
 SimulateSummary simulate(const Scenario& sc, const fs::path& out, const SimulateOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   const std::clock_t cpu0 = std::clock();
@@ -138,20 +158,11 @@ SimulateSummary simulate(const Scenario& sc, const fs::path& out, const Simulate
   std::vector<GroundTruthState> truth;
   const Duration duration = fromSeconds(sc.duration_s);
   if (sc.imu_source == "real") {
-    TrajectorySpec spec = sc.trajectory;
-    spec.file = resolveDataPath(spec.file, sc.base_dir).string();
-    const auto gt = readEurocGroundTruth(spec.file);
-    t0 = gt.front().t + fromSeconds(spec.start_offset_s);
-    traj = makeTrajectory(spec, t0, sc.duration_s);
-    for (const auto& s : readEurocImu(resolveDataPath(sc.real_imu_file, sc.base_dir)))
-      if (s.t >= t0 && s.t <= t0 + duration) imu.push_back(s);
-    if (imu.empty()) throw Error(sc.real_imu_file, "no IMU samples in the simulated time span");
-    for (const auto& s : imu) {
-      const SplineState st = traj.evaluate(s.t);
-      GroundTruthState g{s.t, st.T_world_body, st.v_world, Vec3::Zero(), Vec3::Zero()};
-      realBiases(gt, s.t, g.bias_gyro, g.bias_accel);
-      truth.push_back(g);
-    }
+    RealImuFlight flight = loadRealImuFlight(sc, sc.duration_s);
+    t0 = flight.t0;
+    traj = std::move(flight.trajectory);
+    imu = std::move(flight.imu);
+    truth = std::move(flight.truth);
   } else {
     t0 = kSyntheticStart;
     TrajectorySpec spec = sc.trajectory;

@@ -10,8 +10,6 @@
 #include <random>
 
 #include "mcvio/frontend/frontend.hpp"
-#include "mcvio/io/euroc_reader.hpp"
-#include "mcvio/io/trajectory_io.hpp"
 #include "mcvio/sim/imu_synth.hpp"
 #include "mcvio/sim/scenario.hpp"
 #include "mcvio/sim/trajectory.hpp"
@@ -54,19 +52,17 @@ inline SyntheticVio makeSyntheticVio(const SyntheticVioOptions& o) {
   // differed by 3e-5 m of ATE on a loaded CI machine under ASan.
   out.config.estimator = offlineOptions(out.config.estimator);
   Timestamp t0 = fromSeconds(1000.0);
-  sim::TrajectorySpec spec = sc.trajectory;
-  if (spec.type == "replay") spec.file = sim::resolveDataPath(spec.file, sc.base_dir).string();  // a recorded flight
-  const bool real_imu = sc.imu_source == "real";  // the flight's own IMU, on its clock
-  if (real_imu) t0 = readEurocGroundTruth(spec.file).front().t + fromSeconds(spec.start_offset_s);
-  const auto traj = sim::makeTrajectory(spec, t0, o.duration_s + 1.0, sc.base_dir);
-  if (real_imu) {
-    for (const auto& s : readEurocImu(sim::resolveDataPath(sc.real_imu_file, sc.base_dir)))
-      if (s.t >= t0 && s.t <= t0 + fromSeconds(o.duration_s + 0.5)) out.imu.push_back(s);
-    for (const auto& s : out.imu) {
-      const auto st = traj.evaluate(s.t);
-      out.truth.push_back({s.t, st.T_world_body, st.v_world, Vec3::Zero(), Vec3::Zero()});
-    }
+  sim::PoseSpline traj;
+  if (sc.imu_source == "real") {  // a recorded flight with its own IMU, on its clock
+    sim::RealImuFlight flight = sim::loadRealImuFlight(sc, o.duration_s + 0.5);
+    t0 = flight.t0;
+    traj = std::move(flight.trajectory);
+    out.imu = std::move(flight.imu);
+    out.truth = std::move(flight.truth);
   } else {
+    sim::TrajectorySpec spec = sc.trajectory;
+    if (spec.type == "replay") spec.file = sim::resolveDataPath(spec.file, sc.base_dir).string();
+    traj = sim::makeTrajectory(spec, t0, o.duration_s + 1.0, sc.base_dir);
     sim::ImuSynthOptions io = sc.imu_synth;
     io.seed = o.seed;
     const auto imu = sim::synthesizeImu(traj, t0, t0 + fromSeconds(o.duration_s + 0.5), out.config.imu, io);

@@ -59,6 +59,17 @@ struct SimulateSummary {
   double wall_s = 0, cpu_s = 0;
 };
 
+/// A scenario that replays a recorded flight with its own IMU (`imu.source: real`): the
+/// flight's trajectory from its start (+ start_offset_s) for duration_s, the IMU samples in
+/// that span and the ground truth at them (the recorded biases interpolated).
+struct RealImuFlight {
+  Timestamp t0 = 0;
+  PoseSpline trajectory;
+  std::vector<ImuSample> imu;
+  std::vector<GroundTruthState> truth;
+};
+RealImuFlight loadRealImuFlight(const Scenario& scenario, double duration_s);
+
 /// Writes the EuRoC folder DIR/mav0/... plus DIR/mcvio.yaml, DIR/map.ply, DIR/scenario.yaml,
 /// and range images DIR/mav0/camK/depth/<t>.png when enabled.
 SimulateSummary simulate(const Scenario& scenario, const std::filesystem::path& out_dir, const SimulateOptions& options = {});
