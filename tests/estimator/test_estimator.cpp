@@ -50,9 +50,13 @@ test::SyntheticVio withImuGap(double duration_s, double from = 3.0, double to = 
   return data;
 }
 
-RunResult run(const test::SyntheticVio& data, Estimator& est) {
+// Feeds the whole sequence; the start from the truth unless `init` is given.
+RunResult run(const test::SyntheticVio& data, Estimator& est, InitSource init = {}) {
   RunResult r;
-  est.setInitSource([&](Timestamp t, const FrontendFrame&, const std::deque<ImuSample>&) { return truthAt(data.truth, t); });
+  if (init)
+    est.setInitSource(std::move(init));
+  else
+    est.setInitSource([&](Timestamp t, const FrontendFrame&, const std::deque<ImuSample>&) { return truthAt(data.truth, t); });
   std::size_t i = 0;
   for (const auto& f : data.frames) {
     while (i < data.imu.size() && data.imu[i].t <= f.t)
@@ -555,21 +559,15 @@ TEST(Estimator, AStandingRigIsNotResetByLandmarksTriangulatedFromNoise) {
     o.noise_correlation = 0.95;
     const auto data = test::makeSyntheticVio(o);
     Estimator est(data.config, {});
-    est.setInitSource(makeBuiltinInitSource(data.config, {0, 1}));
-    std::size_t i = 0, estimated = 0, first = 0;
-    std::vector<std::string> failures;
-    for (std::size_t k = 0; k < data.frames.size(); ++k) {
-      while (i < data.imu.size() && data.imu[i].t <= data.frames[k].t) est.addImu(data.imu[i++]);
-      const auto r = est.addFrame(data.frames[k]);
-      if (!r.failure.empty()) failures.push_back(r.failure);
-      if (r.just_initialized && !first) first = k;
-      estimated += r.initialized;
-    }
-    EXPECT_TRUE(failures.empty()) << failures.front();
+    const RunResult r = run(data, est, makeBuiltinInitSource(data.config, {0, 1}));
+    EXPECT_TRUE(r.failures.empty()) << r.failures.front();
     EXPECT_EQ(est.resets(), 0);
+    const auto first = static_cast<std::size_t>(
+        std::find_if(r.frames.begin(), r.frames.end(), [](const EstimatorFrameResult& f) { return f.just_initialized; }) -
+        r.frames.begin());
     ASSERT_GT(first, 0u);
     EXPECT_LT(first, 25u);  // the static start needs its 1 s window
-    EXPECT_EQ(estimated, data.frames.size() - first);
+    EXPECT_EQ(r.estimate.size(), data.frames.size() - first);
   }
 }
 
