@@ -786,6 +786,16 @@ struct Estimator::Impl {
     const int tracked = std::accumulate(per_camera.begin(), per_camera.end(), 0);
     cur.keyframe = !last_key || tracked < opt.keyframe_min_tracked || parallaxPx(*last_key, cur) >= opt.keyframe_parallax_px;
     cur.at_rest = atRest(cur);  // against the previous frame, before it may go
+    // Leaving rest, the last frame at rest stays, as a keyframe. A stand makes no keyframe (no
+    // parallax), and each frame at rest gives way to the next, its zero-velocity factor with it:
+    // at the takeoff the window was [the keyframe before the stand, the newest frame], the
+    // newest frame's velocity one IMU interval over the whole stand away, and the IMU's
+    // accelerometer bias, which a stand does not show, carried it off (synthetic tracks on the
+    // real V1_01 IMU, 4 s stand: 4 cm/s off within 0.2 s, and "vision and the IMU disagree"
+    // reset it on 6 of 8 seeds). Kept, the motion starts from a frame held at rest, one frame
+    // interval back.
+    if (window.size() >= 3 && window[window.size() - 2]->at_rest && !cur.at_rest)
+      window[window.size() - 2]->keyframe = true;
     if (window.size() >= 3 && !window[window.size() - 2]->keyframe) dropSecondNewest();
 
     features.triangulate(cameraPose(), triangulationLimits());

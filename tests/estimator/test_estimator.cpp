@@ -72,6 +72,24 @@ RunResult run(const test::SyntheticVio& data, Estimator& est, InitSource init = 
   return r;
 }
 
+// The index of the frame where the estimator first started.
+std::size_t firstStart(const RunResult& r) {
+  const auto it =
+      std::find_if(r.frames.begin(), r.frames.end(), [](const EstimatorFrameResult& f) { return f.just_initialized; });
+  return static_cast<std::size_t>(it - r.frames.begin());
+}
+
+// Synthetic tracks on the real IMU of EuRoC V1_01, whose drone stands for its first 5 s, with
+// a real tracker's error: 0.5 px that changes little from frame to frame (correlation 0.95).
+test::SyntheticVioOptions standingV101(std::uint64_t seed, double duration_s) {
+  test::SyntheticVioOptions o;
+  o.scenario = "euroc-v101-real-imu";
+  o.duration_s = duration_s;
+  o.seed = seed;
+  o.noise_correlation = 0.95;
+  return o;
+}
+
 }  // namespace
 
 TEST(Triangulation, IntersectsExactRaysAndRejectsParallelOnes) {
@@ -552,22 +570,43 @@ TEST(Estimator, AStandingRigIsNotResetByLandmarksTriangulatedFromNoise) {
   MCVIO_REQUIRE_SHARED(gt_file, "euroc/V1_01_micro/mav0/state_groundtruth_estimate0/data.csv");
   for (const std::uint64_t seed : {2, 3, 5}) {
     SCOPED_TRACE(seed);
-    test::SyntheticVioOptions o;
-    o.scenario = "euroc-v101-real-imu";
-    o.duration_s = 5.0;  // the drone takes off at 5.1 s
-    o.seed = seed;
-    o.noise_correlation = 0.95;
-    const auto data = test::makeSyntheticVio(o);
+    const auto data = test::makeSyntheticVio(standingV101(seed, 5.0));  // the drone takes off at 5.1 s
     Estimator est(data.config, {});
     const RunResult r = run(data, est, makeBuiltinInitSource(data.config, {0, 1}));
     EXPECT_TRUE(r.failures.empty()) << r.failures.front();
     EXPECT_EQ(est.resets(), 0);
-    const auto first = static_cast<std::size_t>(
-        std::find_if(r.frames.begin(), r.frames.end(), [](const EstimatorFrameResult& f) { return f.just_initialized; }) -
-        r.frames.begin());
+    const std::size_t first = firstStart(r);
     ASSERT_GT(first, 0u);
     EXPECT_LT(first, 25u);  // the static start needs its 1 s window
     EXPECT_EQ(r.estimate.size(), data.frames.size() - first);
+  }
+}
+
+TEST(Estimator, ARigThatStoodTakesOffWithoutAReset) {
+  // The first 9 s of V1_01 as above: the stand, the takeoff at 5.1 s, the first metres of
+  // flight. A stand makes no keyframe, and each frame at rest gave way to the next with its
+  // zero-velocity factor, so at the takeoff the newest frame was one IMU interval of 4 s from
+  // the window's keyframe, with an accelerometer bias that a stand does not show: the
+  // velocity went 4 cm/s off within 0.2 s, the few landmarks with depth disagreed, and "vision
+  // and the IMU disagree" reset it (these seeds, 6 of 8 in all, 0.25-0.7 s after the
+  // stand). The last frame at rest now stays as a keyframe: no reset, no blind frame, every
+  // frame estimated.
+  MCVIO_REQUIRE_SHARED(gt_file, "euroc/V1_01_micro/mav0/state_groundtruth_estimate0/data.csv");
+  for (const std::uint64_t seed : {1, 3, 4, 7}) {
+    SCOPED_TRACE(seed);
+    const auto data = test::makeSyntheticVio(standingV101(seed, 9.0));
+    Estimator est(data.config, {});
+    const RunResult r = run(data, est, makeBuiltinInitSource(data.config, {0, 1}));
+    EXPECT_TRUE(r.failures.empty()) << r.failures.front();
+    EXPECT_EQ(std::count_if(r.frames.begin(), r.frames.end(), [](const EstimatorFrameResult& f) { return f.blind; }),
+              0);
+    EXPECT_EQ(r.estimate.size(), data.frames.size() - firstStart(r));
+    // The takeoff costs nothing beyond what the start does: a start from the truth on the same
+    // tracks, 1 s earlier and with no bias unknown, gives 0.9-1.1 cm; this one 0.7-1.4 cm.
+    Estimator from_truth(data.config, {});
+    const RunResult reference = run(data, from_truth);
+    EXPECT_TRUE(reference.failures.empty()) << reference.failures.front();
+    EXPECT_LT(r.ate, 2.0 * reference.ate);
   }
 }
 
