@@ -55,6 +55,8 @@ int runRun(const RunArgs& a) {
     fmt::print("IMU gaps bridged on vision {} ({:.2f} s in all)\n", s.imu_gaps_bridged, s.imu_bridged_s);
   if (s.blind_spells > 0)
     fmt::print("every camera blind, the IMU alone carrying the estimate: {} spell(s), {:.2f} s in all\n", s.blind_spells, s.blind_s);
+  if (s.rest_spells > 0)
+    fmt::print("at rest, a zero-velocity factor holding the state: {} stretch(es), {:.2f} s in all\n", s.rest_spells, s.rest_s);
   fmt::print("dropped frames {}\n", s.dropped_frames);
   if (s.repeated_images > 0)
     fmt::print("repeated camera images left out {} (a camera that repeats its last image)\n", s.repeated_images);

@@ -836,6 +836,7 @@ struct Estimator::Impl {
     res.imu_bridged_s = uncovered_s;
     res.initialized = true;
     res.keyframe = newest.keyframe;
+    res.at_rest = newest.at_rest;
     res.state = newest.state();
     last_good = res.state;
     int kf = 0;

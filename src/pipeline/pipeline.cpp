@@ -110,6 +110,8 @@ std::string RunSummary::json() const {
   j["imu_bridged_s"] = imu_bridged_s;
   j["blind_spells"] = blind_spells;
   j["blind_s"] = blind_s;
+  j["rest_spells"] = rest_spells;
+  j["rest_s"] = rest_s;
   j["duration_s"] = duration_s;
   j["wall_s"] = wall_s;
   j["realtime_factor"] = realtime_factor;
@@ -304,7 +306,7 @@ class RunFiles {
 };
 
 // What the summary counts frame by frame: frames, stage times, the estimate and its resets,
-// IMU gaps bridged on vision, blind spells.
+// IMU gaps bridged on vision, blind spells, stretches at rest.
 class RunTally {
  public:
   RunTally(RunSummary& summary, std::size_t cameras, Timestamp t_begin)
@@ -343,6 +345,12 @@ class RunTally {
     } else if (in_blind_) {
       if (r.optimized) s_.blind_s += toSeconds(r.t - blind_from_);
       in_blind_ = false;
+    }
+    if (r.at_rest && r.initialized) {
+      if (!in_rest_) in_rest_ = true, ++s_.rest_spells;
+      s_.rest_s += toSeconds(r.t - last_estimated_t_);
+    } else {
+      in_rest_ = false;
     }
     if (r.initialized || !r.failure.empty()) last_estimated_t_ = r.t;
     if (!r.failure.empty()) {
@@ -383,6 +391,7 @@ class RunTally {
   std::vector<Timestamp> resets_;
   double bridging_s_ = 0;  // of the IMU gap being carried by vision
   bool in_blind_ = false;  // every camera blind since blind_from_, the last frame that saw
+  bool in_rest_ = false;   // the previous frame was at rest
   Timestamp blind_from_ = 0, last_estimated_t_ = 0;
 };
 

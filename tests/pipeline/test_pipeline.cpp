@@ -237,6 +237,7 @@ TEST(Pipeline, BothCamerasBlackForThreeSecondsAreCarriedOnTheImu) {
   EXPECT_NEAR(s.blind_s, 3.10, 1e-6);
   const auto j = nlohmann::json::parse(s.json());
   EXPECT_EQ(j["blind_spells"].get<int>(), 1);
+  EXPECT_EQ(j["rest_spells"].get<int>(), 0);  // the rig never stands
   EXPECT_NEAR(j["blind_s"].get<double>(), 3.10, 1e-6);
   // The IMU-rate output says where it is dead reckoning: from the first blind frame (4.00 s)
   // to the first that tracks again (7.05 s), the IMU's 200 Hz lines between the two marks.
@@ -486,6 +487,13 @@ TEST(Pipeline, RealEurocStandingStartInitialisesFromTheAccelerometer) {
   EXPECT_LT(std::acos(std::clamp(ge.dot(gg), -1.0, 1.0)) * 180 / M_PI, 1.0);
   // Standing still: the estimate stays put (no runaway from the unobservable directions).
   EXPECT_LT((est.back().pose.p() - est.front().pose.p()).norm(), 0.10);
+  // Every frame after the start counts as at rest (real rotors' vibration, real tracks): one
+  // stretch, from the start to the last frame.
+  EXPECT_EQ(s.rest_spells, 1u);
+  EXPECT_NEAR(s.rest_s, toSeconds(est.back().t - est.front().t), 1e-6);
+  const auto j = nlohmann::json::parse(s.json());
+  EXPECT_EQ(j["rest_spells"].get<int>(), 1);
+  EXPECT_NEAR(j["rest_s"].get<double>(), s.rest_s, 1e-9);
 }
 
 // The largest |dv| / dt over 0.5 s steps of the ground truth's velocities in [t0, t1]: an

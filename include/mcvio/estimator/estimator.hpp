@@ -77,6 +77,7 @@ struct EstimatorFrameResult {
   bool optimized = false;
   double imu_bridged_s = 0;       ///< seconds of this frame's interval in an IMU gap, carried by vision
   bool blind = false;             ///< every camera below estimator.min_tracked_landmarks tracked: the IMU alone carried this frame
+  bool at_rest = false;           ///< the rig stood still since the previous frame: a zero-velocity factor held it
   std::string failure;            ///< non-empty: a failure was detected here and the estimator reset
 };
 

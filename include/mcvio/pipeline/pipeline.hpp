@@ -59,6 +59,10 @@ struct RunSummary {
   /// in all: from the last frame that saw to the first that tracks again (or the reset).
   std::size_t blind_spells = 0;
   double blind_s = 0;
+  /// Stretches of frames at rest (a zero-velocity factor held each), and their time in all:
+  /// each such frame's interval from the frame before it.
+  std::size_t rest_spells = 0;
+  double rest_s = 0;
   double duration_s = 0, wall_s = 0, realtime_factor = 0;  ///< duration_s: from the data's start to its last camera frame
   Summary frontend_cpu_ms_per_frame, frontend_wall_ms_per_frame;
   std::vector<Summary> frontend_cpu_ms_per_camera;
