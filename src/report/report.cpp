@@ -288,8 +288,13 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
   row("frames / estimated / keyframes", cell(s, "frames") + " / " + cell(s, "estimated_frames") + " / " + cell(s, "keyframes"));
   row("initialised at", cell(s, "initialized_at_s", nullptr, " s"));
   row("failures (resets)", s.contains("failures") ? std::to_string(s["failures"].size()) : "&ndash;");
-  if (s.contains("imu_gaps_bridged") && s["imu_gaps_bridged"].get<int>() > 0)
-    row("IMU gaps bridged on vision", cell(s, "imu_gaps_bridged") + " (" + cell(s, "imu_bridged_s", nullptr, " s") + ")");
+  // Counted stretches, where there were any: how many, and their time in all.
+  auto countRow = [&](const std::string& k, const char* count, const char* seconds) {
+    if (s.contains(count) && s[count].get<int>() > 0) row(k, cell(s, count) + " (" + cell(s, seconds, nullptr, " s") + ")");
+  };
+  countRow("IMU gaps bridged on vision", "imu_gaps_bridged", "imu_bridged_s");
+  countRow("every camera blind, the IMU alone carrying the estimate", "blind_spells", "blind_s");
+  countRow("at rest, a zero-velocity factor holding the state", "rest_spells", "rest_s");
   row("dropped frames", cell(s, "dropped_frames"));
   row("front-end CPU per frame (median / p95)",
       cell(s, "frontend_cpu_ms_per_frame", "median", " ms") + " / " + cell(s, "frontend_cpu_ms_per_frame", "p95", " ms"));

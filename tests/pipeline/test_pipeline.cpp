@@ -239,6 +239,9 @@ TEST(Pipeline, BothCamerasBlackForThreeSecondsAreCarriedOnTheImu) {
   EXPECT_EQ(j["blind_spells"].get<int>(), 1);
   EXPECT_EQ(j["rest_spells"].get<int>(), 0);  // the rig never stands
   EXPECT_NEAR(j["blind_s"].get<double>(), 3.10, 1e-6);
+  const std::string html = report::renderHtml(o.out, std::nullopt);
+  EXPECT_NE(html.find("<th>every camera blind, the IMU alone carrying the estimate</th><td>1 (3.1"), std::string::npos);
+  EXPECT_EQ(html.find("at rest, a zero-velocity factor"), std::string::npos);
   // The IMU-rate output says where it is dead reckoning: from the first blind frame (4.00 s)
   // to the first that tracks again (7.05 s), the IMU's 200 Hz lines between the two marks.
   std::ifstream in(o.out / "trajectory_imu.tum");
@@ -494,6 +497,8 @@ TEST(Pipeline, RealEurocStandingStartInitialisesFromTheAccelerometer) {
   const auto j = nlohmann::json::parse(s.json());
   EXPECT_EQ(j["rest_spells"].get<int>(), 1);
   EXPECT_NEAR(j["rest_s"].get<double>(), s.rest_s, 1e-9);
+  EXPECT_NE(report::renderHtml(o.out, std::nullopt).find("<th>at rest, a zero-velocity factor holding the state</th><td>1 ("),
+            std::string::npos);
 }
 
 // The largest |dv| / dt over 0.5 s steps of the ground truth's velocities in [t0, t1]: an
