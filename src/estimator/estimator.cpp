@@ -477,6 +477,23 @@ struct Estimator::Impl {
     return st;
   }
 
+  // The median reprojection error of the newest frame's landmarks with depth [px at the
+  // focal length]; 0 with fewer than 10 of them (no telling).
+  double newestMedianErrorPx() {
+    std::vector<double> errs;
+    const auto pose = cameraPose();
+    const std::uint64_t newest = window.back()->id;
+    for (const auto& [id, l] : features.landmarks()) {
+      if (!l.has_depth || l.obs.size() < 2 || l.obs.back().frame != newest) continue;
+      const Vec3 x = (pose(newest, l.camera).inverse() * features.worldPoint(l, pose)).normalized();
+      errs.push_back(focal[static_cast<std::size_t>(l.camera)] * (x - l.obs.back().bearing).norm());
+    }
+    if (errs.size() < 10) return 0;
+    const auto mid = errs.begin() + static_cast<std::ptrdiff_t>(errs.size() / 2);
+    std::nth_element(errs.begin(), mid, errs.end());
+    return *mid;
+  }
+
   // Removes landmarks behind or too close to their host, and those whose reprojection
   // error somewhere exceeds the threshold.
   // Returns how many landmarks with depth seen in the newest frame it removed and kept.
@@ -800,7 +817,19 @@ struct Estimator::Impl {
 
     features.triangulate(cameraPose(), triangulationLimits());
 
-    const SolveStats st = optimize();
+    SolveStats st = optimize();
+    // Warm-started, the solve stops when a step changes the whole window's cost by less than
+    // 1 %; a newest frame that the IMU's prediction left off (a real IMU's error) hardly shows
+    // in that cost under the robust loss, and one step leaves it off. Where its landmarks
+    // say so, the solve goes on to convergence (the real V1_01 IMU: on 3 % of the frames; the
+    // synthesized IMUs of euroc-like and the helmet: never).
+    if (opt.settle_error_px == 0 || newestMedianErrorPx() > opt.settle_error_px) {
+      const SolveStats more = optimize(/*settle=*/true);
+      st.iterations += more.iterations;
+      st.wall_ms += more.wall_ms;
+      st.cpu_ms += more.cpu_ms;
+      res.settled = true;
+    }
     res.optimized = true;
     res.iterations = st.iterations;
     res.solve_wall_ms = st.wall_ms;

@@ -90,6 +90,7 @@ void Config::validate() const {
   check(e.cauchy_scale_px > 0, "estimator.cauchy_scale_px", "must be positive");
   check(e.pixel_noise_px > 0, "estimator.pixel_noise_px", "must be positive");
   check(e.max_iterations > 0, "estimator.max_iterations", "must be positive");
+  check(e.settle_error_px >= 0, "estimator.settle_error_px", "must not be negative (0: every solve converges)");
   check(e.max_solver_time_s > 0, "estimator.max_solver_time_s", "must be positive");
   check(e.num_threads > 0, "estimator.num_threads", "must be positive");
   check(e.function_tolerance > 0 && e.function_tolerance < 1, "estimator.function_tolerance", "must be in (0, 1)");
@@ -226,6 +227,7 @@ void estimatorFields(O& e, V&& v) {
   v("estimate_time_offset", e.estimate_time_offset);
   v("max_iterations", e.max_iterations);
   v("function_tolerance", e.function_tolerance);
+  v("settle_error_px", e.settle_error_px);
   v("max_solver_time_s", e.max_solver_time_s);
   v("num_threads", e.num_threads);
   v("max_landmarks_per_camera", e.max_landmarks_per_camera);

@@ -79,6 +79,12 @@ std::size_t firstStart(const RunResult& r) {
   return static_cast<std::size_t>(it - r.frames.begin());
 }
 
+// How many frames' solves went on to convergence (estimator.settle_error_px).
+std::size_t settledFrames(const RunResult& r) {
+  return static_cast<std::size_t>(
+      std::count_if(r.frames.begin(), r.frames.end(), [](const EstimatorFrameResult& f) { return f.settled; }));
+}
+
 // Synthetic tracks on the real IMU of EuRoC V1_01, whose drone stands for its first 5 s, with
 // a real tracker's error: 0.5 px that changes little from frame to frame (correlation 0.95).
 test::SyntheticVioOptions standingV101(std::uint64_t seed, double duration_s) {
@@ -161,6 +167,9 @@ TEST(Estimator, FollowsTheTruthWithTwoCamerasFromAGroundTruthStart) {
   // random walk in the unobservable position and yaw; 20 s and a 26 m path give ~1-2 cm.
   // The bound leaves a factor of ~3 over the measured value.
   EXPECT_LT(r.ate, 0.05);
+  // The synthesized IMU fits its trajectory, so one step a frame fits the newest frame too:
+  // no solve needs to go on to convergence (estimator.settle_error_px).
+  EXPECT_EQ(settledFrames(r), 0u);
   // The IMU-rate output follows as well: between frames it is the newest estimate carried
   // 50 ms at most on the IMU (biases known: well under a millimetre more than the estimate's
   // own error), never flagged as dead reckoning.
@@ -452,8 +461,8 @@ TEST(Estimator, AGlitchWithinTheSensorsRangeIsCaughtWhenVisionIsRejected) {
   // not happen). The IMU factor outweighs the robust visual factors, and vision is thrown
   // away frame after frame as outliers; without a test for that the estimate ran on dead
   // reckoning with the error for good (1.6 m ATE over 8 s). The share the outlier test
-  // rejects (0 of ~250 a frame before, 15-70 % after) resets the estimator within the 10
-  // frames it is pooled over, and the stretch after the reset is as good as an unbroken run.
+  // rejects (0 of ~250 a frame before, 15-70 % after), pooled over 5 frames, resets the
+  // estimator, and the stretch after the reset is as good as an unbroken run.
   test::SyntheticVioOptions o;
   o.duration_s = 8.0;
   auto data = test::makeSyntheticVio(o);
@@ -469,7 +478,10 @@ TEST(Estimator, AGlitchWithinTheSensorsRangeIsCaughtWhenVisionIsRejected) {
   for (const auto& f : r.frames)
     if (!f.failure.empty()) t_reset = f.t;
   EXPECT_GT(t_reset, t_glitch);
-  EXPECT_LE(t_reset, t_glitch + fromSeconds(0.5));
+  // Within 15 frames: 12 measured. (10 when each frame took one step; a newest frame this
+  // far off is now solved to convergence, estimator.settle_error_px, which keeps a little
+  // more of vision a frame: 1.3-2.7 px left, the state is off.)
+  EXPECT_LE(t_reset, t_glitch + fromSeconds(0.75));
   Trajectory gt, after;
   for (const auto& s : data.truth) gt.push_back({s.t, s.T_world_body});
   for (const auto& p : r.estimate)
@@ -608,6 +620,33 @@ TEST(Estimator, ARigThatStoodTakesOffWithoutAReset) {
     EXPECT_TRUE(reference.failures.empty()) << reference.failures.front();
     EXPECT_LT(r.ate, 2.0 * reference.ate);
   }
+}
+
+TEST(Estimator, ANewestFrameTheImuLeftOffIsSolvedToConvergence) {
+  // On a real IMU the prediction of each new frame is off by the IMU's error, here the real
+  // V1_01 IMU against the smooth trajectory the tracks follow (0.15 m/s^2 typical). The
+  // warm-started solve stops when a step changes the window's cost by less than 1 %, and
+  // under the robust loss one frame's misfit hardly shows in it: the newest frame's
+  // landmarks were left 1-2.7 px off, growing over frames, until the outlier test threw them
+  // away. Where the newest frame's median error exceeds estimator.settle_error_px (1 px) the
+  // solve goes on to convergence; on 20 s (stand, takeoff, flight) the ATE is lower on each
+  // of six seeds (here seed 5: 2.58 -> 1.65 cm; seed 4: 2.36 -> 2.17). The synthesized IMU of
+  // the other tests fits its trajectory, and the rule does not fire there (see
+  // FollowsTheTruthWithTwoCamerasFromAGroundTruthStart).
+  MCVIO_REQUIRE_SHARED(gt_file, "euroc/V1_01_micro/mav0/state_groundtruth_estimate0/data.csv");
+  const auto data = test::makeSyntheticVio(standingV101(5, 20.0));
+  Config off = data.config;
+  off.estimator.settle_error_px = 1e9;
+  Estimator with_rule(data.config, {}), without(off, {});
+  const RunResult r = run(data, with_rule, makeBuiltinInitSource(data.config, {0, 1}));
+  const RunResult ref = run(data, without, makeBuiltinInitSource(off, {0, 1}));
+  EXPECT_TRUE(r.failures.empty()) << r.failures.front();
+  // A few frames of the 400: 39 measured.
+  const auto settled = settledFrames(r);
+  EXPECT_GT(settled, 10u);
+  EXPECT_LT(settled, r.frames.size() / 4);
+  EXPECT_EQ(settledFrames(ref), 0u);
+  EXPECT_LT(r.ate, 0.8 * ref.ate);
 }
 
 TEST(Estimator, AStartAfterAResetContinuesFromTheLastEstimate) {

@@ -72,6 +72,7 @@ struct EstimatorFrameResult {
   std::vector<int> tracked;       ///< per camera slot: landmarks with depth seen in this frame
   int landmarks = 0;              ///< with depth, in the window
   int iterations = 0;
+  bool settled = false;           ///< the solve went on to convergence (estimator.settle_error_px)
   double solve_wall_ms = 0, solve_cpu_ms = 0;  ///< the optimisation alone
   double wall_ms = 0, cpu_ms = 0;              ///< all of addFrame (marginalization included)
   bool optimized = false;

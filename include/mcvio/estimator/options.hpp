@@ -17,6 +17,11 @@ struct EstimatorOptions {
   int max_iterations = 3;               ///< measured: 3-8 give the same ATE on euroc-like and helmet-fisheye (docs/benchmarks.md)
   double function_tolerance = 1e-2;     ///< stop when a step changes the cost by less (relative); 1e-2 vs Ceres' 1e-6:
                                         ///< same ATE, 1.7 instead of 4 evaluations per solve (docs/benchmarks.md)
+  /// A warm-started solve that leaves the newest frame's landmarks (with depth) a median
+  /// reprojection error above this [px at the focal length] solves on to convergence (Ceres'
+  /// 1e-6): the 1 % tolerance is relative to the whole window's cost, in which one frame's
+  /// misfit under the robust loss hardly shows (docs/estimator.md).
+  double settle_error_px = 1.0;
   double max_solver_time_s = 0.04;
   int num_threads = 1;
   // Landmarks.
