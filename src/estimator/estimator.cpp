@@ -477,6 +477,13 @@ struct Estimator::Impl {
     return st;
   }
 
+  // The angle between observation `o` of landmark `l` and the ray to its point X (world),
+  // in pixels at the camera's focal length.
+  double reprojectionErrorPx(const Landmark& l, const Observation& o, const Vec3& X, const CameraPoseFn& pose) const {
+    const Vec3 x = (pose(o.frame, l.camera).inverse() * X).normalized();
+    return focal[static_cast<std::size_t>(l.camera)] * (x - o.bearing).norm();
+  }
+
   // The median reprojection error of the newest frame's landmarks with depth [px at the
   // focal length]; 0 with fewer than 10 of them (no telling).
   double newestMedianErrorPx() {
@@ -485,8 +492,7 @@ struct Estimator::Impl {
     const std::uint64_t newest = window.back()->id;
     for (const auto& [id, l] : features.landmarks()) {
       if (!l.has_depth || l.obs.size() < 2 || l.obs.back().frame != newest) continue;
-      const Vec3 x = (pose(newest, l.camera).inverse() * features.worldPoint(l, pose)).normalized();
-      errs.push_back(focal[static_cast<std::size_t>(l.camera)] * (x - l.obs.back().bearing).norm());
+      errs.push_back(reprojectionErrorPx(l, l.obs.back(), features.worldPoint(l, pose), pose));
     }
     if (errs.size() < 10) return 0;
     const auto mid = errs.begin() + static_cast<std::ptrdiff_t>(errs.size() / 2);
@@ -510,11 +516,8 @@ struct Estimator::Impl {
           bad = true;
         } else {
           const Vec3 X = features.worldPoint(l, pose);
-          const double f = focal[static_cast<std::size_t>(l.camera)];
-          for (std::size_t k = 1; k < l.obs.size() && !bad; ++k) {
-            const Vec3 x = (pose(l.obs[k].frame, l.camera).inverse() * X).normalized();
-            if (f * (x - l.obs[k].bearing).norm() > opt.outlier_threshold_px) bad = true;
-          }
+          for (std::size_t k = 1; k < l.obs.size() && !bad; ++k)
+            bad = reprojectionErrorPx(l, l.obs[k], X, pose) > opt.outlier_threshold_px;
         }
       }
       if (l.has_depth && l.obs.back().frame == newest) ++(bad ? removed : kept);
