@@ -8,6 +8,8 @@
 #include <cmath>
 #include <deque>
 #include <numeric>
+#include <stdexcept>
+#include <unordered_map>
 
 #include "mcvio/estimator/camera_rig.hpp"
 #include "mcvio/estimator/factors.hpp"
@@ -52,6 +54,37 @@ void setState(Frame& f, const NavState& s) {
     f.sb[6 + k] = s.bias_gyro[k];
   }
 }
+
+// Copies of parameter blocks in one buffer, in the order they are added: Ceres then meets
+// them in that order wherever their originals live (see Estimator::Impl::optimize).
+class SolveArena {
+ public:
+  explicit SolveArena(std::size_t doubles) : values_(doubles) {}
+  double* add(double* original, int size) {
+    if (used_ + static_cast<std::size_t>(size) > values_.size())
+      throw std::logic_error("SolveArena: more than reserved");
+    double* copy = values_.data() + used_;
+    std::copy(original, original + size, copy);
+    used_ += static_cast<std::size_t>(size);
+    blocks_.push_back({original, copy, size});
+    copy_of_.emplace(original, copy);
+    return copy;
+  }
+  double* copyOf(double* original) const { return copy_of_.at(original); }
+  void writeBack() const {
+    for (const auto& b : blocks_) std::copy(b.copy, b.copy + b.size, b.original);
+  }
+
+ private:
+  struct Block {
+    double *original, *copy;
+    int size;
+  };
+  std::vector<double> values_;
+  std::size_t used_ = 0;
+  std::vector<Block> blocks_;
+  std::unordered_map<const double*, double*> copy_of_;
+};
 
 double cpuMs() { return threadCpuMs(); }
 
@@ -412,49 +445,65 @@ struct Estimator::Impl {
     po.enable_fast_removal = false;
     ceres::Problem problem(po);
     std::vector<std::unique_ptr<ceres::CostFunction>> costs;
+    // The solve works on copies laid out in one buffer: frames in the window's order, the
+    // calibration, then the landmarks. Ceres orders each elimination group by address, and
+    // the Schur complement's sums follow; the originals' addresses are the heap's, which
+    // differ from run to run, and so did the last bits of every estimate.
+    std::vector<Landmark*> landmarks;
+    const auto alpha = cameraWeights();
+    for (Landmark* lp : solvedLandmarks())
+      if (sqrtWeight(lp->camera, alpha) > 0) landmarks.push_back(lp);
+    SolveArena arena(window.size() * 16 + cameras.size() * 8 + landmarks.size());
     auto* ordering = new ceres::ParameterBlockOrdering;
+    const auto block = [&](double* original, int size, ceres::Manifold* manifold, int group) {
+      double* copy = arena.add(original, size);
+      problem.AddParameterBlock(copy, size, manifold);
+      ordering->AddElementToGroup(copy, group);
+      return copy;
+    };
     for (auto& f : window) {
-      problem.AddParameterBlock(f->pose.data(), 7, pose_manifold.get());
-      problem.AddParameterBlock(f->sb.data(), 9);
-      ordering->AddElementToGroup(f->pose.data(), 1);
-      ordering->AddElementToGroup(f->sb.data(), 1);
+      block(f->pose.data(), 7, pose_manifold.get(), 1);
+      block(f->sb.data(), 9, nullptr, 1);
     }
     for (std::size_t c = 0; c < cameras.size(); ++c) {
-      problem.AddParameterBlock(ext[c].data(), 7, pose_manifold.get());
-      problem.AddParameterBlock(&td[c], 1);
-      ordering->AddElementToGroup(ext[c].data(), 1);
-      ordering->AddElementToGroup(&td[c], 1);
-      if (!opt.estimate_extrinsics) problem.SetParameterBlockConstant(ext[c].data());
-      if (!opt.estimate_time_offset) problem.SetParameterBlockConstant(&td[c]);
+      double* e = block(ext[c].data(), 7, pose_manifold.get(), 1);
+      double* d = block(&td[c], 1, nullptr, 1);
+      if (!opt.estimate_extrinsics) problem.SetParameterBlockConstant(e);
+      if (!opt.estimate_time_offset) problem.SetParameterBlockConstant(d);
     }
-    if (prior) problem.AddResidualBlock(prior.get(), nullptr, prior_blocks);
+    for (Landmark* l : landmarks) block(&l->inv_depth, 1, nullptr, 0);
+    const auto at = [&](double* original) { return arena.copyOf(original); };
+    if (prior) {
+      std::vector<double*> blocks;
+      for (double* b : prior_blocks) blocks.push_back(at(b));
+      problem.AddResidualBlock(prior.get(), nullptr, blocks);
+    }
     for (auto& f : window)
       if (f->at_rest) {
         costs.push_back(std::unique_ptr<ceres::CostFunction>(ZeroVelocityFactor::create(0.01)));
-        problem.AddResidualBlock(costs.back().get(), nullptr, f->sb.data());
+        problem.AddResidualBlock(costs.back().get(), nullptr, at(f->sb.data()));
       }
     if (state_prior && window.front()->id == state_prior_frame)
-      problem.AddResidualBlock(state_prior.get(), nullptr, window.front()->pose.data(), window.front()->sb.data());
+      problem.AddResidualBlock(state_prior.get(), nullptr, at(window.front()->pose.data()),
+                               at(window.front()->sb.data()));
     for (std::size_t k = 1; k < window.size(); ++k) {
       Frame& a = *window[k - 1];
       Frame& b = *window[k];
       costs.push_back(std::unique_ptr<ceres::CostFunction>(ImuFactor::create(*b.pre)));
-      problem.AddResidualBlock(costs.back().get(), nullptr, a.pose.data(), a.sb.data(), b.pose.data(), b.sb.data());
+      problem.AddResidualBlock(costs.back().get(), nullptr, at(a.pose.data()), at(a.sb.data()), at(b.pose.data()),
+                               at(b.sb.data()));
     }
-    const auto alpha = cameraWeights();
-    for (Landmark* lp : solvedLandmarks()) {
+    for (Landmark* lp : landmarks) {
       Landmark& l = *lp;
       const double w = sqrtWeight(l.camera, alpha);
-      if (w <= 0) continue;
       Frame* host = frameById(l.obs.front().frame);
       const auto slot = static_cast<std::size_t>(l.camera);
       for (std::size_t k = 1; k < l.obs.size(); ++k) {
         Frame* target = frameById(l.obs[k].frame);
         costs.push_back(bearingFactor(l, k, w));
-        problem.AddResidualBlock(costs.back().get(), loss.get(), host->pose.data(), target->pose.data(), ext[slot].data(),
-                                 &l.inv_depth, &td[slot]);
+        problem.AddResidualBlock(costs.back().get(), loss.get(), at(host->pose.data()), at(target->pose.data()),
+                                 at(ext[slot].data()), at(&l.inv_depth), at(&td[slot]));
       }
-      ordering->AddElementToGroup(&l.inv_depth, 0);
     }
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_SCHUR;
@@ -471,6 +520,7 @@ struct Estimator::Impl {
     so.logging_type = ceres::SILENT;
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
+    arena.writeBack();
     st.iterations = static_cast<int>(summary.iterations.size());
     st.wall_ms = wallMs() - w0;
     st.cpu_ms = cpuMs() - c0;

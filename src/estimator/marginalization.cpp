@@ -67,7 +67,9 @@ class PriorFactor final : public ceres::CostFunction {
 };
 
 void Marginalizer::setManifold(double* block, int ambient, const ceres::Manifold* manifold) {
-  Block& b = blocks_[block];
+  auto [it, inserted] = blocks_.try_emplace(block);
+  if (inserted) order_.push_back(block);
+  Block& b = it->second;
   b.ambient = ambient;
   b.tangent = manifold ? manifold->TangentSize() : ambient;
   b.manifold = manifold;
@@ -89,11 +91,11 @@ void Marginalizer::marginalize(const std::set<double*>& drop) {
   std::set<double*> used;
   for (const auto& r : residuals_) used.insert(r.blocks.begin(), r.blocks.end());
   std::vector<double*> order;
-  for (const auto& [ptr, b] : blocks_)
+  for (double* ptr : order_)
     if (drop.count(ptr) && used.count(ptr)) order.push_back(ptr);
   const std::size_t n_drop = order.size();
   kept_.clear();
-  for (const auto& [ptr, b] : blocks_)
+  for (double* ptr : order_)
     if (!drop.count(ptr) && used.count(ptr)) kept_.push_back(ptr), order.push_back(ptr);
   std::map<double*, int> offset;
   int dim = 0, m = 0;

@@ -732,3 +732,48 @@ TEST(Estimator, EstimatesACameraTimeOffset) {
   for (double td : est.timeOffsets()) EXPECT_NEAR(td, 0.008, 0.0015);
   EXPECT_LT(r.ate, 0.05);
 }
+
+TEST(Estimator, RunsAgainToTheSameBitsWhereverTheHeapPutItsStates) {
+  // A run must be reproducible: the same input gives the same estimates to the last bit, in
+  // another process or after other work in this one, so that a regression shows as a
+  // difference and a failure can be replayed. Sums over the window's variables must therefore
+  // not follow their addresses (an ordered set of pointers, Ceres' elimination groups): after
+  // other allocations the heap hands out different ones. Three runs, the later two with the
+  // heap's free lists and top shuffled, from the builtin start (its bundle adjustment too).
+  test::SyntheticVioOptions o;
+  o.duration_s = 8.0;
+  const auto data = test::makeSyntheticVio(o);
+  std::vector<RunResult> runs;
+  std::vector<std::unique_ptr<char[]>> ballast;
+  std::mt19937 rng(11);
+  for (int k = 0; k < 3; ++k) {
+    if (k > 0) {
+      // Blocks of the sizes the estimator allocates (landmarks, frames, Ceres' blocks), every
+      // other one freed again.
+      for (int i = 0; i < 4000; ++i) ballast.emplace_back(new char[16 + rng() % 2048]);
+      for (std::size_t i = ballast.size() - 4000; i < ballast.size(); i += 2) ballast[i].reset();
+    }
+    Estimator est(data.config, {});
+    runs.push_back(run(data, est, makeBuiltinInitSource(data.config, {0, 1})));
+  }
+  ASSERT_TRUE(runs[0].failures.empty()) << runs[0].failures.front();
+  ASSERT_GT(runs[0].estimate.size(), data.frames.size() / 2);
+  const auto bits = [](const NavState& s) {
+    std::vector<double> v(s.T_world_body.p().data(), s.T_world_body.p().data() + 3);
+    v.insert(v.end(), s.T_world_body.q().coeffs().data(), s.T_world_body.q().coeffs().data() + 4);
+    v.insert(v.end(), s.v_world.data(), s.v_world.data() + 3);
+    v.insert(v.end(), s.bias_accel.data(), s.bias_accel.data() + 3);
+    v.insert(v.end(), s.bias_gyro.data(), s.bias_gyro.data() + 3);
+    return v;
+  };
+  for (int k = 1; k < 3; ++k) {
+    ASSERT_EQ(runs[k].frames.size(), runs[0].frames.size());
+    for (std::size_t i = 0; i < runs[0].frames.size(); ++i) {
+      const auto &a = runs[0].frames[i], &b = runs[k].frames[i];
+      ASSERT_EQ(a.initialized, b.initialized) << "run " << k << ", frame " << i;
+      ASSERT_EQ(a.iterations, b.iterations) << "run " << k << ", frame " << i;
+      // Exact: not a tolerance, the same arithmetic in the same order.
+      ASSERT_EQ(bits(a.state), bits(b.state)) << "run " << k << ", frame " << i;
+    }
+  }
+}

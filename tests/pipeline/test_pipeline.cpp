@@ -580,31 +580,29 @@ TEST(Pipeline, BuiltInInitialisationOnTheSimulatedSequence) {
 }
 
 TEST(Pipeline, OfflineRunsAreReproducible) {
-  // Offline the result must not depend on how the threads were scheduled: feature ids are
-  // numbered per camera, the gyro bias goes back to the front-end with a fixed lag and the
-  // solver has no time budget. Two runs with the built-in initialisation (the path most
-  // sensitive to the order of sums) give the same trajectory to rounding.
+  // Offline the result must not depend on how the threads were scheduled nor on where the
+  // heap put things: feature ids are numbered per camera, the gyro bias goes back to the
+  // front-end with a fixed lag, the solver has no time budget, and the back-end's sums run in
+  // the window's order, not its variables' addresses. Two runs in one process (the second
+  // meets a heap the first has used) with the built-in initialisation write the same files
+  // byte for byte: every estimate to its last bit.
   auto a = options("run_repro_a");
   auto b = options("run_repro_b");
   a.init = b.init = "auto";
   const RunSummary sa = runPipeline(a), sb = runPipeline(b);
   ASSERT_TRUE(sa.ate_rmse_m.has_value() && sb.ate_rmse_m.has_value());
   EXPECT_EQ(sa.estimated_frames, sb.estimated_frames);
-  EXPECT_NEAR(*sa.ate_rmse_m, *sb.ate_rmse_m, 1e-9);
-  std::ifstream ta(a.out / "trajectory.tum"), tb(b.out / "trajectory.tum");
-  std::string la, lb;
-  std::size_t n = 0;
-  double worst = 0;
-  while (std::getline(ta, la) && std::getline(tb, lb)) {
-    if (la.empty() || la[0] == '#') continue;
-    std::istringstream ia(la), ib(lb);
-    double va, vb;
-    while (ia >> va && ib >> vb) worst = std::max(worst, std::abs(va - vb));
-    ++n;
+  EXPECT_EQ(*sa.ate_rmse_m, *sb.ate_rmse_m);
+  const auto bytes = [](const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  for (const char* file : {"trajectory.tum", "trajectory_imu.tum", "keyframes.tum", "vio.csv", "points.ply"}) {
+    SCOPED_TRACE(file);
+    const std::string fa = bytes(a.out / file), fb = bytes(b.out / file);
+    EXPECT_GT(fa.size(), 1000u);
+    EXPECT_TRUE(fa == fb);
   }
-  EXPECT_GT(n, 100u);
-  // Printed with 9 decimals; anything beyond last-digit rounding is a schedule dependence.
-  EXPECT_LT(worst, 1e-8);
 }
 
 TEST(Pipeline, BackendBenchRunsEverySubsetOnTheSameWindows) {

@@ -24,7 +24,8 @@ class Marginalizer {
   /// A factor to take into account (ownership stays with the caller).
   void addResidual(const ceres::CostFunction* cost, const ceres::LossFunction* loss, std::vector<double*> blocks);
   /// Eliminates `drop` (all factors added must touch it or the kept blocks). Afterwards the
-  /// prior is over keptBlocks() in that order.
+  /// prior is over keptBlocks(): the kept blocks in the order they were first named (by
+  /// setManifold or addResidual).
   void marginalize(const std::set<double*>& drop);
 
   const std::vector<double*>& keptBlocks() const { return kept_; }
@@ -44,7 +45,10 @@ class Marginalizer {
     const ceres::LossFunction* loss;
     std::vector<double*> blocks;
   };
-  std::map<double*, Block> blocks_;
+  std::map<double*, Block> blocks_;  // looked up by address
+  // The blocks in the order they were first named: the prior's layout, so that its sums do not
+  // follow the heap's addresses (which differ from run to run).
+  std::vector<double*> order_;
   std::vector<Residual> residuals_;
   std::vector<double*> kept_;
   std::vector<std::vector<double>> x0_;
