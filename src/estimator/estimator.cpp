@@ -552,7 +552,12 @@ struct Estimator::Impl {
 
   // Removes landmarks behind or too close to their host, and those whose reprojection
   // error somewhere exceeds the threshold.
-  // Returns how many landmarks with depth seen in the newest frame it removed and kept.
+  // Returns how many landmarks with depth seen in the newest frame it removed for their
+  // reprojection error and kept: the failure test's evidence. A depth out of range is
+  // triangulation's failure, not the state's: a landmark that pixel noise triangulated with no
+  // baseline (a stand) goes behind the camera or to infinity when the first frames in motion
+  // see it (synthetic tracks on the real V1_01 IMU, 16 seeds x 30 s: 12 of the 33 landmarks
+  // of a takeoff's 5 frames, all such, and "vision and the IMU disagree" reset it).
   std::pair<int, int> removeOutliers() {
     int removed = 0, kept = 0;
     const std::uint64_t newest = window.empty() ? 0 : window.back()->id;
@@ -560,17 +565,17 @@ struct Estimator::Impl {
     const double min_inv = 1.0 / opt.max_depth_m, max_inv = 1.0 / opt.min_depth_m;
     for (auto it = features.landmarks().begin(); it != features.landmarks().end();) {
       Landmark& l = it->second;
-      bool bad = false;
+      bool bad = false, out_of_range = false;
       if (l.has_depth) {
         if (!(l.inv_depth > min_inv && l.inv_depth < max_inv)) {
-          bad = true;
+          bad = out_of_range = true;
         } else {
           const Vec3 X = features.worldPoint(l, pose);
           for (std::size_t k = 1; k < l.obs.size() && !bad; ++k)
             bad = reprojectionErrorPx(l, l.obs[k], X, pose) > opt.outlier_threshold_px;
         }
       }
-      if (l.has_depth && l.obs.back().frame == newest) ++(bad ? removed : kept);
+      if (l.has_depth && l.obs.back().frame == newest && !out_of_range) ++(bad ? removed : kept);
       it = bad ? features.landmarks().erase(it) : std::next(it);
     }
     return {removed, kept};

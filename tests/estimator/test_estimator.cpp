@@ -602,11 +602,15 @@ TEST(Estimator, ARigThatStoodTakesOffWithoutAReset) {
   // velocity went 4 cm/s off within 0.2 s, the few landmarks with depth disagreed, and "vision
   // and the IMU disagree" reset it (these seeds, 6 of 8 in all, 0.25-0.7 s after the
   // stand). The last frame at rest now stays as a keyframe: no reset, no blind frame, every
-  // frame estimated.
+  // frame estimated. The last two (seed, duration) pairs reset 0.1-0.2 s after the takeoff
+  // while the failure test still counted the stand's landmarks that the first frames in motion
+  // put behind the camera (removeOutliers): 12 of 33 such in 5 frames, over a quarter, and
+  // nothing to do with the state.
   MCVIO_REQUIRE_SHARED(gt_file, "euroc/V1_01_micro/mav0/state_groundtruth_estimate0/data.csv");
-  for (const std::uint64_t seed : {1, 3, 4, 7}) {
+  const std::pair<std::uint64_t, double> runs[] = {{1, 9.0}, {3, 9.0}, {4, 9.0}, {7, 9.0}, {11, 6.0}, {15, 7.0}};
+  for (const auto& [seed, duration] : runs) {
     SCOPED_TRACE(seed);
-    const auto data = test::makeSyntheticVio(standingV101(seed, 9.0));
+    const auto data = test::makeSyntheticVio(standingV101(seed, duration));
     Estimator est(data.config, {});
     const RunResult r = run(data, est, makeBuiltinInitSource(data.config, {0, 1}));
     EXPECT_TRUE(r.failures.empty()) << r.failures.front();
