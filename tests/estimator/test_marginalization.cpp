@@ -270,3 +270,34 @@ TEST(Marginalization, ScalarBlocksTakeTheDiagonalPathAndGiveTheDenseSchurComplem
   EXPECT_LT((Hp - ref).norm(), 1e-9 * ref.norm());
   EXPECT_LT((bp - bref).norm(), 1e-9 * std::max(1.0, bref.norm()));
 }
+
+TEST(Marginalization, ThePriorIsLaidOutInTheOrderItsBlocksWereNamedNotByAddress) {
+  // The layout must not follow addresses: they differ from run to run, and so would the sums.
+  // Blocks in one array name their kept blocks against the address order (3, 1, 2); the prior
+  // keeps that order, and its information is the one of the address order, permuted.
+  std::mt19937 g(5);
+  std::normal_distribution<double> n(0, 1);
+  double x[4][2] = {};
+  Linear f3(rnd(g), rnd(g), {n(g), n(g)}, true), f1(rnd(g), rnd(g), {n(g), n(g)}, true),
+      f2(rnd(g), rnd(g), {n(g), n(g)}, true), f0(rnd(g), Eigen::Matrix2d::Zero(), {n(g), n(g)}, false);
+  // Factor k couples x[k] and the dropped x[0] (B acts on x[0]).
+  Marginalizer named, by_address;
+  for (Marginalizer* m : {&named, &by_address}) m->addResidual(&f0, nullptr, {x[0]});
+  named.addResidual(&f3, nullptr, {x[3], x[0]});
+  named.addResidual(&f1, nullptr, {x[1], x[0]});
+  named.addResidual(&f2, nullptr, {x[2], x[0]});
+  by_address.addResidual(&f1, nullptr, {x[1], x[0]});
+  by_address.addResidual(&f2, nullptr, {x[2], x[0]});
+  by_address.addResidual(&f3, nullptr, {x[3], x[0]});
+  named.marginalize({x[0]});
+  by_address.marginalize({x[0]});
+  ASSERT_EQ(named.keptBlocks(), (std::vector<double*>{x[3], x[1], x[2]}));
+  ASSERT_EQ(by_address.keptBlocks(), (std::vector<double*>{x[1], x[2], x[3]}));
+  // named's block i is by_address's block perm[i].
+  const int perm[3] = {2, 0, 1};
+  const Eigen::MatrixXd &Hn = named.information(), &Ha = by_address.information();
+  ASSERT_EQ(Hn.rows(), 6);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      EXPECT_LT((Hn.block<2, 2>(2 * i, 2 * j) - Ha.block<2, 2>(2 * perm[i], 2 * perm[j])).norm(), 1e-12 * Ha.norm());
+}
