@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
-#include <iterator>
 #include <sstream>
 #include <stdexcept>
 #include <nlohmann/json.hpp>
@@ -367,8 +366,7 @@ TEST(Pipeline, ACamerasTimeOffsetIsAppliedOnce) {
   b.dataset = shifted;
   const RunSummary sa = runPipeline(a), sb = runPipeline(b);
   ASSERT_EQ(sa.estimated_frames, sb.estimated_frames);
-  std::ifstream ta(a.out / "trajectory.tum"), tb(b.out / "trajectory.tum");
-  const std::string ca((std::istreambuf_iterator<char>(ta)), {}), cb((std::istreambuf_iterator<char>(tb)), {});
+  const std::string ca = test::readFile(a.out / "trajectory.tum"), cb = test::readFile(b.out / "trajectory.tum");
   EXPECT_GT(ca.size(), 1000u);
   EXPECT_EQ(ca, cb);
   // Without the offset in the config the cameras are 5 ms apart: said at opening.
@@ -593,13 +591,9 @@ TEST(Pipeline, OfflineRunsAreReproducible) {
   ASSERT_TRUE(sa.ate_rmse_m.has_value() && sb.ate_rmse_m.has_value());
   EXPECT_EQ(sa.estimated_frames, sb.estimated_frames);
   EXPECT_EQ(*sa.ate_rmse_m, *sb.ate_rmse_m);
-  const auto bytes = [](const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(in), {});
-  };
   for (const char* file : {"trajectory.tum", "trajectory_imu.tum", "keyframes.tum", "vio.csv", "points.ply"}) {
     SCOPED_TRACE(file);
-    const std::string fa = bytes(a.out / file), fb = bytes(b.out / file);
+    const std::string fa = test::readFile(a.out / file), fb = test::readFile(b.out / file);
     EXPECT_GT(fa.size(), 1000u);
     EXPECT_TRUE(fa == fb);
   }
