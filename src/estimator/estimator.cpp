@@ -449,10 +449,10 @@ struct Estimator::Impl {
     // calibration, then the landmarks. Ceres orders each elimination group by address, and
     // the Schur complement's sums follow; the originals' addresses are the heap's, which
     // differ from run to run, and so did the last bits of every estimate.
-    std::vector<Landmark*> landmarks;
+    std::vector<std::pair<Landmark*, double>> landmarks;  // with their factors' weights
     const auto alpha = cameraWeights();
     for (Landmark* lp : solvedLandmarks())
-      if (sqrtWeight(lp->camera, alpha) > 0) landmarks.push_back(lp);
+      if (const double w = sqrtWeight(lp->camera, alpha); w > 0) landmarks.emplace_back(lp, w);
     SolveArena arena(window.size() * 16 + cameras.size() * 8 + landmarks.size());
     auto* ordering = new ceres::ParameterBlockOrdering;
     const auto block = [&](double* original, int size, ceres::Manifold* manifold, int group) {
@@ -471,7 +471,7 @@ struct Estimator::Impl {
       if (!opt.estimate_extrinsics) problem.SetParameterBlockConstant(e);
       if (!opt.estimate_time_offset) problem.SetParameterBlockConstant(d);
     }
-    for (Landmark* l : landmarks) block(&l->inv_depth, 1, nullptr, 0);
+    for (auto& [l, w] : landmarks) block(&l->inv_depth, 1, nullptr, 0);
     const auto at = [&](double* original) { return arena.copyOf(original); };
     if (prior) {
       std::vector<double*> blocks;
@@ -493,9 +493,8 @@ struct Estimator::Impl {
       problem.AddResidualBlock(costs.back().get(), nullptr, at(a.pose.data()), at(a.sb.data()), at(b.pose.data()),
                                at(b.sb.data()));
     }
-    for (Landmark* lp : landmarks) {
+    for (auto& [lp, w] : landmarks) {
       Landmark& l = *lp;
-      const double w = sqrtWeight(l.camera, alpha);
       Frame* host = frameById(l.obs.front().frame);
       const auto slot = static_cast<std::size_t>(l.camera);
       for (std::size_t k = 1; k < l.obs.size(); ++k) {
