@@ -5,7 +5,6 @@
 
 namespace mcvio {
 
-std::unique_ptr<CameraTracker> makeEngineTracker(TrackerSetup setup, std::unique_ptr<fe::TrackerEngine> engine);
 std::unique_ptr<CameraTracker> makeOpencvTracker(TrackerSetup setup);
 
 std::unique_ptr<CameraTracker> makeCameraTracker(const std::string& backend, TrackerSetup setup) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <functional>
 #include <sstream>
 #include <string>
@@ -38,7 +39,12 @@ inline int runAll(int argc, char** argv) {
     if (argc > 1 && std::strstr(c.name, argv[1]) == nullptr) continue;
     failures() = 0;
     skipReason().clear();
-    c.fn();
+    try {
+      c.fn();
+    } catch (const std::exception& e) {  // a test that throws fails, and the others still run
+      std::printf("  exception: %s\n", e.what());
+      ++failures();
+    }
     if (!skipReason().empty()) {
       std::printf("[ SKIPPED ] %s: %s\n", c.name, skipReason().c_str());
       ++skipped;
@@ -58,27 +64,42 @@ inline int runAll(int argc, char** argv) {
 
 #define MT_CONCAT2(a, b) a##b
 #define MT_CONCAT(a, b) MT_CONCAT2(a, b)
-#define TEST_CASE(name)                                                                \
-  static void MT_CONCAT(mt_fn_, __LINE__)();                                           \
+#define TEST_CASE(name)                                                                        \
+  static void MT_CONCAT(mt_fn_, __LINE__)();                                                   \
   static mini_test::Registrar MT_CONCAT(mt_reg_, __LINE__)(name, MT_CONCAT(mt_fn_, __LINE__)); \
   static void MT_CONCAT(mt_fn_, __LINE__)()
 
-#define CHECK_MSG(cond, msg)                                                              \
-  do {                                                                                    \
-    if (!(cond)) {                                                                        \
-      std::ostringstream mt_os;                                                           \
-      mt_os << msg;                                                                       \
+#define CHECK_MSG(cond, msg)                                                                         \
+  do {                                                                                               \
+    if (!(cond)) {                                                                                   \
+      std::ostringstream mt_os;                                                                      \
+      mt_os << msg;                                                                                  \
       std::printf("  %s:%d: check failed: %s %s\n", __FILE__, __LINE__, #cond, mt_os.str().c_str()); \
-      ++mini_test::failures();                                                            \
-    }                                                                                     \
+      ++mini_test::failures();                                                                       \
+    }                                                                                                \
   } while (0)
 #define CHECK(cond) CHECK_MSG(cond, "")
-#define CHECK_NEAR(a, b, tol) \
-  CHECK_MSG(std::fabs(static_cast<double>(a) - static_cast<double>(b)) <= (tol), "(" << (a) << " vs " << (b) << ", tol " << (tol) << ")")
+#define CHECK_NEAR(a, b, tol)                                                    \
+  CHECK_MSG(std::fabs(static_cast<double>(a) - static_cast<double>(b)) <= (tol), \
+            "(" << (a) << " vs " << (b) << ", tol " << (tol) << ")")
+// Passes when `expr` throws an exception whose what() contains `needle`.
+#define CHECK_THROWS_WITH(expr, needle)                                      \
+  do {                                                                       \
+    std::string mt_what;                                                     \
+    try {                                                                    \
+      (void)(expr);                                                          \
+    } catch (const std::exception& mt_e) {                                   \
+      mt_what = mt_e.what();                                                 \
+    }                                                                        \
+    CHECK_MSG(mt_what.find(needle) != std::string::npos,                     \
+              "threw \"" << mt_what << "\", wanted \"" << (needle) << "\""); \
+  } while (0)
 #define SKIP(reason)                  \
   do {                                \
     mini_test::skipReason() = reason; \
     return;                           \
   } while (0)
-#define MINI_TEST_MAIN \
-  int main(int argc, char** argv) { return mini_test::runAll(argc, argv); }
+#define MINI_TEST_MAIN                    \
+  int main(int argc, char** argv) {       \
+    return mini_test::runAll(argc, argv); \
+  }

@@ -1,5 +1,7 @@
 // The CUDA engine against the CPU engine on the same generated images. Skips, saying why,
-// where no device is usable.
+// where no device is usable. Built a second time with MCVIO_CUDA_EMULATED against the same
+// engine source run by the CPU emulator, which is always usable: there the kernels run in
+// every CI build, and the emulator's counts check what crosses the bus.
 #include <algorithm>
 #include <cmath>
 #include <initializer_list>
@@ -10,12 +12,29 @@
 #include "mcvio/frontend/quadtree.hpp"
 #include "mini_test.hpp"
 #include "synthetic_images.hpp"
+#if defined(MCVIO_CUDA_EMULATED)
+#include "emulated_engine.hpp"
+#endif
 
 using namespace mcvio;
 using namespace mcvio::fe;
 
 namespace {
-bool deviceOrSkip(std::string& why) { return cudaEngineAvailable(&why); }
+#if defined(MCVIO_CUDA_EMULATED)
+bool deviceOrSkip(std::string& why) {
+  return emulatedCudaEngineAvailable(&why);
+}
+std::unique_ptr<TrackerEngine> makeGpuEngine() {
+  return makeEmulatedCudaEngine();
+}
+#else
+bool deviceOrSkip(std::string& why) {
+  return cudaEngineAvailable(&why);
+}
+std::unique_ptr<TrackerEngine> makeGpuEngine() {
+  return makeCudaEngine();
+}
+#endif
 
 // A generated image, the same image shifted, and a CPU and a CUDA engine.
 struct EnginePair {
@@ -23,8 +42,8 @@ struct EnginePair {
   std::unique_ptr<TrackerEngine> cpu, gpu;
 };
 EnginePair enginePair(unsigned seed, double shift_x, double shift_y) {
-  return {test_images::textured(752, 480, seed), test_images::textured(752, 480, seed, shift_x, shift_y), makeCpuEngine(),
-          makeCudaEngine()};
+  return {test_images::textured(752, 480, seed), test_images::textured(752, 480, seed, shift_x, shift_y),
+          makeCpuEngine(), makeGpuEngine()};
 }
 
 // 150 Harris corners of `img` spread by the quad-tree, found by an engine of its own.
@@ -44,7 +63,7 @@ TEST_CASE("cuda: Harris corners equal the CPU's") {
   if (!deviceOrSkip(why)) SKIP(why);
   const ImageU8 img = test_images::textured(752, 480, 3);
   auto cpu = makeCpuEngine();
-  auto gpu = makeCudaEngine();
+  auto gpu = makeGpuEngine();
   cpu->pushImage(img, 3);
   gpu->pushImage(img, 3);
   for (int level : {0, 1}) {
@@ -63,8 +82,8 @@ TEST_CASE("cuda: Harris corners equal the CPU's") {
         CHECK_NEAR(b[j].score, c.score, 1e-5 * std::fabs(c.score) + 1e-3);
       }
     }
-    CHECK_MSG(same + 2 >= a.size() && b.size() <= a.size() + 2, "level " << level << ": " << same << " of " << a.size()
-                                                                        << " cpu corners found, gpu has " << b.size());
+    CHECK_MSG(same + 2 >= a.size() && b.size() <= a.size() + 2,
+              "level " << level << ": " << same << " of " << a.size() << " cpu corners found, gpu has " << b.size());
   }
 }
 
@@ -158,7 +177,7 @@ TEST_CASE("cuda: an engine per camera, images pushed back to back without a call
   std::string why;
   if (!deviceOrSkip(why)) SKIP(why);
   auto [a, b, cpu, gpu] = enginePair(8, -2.5, 1.75);
-  auto gpu2 = makeCudaEngine();
+  auto gpu2 = makeGpuEngine();
   const ImageU8 other = test_images::textured(752, 480, 99);
   cpu->pushImage(a, 3);
   cpu->pushImage(b, 3);
@@ -186,9 +205,61 @@ TEST_CASE("cuda: an engine per camera, images pushed back to back without a call
   }
 }
 
+#if defined(MCVIO_CUDA_EMULATED)
+TEST_CASE(
+    "cuda (emulated): a frame sends up its image and points, brings back lists only, pinned, in buffers it already "
+    "has") {
+  // #5's "data stays on the GPU": the previous pyramid is kept, the image goes up from pinned
+  // memory, only feature lists come back, and a frame in the steady state allocates nothing.
+  const ImageU8 a = test_images::textured(752, 480, 11), b = test_images::textured(752, 480, 11, 1.5, -0.5),
+                c = test_images::textured(752, 480, 11, 3.0, -1.0);
+  const std::vector<Point2f> pts = cornersOf(a);
+  std::vector<int> slots(pts.size());
+  for (std::size_t k = 0; k < slots.size(); ++k) slots[k] = static_cast<int>(k);
+  auto gpu = makeGpuEngine();
+  AnchorOptions ao;
+  ao.window = 21;
+  gpu->setAnchorOptions(ao);
+  LkOptions o;
+  o.window = 15;
+  std::vector<Corner> corners;
+  std::vector<std::uint8_t> valid, spent;
+  std::vector<AnchorResult> results;
+  std::vector<LkStatus> status;
+  std::vector<Point2f> cur = pts;
+  auto frame = [&](const ImageU8& img) {
+    gpu->pushImage(img, 3);
+    std::vector<Point2f> est = cur;
+    gpu->track(cur, est, status, o, 3, 1.0f, 0);
+    gpu->detect(1, nullptr, HarrisOptions{}, corners);
+    gpu->refineAnchors(slots, est, results, spent);  // from the LK results, as the tracker does
+    cur = est;
+  };
+  gpu->pushImage(a, 3);
+  gpu->makeAnchors(slots, pts, valid);
+  frame(b);  // the first frame allocates what the next ones reuse
+  const std::size_t held = cuemu::stats().device_bytes_allocated;
+  cuemu::resetStats();
+  frame(c);
+  const cuemu::Stats s = cuemu::stats();
+  const std::size_t image = a.pixels.size(), n = pts.size();
+  CHECK_MSG(s.bytes_to_device >= image && s.bytes_to_device <= image + 64 * n,
+            s.bytes_to_device << " bytes up for a " << image << "-byte image and " << n << " points");
+  // Back: per point its pixel and status (LK), pixel, result and flag (refinement); the corners.
+  CHECK_MSG(s.bytes_to_host <= 20 * n + sizeof(Corner) * corners.size() + 64,
+            s.bytes_to_host << " bytes back for " << n << " points and " << corners.size() << " corners");
+  CHECK_MSG(s.pageable_async_copies == 0, s.pageable_async_copies << " asynchronous copies from pageable memory");
+  CHECK_MSG(s.device_bytes_allocated == held,
+            "device memory " << held << " -> " << s.device_bytes_allocated << " bytes");
+  CHECK(s.bytes_device_to_device == 0);
+  CHECK(corners.size() > 50);
+  CHECK(std::count(results.begin(), results.end(), AnchorResult::Refined) > static_cast<long>(n / 2));
+}
+#endif
+
 TEST_CASE("cuda: availability is reported") {
   std::string why;
-  const bool ok = cudaEngineAvailable(&why);
+  const bool ok = deviceOrSkip(why);
   CHECK(ok || !why.empty());
 }
 

@@ -20,6 +20,9 @@
 #include "mcvio/frontend/options.hpp"
 
 namespace mcvio {
+namespace fe {
+class TrackerEngine;
+}
 
 struct Feature {
   std::uint64_t id = 0;      ///< unique over all cameras of a run
@@ -84,9 +87,12 @@ struct TrackerSetup {
   std::vector<std::uint8_t> mask;  ///< width*height, non-zero = usable; empty = whole image
 };
 
-/// `cpu` or `opencv` (`cuda` comes through makeCudaTracker when built); throws mcvio::Error
-/// for an unknown name.
+/// `cpu`, `opencv` or `cuda` (where built and a device is usable); throws mcvio::Error for an
+/// unknown name or an unusable device.
 std::unique_ptr<CameraTracker> makeCameraTracker(const std::string& backend, TrackerSetup setup);
+/// The `cpu`/`cuda` tracker around a given image engine (the tests hand it the CUDA engine run
+/// by the CPU emulator).
+std::unique_ptr<CameraTracker> makeEngineTracker(TrackerSetup setup, std::unique_ptr<fe::TrackerEngine> engine);
 
 /// Thread CPU time in milliseconds (CLOCK_THREAD_CPUTIME_ID).
 double threadCpuMs();

@@ -17,6 +17,13 @@
 #include "mcvio/frontend/image_pyramid.hpp"
 #include "mcvio/frontend/kernels.hpp"
 
+// Launches and dynamic shared memory through macros, so that the same source also compiles
+// as plain C++ against the CPU emulator (emulation/cuda_runtime.h defines them there).
+#ifndef MCVIO_LAUNCH
+#define MCVIO_LAUNCH(kernel, grid, block, shared, stream) kernel<<<grid, block, shared, stream>>>
+#define MCVIO_DYNAMIC_SHARED(type, name) extern __shared__ type name[]
+#endif
+
 namespace mcvio::fe {
 
 namespace {
@@ -115,7 +122,7 @@ __device__ bool fits(const DeviceLevel& l, float x, float y, int half) {
 // and is left in the next finer level's (or level-0) coordinates.
 __global__ void lkLevelKernel(DeviceLevel prev, DeviceLevel next, const Point2f* points, Point2f* est, LkStatus* status,
                               float* residual, int n, int level, LkParams p) {
-  extern __shared__ float shm[];
+  MCVIO_DYNAMIC_SHARED(float, shm);
   const int warp = threadIdx.x / 32, lane = threadIdx.x % 32;
   const int i = blockIdx.x * kWarpsPerBlock + warp;
   if (i >= n || status[i] != LkStatus::Tracked) return;
@@ -306,7 +313,7 @@ __global__ void makeAnchorKernel(DeviceLevel img, const int* slots, const Point2
 // arithmetic from kernels.hpp (every lane computes the same scalars).
 __global__ void refineAnchorKernel(DeviceLevel img, const int* slots, Point2f* points, int n, AnchorParams p, AnchorStore st,
                                    AnchorResult* results, std::uint8_t* spent) {
-  extern __shared__ float shm[];
+  MCVIO_DYNAMIC_SHARED(float, shm);
   const int warp = threadIdx.x / 32, lane = threadIdx.x % 32;
   const int i = blockIdx.x * kWarpsPerBlock + warp;
   if (i >= n) return;
@@ -502,8 +509,8 @@ class CudaEngine final : public TrackerEngine {
     const dim3 block(32, 8);
     for (int l = 0; l <= levels; ++l) {
       DeviceLevel& d = pyr[static_cast<std::size_t>(l)];
-      if (l > 0) pyrDownKernel<<<grid2d(d.width, d.height, block), block, 0, stream_>>>(pyr[static_cast<std::size_t>(l - 1)], d);
-      fillBorderKernel<<<grid2d(d.width + 2 * kB, d.height + 2 * kB, block), block, 0, stream_>>>(d);
+      if (l > 0) MCVIO_LAUNCH(pyrDownKernel, grid2d(d.width, d.height, block), block, 0, stream_)(pyr[static_cast<std::size_t>(l - 1)], d);
+      MCVIO_LAUNCH(fillBorderKernel, grid2d(d.width + 2 * kB, d.height + 2 * kB, block), block, 0, stream_)(d);
     }
     check(cudaGetLastError(), "pyramid kernels");
   }
@@ -540,13 +547,13 @@ class CudaEngine final : public TrackerEngine {
     Point2f* d_est = pts_.ptr + n;
     Point2f* d_back = pts_.ptr + 2 * n;
     for (int l = top; l >= 0; --l)
-      lkLevelKernel<<<blocks, 32 * kWarpsPerBlock, shm, stream_>>>(prev[static_cast<std::size_t>(l)], curr[static_cast<std::size_t>(l)],
+      MCVIO_LAUNCH(lkLevelKernel, blocks, 32 * kWarpsPerBlock, shm, stream_)(prev[static_cast<std::size_t>(l)], curr[static_cast<std::size_t>(l)],
                                                                    d_pts, d_est, st_.ptr, res_.ptr, n, l, p);
     if (fb_threshold > 0)
       for (int l = back_top; l >= back_finest; --l)
-        lkLevelKernel<<<blocks, 32 * kWarpsPerBlock, shm, stream_>>>(curr[static_cast<std::size_t>(l)], prev[static_cast<std::size_t>(l)],
+        MCVIO_LAUNCH(lkLevelKernel, blocks, 32 * kWarpsPerBlock, shm, stream_)(curr[static_cast<std::size_t>(l)], prev[static_cast<std::size_t>(l)],
                                                                      d_est, d_back, st_.ptr + n, res_.ptr + n, n, l, p);
-    finishKernel<<<(n + 127) / 128, 128, 0, stream_>>>(d_pts, d_est, d_back, st_.ptr, st_.ptr + n, res_.ptr, n, curr[0].width,
+    MCVIO_LAUNCH(finishKernel, (n + 127) / 128, 128, 0, stream_)(d_pts, d_est, d_back, st_.ptr, st_.ptr + n, res_.ptr, n, curr[0].width,
                                                       curr[0].height, o.max_residual,
                                                       fb_threshold > 0 ? fb_threshold * fb_threshold : 0.f,
                                                       static_cast<float>(1 << (back_finest > 1 ? back_finest - 1 : 0)));
@@ -582,8 +589,8 @@ class CudaEngine final : public TrackerEngine {
     }
     const int b = std::max(o.border, o.block_size / 2 + 1);
     const dim3 block(32, 8);
-    harrisKernel<<<grid2d(img.width, img.height, block), block, 0, stream_>>>(img, o.block_size / 2, o.k, b, response_.ptr, counters_.ptr);
-    nmsKernel<<<grid2d(img.width, img.height, block), block, 0, stream_>>>(response_.ptr, img.width, img.height, b, o.nms_radius,
+    MCVIO_LAUNCH(harrisKernel, grid2d(img.width, img.height, block), block, 0, stream_)(img, o.block_size / 2, o.k, b, response_.ptr, counters_.ptr);
+    MCVIO_LAUNCH(nmsKernel, grid2d(img.width, img.height, block), block, 0, stream_)(response_.ptr, img.width, img.height, b, o.nms_radius,
                                                                            o.quality, counters_.ptr, d_mask, corners_.ptr,
                                                                            counters_.ptr + 1);
     check(cudaGetLastError(), "Harris kernels");
@@ -615,7 +622,7 @@ class CudaEngine final : public TrackerEngine {
     reserveSlots(*std::max_element(slots.begin(), slots.end()) + 1);
     uploadAnchorJobs(slots, points);
     const int blocks = (n + kWarpsPerBlock - 1) / kWarpsPerBlock;
-    makeAnchorKernel<<<blocks, 32 * kWarpsPerBlock, 0, stream_>>>(pyr_[cur_][0], job_slots_.ptr, job_pts_.ptr, n, anchor_, store_,
+    MCVIO_LAUNCH(makeAnchorKernel, blocks, 32 * kWarpsPerBlock, 0, stream_)(pyr_[cur_][0], job_slots_.ptr, job_pts_.ptr, n, anchor_, store_,
                                                                   job_flags_.ptr);
     check(cudaGetLastError(), "anchor kernel");
     host_flags_.reserve(slots.size());
@@ -635,7 +642,7 @@ class CudaEngine final : public TrackerEngine {
     job_results_.reserve(slots.size());
     const int blocks = (n + kWarpsPerBlock - 1) / kWarpsPerBlock;
     const std::size_t shm = kWarpsPerBlock * kMaxWindow * kMaxWindow * sizeof(float);
-    refineAnchorKernel<<<blocks, 32 * kWarpsPerBlock, shm, stream_>>>(pyr_[cur_][0], job_slots_.ptr, job_pts_.ptr, n, anchor_, store_,
+    MCVIO_LAUNCH(refineAnchorKernel, blocks, 32 * kWarpsPerBlock, shm, stream_)(pyr_[cur_][0], job_slots_.ptr, job_pts_.ptr, n, anchor_, store_,
                                                                       job_results_.ptr, job_flags_.ptr);
     check(cudaGetLastError(), "anchor kernel");
     host_flags_.reserve(slots.size());
