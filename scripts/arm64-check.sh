@@ -6,7 +6,8 @@
 # the tested answers. Emulation says nothing about speed.
 # Usage: bash scripts/arm64-check.sh [all | TEST-NAME-PART...]
 #   default: the tests that exercise what differs on ARM and run in about a minute under
-#   emulation; `all` runs every core test (about 7 minutes with the build).
+#   emulation, and the CUDA emulator's (its fibers switch in ARM code); `all` runs every core
+#   test (about 7 minutes with the build) and the emulator's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${MCVIO_ARM64_BUILD:-build-arm64}
@@ -22,8 +23,11 @@ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DMCVIO_FRONTEND_ONLY
   -DCMAKE_DISABLE_FIND_PACKAGE_OpenCV=ON -DCMAKE_DISABLE_FIND_PACKAGE_Ceres=ON \
   -DCMAKE_DISABLE_FIND_PACKAGE_Eigen3=ON -DCMAKE_DISABLE_FIND_PACKAGE_yaml-cpp=ON > "$build/configure.log" 2>&1 \
   || { tail -20 "$build/configure.log"; echo "arm64-check: configure failed ($build/configure.log)" >&2; exit 1; }
-cmake --build "$build" --parallel "$(nproc)" --target test_frontend_core
+cmake --build "$build" --parallel "$(nproc)" --target test_frontend_core test_cuda_emulator test_cuda_engine_emulated
 
+# Without names (or with `all`) the CUDA emulator's tests run too.
+emulator=0
+{ [ $# -eq 0 ] || [ "$1" = all ]; } && emulator=1
 if [ $# -eq 0 ]; then
   # Test names (parts of them; ~65 s emulated): the shared kernels, the vectorised window
   # samplers and the engine's anchors (NEON table lookups), LK against its reference and on
@@ -43,4 +47,11 @@ for part in "$@"; do
     status=1
   fi
 done
+# The CUDA emulator switches its fibers with ARM code of its own: its tests, and the CUDA
+# engine's kernels run by it (~10 s emulated).
+if [ $emulator -eq 1 ]; then
+  for t in test_cuda_emulator test_cuda_engine_emulated; do
+    qemu-aarch64 "$build/tests/frontend/$t" || status=1
+  done
+fi
 exit $status

@@ -30,6 +30,9 @@ cmake --build "$build" --parallel "$(nproc)" > "$logs/build.log" 2>&1 \
 step "core tests"
 "$build/tests/frontend/test_frontend_core" > "$logs/test_core.log" 2>&1 || status=1
 tail -1 "$logs/test_core.log"
+step "the same GPU tests on the CPU emulator (what fails here and passes there is the GPU's)"
+"$build/tests/frontend/test_cuda_engine_emulated" > "$logs/test_cuda_emulated.log" 2>&1 || status=1
+tail -1 "$logs/test_cuda_emulated.log"
 step "GPU tests"
 "$build/tests/frontend/test_cuda_engine" > "$logs/test_cuda.log" 2>&1 || status=1
 cat "$logs/test_cuda.log"
