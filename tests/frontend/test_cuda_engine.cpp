@@ -245,9 +245,17 @@ TEST_CASE(
   const std::size_t image = a.pixels.size(), n = pts.size();
   CHECK_MSG(s.bytes_to_device >= image && s.bytes_to_device <= image + 64 * n,
             s.bytes_to_device << " bytes up for a " << image << "-byte image and " << n << " points");
-  // Back: per point its pixel and status (LK), pixel, result and flag (refinement); the corners.
-  CHECK_MSG(s.bytes_to_host <= 20 * n + sizeof(Corner) * corners.size() + 64,
+  // Back: per point its pixel and status (LK), pixel, result and flag (refinement); the
+  // counters and the corners, with room for twice the last count and 256 more.
+  CHECK_MSG(s.bytes_to_host <= 20 * n + sizeof(Corner) * (2 * corners.size() + 256) + 64 && s.bytes_to_host < image / 10,
             s.bytes_to_host << " bytes back for " << n << " points and " << corners.size() << " corners");
+  // The runtime calls a frame costs the host (#5's 0.1 ms): launches for the pyramid (one a
+  // level: 4), LK with its backward check and final tests (1), Harris (2) and the anchored
+  // refinement (1); one copy each way per call, the corners' count with the corners; one wait
+  // per call that returns results, and the staging buffer's event.
+  CHECK_MSG(s.launches == 8, s.launches << " launches");
+  CHECK_MSG(s.copies <= 6 && s.waits <= 4 && s.memsets <= 1 && s.events <= 1,
+            s.copies << " copies, " << s.waits << " waits, " << s.memsets << " memsets, " << s.events << " events");
   CHECK_MSG(s.pageable_async_copies == 0, s.pageable_async_copies << " asynchronous copies from pageable memory");
   CHECK_MSG(s.device_bytes_allocated == held,
             "device memory " << held << " -> " << s.device_bytes_allocated << " bytes");

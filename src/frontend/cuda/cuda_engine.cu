@@ -1,8 +1,12 @@
 // The CUDA engine: image pyramid, Harris response + non-maximum suppression + compaction,
-// and pyramidal LK with the forward-backward check, all on one stream per engine (one per
-// camera, so cameras overlap). The previous pyramid stays on the device; images go up from
-// pinned memory; only point lists and corner lists come back. The per-pixel and per-point
-// arithmetic is the CPU path's (kernels.hpp), so both compute the same numbers.
+// pyramidal LK with the forward-backward check, and the anchored refinement, all on one
+// stream per engine (one per camera, so cameras overlap). The previous pyramid stays on the
+// device; images go up from pinned memory; only point lists and corner lists come back. The
+// per-pixel and per-point arithmetic is the CPU path's (kernels.hpp), so both compute the same
+// numbers. Each runtime call costs the host a few microseconds of #5's 0.1 ms a frame, so a
+// frame makes few: one launch a pyramid level, one for all of LK (every level, both
+// directions, the final checks), two for Harris, one for the refinement, and one copy each
+// way per call (20 calls a frame in all, counted by the CPU emulator's tests).
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -53,15 +57,18 @@ __global__ void fillBorderKernel(DeviceLevel l) {
   l.origin()[y * l.stride + x] = l.origin()[cy * l.stride + cx];
 }
 
-// 5x5 binomial decimation; integer arithmetic identical to the CPU path (bit-exact).
+// 5x5 binomial decimation; integer arithmetic identical to the CPU path (bit-exact). The
+// grid covers the border too: a border pixel takes the value of the nearest pixel inside,
+// computed again, which is what fillBorderKernel would copy there — one launch a level.
 __global__ void pyrDownKernel(DeviceLevel src, DeviceLevel dst) {
-  const int x = blockIdx.x * blockDim.x + threadIdx.x, y = blockIdx.y * blockDim.y + threadIdx.y;
-  if (x >= dst.width || y >= dst.height) return;
+  const int x = blockIdx.x * blockDim.x + threadIdx.x - kB, y = blockIdx.y * blockDim.y + threadIdx.y - kB;
+  if (x >= dst.width + kB || y >= dst.height + kB) return;
+  const int cx = min(max(x, 0), dst.width - 1), cy = min(max(y, 0), dst.height - 1);
   const std::uint8_t* s = src.origin();
   int rows[5];
   for (int k = 0; k < 5; ++k) {
-    const int sy = min(2 * y + k - 2, src.height + 1);
-    const std::uint8_t* r = s + sy * src.stride + 2 * x - 2;
+    const int sy = min(2 * cy + k - 2, src.height + 1);
+    const std::uint8_t* r = s + sy * src.stride + 2 * cx - 2;
     rows[k] = binomial5(r[0], r[1], r[2], r[3], r[4]);  // horizontal first: same integer sum
   }
   dst.origin()[y * dst.stride + x] = static_cast<std::uint8_t>((binomial5(rows[0], rows[1], rows[2], rows[3], rows[4]) + 128) >> 8);
@@ -118,35 +125,28 @@ __device__ bool fits(const DeviceLevel& l, float x, float y, int half) {
   return x >= lo && y >= lo && x <= l.width - 1 - lo && y <= l.height - 1 - lo;
 }
 
-// One warp per point, one launch per level. `est` is in this level's coordinates on entry
-// and is left in the next finer level's (or level-0) coordinates.
-__global__ void lkLevelKernel(DeviceLevel prev, DeviceLevel next, const Point2f* points, Point2f* est, LkStatus* status,
-                              float* residual, int n, int level, LkParams p) {
-  MCVIO_DYNAMIC_SHARED(float, shm);
-  const int warp = threadIdx.x / 32, lane = threadIdx.x % 32;
-  const int i = blockIdx.x * kWarpsPerBlock + warp;
-  if (i >= n || status[i] != LkStatus::Tracked) return;
+// One pyramid level of LK for one point, by one warp (every lane computes the same scalars
+// from the warp's sums, so all take the same branches). `point` is the level-0 pixel whose
+// patch in `prev` is tracked; `q` is the estimate in this level's coordinates on entry and
+// is left in the next finer level's (or, at level 0, level 0's).
+__device__ LkStatus lkLevel(const DeviceLevel& prev, const DeviceLevel& next, Point2f point, Point2f& q, float& residual,
+                            int level, const LkParams& p, float* T, float* GX, float* GY, int lane) {
   const int W = p.window, half = W / 2, NW = W * W;
-  float* T = shm + warp * 3 * kMaxWindow * kMaxWindow;
-  float* GX = T + kMaxWindow * kMaxWindow;
-  float* GY = GX + kMaxWindow * kMaxWindow;
   const float scale = 1.0f / static_cast<float>(1 << level);
-  const float px = points[i].x * scale, py = points[i].y * scale;
-  Point2f q = est[i];
-  if (!fits(prev, px, py, half)) {
-    if (lane == 0) status[i] = LkStatus::LeftImage;
-    return;
-  }
+  const float px = point.x * scale, py = point.y * scale;
+  if (!fits(prev, px, py, half)) return LkStatus::LeftImage;
+  DeviceLevel pv = prev, nx = next;  // origin() is not const
   // Template and gradients (central differences of the same bilinear samples as the CPU).
   const BilinearWeights wt = bilinearWeights(px - half - 1, py - half - 1);
   float a = 0, b = 0, c = 0;
+  __syncwarp();  // the previous level's reads of T, GX, GY are done
   for (int k = lane; k < NW; k += 32) {
     const int ii = k % W, jj = k / W;
-    const float t = sampleBilinear(prev.origin(), prev.stride, wt, ii + 1, jj + 1);
-    const float gx = 0.5f * (sampleBilinear(prev.origin(), prev.stride, wt, ii + 2, jj + 1) -
-                             sampleBilinear(prev.origin(), prev.stride, wt, ii, jj + 1));
-    const float gy = 0.5f * (sampleBilinear(prev.origin(), prev.stride, wt, ii + 1, jj + 2) -
-                             sampleBilinear(prev.origin(), prev.stride, wt, ii + 1, jj));
+    const float t = sampleBilinear(pv.origin(), pv.stride, wt, ii + 1, jj + 1);
+    const float gx = 0.5f * (sampleBilinear(pv.origin(), pv.stride, wt, ii + 2, jj + 1) -
+                             sampleBilinear(pv.origin(), pv.stride, wt, ii, jj + 1));
+    const float gy = 0.5f * (sampleBilinear(pv.origin(), pv.stride, wt, ii + 1, jj + 2) -
+                             sampleBilinear(pv.origin(), pv.stride, wt, ii + 1, jj));
     T[k] = t;
     GX[k] = gx;
     GY[k] = gy;
@@ -177,7 +177,7 @@ __global__ void lkLevelKernel(DeviceLevel prev, DeviceLevel next, const Point2f*
     const BilinearWeights w = bilinearWeights(q.x - half, q.y - half);
     float sd = 0, sx = 0, sy = 0, ab = 0;
     for (int k = lane; k < NW; k += 32) {
-      const float d = sampleBilinear(next.origin(), next.stride, w, k % W, k / W) - t_mean;
+      const float d = sampleBilinear(nx.origin(), nx.stride, w, k % W, k / W) - t_mean;
       sd += d, sx += GX[k] * d, sy += GY[k] * d, ab += fabsf(d - md - T[k]);
     }
     sd = warpSum(sd), sx = warpSum(sx), sy = warpSum(sy), ab = warpSum(ab);
@@ -197,34 +197,58 @@ __global__ void lkLevelKernel(DeviceLevel prev, DeviceLevel next, const Point2f*
     if (lkConverged(dx, dy, level, p.epsilon, p.coarse_epsilon)) break;
   }
   if (s == LkStatus::Tracked && !fits(next, q.x, q.y, half)) s = LkStatus::LeftImage;
-  if (lane == 0) {
-    status[i] = s;
-    if (level > 0) q = Point2f{2.0f * q.x, 2.0f * q.y};
-    est[i] = q;
-    residual[i] = mean_abs;
-  }
+  if (level > 0) q = Point2f{2.0f * q.x, 2.0f * q.y};
+  residual = mean_abs;
+  return s;
 }
 
-// Final checks at level 0 (inside the image, residual) and the forward-backward test.
-// `back_scale` takes the backward results to level 0 (the level kernel leaves them on the
-// level below the finest one it ran).
-__global__ void finishKernel(const Point2f* points, const Point2f* est, const Point2f* back, LkStatus* status,
-                             const LkStatus* back_status, const float* residual, int n, int width, int height,
-                             float max_residual, float fb2, float back_scale) {
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i >= n || status[i] != LkStatus::Tracked) return;
-  const Point2f q = est[i];
-  if (q.x < 0 || q.y < 0 || q.x > width - 1 || q.y > height - 1) {
-    status[i] = LkStatus::LeftImage;
-    return;
+// A pyramid's levels by value, for a kernel's parameters.
+constexpr int kMaxLevels = 9;  // the config allows pyramid_levels up to 8
+struct PyramidView {
+  DeviceLevel level[kMaxLevels];
+};
+
+struct TrackParams {
+  int n, top, back_top, back_finest, width, height;
+  float max_residual, fb2, back_scale;  // fb2 = 0: no forward-backward check
+};
+
+// The whole of track() for every point, one warp per point, in one launch: LK down the
+// pyramid from the prediction, the final checks at level 0 (inside the image, residual), and
+// the forward-backward test — the tracked point taken back from the original point on the
+// backward levels; `back_scale` takes that result to level 0. Input: n points, then their n
+// predictions (level 0); output: n results and n statuses.
+__global__ void lkTrackKernel(PyramidView prev, PyramidView curr, const Point2f* in, Point2f* out, LkStatus* status,
+                              TrackParams t, LkParams p) {
+  MCVIO_DYNAMIC_SHARED(float, shm);
+  const int warp = threadIdx.x / 32, lane = threadIdx.x % 32;
+  const int i = blockIdx.x * kWarpsPerBlock + warp;
+  if (i >= t.n) return;
+  float* T = shm + warp * 3 * kMaxWindow * kMaxWindow;
+  float* GX = T + kMaxWindow * kMaxWindow;
+  float* GY = GX + kMaxWindow * kMaxWindow;
+  const Point2f point = in[i], predicted = in[t.n + i];
+  const float s_top = 1.0f / static_cast<float>(1 << t.top);
+  Point2f q{predicted.x * s_top, predicted.y * s_top};
+  float residual = 0;
+  LkStatus s = LkStatus::Tracked;
+  for (int l = t.top; l >= 0 && s == LkStatus::Tracked; --l)
+    s = lkLevel(prev.level[l], curr.level[l], point, q, residual, l, p, T, GX, GY, lane);
+  if (s == LkStatus::Tracked && (q.x < 0 || q.y < 0 || q.x > t.width - 1 || q.y > t.height - 1)) s = LkStatus::LeftImage;
+  if (s == LkStatus::Tracked && residual > t.max_residual) s = LkStatus::Diverged;
+  if (s == LkStatus::Tracked && t.fb2 > 0) {
+    const float s_back = 1.0f / static_cast<float>(1 << t.back_top);
+    Point2f back{point.x * s_back, point.y * s_back};
+    float back_residual = 0;
+    LkStatus sb = LkStatus::Tracked;
+    for (int l = t.back_top; l >= t.back_finest && sb == LkStatus::Tracked; --l)
+      sb = lkLevel(curr.level[l], prev.level[l], q, back, back_residual, l, p, T, GX, GY, lane);
+    const float dx = t.back_scale * back.x - point.x, dy = t.back_scale * back.y - point.y;
+    if (sb != LkStatus::Tracked || dx * dx + dy * dy > t.fb2) s = LkStatus::Diverged;
   }
-  if (residual[i] > max_residual) {
-    status[i] = LkStatus::Diverged;
-    return;
-  }
-  if (fb2 > 0) {
-    const float dx = back_scale * back[i].x - points[i].x, dy = back_scale * back[i].y - points[i].y;
-    if (back_status[i] != LkStatus::Tracked || dx * dx + dy * dy > fb2) status[i] = LkStatus::Diverged;
+  if (lane == 0) {
+    out[i] = q;
+    status[i] = s;
   }
 }
 
@@ -509,8 +533,11 @@ class CudaEngine final : public TrackerEngine {
     const dim3 block(32, 8);
     for (int l = 0; l <= levels; ++l) {
       DeviceLevel& d = pyr[static_cast<std::size_t>(l)];
-      if (l > 0) MCVIO_LAUNCH(pyrDownKernel, grid2d(d.width, d.height, block), block, 0, stream_)(pyr[static_cast<std::size_t>(l - 1)], d);
-      MCVIO_LAUNCH(fillBorderKernel, grid2d(d.width + 2 * kB, d.height + 2 * kB, block), block, 0, stream_)(d);
+      const dim3 grid = grid2d(d.width + 2 * kB, d.height + 2 * kB, block);
+      if (l == 0)
+        MCVIO_LAUNCH(fillBorderKernel, grid, block, 0, stream_)(d);
+      else
+        MCVIO_LAUNCH(pyrDownKernel, grid, block, 0, stream_)(pyr[static_cast<std::size_t>(l - 1)], d);
     }
     check(cudaGetLastError(), "pyramid kernels");
   }
@@ -524,57 +551,49 @@ class CudaEngine final : public TrackerEngine {
     const auto& prev = pyr_[cur_ ^ 1];
     const auto& curr = pyr_[cur_];
     const int top = std::min(levels, static_cast<int>(std::min(prev.size(), curr.size())) - 1);
-    // Host side: initial estimates at the top level, back estimates at the backward pass's top.
-    host_pts_.reserve(3 * points.size());
-    Point2f* hp = host_pts_.ptr;
-    const float s_top = 1.0f / static_cast<float>(1 << top);
     const int back_top = backTopLevel(top, fb_level), back_finest = backFinestLevel(top, fb_level);
-    const float s_back = 1.0f / static_cast<float>(1 << back_top);
-    for (int i = 0; i < n; ++i) {
-      hp[i] = points[static_cast<std::size_t>(i)];
-      hp[n + i] = {estimates[static_cast<std::size_t>(i)].x * s_top, estimates[static_cast<std::size_t>(i)].y * s_top};
-      hp[2 * n + i] = {points[static_cast<std::size_t>(i)].x * s_back, points[static_cast<std::size_t>(i)].y * s_back};
-    }
-    pts_.reserve(3 * points.size());
-    st_.reserve(2 * points.size());
-    res_.reserve(2 * points.size());
-    check(cudaMemcpyAsync(pts_.ptr, hp, 3 * points.size() * sizeof(Point2f), cudaMemcpyHostToDevice, stream_), "upload points");
-    check(cudaMemsetAsync(st_.ptr, 0, 2 * points.size() * sizeof(LkStatus), stream_), "status");  // 0 = Tracked
+    // One buffer each way: up the points and their predictions, back the results and their
+    // statuses (contiguous, so one copy each way).
+    const std::size_t un = points.size(), up = 2 * un * sizeof(Point2f), down = un * (sizeof(Point2f) + sizeof(LkStatus));
+    lk_host_.reserve(up + down);
+    lk_dev_.reserve(up + down);
+    auto* hp = reinterpret_cast<Point2f*>(lk_host_.ptr);
+    std::copy(points.begin(), points.end(), hp);
+    std::copy(estimates.begin(), estimates.end(), hp + un);
+    check(cudaMemcpyAsync(lk_dev_.ptr, lk_host_.ptr, up, cudaMemcpyHostToDevice, stream_), "upload points");
+    PyramidView pv, cv;
+    for (int l = 0; l <= top; ++l) pv.level[l] = prev[static_cast<std::size_t>(l)], cv.level[l] = curr[static_cast<std::size_t>(l)];
     const LkParams p{o.window, o.max_iterations, o.epsilon, o.coarse_epsilon, o.min_eigen, o.max_residual};
+    const TrackParams tp{n, top, back_top, back_finest, curr[0].width, curr[0].height, o.max_residual,
+                         fb_threshold > 0 ? fb_threshold * fb_threshold : 0.f,
+                         static_cast<float>(1 << (back_finest > 1 ? back_finest - 1 : 0))};
     const int blocks = (n + kWarpsPerBlock - 1) / kWarpsPerBlock;
     const std::size_t shm = kWarpsPerBlock * 3 * kMaxWindow * kMaxWindow * sizeof(float);
-    Point2f* d_pts = pts_.ptr;
-    Point2f* d_est = pts_.ptr + n;
-    Point2f* d_back = pts_.ptr + 2 * n;
-    for (int l = top; l >= 0; --l)
-      MCVIO_LAUNCH(lkLevelKernel, blocks, 32 * kWarpsPerBlock, shm, stream_)(prev[static_cast<std::size_t>(l)], curr[static_cast<std::size_t>(l)],
-                                                                   d_pts, d_est, st_.ptr, res_.ptr, n, l, p);
-    if (fb_threshold > 0)
-      for (int l = back_top; l >= back_finest; --l)
-        MCVIO_LAUNCH(lkLevelKernel, blocks, 32 * kWarpsPerBlock, shm, stream_)(curr[static_cast<std::size_t>(l)], prev[static_cast<std::size_t>(l)],
-                                                                     d_est, d_back, st_.ptr + n, res_.ptr + n, n, l, p);
-    MCVIO_LAUNCH(finishKernel, (n + 127) / 128, 128, 0, stream_)(d_pts, d_est, d_back, st_.ptr, st_.ptr + n, res_.ptr, n, curr[0].width,
-                                                      curr[0].height, o.max_residual,
-                                                      fb_threshold > 0 ? fb_threshold * fb_threshold : 0.f,
-                                                      static_cast<float>(1 << (back_finest > 1 ? back_finest - 1 : 0)));
-    check(cudaGetLastError(), "LK kernels");
-    host_status_.reserve(points.size());
-    check(cudaMemcpyAsync(hp + n, d_est, points.size() * sizeof(Point2f), cudaMemcpyDeviceToHost, stream_), "download");
-    check(cudaMemcpyAsync(host_status_.ptr, st_.ptr, points.size() * sizeof(LkStatus), cudaMemcpyDeviceToHost, stream_), "download");
+    auto* d_in = reinterpret_cast<const Point2f*>(lk_dev_.ptr);
+    auto* d_out = reinterpret_cast<Point2f*>(lk_dev_.ptr + up);
+    auto* d_status = reinterpret_cast<LkStatus*>(lk_dev_.ptr + up + un * sizeof(Point2f));
+    MCVIO_LAUNCH(lkTrackKernel, blocks, 32 * kWarpsPerBlock, shm, stream_)(pv, cv, d_in, d_out, d_status, tp, p);
+    check(cudaGetLastError(), "LK kernel");
+    check(cudaMemcpyAsync(lk_host_.ptr + up, lk_dev_.ptr + up, down, cudaMemcpyDeviceToHost, stream_), "download");
     check(cudaStreamSynchronize(stream_), "LK");
-    for (int i = 0; i < n; ++i) {
-      estimates[static_cast<std::size_t>(i)] = hp[n + i];
-      status[static_cast<std::size_t>(i)] = host_status_.ptr[i];
-    }
+    const auto* results = reinterpret_cast<const Point2f*>(lk_host_.ptr + up);
+    const auto* statuses = reinterpret_cast<const LkStatus*>(lk_host_.ptr + up + un * sizeof(Point2f));
+    std::copy(results, results + un, estimates.begin());
+    std::copy(statuses, statuses + un, status.begin());
   }
 
   void detect(int level, const std::uint8_t* mask, const HarrisOptions& o, std::vector<Corner>& out) override {
     const DeviceLevel& img = pyr_[cur_][static_cast<std::size_t>(level)];
     const std::size_t n = static_cast<std::size_t>(img.width) * img.height;
     response_.reserve(n);
-    counters_.reserve(2);
-    corners_.reserve(kMaxCorners);
-    check(cudaMemsetAsync(counters_.ptr, 0, 2 * sizeof(unsigned), stream_), "counters");
+    // The two counters (maximum response, corners) and the corner list in one buffer, so that
+    // one copy brings back the count and, mostly, all the corners.
+    constexpr std::size_t kListAt = 2 * sizeof(unsigned);
+    detected_.reserve(kListAt + kMaxCorners * sizeof(Corner));
+    host_detected_.reserve(kListAt + kMaxCorners * sizeof(Corner));
+    auto* counters = reinterpret_cast<unsigned*>(detected_.ptr);
+    auto* corners = reinterpret_cast<Corner*>(detected_.ptr + kListAt);
+    check(cudaMemsetAsync(counters, 0, kListAt, stream_), "counters");
     const std::uint8_t* d_mask = nullptr;
     if (mask) {
       // The tracker's mask does not change between frames: uploaded again only for another
@@ -589,21 +608,26 @@ class CudaEngine final : public TrackerEngine {
     }
     const int b = std::max(o.border, o.block_size / 2 + 1);
     const dim3 block(32, 8);
-    MCVIO_LAUNCH(harrisKernel, grid2d(img.width, img.height, block), block, 0, stream_)(img, o.block_size / 2, o.k, b, response_.ptr, counters_.ptr);
+    MCVIO_LAUNCH(harrisKernel, grid2d(img.width, img.height, block), block, 0, stream_)(img, o.block_size / 2, o.k, b, response_.ptr, counters);
     MCVIO_LAUNCH(nmsKernel, grid2d(img.width, img.height, block), block, 0, stream_)(response_.ptr, img.width, img.height, b, o.nms_radius,
-                                                                           o.quality, counters_.ptr, d_mask, corners_.ptr,
-                                                                           counters_.ptr + 1);
+                                                                           o.quality, counters, d_mask, corners, counters + 1);
     check(cudaGetLastError(), "Harris kernels");
-    host_count_.reserve(2);
-    check(cudaMemcpyAsync(host_count_.ptr, counters_.ptr, 2 * sizeof(unsigned), cudaMemcpyDeviceToHost, stream_), "count");
+    // As many corners as the last detection found, and room to spare; the rest, if more came.
+    const std::size_t expected = std::min<std::size_t>(kMaxCorners, 2 * expected_corners_ + 256);
+    check(cudaMemcpyAsync(host_detected_.ptr, detected_.ptr, kListAt + expected * sizeof(Corner), cudaMemcpyDeviceToHost, stream_),
+          "corners");
     check(cudaStreamSynchronize(stream_), "Harris");
-    const unsigned count = std::min<unsigned>(host_count_.ptr[1], kMaxCorners);
-    host_corners_.reserve(kMaxCorners);
-    if (count > 0) {
-      check(cudaMemcpyAsync(host_corners_.ptr, corners_.ptr, count * sizeof(Corner), cudaMemcpyDeviceToHost, stream_), "corners");
+    const unsigned count = std::min<unsigned>(reinterpret_cast<const unsigned*>(host_detected_.ptr)[1], kMaxCorners);
+    if (count > expected) {
+      const std::size_t from = kListAt + expected * sizeof(Corner);
+      check(cudaMemcpyAsync(host_detected_.ptr + from, detected_.ptr + from, (count - expected) * sizeof(Corner),
+                            cudaMemcpyDeviceToHost, stream_),
+            "corners");
       check(cudaStreamSynchronize(stream_), "corners");
     }
-    out.assign(host_corners_.ptr, host_corners_.ptr + count);
+    expected_corners_ = count;
+    const auto* list = reinterpret_cast<const Corner*>(host_detected_.ptr + kListAt);
+    out.assign(list, list + count);
     // Atomic compaction scrambles the order: restore the CPU's scan order.
     std::sort(out.begin(), out.end(), [](const Corner& p, const Corner& q) { return p.y != q.y ? p.y < q.y : p.x < q.x; });
   }
@@ -620,15 +644,15 @@ class CudaEngine final : public TrackerEngine {
     valid.assign(slots.size(), 0);
     if (n == 0) return;
     reserveSlots(*std::max_element(slots.begin(), slots.end()) + 1);
-    uploadAnchorJobs(slots, points);
+    const JobLayout j = uploadAnchorJobs(slots, points);
     const int blocks = (n + kWarpsPerBlock - 1) / kWarpsPerBlock;
-    MCVIO_LAUNCH(makeAnchorKernel, blocks, 32 * kWarpsPerBlock, 0, stream_)(pyr_[cur_][0], job_slots_.ptr, job_pts_.ptr, n, anchor_, store_,
-                                                                  job_flags_.ptr);
+    MCVIO_LAUNCH(makeAnchorKernel, blocks, 32 * kWarpsPerBlock, 0, stream_)(
+        pyr_[cur_][0], reinterpret_cast<const int*>(job_dev_.ptr), reinterpret_cast<const Point2f*>(job_dev_.ptr + j.points), n,
+        anchor_, store_, job_dev_.ptr + j.flags);
     check(cudaGetLastError(), "anchor kernel");
-    host_flags_.reserve(slots.size());
-    check(cudaMemcpyAsync(host_flags_.ptr, job_flags_.ptr, slots.size(), cudaMemcpyDeviceToHost, stream_), "download");
+    check(cudaMemcpyAsync(job_host_.ptr + j.flags, job_dev_.ptr + j.flags, slots.size(), cudaMemcpyDeviceToHost, stream_), "download");
     check(cudaStreamSynchronize(stream_), "anchors");
-    valid.assign(host_flags_.ptr, host_flags_.ptr + n);
+    valid.assign(job_host_.ptr + j.flags, job_host_.ptr + j.flags + n);
   }
 
   void refineAnchors(const std::vector<int>& slots, std::vector<Point2f>& points, std::vector<AnchorResult>& results,
@@ -638,42 +662,54 @@ class CudaEngine final : public TrackerEngine {
     spent.assign(slots.size(), 0);
     if (n == 0) return;
     if (*std::max_element(slots.begin(), slots.end()) >= slot_capacity_) throw std::runtime_error("CUDA engine: anchor slot never made");
-    uploadAnchorJobs(slots, points);
-    job_results_.reserve(slots.size());
+    const JobLayout j = uploadAnchorJobs(slots, points);
     const int blocks = (n + kWarpsPerBlock - 1) / kWarpsPerBlock;
     const std::size_t shm = kWarpsPerBlock * kMaxWindow * kMaxWindow * sizeof(float);
-    MCVIO_LAUNCH(refineAnchorKernel, blocks, 32 * kWarpsPerBlock, shm, stream_)(pyr_[cur_][0], job_slots_.ptr, job_pts_.ptr, n, anchor_, store_,
-                                                                      job_results_.ptr, job_flags_.ptr);
+    MCVIO_LAUNCH(refineAnchorKernel, blocks, 32 * kWarpsPerBlock, shm, stream_)(
+        pyr_[cur_][0], reinterpret_cast<const int*>(job_dev_.ptr), reinterpret_cast<Point2f*>(job_dev_.ptr + j.points), n, anchor_,
+        store_, reinterpret_cast<AnchorResult*>(job_dev_.ptr + j.results), job_dev_.ptr + j.flags);
     check(cudaGetLastError(), "anchor kernel");
-    host_flags_.reserve(slots.size());
-    host_results_.reserve(slots.size());
-    check(cudaMemcpyAsync(host_pts_.ptr, job_pts_.ptr, slots.size() * sizeof(Point2f), cudaMemcpyDeviceToHost, stream_), "download");
-    check(cudaMemcpyAsync(host_results_.ptr, job_results_.ptr, slots.size() * sizeof(AnchorResult), cudaMemcpyDeviceToHost, stream_),
+    // Points, verdicts and flags lie end to end: one copy back.
+    check(cudaMemcpyAsync(job_host_.ptr + j.points, job_dev_.ptr + j.points, j.total - j.points, cudaMemcpyDeviceToHost, stream_),
           "download");
-    check(cudaMemcpyAsync(host_flags_.ptr, job_flags_.ptr, slots.size(), cudaMemcpyDeviceToHost, stream_), "download");
     check(cudaStreamSynchronize(stream_), "anchors");
+    const auto* refined = reinterpret_cast<const Point2f*>(job_host_.ptr + j.points);
+    const auto* verdicts = reinterpret_cast<const AnchorResult*>(job_host_.ptr + j.results);
+    const std::uint8_t* flags = job_host_.ptr + j.flags;
     for (int k = 0; k < n; ++k) {
-      results[static_cast<std::size_t>(k)] = host_results_.ptr[k];
-      if (host_results_.ptr[k] == AnchorResult::Refined) {
-        points[static_cast<std::size_t>(k)] = host_pts_.ptr[k];
-        spent[static_cast<std::size_t>(k)] = host_flags_.ptr[k];
+      results[static_cast<std::size_t>(k)] = verdicts[k];
+      if (verdicts[k] == AnchorResult::Refined) {
+        points[static_cast<std::size_t>(k)] = refined[k];
+        spent[static_cast<std::size_t>(k)] = flags[k];
       }
     }
   }
 
  private:
-  // Slots and points of one anchor call, up through pinned memory.
-  void uploadAnchorJobs(const std::vector<int>& slots, const std::vector<Point2f>& points) {
+  // One anchor call's buffer, the same on both sides: the slots (padded to 8 bytes), the
+  // points (refined in place), the verdicts and the flags (validity or spent), end to end.
+  struct JobLayout {
+    std::size_t points, results, flags, total;
+  };
+  static JobLayout jobLayout(std::size_t n) {
+    JobLayout j;
+    j.points = (n * sizeof(int) + 7) / 8 * 8;
+    j.results = j.points + n * sizeof(Point2f);
+    j.flags = j.results + n * sizeof(AnchorResult);
+    j.total = j.flags + n;
+    return j;
+  }
+
+  // Slots and points of one anchor call, up through pinned memory in one copy.
+  JobLayout uploadAnchorJobs(const std::vector<int>& slots, const std::vector<Point2f>& points) {
     const std::size_t n = slots.size();
-    host_slots_.reserve(n);
-    host_pts_.reserve(3 * n);
-    std::copy(slots.begin(), slots.end(), host_slots_.ptr);
-    std::copy(points.begin(), points.begin() + static_cast<std::ptrdiff_t>(n), host_pts_.ptr);
-    job_slots_.reserve(n);
-    job_pts_.reserve(n);
-    job_flags_.reserve(n);
-    check(cudaMemcpyAsync(job_slots_.ptr, host_slots_.ptr, n * sizeof(int), cudaMemcpyHostToDevice, stream_), "upload slots");
-    check(cudaMemcpyAsync(job_pts_.ptr, host_pts_.ptr, n * sizeof(Point2f), cudaMemcpyHostToDevice, stream_), "upload points");
+    const JobLayout j = jobLayout(n);
+    job_host_.reserve(j.total);
+    job_dev_.reserve(j.total);
+    std::copy(slots.begin(), slots.end(), reinterpret_cast<int*>(job_host_.ptr));
+    std::copy(points.begin(), points.begin() + static_cast<std::ptrdiff_t>(n), reinterpret_cast<Point2f*>(job_host_.ptr + j.points));
+    check(cudaMemcpyAsync(job_dev_.ptr, job_host_.ptr, j.results, cudaMemcpyHostToDevice, stream_), "upload anchor jobs");
+    return j;
   }
 
   // Grows the anchor store to `needed` slots, keeping the anchors it holds.
@@ -714,27 +750,19 @@ class CudaEngine final : public TrackerEngine {
   AnchorParams anchor_{21, 8, 0.01f, 1.5f, 0.5f, 1.0f, 0.5f, 2.0f};
   AnchorStore store_;
   int slot_capacity_ = 0;
-  PinnedBuffer<int> host_slots_;
-  PinnedBuffer<std::uint8_t> host_flags_;
-  PinnedBuffer<AnchorResult> host_results_;
-  DeviceBuffer<int> job_slots_;
-  DeviceBuffer<Point2f> job_pts_;
-  DeviceBuffer<std::uint8_t> job_flags_;
-  DeviceBuffer<AnchorResult> job_results_;
+  PinnedBuffer<std::uint8_t> job_host_;  // anchor calls (jobLayout)
+  DeviceBuffer<std::uint8_t> job_dev_;
   cudaStream_t stream_{};
   cudaEvent_t uploaded_{};  // recorded after each image's copy out of staging_
   std::vector<DeviceLevel> pyr_[2];
   int cur_ = 0;
   PinnedBuffer<std::uint8_t> staging_;
-  PinnedBuffer<Point2f> host_pts_;
-  PinnedBuffer<LkStatus> host_status_;
-  PinnedBuffer<unsigned> host_count_;
-  PinnedBuffer<Corner> host_corners_;
-  DeviceBuffer<Point2f> pts_;
-  DeviceBuffer<LkStatus> st_;
-  DeviceBuffer<float> res_, response_;
-  DeviceBuffer<unsigned> counters_;
-  DeviceBuffer<Corner> corners_;
+  PinnedBuffer<unsigned char> lk_host_;  // track(): points and predictions up, results and statuses back
+  DeviceBuffer<unsigned char> lk_dev_;
+  PinnedBuffer<std::uint8_t> host_detected_;  // detect(): the counters, then the corners
+  DeviceBuffer<float> response_;
+  DeviceBuffer<std::uint8_t> detected_;
+  std::size_t expected_corners_ = 0;  // the last detection's count
   DeviceBuffer<std::uint8_t> mask_;
   const std::uint8_t* last_mask_ = nullptr;
   std::size_t last_mask_size_ = 0;

@@ -533,10 +533,17 @@ void countCopy(cudaMemcpyKind kind, std::size_t bytes, const void* host_side) {
   Runtime& r = runtime();
   const bool pageable = kind != cudaMemcpyDeviceToDevice && bytes > 0 && !isPinned(host_side, 1);
   std::lock_guard<std::mutex> lock(r.m);
+  ++r.stats.copies;
   if (kind == cudaMemcpyHostToDevice) r.stats.bytes_to_device += bytes;
   if (kind == cudaMemcpyDeviceToHost) r.stats.bytes_to_host += bytes;
   if (kind == cudaMemcpyDeviceToDevice) r.stats.bytes_device_to_device += bytes;
   if (pageable) ++r.stats.pageable_async_copies;
+}
+
+void count(std::size_t Stats::*counter) {
+  Runtime& r = runtime();
+  std::lock_guard<std::mutex> lock(r.m);
+  ++(r.stats.*counter);
 }
 
 cudaError_t allocate(void** p, std::size_t bytes, bool device) {
@@ -756,6 +763,7 @@ cudaError_t cudaMemsetAsync(void* dst, int value, std::size_t bytes, cudaStream_
   if (const auto e = checkHandle(cuemu::runtime().streams, s, true); e != cudaSuccess) return e;
   cuemu::checkSide("cudaMemsetAsync", "destination", dst, bytes, true);
   if (bytes > 0) std::memset(dst, value, bytes);
+  cuemu::count(&cuemu::Stats::memsets);
   return cudaSuccess;
 }
 
@@ -786,6 +794,7 @@ cudaError_t cudaStreamDestroy(cudaStream_t s) {
   return destroyHandle(cuemu::runtime().streams, s);
 }
 cudaError_t cudaStreamSynchronize(cudaStream_t s) {
+  cuemu::count(&cuemu::Stats::waits);
   return checkHandle(cuemu::runtime().streams, s, true);
 }
 cudaError_t cudaEventCreateWithFlags(cudaEvent_t* e, unsigned) {
@@ -795,9 +804,11 @@ cudaError_t cudaEventDestroy(cudaEvent_t e) {
   return destroyHandle(cuemu::runtime().events, e);
 }
 cudaError_t cudaEventRecord(cudaEvent_t e, cudaStream_t s) {
+  cuemu::count(&cuemu::Stats::events);
   if (const auto r = checkHandle(cuemu::runtime().streams, s, true); r != cudaSuccess) return r;
   return checkHandle(cuemu::runtime().events, e, false);
 }
 cudaError_t cudaEventSynchronize(cudaEvent_t e) {
+  cuemu::count(&cuemu::Stats::waits);
   return checkHandle(cuemu::runtime().events, e, false);
 }

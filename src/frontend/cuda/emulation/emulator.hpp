@@ -58,6 +58,10 @@ void setLaneOrder(LaneOrder order);
 struct Stats {
   std::size_t launches = 0;
   std::size_t threads = 0;
+  std::size_t copies = 0;   ///< cudaMemcpy*Async calls
+  std::size_t memsets = 0;  ///< cudaMemsetAsync calls
+  std::size_t waits = 0;    ///< cudaStreamSynchronize and cudaEventSynchronize calls
+  std::size_t events = 0;   ///< cudaEventRecord calls
   std::size_t bytes_to_device = 0;
   std::size_t bytes_to_host = 0;
   std::size_t bytes_device_to_device = 0;
