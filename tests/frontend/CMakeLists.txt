@@ -23,7 +23,12 @@ target_include_directories(test_cuda_engine_emulated PRIVATE ${CMAKE_CURRENT_SOU
 add_test(NAME cuda_engine_emulated COMMAND test_cuda_engine_emulated)
 add_test(NAME cuda_engine_emulated_reverse_lanes COMMAND test_cuda_engine_emulated)
 set_tests_properties(cuda_engine_emulated_reverse_lanes PROPERTIES ENVIRONMENT MCVIO_CUDA_EMULATOR_LANES=reverse)
-set_tests_properties(cuda_emulator cuda_engine_emulated cuda_engine_emulated_reverse_lanes PROPERTIES LABELS unit)
+# And once with the device's context made before the first engine (the runtime then refuses
+# the engine's request for blocking waits).
+add_test(NAME cuda_engine_emulated_active_device COMMAND test_cuda_engine_emulated)
+set_tests_properties(cuda_engine_emulated_active_device PROPERTIES ENVIRONMENT MCVIO_CUDA_EMULATOR_ACTIVE=1)
+set_tests_properties(cuda_emulator cuda_engine_emulated cuda_engine_emulated_reverse_lanes cuda_engine_emulated_active_device
+  PROPERTIES LABELS unit)
 
 # GPU tests (skip with a message where no device is usable).
 if(MCVIO_HAVE_CUDA)

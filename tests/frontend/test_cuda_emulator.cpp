@@ -156,4 +156,12 @@ TEST_CASE("emulator: allocations start poisoned, copies are checked against them
   CHECK(cudaStreamSynchronize(stream) == cudaErrorInvalidResourceHandle);  // destroyed
 }
 
+TEST_CASE("emulator: device flags are refused once the device is active, and the refusal is the last error until read") {
+  int* d = deviceInts(1);  // the context exists now (it may have before)
+  CHECK(cudaSetDeviceFlags(cudaDeviceScheduleBlockingSync) == cudaErrorSetOnActiveProcess);
+  CHECK(cudaGetLastError() == cudaErrorSetOnActiveProcess);
+  CHECK(cudaGetLastError() == cudaSuccess);
+  cudaFree(d);
+}
+
 MINI_TEST_MAIN

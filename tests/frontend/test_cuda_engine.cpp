@@ -4,6 +4,7 @@
 // every CI build, and the emulator's counts check what crosses the bus.
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <initializer_list>
 #include <memory>
 #include <string>
@@ -57,6 +58,27 @@ std::vector<Point2f> cornersOf(const ImageU8& img) {
   return pts;
 }
 }  // namespace
+
+#if defined(MCVIO_CUDA_EMULATED)
+TEST_CASE("cuda (emulated): the first engine asks for blocking waits; where the device was active already it works on") {
+  // The host must wait for the GPU without spinning a core: the first engine asks for
+  // blocking synchronisation before it makes the device's context. Where some other code
+  // made it first (MCVIO_CUDA_EMULATOR_ACTIVE=1, as ctest runs this binary a third time) the
+  // runtime refuses the flags; the engine must then work on, with no stale error left for
+  // its first launch check to report.
+  const bool active = std::getenv("MCVIO_CUDA_EMULATOR_ACTIVE") != nullptr;
+  auto gpu = makeGpuEngine();
+  if (active)
+    CHECK(cuemu::deviceFlags() == 0);
+  else
+    CHECK(cuemu::deviceFlags() & cuemu::kScheduleBlockingSync);
+  const ImageU8 img = test_images::textured(752, 480, 3);
+  gpu->pushImage(img, 3);  // checks the runtime's last error after its launches
+  std::vector<Corner> corners;
+  gpu->detect(1, nullptr, HarrisOptions{}, corners);
+  CHECK(corners.size() > 50);
+}
+#endif
 
 TEST_CASE("cuda: Harris corners equal the CPU's") {
   std::string why;

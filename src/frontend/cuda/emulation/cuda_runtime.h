@@ -30,6 +30,7 @@ enum cudaError_t {
   cudaErrorInvalidValue = 1,
   cudaErrorMemoryAllocation = 2,
   cudaErrorInvalidConfiguration = 9,
+  cudaErrorSetOnActiveProcess = 36,
   cudaErrorInvalidResourceHandle = 400,
 };
 enum cudaMemcpyKind {
@@ -45,7 +46,7 @@ using cudaEvent_t = CUevent_st*;
 constexpr unsigned cudaStreamNonBlocking = 0x01;
 constexpr unsigned cudaEventDisableTiming = 0x02;
 constexpr unsigned cudaEventBlockingSync = 0x01;
-constexpr unsigned cudaDeviceScheduleBlockingSync = 0x04;
+constexpr unsigned cudaDeviceScheduleBlockingSync = ::cuemu::kScheduleBlockingSync;
 
 cudaError_t cudaGetDeviceCount(int* count);
 cudaError_t cudaSetDeviceFlags(unsigned flags);

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdlib>
 #include <exception>
 #include <map>
@@ -540,6 +541,19 @@ void countCopy(cudaMemcpyKind kind, std::size_t bytes, const void* host_side) {
   if (pageable) ++r.stats.pageable_async_copies;
 }
 
+// Every failing call leaves its error for cudaGetLastError, as the runtime does.
+cudaError_t record(cudaError_t e) {
+  if (e != cudaSuccess) t_last_error = e;
+  return e;
+}
+
+// The device's flags, and whether its context exists yet (the first allocation, stream or
+// event makes it): a runtime may refuse flags for an active device.
+// MCVIO_CUDA_EMULATOR_ACTIVE=1 starts with the context made, as if some other code in the
+// process had used the device first.
+unsigned g_device_flags = 0;
+std::atomic<bool> g_context{std::getenv("MCVIO_CUDA_EMULATOR_ACTIVE") != nullptr};
+
 void count(std::size_t Stats::*counter) {
   Runtime& r = runtime();
   std::lock_guard<std::mutex> lock(r.m);
@@ -552,6 +566,7 @@ cudaError_t allocate(void** p, std::size_t bytes, bool device) {
   if (bytes == 0) return cudaSuccess;
   auto* mem = static_cast<unsigned char*>(std::malloc(bytes));  // heap: AddressSanitizer guards its ends
   if (!mem) return cudaErrorMemoryAllocation;
+  g_context = true;
   std::memset(mem, 0xff, bytes);  // NaN as floats: what was never written shows
   Runtime& r = runtime();
   std::lock_guard<std::mutex> lock(r.m);
@@ -647,6 +662,10 @@ bool isDevicePointer(const void* p) {
   return isDeviceRange(p, 0);
 }
 
+unsigned deviceFlags() {
+  return g_device_flags;
+}
+
 namespace detail {
 
 void checkKernelPointer(const char* kernel, std::size_t index, const void* p) {
@@ -693,11 +712,15 @@ void runGrid(const char* kernel, dim3 grid, dim3 block, std::size_t shared_bytes
 using cuemu::checkHandle;
 
 cudaError_t cudaGetDeviceCount(int* count) {
-  if (!count) return cudaErrorInvalidValue;
+  if (!count) return cuemu::record(cudaErrorInvalidValue);
   *count = 1;
   return cudaSuccess;
 }
-cudaError_t cudaSetDeviceFlags(unsigned) {
+cudaError_t cudaSetDeviceFlags(unsigned flags) {
+  // As runtimes before CUDA 12 did (and the strictest case for the engine): flags only for a
+  // device whose context does not exist yet.
+  if (cuemu::g_context) return cuemu::record(cudaErrorSetOnActiveProcess);
+  cuemu::g_device_flags = flags;
   return cudaSuccess;
 }
 cudaError_t cudaGetLastError() {
@@ -715,26 +738,28 @@ const char* cudaGetErrorString(cudaError_t e) {
       return "invalid configuration argument";
     case cudaErrorInvalidResourceHandle:
       return "invalid resource handle";
+    case cudaErrorSetOnActiveProcess:
+      return "cannot set while device is active in this process";
   }
   return "unknown error";
 }
 cudaError_t cudaMalloc(void** p, std::size_t bytes) {
-  return cuemu::allocate(p, bytes, true);
+  return cuemu::record(cuemu::allocate(p, bytes, true));
 }
 cudaError_t cudaFree(void* p) {
-  return cuemu::release(p, true, "cudaFree");
+  return cuemu::record(cuemu::release(p, true, "cudaFree"));
 }
 cudaError_t cudaMallocHost(void** p, std::size_t bytes) {
-  return cuemu::allocate(p, bytes, false);
+  return cuemu::record(cuemu::allocate(p, bytes, false));
 }
 cudaError_t cudaFreeHost(void* p) {
-  return cuemu::release(p, false, "cudaFreeHost");
+  return cuemu::record(cuemu::release(p, false, "cudaFreeHost"));
 }
 
 cudaError_t cudaMemcpyAsync(void* dst, const void* src, std::size_t bytes, cudaMemcpyKind kind, cudaStream_t s) {
-  if (const auto e = checkHandle(cuemu::runtime().streams, s, true); e != cudaSuccess) return e;
+  if (const auto e = checkHandle(cuemu::runtime().streams, s, true); e != cudaSuccess) return cuemu::record(e);
   if (kind != cudaMemcpyHostToDevice && kind != cudaMemcpyDeviceToHost && kind != cudaMemcpyDeviceToDevice)
-    return cudaErrorInvalidValue;
+    return cuemu::record(cudaErrorInvalidValue);
   cuemu::checkSide("cudaMemcpyAsync", "destination", dst, bytes, kind != cudaMemcpyDeviceToHost);
   cuemu::checkSide("cudaMemcpyAsync", "source", src, bytes, kind != cudaMemcpyHostToDevice);
   if (bytes > 0) std::memmove(dst, src, bytes);
@@ -744,10 +769,10 @@ cudaError_t cudaMemcpyAsync(void* dst, const void* src, std::size_t bytes, cudaM
 
 cudaError_t cudaMemcpy2DAsync(void* dst, std::size_t dpitch, const void* src, std::size_t spitch, std::size_t width,
                               std::size_t height, cudaMemcpyKind kind, cudaStream_t s) {
-  if (const auto e = checkHandle(cuemu::runtime().streams, s, true); e != cudaSuccess) return e;
-  if (width > dpitch || width > spitch) return cudaErrorInvalidValue;
+  if (const auto e = checkHandle(cuemu::runtime().streams, s, true); e != cudaSuccess) return cuemu::record(e);
+  if (width > dpitch || width > spitch) return cuemu::record(cudaErrorInvalidValue);
   if (kind != cudaMemcpyHostToDevice && kind != cudaMemcpyDeviceToHost && kind != cudaMemcpyDeviceToDevice)
-    return cudaErrorInvalidValue;
+    return cuemu::record(cudaErrorInvalidValue);
   if (height == 0 || width == 0) return cudaSuccess;
   cuemu::checkSide("cudaMemcpy2DAsync", "destination", dst, (height - 1) * dpitch + width,
                    kind != cudaMemcpyDeviceToHost);
@@ -760,7 +785,7 @@ cudaError_t cudaMemcpy2DAsync(void* dst, std::size_t dpitch, const void* src, st
 }
 
 cudaError_t cudaMemsetAsync(void* dst, int value, std::size_t bytes, cudaStream_t s) {
-  if (const auto e = checkHandle(cuemu::runtime().streams, s, true); e != cudaSuccess) return e;
+  if (const auto e = checkHandle(cuemu::runtime().streams, s, true); e != cudaSuccess) return cuemu::record(e);
   cuemu::checkSide("cudaMemsetAsync", "destination", dst, bytes, true);
   if (bytes > 0) std::memset(dst, value, bytes);
   cuemu::count(&cuemu::Stats::memsets);
@@ -771,6 +796,7 @@ namespace {
 template <typename Handle>
 cudaError_t createHandle(std::set<const void*>& handles, Handle* h) {
   if (!h) return cudaErrorInvalidValue;
+  cuemu::g_context = true;
   auto* token = new int(0);
   auto& r = cuemu::runtime();
   std::lock_guard<std::mutex> lock(r.m);
@@ -788,27 +814,27 @@ cudaError_t destroyHandle(std::set<const void*>& handles, const void* h) {
 }  // namespace
 
 cudaError_t cudaStreamCreateWithFlags(cudaStream_t* s, unsigned) {
-  return createHandle(cuemu::runtime().streams, s);
+  return cuemu::record(createHandle(cuemu::runtime().streams, s));
 }
 cudaError_t cudaStreamDestroy(cudaStream_t s) {
-  return destroyHandle(cuemu::runtime().streams, s);
+  return cuemu::record(destroyHandle(cuemu::runtime().streams, s));
 }
 cudaError_t cudaStreamSynchronize(cudaStream_t s) {
   cuemu::count(&cuemu::Stats::waits);
-  return checkHandle(cuemu::runtime().streams, s, true);
+  return cuemu::record(checkHandle(cuemu::runtime().streams, s, true));
 }
 cudaError_t cudaEventCreateWithFlags(cudaEvent_t* e, unsigned) {
-  return createHandle(cuemu::runtime().events, e);
+  return cuemu::record(createHandle(cuemu::runtime().events, e));
 }
 cudaError_t cudaEventDestroy(cudaEvent_t e) {
-  return destroyHandle(cuemu::runtime().events, e);
+  return cuemu::record(destroyHandle(cuemu::runtime().events, e));
 }
 cudaError_t cudaEventRecord(cudaEvent_t e, cudaStream_t s) {
   cuemu::count(&cuemu::Stats::events);
-  if (const auto r = checkHandle(cuemu::runtime().streams, s, true); r != cudaSuccess) return r;
-  return checkHandle(cuemu::runtime().events, e, false);
+  if (const auto r = checkHandle(cuemu::runtime().streams, s, true); r != cudaSuccess) return cuemu::record(r);
+  return cuemu::record(checkHandle(cuemu::runtime().events, e, false));
 }
 cudaError_t cudaEventSynchronize(cudaEvent_t e) {
   cuemu::count(&cuemu::Stats::waits);
-  return checkHandle(cuemu::runtime().events, e, false);
+  return cuemu::record(checkHandle(cuemu::runtime().events, e, false));
 }

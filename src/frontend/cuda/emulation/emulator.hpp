@@ -72,6 +72,10 @@ Stats stats();
 void resetStats();
 
 bool isDevicePointer(const void* p);
+/// The flags cudaSetDeviceFlags set (before the device's context existed; later calls fail
+/// with cudaErrorSetOnActiveProcess, as older runtimes do).
+unsigned deviceFlags();
+constexpr unsigned kScheduleBlockingSync = 0x04;  ///< cudaDeviceScheduleBlockingSync
 
 namespace detail {
 /// Runs `body(arg)` once per thread of the grid, block after block.
