@@ -80,14 +80,15 @@ fs::path simulated(const sim::Scenario& sc, const char* tag) {
   return dir;
 }
 
-// `seconds` of euroc-like's first camera, rendered into a folder named after `tag` and opened.
+// `seconds` of a built-in scenario's first camera, rendered into a folder named after `tag`
+// and opened.
 struct OneCamera {
   fs::path dir;
   Config cfg;
   EurocDataset ds;
 };
-OneCamera oneCameraOfEurocLike(double seconds, const char* tag) {
-  sim::Scenario sc = shortScenario("euroc-like", seconds, 512, 1);
+OneCamera oneCameraOf(const char* scenario, double seconds, const char* tag) {
+  sim::Scenario sc = shortScenario(scenario, seconds, 512, 1);
   sc.cameras.resize(1);
   const auto dir = simulated(sc, tag);
   Config cfg = configForDataset(dir, std::nullopt);
@@ -506,48 +507,63 @@ TEST(Frontend, SimulatedSequenceTracksWithSubpixelError) {
   fs::remove_all(dir);
 }
 
-TEST(CudaTracker, TheCudaEngineRunByTheEmulatorTracksAsTheCpuEngineDoes) {
-  // The whole tracker — prediction, RANSAC, spacing, quad-tree, anchors — around the CUDA
-  // engine's kernels (run by the CPU emulator) against the same tracker around the CPU engine,
-  // on 1 s of one rendered camera with the true rotation as the gyro's. The engines' results
-  // differ by float rounding (sums in another order: LK within 0.05 px, Harris responses to
-  // 1e-5), which can flip a tie between two corners; so nearly every feature, not every one,
-  // must have the same id at the same pixel in both (on this sequence all 3,150 do).
-  const auto [dir, cfg, ds] = oneCameraOfEurocLike(1.0, "frontend_cuda_emulated");
-  const CameraConfig& cc = cfg.cameras[0];
+// The tracker around the CPU engine and around the CUDA engine run by the CPU emulator, fed
+// the same images with the true rotation as the gyro's: how many of the second's features
+// have the same id at the same pixel (to 0.05 px) in the first.
+struct EngineAgreement {
+  std::size_t features = 0, same = 0, refreshed = 0;
+};
+EngineAgreement cpuAgainstEmulatedCuda(const OneCamera& run) {
+  const CameraConfig& cc = run.cfg.cameras[0];
   auto setup = [&] {
     TrackerSetup s;
     s.model = cc.makeModel();
-    s.options = cfg.frontend;
+    s.options = run.cfg.frontend;
     s.ids = std::make_shared<FeatureIdSource>();
     return s;
   };
   auto cpu = makeEngineTracker(setup(), fe::makeCpuEngine());
   auto gpu = makeEngineTracker(setup(), fe::makeEmulatedCudaEngine());
   std::optional<Pose> last;
-  std::size_t features = 0, same = 0, refreshed = 0;
-  for (const auto& frame : ds.frames()) {
+  EngineAgreement r;
+  for (const auto& frame : run.ds.frames()) {
     const auto& im = frame.images[0];
     if (!im) continue;
     const ImageU8Ptr img = decodeCalibratedImage(*im, cc);
-    const Pose T_wc = *poseAt(ds.groundTruth(), im->t) * cc.T_body_cam;
+    const Pose T_wc = *poseAt(run.ds.groundTruth(), im->t) * cc.T_body_cam;
     std::optional<Mat3> R;
     if (last) R = last->R().transpose() * T_wc.R();
     const CameraFeatures a = cpu->track(*img, im->t, R, true), b = gpu->track(*img, im->t, R, true);
     std::map<std::uint64_t, Vec2> at;
     for (const auto& f : a.features) at[f.id] = f.pixel;
     for (const auto& f : b.features) {
-      ++features;
+      ++r.features;
       const auto it = at.find(f.id);
-      same += it != at.end() && (it->second - f.pixel).norm() < 0.05;
+      r.same += it != at.end() && (it->second - f.pixel).norm() < 0.05;
     }
-    refreshed += b.new_features > 0 && a.new_features > 0;
+    r.refreshed += b.new_features > 0 && a.new_features > 0;
     last = T_wc;
   }
-  EXPECT_GT(features, 2000u);
-  EXPECT_GT(refreshed, 5u);  // new corners were detected and selected along the way
-  EXPECT_GE(static_cast<double>(same), 0.97 * static_cast<double>(features)) << same << " of " << features;
-  fs::remove_all(dir);
+  return r;
+}
+
+TEST(CudaTracker, TheCudaEngineRunByTheEmulatorTracksAsTheCpuEngineDoes) {
+  // The whole tracker — prediction, masks, RANSAC, spacing, quad-tree, anchors — around the
+  // CUDA engine's kernels against the same tracker around the CPU engine: on euroc-like
+  // (pinhole, no mask) and on the helmet's 190-degree fisheye (the image circle's mask goes
+  // to the device, Harris honours it there). The engines' results differ by float rounding
+  // (sums in another order: LK within 0.05 px, Harris responses to 1e-5), which can flip a tie
+  // between two corners; so nearly every feature, not every one, must have the same id at the
+  // same pixel in both (on these sequences all do: 3,150 of 3,150 and 2,250 of 2,250).
+  for (const auto& [scenario, seconds, min_features] :
+       {std::tuple{"euroc-like", 1.0, 2000u}, std::tuple{"helmet-fisheye", 0.6, 1000u}}) {
+    const OneCamera run = oneCameraOf(scenario, seconds, "frontend_cuda_emulated");
+    const EngineAgreement r = cpuAgainstEmulatedCuda(run);
+    EXPECT_GT(r.features, min_features) << scenario;
+    EXPECT_GT(r.refreshed, 5u) << scenario;  // new corners were detected and selected along the way
+    EXPECT_GE(static_cast<double>(r.same), 0.97 * static_cast<double>(r.features)) << scenario << ": " << r.same << " of " << r.features;
+    fs::remove_all(run.dir);
+  }
 }
 
 TEST(Frontend, AWrongGyroRotationDoesNotEndTheTracks) {
@@ -555,7 +571,7 @@ TEST(Frontend, AWrongGyroRotationDoesNotEndTheTracks) {
   // rotation between two frames by ~8.6 deg that did not happen. LK started from where that
   // rotation puts the features and RANSAC judging against it ended all but one of ~105
   // tracks; the tracker now takes such a step again from the old pixels without the rotation.
-  const auto [dir, cfg, ds] = oneCameraOfEurocLike(1.5, "frontend_gyro_glitch");
+  const auto [dir, cfg, ds] = oneCameraOf("euroc-like", 1.5, "frontend_gyro_glitch");
   const Timestamp t_glitch = ds.frames().front().t + fromSeconds(0.73);
   Frontend fe(cfg, {}, "cpu", 1);
   fe.setGyroBias(ds.groundTruth().front().bias_gyro);  // as mcvio run does: RANSAC takes the rotation as its prior
