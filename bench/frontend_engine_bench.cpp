@@ -129,6 +129,7 @@ int main(int argc, char** argv) {
               frames, widestVectorLanes(), vectorLanesReason(), anchorSamplerName());
   std::printf("%-6s %-10s %5s %7s %14s %12s %16s\n", "engine", "resolution", "cams", "anchors", "latency med ms", "p95 ms",
               "host cpu ms/set");
+  std::vector<std::pair<std::string, Result>> cuda_vga;  // the cuda engine's 752x480 cases, for #5's verdict
   for (const auto& res : {std::pair{752, 480}, std::pair{1280, 1024}})
     for (int cams : {1, 2, 4})
       for (bool anchors : {false, true})
@@ -137,6 +138,30 @@ int main(int argc, char** argv) {
           const Result r = run(kind, cams, res.first, res.second, frames, anchors);
           std::printf("%-6s %4dx%-5d %5d %7s %14.3f %12.3f %16.3f\n", kind.c_str(), res.first, res.second, cams, anchors ? "yes" : "no",
                       r.median_ms, r.p95_ms, r.cpu_ms);
+          if (kind == "cuda" && res.first == 752) cuda_vga.push_back({std::to_string(cams) + (anchors ? "a" : ""), r});
         }
+  // #5's targets, read off the table above (752x480, the cuda engine): the engine's own host
+  // time; the tracker's decisions on the host (mcvio bench frontend: host_decisions_ms, ~0.07 ms
+  // per frame per camera on this project's CPUs) come on top of it.
+  std::printf("\n#5 targets (cuda engine, 752x480):\n");
+  if (!gpu) {
+    std::printf("  not measured: %s\n", why.c_str());
+    return 0;
+  }
+  auto at = [&](const std::string& key) {
+    for (const auto& [k, r] : cuda_vga)
+      if (k == key) return r;
+    return Result{0, 0, 0};
+  };
+  auto verdict = [](double v, double limit) { return v <= limit ? "met" : "NOT met"; };
+  for (const char* a : {"", "a"}) {
+    const Result one = at(std::string("1") + a), four = at(std::string("4") + a);
+    const char* with = *a ? "with the anchored refinement" : "without the anchored refinement";
+    std::printf("  %s:\n", with);
+    std::printf("    latency per frame, 1 camera: median %.3f ms (target <= 0.5: %s)\n", one.median_ms, verdict(one.median_ms, 0.5));
+    std::printf("    host CPU per frame per camera: %.3f ms with 1 camera, %.3f with 4 (target <= 0.1: %s)\n", one.cpu_ms,
+                four.cpu_ms / 4, verdict(std::max(one.cpu_ms, four.cpu_ms / 4), 0.1));
+    std::printf("    4 cameras, one frame set: median %.3f ms (target <= 1: %s)\n", four.median_ms, verdict(four.median_ms, 1.0));
+  }
   return 0;
 }
