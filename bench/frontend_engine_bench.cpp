@@ -5,10 +5,11 @@
 // every point (21x21 affine + gain, up to 8 iterations) with 15 anchors renewed per frame, as
 // the tracker does — it measures the latency from handing over the images to having the
 // feature lists on the host (median, p95) and the host CPU time (process CPU clock) per
-// frame set, for the cpu engine and, when a device is usable, the cuda engine. Cameras run in
-// their own threads (one CUDA stream each).
+// frame set, for the cpu engine and, when a device is usable, the cuda engine (with and
+// without the pyramid's CUDA graph). Cameras run in their own threads (one CUDA stream each).
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <ctime>
 #include <string>
@@ -48,7 +49,11 @@ Result run(const std::string& kind, int cams, int w, int h, int frames, bool anc
     for (int f = 0; f < 4; ++f)
       images[static_cast<std::size_t>(c)].push_back(test_images::textured(w, h, 10 + c, 1.5 * f, -0.75 * f));
   std::vector<std::unique_ptr<TrackerEngine>> engines;
-  for (int c = 0; c < cams; ++c) engines.push_back(kind == "cuda" ? makeCudaEngine() : makeCpuEngine());
+  // cuda-nograph: the cuda engine with its pyramid launched kernel by kernel (MCVIO_CUDA_GRAPHS=0
+  // as it is made), to measure what the graph saves.
+  if (kind == "cuda-nograph") setenv("MCVIO_CUDA_GRAPHS", "0", 1);
+  for (int c = 0; c < cams; ++c) engines.push_back(kind == "cpu" ? makeCpuEngine() : makeCudaEngine());
+  if (kind == "cuda-nograph") unsetenv("MCVIO_CUDA_GRAPHS");
   std::vector<std::vector<Point2f>> pts(static_cast<std::size_t>(cams));
   std::vector<int> slots;
   AnchorOptions ao;
@@ -127,18 +132,18 @@ int main(int argc, char** argv) {
               "anchors: + anchored refinement of the 150 points (21x21) and 15 anchors renewed per frame;\n"
               "cpu engine's LK vectors: %d floats (%s); anchored samples by %s\n",
               frames, widestVectorLanes(), vectorLanesReason(), anchorSamplerName());
-  std::printf("%-6s %-10s %5s %7s %14s %12s %16s\n", "engine", "resolution", "cams", "anchors", "latency med ms", "p95 ms",
+  std::printf("%-12s %-10s %5s %7s %14s %12s %16s\n", "engine", "resolution", "cams", "anchors", "latency med ms", "p95 ms",
               "host cpu ms/set");
   std::vector<std::pair<std::string, Result>> cuda_vga;  // the cuda engine's 752x480 cases, for #5's verdict
   for (const auto& res : {std::pair{752, 480}, std::pair{1280, 1024}})
     for (int cams : {1, 2, 4})
       for (bool anchors : {false, true})
-        for (const std::string kind : {"cpu", "cuda"}) {
-          if (kind == "cuda" && !gpu) continue;
+        for (const std::string kind : {"cpu", "cuda", "cuda-nograph"}) {
+          if (kind != "cpu" && !gpu) continue;
           const Result r = run(kind, cams, res.first, res.second, frames, anchors);
-          std::printf("%-6s %4dx%-5d %5d %7s %14.3f %12.3f %16.3f\n", kind.c_str(), res.first, res.second, cams, anchors ? "yes" : "no",
+          std::printf("%-12s %4dx%-5d %5d %7s %14.3f %12.3f %16.3f\n", kind.c_str(), res.first, res.second, cams, anchors ? "yes" : "no",
                       r.median_ms, r.p95_ms, r.cpu_ms);
-          if (kind == "cuda" && res.first == 752) cuda_vga.push_back({std::to_string(cams) + (anchors ? "a" : ""), r});
+          if (kind != "cpu" && res.first == 752) cuda_vga.push_back({kind + std::to_string(cams) + (anchors ? "a" : ""), r});
         }
   // #5's targets, read off the table above (752x480, the cuda engine): the engine's own host
   // time; the tracker's decisions on the host (mcvio bench frontend: host_decisions_ms, ~0.07 ms
@@ -155,13 +160,16 @@ int main(int argc, char** argv) {
   };
   auto verdict = [](double v, double limit) { return v <= limit ? "met" : "NOT met"; };
   for (const char* a : {"", "a"}) {
-    const Result one = at(std::string("1") + a), four = at(std::string("4") + a);
+    const Result one = at(std::string("cuda1") + a), four = at(std::string("cuda4") + a);
     const char* with = *a ? "with the anchored refinement" : "without the anchored refinement";
     std::printf("  %s:\n", with);
     std::printf("    latency per frame, 1 camera: median %.3f ms (target <= 0.5: %s)\n", one.median_ms, verdict(one.median_ms, 0.5));
     std::printf("    host CPU per frame per camera: %.3f ms with 1 camera, %.3f with 4 (target <= 0.1: %s)\n", one.cpu_ms,
                 four.cpu_ms / 4, verdict(std::max(one.cpu_ms, four.cpu_ms / 4), 0.1));
     std::printf("    4 cameras, one frame set: median %.3f ms (target <= 1: %s)\n", four.median_ms, verdict(four.median_ms, 1.0));
+    const Result one_ng = at(std::string("cuda-nograph1") + a);
+    std::printf("    the pyramid's graph: host CPU %.3f ms a frame without it, latency %.3f ms (with: %.3f, %.3f)\n", one_ng.cpu_ms,
+                one_ng.median_ms, one.cpu_ms, one.median_ms);
   }
   return 0;
 }

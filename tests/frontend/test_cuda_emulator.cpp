@@ -164,4 +164,48 @@ TEST_CASE("emulator: device flags are refused once the device is active, and the
   cudaFree(d);
 }
 
+__global__ void addOneKernel(const int* in, int* out) { out[threadIdx.x] = in[threadIdx.x] + 1; }
+
+TEST_CASE("emulator: a captured graph replays its copy and launch with the data of the moment; a wait invalidates a capture") {
+  int *pinned = nullptr, *in = deviceInts(32), *out = deviceInts(32);
+  CHECK(cudaMallocHost(&pinned, 32 * sizeof(int)) == cudaSuccess);
+  cudaStream_t s = nullptr;
+  CHECK(cudaStreamCreateWithFlags(&s, cudaStreamNonBlocking) == cudaSuccess);
+  CHECK(cudaStreamBeginCapture(s, cudaStreamCaptureModeThreadLocal) == cudaSuccess);
+  CHECK(cudaMemcpyAsync(in, pinned, 32 * sizeof(int), cudaMemcpyHostToDevice, s) == cudaSuccess);
+  MCVIO_LAUNCH(addOneKernel, 1, 32, 0, s)(in, out);
+  cudaGraph_t graph = nullptr;
+  CHECK(cudaStreamEndCapture(s, &graph) == cudaSuccess && graph);
+  cudaGraphExec_t exec = nullptr;
+  CHECK(cudaGraphInstantiate(&exec, graph, 0) == cudaSuccess);
+  CHECK(cudaGraphDestroy(graph) == cudaSuccess);  // the executable graph lives on
+  cuemu::resetStats();
+  for (int round : {10, 20}) {
+    for (int k = 0; k < 32; ++k) pinned[k] = round + k;  // the graph copies what is there at launch
+    CHECK(cudaGraphLaunch(exec, s) == cudaSuccess);
+    std::vector<int> got(32);
+    CHECK(cudaMemcpyAsync(got.data(), out, 32 * sizeof(int), cudaMemcpyDeviceToHost, s) == cudaSuccess);
+    CHECK_MSG(got[0] == round + 1 && got[31] == round + 32, "round " << round << ": " << got[0] << " " << got[31]);
+  }
+  const cuemu::Stats st = cuemu::stats();
+  CHECK(st.graph_launches == 2 && st.graph_nodes == 4 && st.launches == 0);
+  CHECK(cudaGraphExecDestroy(exec) == cudaSuccess);
+  // A wait inside a capture: refused, and the capture is invalidated.
+  CHECK(cudaStreamBeginCapture(s, cudaStreamCaptureModeThreadLocal) == cudaSuccess);
+  CHECK(cudaStreamSynchronize(s) == cudaErrorStreamCaptureUnsupported);
+  CHECK(cudaStreamEndCapture(s, &graph) == cudaErrorStreamCaptureInvalidated && !graph);
+  // So is an allocation, and a copy from pageable memory cannot be captured at all.
+  CHECK(cudaStreamBeginCapture(s, cudaStreamCaptureModeThreadLocal) == cudaSuccess);
+  int* more = nullptr;
+  CHECK(cudaMalloc(&more, 4) == cudaErrorStreamCaptureUnsupported);
+  std::vector<int> pageable(32);
+  CHECK_THROWS_WITH(cudaMemcpyAsync(in, pageable.data(), 32 * sizeof(int), cudaMemcpyHostToDevice, s), "pageable");
+  CHECK(cudaStreamEndCapture(s, &graph) == cudaErrorStreamCaptureInvalidated);
+  cudaGetLastError();
+  cudaStreamDestroy(s);
+  cudaFreeHost(pinned);
+  cudaFree(in);
+  cudaFree(out);
+}
+
 MINI_TEST_MAIN

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <initializer_list>
 #include <memory>
 #include <string>
@@ -228,11 +229,18 @@ TEST_CASE("cuda: an engine per camera, images pushed back to back without a call
 }
 
 #if defined(MCVIO_CUDA_EMULATED)
-TEST_CASE(
-    "cuda (emulated): a frame sends up its image and points, brings back lists only, pinned, in buffers it already "
-    "has") {
-  // #5's "data stays on the GPU": the previous pyramid is kept, the image goes up from pinned
-  // memory, only feature lists come back, and a frame in the steady state allocates nothing.
+namespace {
+// One engine through three frames (anchors made on the first): the third frame's outputs and
+// what it cost, counted by the emulator.
+struct SteadyFrame {
+  cuemu::Stats stats;
+  std::size_t held_before = 0, image_bytes = 0, points = 0;
+  std::vector<Point2f> tracked;
+  std::vector<LkStatus> status;
+  std::vector<Corner> corners;
+  std::vector<AnchorResult> results;
+};
+SteadyFrame steadyFrame() {
   const ImageU8 a = test_images::textured(752, 480, 11), b = test_images::textured(752, 480, 11, 1.5, -0.5),
                 c = test_images::textured(752, 480, 11, 3.0, -1.0);
   const std::vector<Point2f> pts = cornersOf(a);
@@ -244,46 +252,81 @@ TEST_CASE(
   gpu->setAnchorOptions(ao);
   LkOptions o;
   o.window = 15;
-  std::vector<Corner> corners;
+  SteadyFrame r;
   std::vector<std::uint8_t> valid, spent;
-  std::vector<AnchorResult> results;
-  std::vector<LkStatus> status;
   std::vector<Point2f> cur = pts;
   auto frame = [&](const ImageU8& img) {
     gpu->pushImage(img, 3);
     std::vector<Point2f> est = cur;
-    gpu->track(cur, est, status, o, 3, 1.0f, 0);
-    gpu->detect(1, nullptr, HarrisOptions{}, corners);
-    gpu->refineAnchors(slots, est, results, spent);  // from the LK results, as the tracker does
+    gpu->track(cur, est, r.status, o, 3, 1.0f, 0);
+    gpu->detect(1, nullptr, HarrisOptions{}, r.corners);
+    gpu->refineAnchors(slots, est, r.results, spent);  // from the LK results, as the tracker does
     cur = est;
   };
   gpu->pushImage(a, 3);
   gpu->makeAnchors(slots, pts, valid);
-  frame(b);  // the first frame allocates what the next ones reuse
-  const std::size_t held = cuemu::stats().device_bytes_allocated;
+  frame(b);  // the first frame allocates (and captures) what the next ones reuse
+  r.held_before = cuemu::stats().device_bytes_allocated;
   cuemu::resetStats();
   frame(c);
-  const cuemu::Stats s = cuemu::stats();
-  const std::size_t image = a.pixels.size(), n = pts.size();
+  r.stats = cuemu::stats();
+  r.tracked = cur;
+  r.image_bytes = a.pixels.size();
+  r.points = pts.size();
+  return r;
+}
+
+bool sameBits(const SteadyFrame& x, const SteadyFrame& y) {
+  auto same = [](const auto& u, const auto& v) {
+    return u.size() == v.size() && std::memcmp(u.data(), v.data(), u.size() * sizeof(u[0])) == 0;
+  };
+  return same(x.tracked, y.tracked) && same(x.status, y.status) && same(x.corners, y.corners) && same(x.results, y.results);
+}
+}  // namespace
+
+TEST_CASE(
+    "cuda (emulated): a frame sends up its image and points, brings back lists only, pinned, in buffers it already "
+    "has, in 16 runtime calls") {
+  // #5's "data stays on the GPU": the previous pyramid is kept, the image goes up from pinned
+  // memory, only feature lists come back, and a frame in the steady state allocates nothing.
+  const SteadyFrame f = steadyFrame();
+  const cuemu::Stats& s = f.stats;
+  const std::size_t image = f.image_bytes, n = f.points;
   CHECK_MSG(s.bytes_to_device >= image && s.bytes_to_device <= image + 64 * n,
             s.bytes_to_device << " bytes up for a " << image << "-byte image and " << n << " points");
   // Back: per point its pixel and status (LK), pixel, result and flag (refinement); the
   // counters and the corners, with room for twice the last count and 256 more.
-  CHECK_MSG(s.bytes_to_host <= 20 * n + sizeof(Corner) * (2 * corners.size() + 256) + 64 && s.bytes_to_host < image / 10,
-            s.bytes_to_host << " bytes back for " << n << " points and " << corners.size() << " corners");
-  // The runtime calls a frame costs the host (#5's 0.1 ms): launches for the pyramid (one a
-  // level: 4), LK with its backward check and final tests (1), Harris (2) and the anchored
-  // refinement (1); one copy each way per call, the corners' count with the corners; one wait
-  // per call that returns results, and the staging buffer's event.
-  CHECK_MSG(s.launches == 8, s.launches << " launches");
-  CHECK_MSG(s.copies <= 6 && s.waits <= 4 && s.memsets <= 1 && s.events <= 1,
+  CHECK_MSG(s.bytes_to_host <= 20 * n + sizeof(Corner) * (2 * f.corners.size() + 256) + 64 && s.bytes_to_host < image / 10,
+            s.bytes_to_host << " bytes back for " << n << " points and " << f.corners.size() << " corners");
+  // The runtime calls a frame costs the host (#5's 0.1 ms): the pyramid as one graph (its
+  // upload and 4 kernels, one a level), launches for LK with its backward check and final
+  // tests (1), Harris (2) and the anchored refinement (1); one copy each way per call, the
+  // corners' count with the corners; one wait per call that returns results, and the staging
+  // buffer's event.
+  CHECK_MSG(s.graph_launches == 1 && s.graph_nodes == 5, s.graph_launches << " graph launches of " << s.graph_nodes << " nodes");
+  CHECK_MSG(s.launches == 4, s.launches << " launches");
+  CHECK_MSG(s.copies <= 5 && s.waits <= 4 && s.memsets <= 1 && s.events <= 1,
             s.copies << " copies, " << s.waits << " waits, " << s.memsets << " memsets, " << s.events << " events");
   CHECK_MSG(s.pageable_async_copies == 0, s.pageable_async_copies << " asynchronous copies from pageable memory");
-  CHECK_MSG(s.device_bytes_allocated == held,
-            "device memory " << held << " -> " << s.device_bytes_allocated << " bytes");
+  CHECK_MSG(s.device_bytes_allocated == f.held_before,
+            "device memory " << f.held_before << " -> " << s.device_bytes_allocated << " bytes");
   CHECK(s.bytes_device_to_device == 0);
-  CHECK(corners.size() > 50);
-  CHECK(std::count(results.begin(), results.end(), AnchorResult::Refined) > static_cast<long>(n / 2));
+  CHECK(f.corners.size() > 50);
+  CHECK(std::count(f.results.begin(), f.results.end(), AnchorResult::Refined) > static_cast<long>(n / 2));
+}
+
+TEST_CASE("cuda (emulated): without graphs, asked for or where the runtime cannot capture, the same bits in 20 calls") {
+  const SteadyFrame with = steadyFrame();
+  // The engine's switch, and the emulator's refusal to capture (the engine falls back).
+  for (const auto& [env, value] : {std::pair{"MCVIO_CUDA_GRAPHS", "0"}, std::pair{"MCVIO_CUDA_EMULATOR_NO_GRAPHS", "1"}}) {
+    setenv(env, value, 1);
+    const SteadyFrame without = steadyFrame();
+    unsetenv(env);
+    CHECK_MSG(sameBits(with, without), env);
+    CHECK_MSG(without.stats.graph_launches == 0 && without.stats.launches == 8,
+              env << ": " << without.stats.graph_launches << " graph launches, " << without.stats.launches << " launches");
+    CHECK_MSG(without.stats.copies <= 6, env << ": " << without.stats.copies << " copies");
+  }
 }
 #endif
 

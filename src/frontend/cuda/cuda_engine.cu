@@ -4,12 +4,17 @@
 // device; images go up from pinned memory; only point lists and corner lists come back. The
 // per-pixel and per-point arithmetic is the CPU path's (kernels.hpp), so both compute the same
 // numbers. Each runtime call costs the host a few microseconds of #5's 0.1 ms a frame, so a
-// frame makes few: one launch a pyramid level, one for all of LK (every level, both
-// directions, the final checks), two for Harris, one for the refinement, and one copy each
-// way per call (20 calls a frame in all, counted by the CPU emulator's tests).
+// frame makes few: the pyramid (upload and a kernel a level) as one CUDA graph, one launch
+// for all of LK (every level, both directions, the final checks), two for Harris, one for the
+// refinement, and one copy each way per call (16 calls a frame in all, 20 without the graph,
+// counted by the CPU emulator's tests).
 #include <cuda_runtime.h>
 
 #include <algorithm>
+#include <atomic>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -492,12 +497,16 @@ class CudaEngine final : public TrackerEngine {
       return ok;
     }();
     (void)blocking_sync;
+    const char* graphs = std::getenv("MCVIO_CUDA_GRAPHS");
+    graphs_on_ = !(graphs && std::string(graphs) == "0");
     check(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking), "cudaStreamCreate");
     check(cudaEventCreateWithFlags(&uploaded_, cudaEventDisableTiming | cudaEventBlockingSync), "cudaEventCreate");
   }
   ~CudaEngine() override {
     cudaStreamSynchronize(stream_);
     cudaEventDestroy(uploaded_);
+    for (auto& g : graphs_)
+      if (g.exec) cudaGraphExecDestroy(g.exec);
     freeStore();
     for (auto* pyr : {&pyr_[0], &pyr_[1]})
       for (auto& l : *pyr)
@@ -525,21 +534,8 @@ class CudaEngine final : public TrackerEngine {
     check(cudaEventSynchronize(uploaded_), "previous upload");
     staging_.reserve(image.pixels.size());
     std::memcpy(staging_.ptr, image.pixels.data(), image.pixels.size());
-    DeviceLevel& base = pyr[0];
-    check(cudaMemcpy2DAsync(base.origin(), static_cast<std::size_t>(base.stride), staging_.ptr, static_cast<std::size_t>(image.width),
-                            static_cast<std::size_t>(image.width), static_cast<std::size_t>(image.height), cudaMemcpyHostToDevice, stream_),
-          "upload");
+    if (!graphs_on_ || !launchPyramidGraph(image.width, image.height)) enqueuePyramid(pyr, image.width, image.height);
     check(cudaEventRecord(uploaded_, stream_), "upload event");
-    const dim3 block(32, 8);
-    for (int l = 0; l <= levels; ++l) {
-      DeviceLevel& d = pyr[static_cast<std::size_t>(l)];
-      const dim3 grid = grid2d(d.width + 2 * kB, d.height + 2 * kB, block);
-      if (l == 0)
-        MCVIO_LAUNCH(fillBorderKernel, grid, block, 0, stream_)(d);
-      else
-        MCVIO_LAUNCH(pyrDownKernel, grid, block, 0, stream_)(pyr[static_cast<std::size_t>(l - 1)], d);
-    }
-    check(cudaGetLastError(), "pyramid kernels");
   }
 
   void track(const std::vector<Point2f>& points, std::vector<Point2f>& estimates, std::vector<LkStatus>& status,
@@ -686,6 +682,71 @@ class CudaEngine final : public TrackerEngine {
   }
 
  private:
+  // The pyramid's work on the stream: the upload out of the staging buffer, the base level's
+  // border, a decimation (border included) a level.
+  void enqueuePyramid(std::vector<DeviceLevel>& pyr, int width, int height) {
+    DeviceLevel& base = pyr[0];
+    check(cudaMemcpy2DAsync(base.origin(), static_cast<std::size_t>(base.stride), staging_.ptr, static_cast<std::size_t>(width),
+                            static_cast<std::size_t>(width), static_cast<std::size_t>(height), cudaMemcpyHostToDevice, stream_),
+          "upload");
+    const dim3 block(32, 8);
+    for (std::size_t l = 0; l < pyr.size(); ++l) {
+      DeviceLevel& d = pyr[l];
+      const dim3 grid = grid2d(d.width + 2 * kB, d.height + 2 * kB, block);
+      if (l == 0)
+        MCVIO_LAUNCH(fillBorderKernel, grid, block, 0, stream_)(d);
+      else
+        MCVIO_LAUNCH(pyrDownKernel, grid, block, 0, stream_)(pyr[l - 1], d);
+    }
+    check(cudaGetLastError(), "pyramid kernels");
+  }
+
+  // The same work as one CUDA graph launch instead of a copy and a launch a level: a graph per
+  // pyramid buffer, captured again when the buffers it names change (another image size).
+  // False, with the graphs off for this engine and a one-line message, where the runtime
+  // cannot capture or instantiate it; the caller then enqueues the work itself.
+  bool launchPyramidGraph(int width, int height) {
+    auto& pyr = pyr_[cur_];
+    PyramidGraph& g = graphs_[cur_];
+    std::vector<std::uintptr_t> key{reinterpret_cast<std::uintptr_t>(staging_.ptr), static_cast<std::uintptr_t>(width),
+                                    static_cast<std::uintptr_t>(height)};
+    for (const auto& l : pyr) key.push_back(reinterpret_cast<std::uintptr_t>(l.data));
+    if (!g.exec || g.key != key) {
+      if (g.exec) cudaGraphExecDestroy(g.exec);
+      g.exec = nullptr;
+      // Thread-local: the other cameras' engines may allocate on their threads meanwhile.
+      if (cudaStreamBeginCapture(stream_, cudaStreamCaptureModeThreadLocal) != cudaSuccess) return graphsOff("capture");
+      cudaGraph_t graph = nullptr;
+      try {
+        enqueuePyramid(pyr, width, height);
+      } catch (const std::exception&) {
+        cudaStreamEndCapture(stream_, &graph);
+        if (graph) cudaGraphDestroy(graph);
+        return graphsOff("the pyramid's capture");
+      }
+      if (cudaStreamEndCapture(stream_, &graph) != cudaSuccess || !graph) return graphsOff("the end of the capture");
+      const cudaError_t e = cudaGraphInstantiate(&g.exec, graph, 0);
+      cudaGraphDestroy(graph);
+      if (e != cudaSuccess) {
+        g.exec = nullptr;
+        return graphsOff("instantiation");
+      }
+      g.key = std::move(key);
+    }
+    check(cudaGraphLaunch(g.exec, stream_), "pyramid graph");
+    return true;
+  }
+
+  bool graphsOff(const char* where) {
+    const cudaError_t e = cudaGetLastError();  // no stale error for the next check
+    graphs_on_ = false;
+    static std::atomic<bool> said{false};
+    if (!said.exchange(true))
+      std::fprintf(stderr, "mcvio: CUDA graphs unavailable (%s failed: %s); the pyramid's kernels are launched one by one\n", where,
+                   cudaGetErrorString(e));
+    return false;
+  }
+
   // One anchor call's buffer, the same on both sides: the slots (padded to 8 bytes), the
   // points (refined in place), the verdicts and the flags (validity or spent), end to end.
   struct JobLayout {
@@ -755,6 +816,12 @@ class CudaEngine final : public TrackerEngine {
   cudaStream_t stream_{};
   cudaEvent_t uploaded_{};  // recorded after each image's copy out of staging_
   std::vector<DeviceLevel> pyr_[2];
+  struct PyramidGraph {
+    cudaGraphExec_t exec = nullptr;
+    std::vector<std::uintptr_t> key;  // the staging buffer, the image size, the levels' buffers
+  };
+  PyramidGraph graphs_[2];  // one per pyramid buffer
+  bool graphs_on_ = true;   // MCVIO_CUDA_GRAPHS=0 turns them off (to measure what they save)
   int cur_ = 0;
   PinnedBuffer<std::uint8_t> staging_;
   PinnedBuffer<unsigned char> lk_host_;  // track(): points and predictions up, results and statuses back

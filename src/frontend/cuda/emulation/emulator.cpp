@@ -9,10 +9,13 @@
 #include <atomic>
 #include <cstdlib>
 #include <exception>
+#include <functional>
+#include <memory>
 #include <map>
 #include <mutex>
 #include <set>
 #include <sstream>
+#include <thread>
 #include <stdexcept>
 #include <vector>
 
@@ -476,10 +479,24 @@ struct Allocation {
   bool device;  // else pinned host memory
 };
 
+// A graph: its nodes in the order they were captured (each stream's work runs in order, and
+// the engine captures one stream at a time, so the order is the dependency).
+struct Graph {
+  std::vector<std::function<void()>> nodes;
+};
+struct Capture {
+  std::shared_ptr<Graph> graph = std::make_shared<Graph>();
+  cudaStreamCaptureMode mode = cudaStreamCaptureModeGlobal;
+  std::thread::id thread;
+  bool invalidated = false;
+};
+
 struct Runtime {
   std::mutex m;
   std::map<const unsigned char*, Allocation> allocations;  // by start address
   std::set<const void*> streams, events;
+  std::map<const void*, Capture> captures;  // by stream
+  std::map<const void*, std::shared_ptr<Graph>> graphs, execs;
   Stats stats;
 };
 Runtime& runtime() {
@@ -530,11 +547,11 @@ void checkSide(const char* call, const char* side, const void* p, std::size_t by
   }
 }
 
-void countCopy(cudaMemcpyKind kind, std::size_t bytes, const void* host_side) {
+void countCopy(cudaMemcpyKind kind, std::size_t bytes, const void* host_side, bool graph_node = false) {
   Runtime& r = runtime();
   const bool pageable = kind != cudaMemcpyDeviceToDevice && bytes > 0 && !isPinned(host_side, 1);
   std::lock_guard<std::mutex> lock(r.m);
-  ++r.stats.copies;
+  ++(graph_node ? r.stats.graph_nodes : r.stats.copies);
   if (kind == cudaMemcpyHostToDevice) r.stats.bytes_to_device += bytes;
   if (kind == cudaMemcpyDeviceToHost) r.stats.bytes_to_host += bytes;
   if (kind == cudaMemcpyDeviceToDevice) r.stats.bytes_device_to_device += bytes;
@@ -545,6 +562,34 @@ void countCopy(cudaMemcpyKind kind, std::size_t bytes, const void* host_side) {
 cudaError_t record(cudaError_t e) {
   if (e != cudaSuccess) t_last_error = e;
   return e;
+}
+
+// What a capture may not contain. A call made while this thread captures in global or
+// thread-local mode that a capture forbids (a wait, an allocation) invalidates the capture
+// and fails, as the runtime's do; `stream`, if given, is checked for being captured itself.
+cudaError_t forbiddenInCapture(const void* stream) {
+  Runtime& r = runtime();
+  std::lock_guard<std::mutex> lock(r.m);
+  bool hit = false;
+  for (auto& [s, c] : r.captures)
+    if ((stream && s == stream) || (c.mode != cudaStreamCaptureModeRelaxed && c.thread == std::this_thread::get_id())) {
+      c.invalidated = true;
+      hit = true;
+    }
+  return hit ? cudaErrorStreamCaptureUnsupported : cudaSuccess;
+}
+
+// Adds a node to the capture of `stream`.
+void addNode(const void* stream, std::function<void()> node) {
+  Runtime& r = runtime();
+  std::lock_guard<std::mutex> lock(r.m);
+  r.captures.at(stream).graph->nodes.push_back(std::move(node));
+}
+
+void invalidateCapture(const void* stream) {
+  Runtime& r = runtime();
+  std::lock_guard<std::mutex> lock(r.m);
+  if (auto it = r.captures.find(stream); it != r.captures.end()) it->second.invalidated = true;
 }
 
 // The device's flags, and whether its context exists yet (the first allocation, stream or
@@ -675,13 +720,38 @@ void checkKernelPointer(const char* kernel, std::size_t index, const void* p) {
                          ", not device memory");
 }
 
-void runGrid(const char* kernel, dim3 grid, dim3 block, std::size_t shared_bytes, void (*body)(void*), void* arg) {
+namespace {
+bool launchable(dim3 grid, dim3 block, std::size_t shared_bytes) {
+  const unsigned long long threads = static_cast<unsigned long long>(block.x) * block.y * block.z;
+  return !(grid.x == 0 || grid.y == 0 || grid.z == 0 || grid.y > 65535 || grid.z > 65535 || threads == 0 ||
+           threads > kMaxThreadsPerBlock || block.z > 64 || shared_bytes > kMaxSharedBytes);
+}
+}  // namespace
+
+bool capturing(const void* stream) {
+  if (!stream) return false;
+  Runtime& r = runtime();
+  std::lock_guard<std::mutex> lock(r.m);
+  return r.captures.count(stream) > 0;
+}
+
+void captureLaunch(const void* stream, const char* kernel, dim3 grid, dim3 block, std::size_t shared_bytes,
+                   std::function<void()> node) {
+  if (t_sched) throw std::logic_error(std::string("CUDA emulator: kernel ") + kernel + " launched from inside a kernel");
+  if (!launchable(grid, block, shared_bytes)) {
+    t_last_error = cudaErrorInvalidConfiguration;
+    invalidateCapture(stream);
+    return;
+  }
+  addNode(stream, std::move(node));
+}
+
+void runGrid(const char* kernel, dim3 grid, dim3 block, std::size_t shared_bytes, void (*body)(void*), void* arg,
+             bool graph_node) {
   if (t_sched)
     throw std::logic_error(std::string("CUDA emulator: kernel ") + kernel + " launched from inside a kernel");
   const unsigned long long threads = static_cast<unsigned long long>(block.x) * block.y * block.z;
-  const bool bad = grid.x == 0 || grid.y == 0 || grid.z == 0 || grid.y > 65535 || grid.z > 65535 || threads == 0 ||
-                   threads > kMaxThreadsPerBlock || block.z > 64 || shared_bytes > kMaxSharedBytes;
-  if (bad) {
+  if (!launchable(grid, block, shared_bytes)) {
     t_last_error = cudaErrorInvalidConfiguration;  // as a launch reports it: at the next cudaGetLastError
     return;
   }
@@ -700,7 +770,7 @@ void runGrid(const char* kernel, dim3 grid, dim3 block, std::size_t shared_bytes
       for (unsigned x = 0; x < grid.x; ++x) runBlock(s, grid, block, dim3(x, y, z));
   Runtime& r = runtime();
   std::lock_guard<std::mutex> lock(r.m);
-  ++r.stats.launches;
+  ++(graph_node ? r.stats.graph_nodes : r.stats.launches);
   r.stats.threads += static_cast<std::size_t>(threads) * grid.x * grid.y * grid.z;
 }
 
@@ -740,21 +810,45 @@ const char* cudaGetErrorString(cudaError_t e) {
       return "invalid resource handle";
     case cudaErrorSetOnActiveProcess:
       return "cannot set while device is active in this process";
+    case cudaErrorIllegalState:
+      return "the operation is not permitted in the current state";
+    case cudaErrorStreamCaptureUnsupported:
+      return "operation not permitted when stream is capturing";
+    case cudaErrorStreamCaptureInvalidated:
+      return "operation failed due to a previous error during capture";
   }
   return "unknown error";
 }
+// Allocations and frees are not allowed while this thread captures (but in relaxed mode).
 cudaError_t cudaMalloc(void** p, std::size_t bytes) {
+  if (const auto e = cuemu::forbiddenInCapture(nullptr); e != cudaSuccess) return cuemu::record(e);
   return cuemu::record(cuemu::allocate(p, bytes, true));
 }
 cudaError_t cudaFree(void* p) {
+  if (const auto e = cuemu::forbiddenInCapture(nullptr); e != cudaSuccess) return cuemu::record(e);
   return cuemu::record(cuemu::release(p, true, "cudaFree"));
 }
 cudaError_t cudaMallocHost(void** p, std::size_t bytes) {
+  if (const auto e = cuemu::forbiddenInCapture(nullptr); e != cudaSuccess) return cuemu::record(e);
   return cuemu::record(cuemu::allocate(p, bytes, false));
 }
 cudaError_t cudaFreeHost(void* p) {
+  if (const auto e = cuemu::forbiddenInCapture(nullptr); e != cudaSuccess) return cuemu::record(e);
   return cuemu::record(cuemu::release(p, false, "cudaFreeHost"));
 }
+
+namespace {
+// On a captured stream a copy becomes a node; its host side must be pinned there.
+bool capturedCopy(cudaStream_t s, cudaMemcpyKind kind, const void* host_side, std::size_t bytes, std::function<void()> copy) {
+  if (!cuemu::detail::capturing(s)) return false;
+  if (kind != cudaMemcpyDeviceToDevice && bytes > 0 && !cuemu::isPinned(host_side, 1)) {
+    cuemu::invalidateCapture(s);
+    throw std::logic_error("CUDA emulator: a copy from pageable host memory cannot be captured into a graph");
+  }
+  cuemu::addNode(s, std::move(copy));
+  return true;
+}
+}  // namespace
 
 cudaError_t cudaMemcpyAsync(void* dst, const void* src, std::size_t bytes, cudaMemcpyKind kind, cudaStream_t s) {
   if (const auto e = checkHandle(cuemu::runtime().streams, s, true); e != cudaSuccess) return cuemu::record(e);
@@ -762,8 +856,12 @@ cudaError_t cudaMemcpyAsync(void* dst, const void* src, std::size_t bytes, cudaM
     return cuemu::record(cudaErrorInvalidValue);
   cuemu::checkSide("cudaMemcpyAsync", "destination", dst, bytes, kind != cudaMemcpyDeviceToHost);
   cuemu::checkSide("cudaMemcpyAsync", "source", src, bytes, kind != cudaMemcpyHostToDevice);
-  if (bytes > 0) std::memmove(dst, src, bytes);
-  cuemu::countCopy(kind, bytes, kind == cudaMemcpyHostToDevice ? src : dst);
+  const void* host_side = kind == cudaMemcpyHostToDevice ? src : dst;
+  auto copy = [=](bool graph_node) {
+    if (bytes > 0) std::memmove(dst, src, bytes);
+    cuemu::countCopy(kind, bytes, host_side, graph_node);
+  };
+  if (!capturedCopy(s, kind, host_side, bytes, [copy] { copy(true); })) copy(false);
   return cudaSuccess;
 }
 
@@ -777,18 +875,30 @@ cudaError_t cudaMemcpy2DAsync(void* dst, std::size_t dpitch, const void* src, st
   cuemu::checkSide("cudaMemcpy2DAsync", "destination", dst, (height - 1) * dpitch + width,
                    kind != cudaMemcpyDeviceToHost);
   cuemu::checkSide("cudaMemcpy2DAsync", "source", src, (height - 1) * spitch + width, kind != cudaMemcpyHostToDevice);
-  for (std::size_t y = 0; y < height; ++y)
-    std::memmove(static_cast<unsigned char*>(dst) + y * dpitch, static_cast<const unsigned char*>(src) + y * spitch,
-                 width);
-  cuemu::countCopy(kind, width * height, kind == cudaMemcpyHostToDevice ? src : dst);
+  const void* host_side = kind == cudaMemcpyHostToDevice ? src : dst;
+  auto copy = [=](bool graph_node) {
+    for (std::size_t y = 0; y < height; ++y)
+      std::memmove(static_cast<unsigned char*>(dst) + y * dpitch, static_cast<const unsigned char*>(src) + y * spitch,
+                   width);
+    cuemu::countCopy(kind, width * height, host_side, graph_node);
+  };
+  if (!capturedCopy(s, kind, host_side, width * height, [copy] { copy(true); })) copy(false);
   return cudaSuccess;
 }
 
 cudaError_t cudaMemsetAsync(void* dst, int value, std::size_t bytes, cudaStream_t s) {
   if (const auto e = checkHandle(cuemu::runtime().streams, s, true); e != cudaSuccess) return cuemu::record(e);
   cuemu::checkSide("cudaMemsetAsync", "destination", dst, bytes, true);
-  if (bytes > 0) std::memset(dst, value, bytes);
-  cuemu::count(&cuemu::Stats::memsets);
+  auto set = [=] {
+    if (bytes > 0) std::memset(dst, value, bytes);
+  };
+  if (!capturedCopy(s, cudaMemcpyDeviceToDevice, nullptr, 0, [set] {
+        set();
+        cuemu::count(&cuemu::Stats::graph_nodes);
+      })) {
+    set();
+    cuemu::count(&cuemu::Stats::memsets);
+  }
   return cudaSuccess;
 }
 
@@ -821,6 +931,7 @@ cudaError_t cudaStreamDestroy(cudaStream_t s) {
 }
 cudaError_t cudaStreamSynchronize(cudaStream_t s) {
   cuemu::count(&cuemu::Stats::waits);
+  if (const auto e = cuemu::forbiddenInCapture(s); e != cudaSuccess) return cuemu::record(e);
   return cuemu::record(checkHandle(cuemu::runtime().streams, s, true));
 }
 cudaError_t cudaEventCreateWithFlags(cudaEvent_t* e, unsigned) {
@@ -831,10 +942,87 @@ cudaError_t cudaEventDestroy(cudaEvent_t e) {
 }
 cudaError_t cudaEventRecord(cudaEvent_t e, cudaStream_t s) {
   cuemu::count(&cuemu::Stats::events);
+  // Events inside a capture (graph dependencies on a GPU) are not emulated: refused.
+  if (cuemu::detail::capturing(s)) {
+    cuemu::invalidateCapture(s);
+    return cuemu::record(cudaErrorStreamCaptureUnsupported);
+  }
   if (const auto r = checkHandle(cuemu::runtime().streams, s, true); r != cudaSuccess) return cuemu::record(r);
   return cuemu::record(checkHandle(cuemu::runtime().events, e, false));
 }
 cudaError_t cudaEventSynchronize(cudaEvent_t e) {
   cuemu::count(&cuemu::Stats::waits);
+  if (const auto r = cuemu::forbiddenInCapture(nullptr); r != cudaSuccess) return cuemu::record(r);
   return cuemu::record(checkHandle(cuemu::runtime().events, e, false));
+}
+
+// ---- Graphs ------------------------------------------------------------------------------
+
+cudaError_t cudaStreamBeginCapture(cudaStream_t s, cudaStreamCaptureMode mode) {
+  if (!s || checkHandle(cuemu::runtime().streams, s, false) != cudaSuccess) return cuemu::record(cudaErrorInvalidValue);
+  // MCVIO_CUDA_EMULATOR_NO_GRAPHS=1: a runtime that cannot capture, for the engine's fallback.
+  if (std::getenv("MCVIO_CUDA_EMULATOR_NO_GRAPHS")) return cuemu::record(cudaErrorStreamCaptureUnsupported);
+  auto& r = cuemu::runtime();
+  std::lock_guard<std::mutex> lock(r.m);
+  if (r.captures.count(s)) return cuemu::record(cudaErrorIllegalState);
+  cuemu::Capture c;
+  c.mode = mode;
+  c.thread = std::this_thread::get_id();
+  r.captures.emplace(s, std::move(c));
+  return cudaSuccess;
+}
+
+cudaError_t cudaStreamEndCapture(cudaStream_t s, cudaGraph_t* graph) {
+  if (!graph) return cuemu::record(cudaErrorInvalidValue);
+  *graph = nullptr;
+  auto& r = cuemu::runtime();
+  std::lock_guard<std::mutex> lock(r.m);
+  auto it = r.captures.find(s);
+  if (it == r.captures.end()) return cuemu::record(cudaErrorIllegalState);
+  cuemu::Capture c = std::move(it->second);
+  r.captures.erase(it);
+  if (c.invalidated) return cuemu::record(cudaErrorStreamCaptureInvalidated);
+  *graph = reinterpret_cast<cudaGraph_t>(c.graph.get());
+  r.graphs[c.graph.get()] = c.graph;
+  return cudaSuccess;
+}
+
+cudaError_t cudaGraphInstantiate(cudaGraphExec_t* exec, cudaGraph_t graph, unsigned long long) {
+  if (!exec) return cuemu::record(cudaErrorInvalidValue);
+  auto& r = cuemu::runtime();
+  std::lock_guard<std::mutex> lock(r.m);
+  auto it = r.graphs.find(graph);
+  if (it == r.graphs.end()) return cuemu::record(cudaErrorInvalidValue);
+  auto copy = std::make_shared<cuemu::Graph>(*it->second);  // an executable graph outlives its graph
+  r.execs[copy.get()] = copy;
+  *exec = reinterpret_cast<cudaGraphExec_t>(copy.get());
+  return cudaSuccess;
+}
+
+cudaError_t cudaGraphLaunch(cudaGraphExec_t exec, cudaStream_t s) {
+  std::shared_ptr<cuemu::Graph> g;
+  {
+    auto& r = cuemu::runtime();
+    std::lock_guard<std::mutex> lock(r.m);
+    auto it = r.execs.find(exec);
+    if (it == r.execs.end()) return cuemu::record(cudaErrorInvalidValue);
+    if (r.captures.count(s)) return cuemu::record(cudaErrorStreamCaptureUnsupported);  // child graphs not emulated
+    g = it->second;
+    ++r.stats.graph_launches;
+  }
+  if (checkHandle(cuemu::runtime().streams, s, true) != cudaSuccess) return cuemu::record(cudaErrorInvalidResourceHandle);
+  for (const auto& node : g->nodes) node();
+  return cudaSuccess;
+}
+
+cudaError_t cudaGraphDestroy(cudaGraph_t graph) {
+  auto& r = cuemu::runtime();
+  std::lock_guard<std::mutex> lock(r.m);
+  return r.graphs.erase(graph) ? cudaSuccess : cuemu::record(cudaErrorInvalidValue);
+}
+
+cudaError_t cudaGraphExecDestroy(cudaGraphExec_t exec) {
+  auto& r = cuemu::runtime();
+  std::lock_guard<std::mutex> lock(r.m);
+  return r.execs.erase(exec) ? cudaSuccess : cuemu::record(cudaErrorInvalidValue);
 }

@@ -20,11 +20,17 @@
 // It also counts what crosses the bus (bytes each way, asynchronous copies from pageable
 // host memory) so tests can hold the engine to "only feature lists come back".
 //
+// Graphs are captured from a stream (launches and copies recorded, not run; what a capture may
+// not contain — a wait, an allocation, a copy from pageable memory — invalidates it, as on a
+// GPU) and replayed in order by cudaGraphLaunch.
+//
 // Not emulated: concurrency between streams (launches and copies run at once, in program
 // order), timing, texture/constant memory, static __shared__ arrays, atomics across OS threads.
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <functional>
+#include <memory>
 #include <string>
 #include <tuple>
 #include <type_traits>
@@ -62,6 +68,8 @@ struct Stats {
   std::size_t memsets = 0;  ///< cudaMemsetAsync calls
   std::size_t waits = 0;    ///< cudaStreamSynchronize and cudaEventSynchronize calls
   std::size_t events = 0;   ///< cudaEventRecord calls
+  std::size_t graph_launches = 0;  ///< cudaGraphLaunch calls
+  std::size_t graph_nodes = 0;     ///< kernels and copies run by those graphs (not calls of their own)
   std::size_t bytes_to_device = 0;
   std::size_t bytes_to_host = 0;
   std::size_t bytes_device_to_device = 0;
@@ -78,8 +86,17 @@ unsigned deviceFlags();
 constexpr unsigned kScheduleBlockingSync = 0x04;  ///< cudaDeviceScheduleBlockingSync
 
 namespace detail {
-/// Runs `body(arg)` once per thread of the grid, block after block.
-void runGrid(const char* kernel, dim3 grid, dim3 block, std::size_t shared_bytes, void (*body)(void*), void* arg);
+/// Runs `body(arg)` once per thread of the grid, block after block (`graph_node`: as a node of
+/// a graph being launched, not a launch call of its own).
+void runGrid(const char* kernel, dim3 grid, dim3 block, std::size_t shared_bytes, void (*body)(void*), void* arg,
+             bool graph_node);
+/// Whether `stream` is being captured into a graph: launches and copies on it are then recorded
+/// as the graph's nodes instead of run.
+bool capturing(const void* stream);
+/// Records a launch into the graph `stream` is captured into, if the launch is one a GPU would
+/// take (else, as a GPU does, the capture is invalidated and the error left for cudaGetLastError).
+void captureLaunch(const void* stream, const char* kernel, dim3 grid, dim3 block, std::size_t shared_bytes,
+                   std::function<void()> node);
 /// Throws std::logic_error naming the kernel and argument where `p` is neither null nor device memory.
 void checkKernelPointer(const char* kernel, std::size_t index, const void* p);
 }  // namespace detail
@@ -90,26 +107,38 @@ template <typename... P>
 class Launcher {
  public:
   template <typename S>
-  Launcher(const char* name, void (*kernel)(P...), dim3 grid, dim3 block, std::size_t shared, S /*stream*/)
-      : name_(name), kernel_(kernel), grid_(grid), block_(block), shared_(shared) {}
+  Launcher(const char* name, void (*kernel)(P...), dim3 grid, dim3 block, std::size_t shared, S stream)
+      : name_(name), kernel_(kernel), grid_(grid), block_(block), shared_(shared), stream_(static_cast<const void*>(stream)) {}
 
   void operator()(P... args) const {
-    std::tuple<P...> copy(args...);
-    checkPointers(copy, std::index_sequence_for<P...>{});
+    auto copy = std::make_shared<std::tuple<P...>>(args...);
+    checkPointers(*copy, std::index_sequence_for<P...>{});
+    if (detail::capturing(stream_)) {
+      detail::captureLaunch(stream_, name_, grid_, block_, shared_,
+                            [name = name_, kernel = kernel_, grid = grid_, block = block_, shared = shared_, copy] {
+                              run(name, kernel, grid, block, shared, *copy, true);
+                            });
+      return;
+    }
+    run(name_, kernel_, grid_, block_, shared_, *copy, false);
+  }
+
+ private:
+  static void run(const char* name, void (*kernel)(P...), dim3 grid, dim3 block, std::size_t shared, std::tuple<P...>& args,
+                  bool graph_node) {
     struct Job {
       void (*kernel)(P...);
       std::tuple<P...>* args;
-    } job{kernel_, &copy};
+    } job{kernel, &args};
     detail::runGrid(
-        name_, grid_, block_, shared_,
+        name, grid, block, shared,
         [](void* j) {
           auto* jb = static_cast<Job*>(j);
           std::apply(jb->kernel, *jb->args);  // by value: each thread gets its own copies
         },
-        &job);
+        &job, graph_node);
   }
 
- private:
   template <typename Tuple, std::size_t... I>
   void checkPointers(const Tuple& t, std::index_sequence<I...>) const {
     (checkOne(I, std::get<I>(t)), ...);
@@ -123,6 +152,7 @@ class Launcher {
   void (*kernel_)(P...);
   dim3 grid_, block_;
   std::size_t shared_;
+  const void* stream_;
 };
 template <typename S, typename... P>
 Launcher(const char*, void (*)(P...), dim3, dim3, std::size_t, S) -> Launcher<P...>;
