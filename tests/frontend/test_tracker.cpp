@@ -513,12 +513,14 @@ TEST(Frontend, SimulatedSequenceTracksWithSubpixelError) {
 struct EngineAgreement {
   std::size_t features = 0, same = 0, refreshed = 0;
 };
-EngineAgreement cpuAgainstEmulatedCuda(const OneCamera& run) {
+EngineAgreement cpuAgainstEmulatedCuda(const OneCamera& run, const std::string& profile) {
   const CameraConfig& cc = run.cfg.cameras[0];
+  FrontendOptions options = run.cfg.frontend;
+  EXPECT_TRUE(applyFrontendProfile(options, profile));
   auto setup = [&] {
     TrackerSetup s;
     s.model = cc.makeModel();
-    s.options = run.cfg.frontend;
+    s.options = options;
     s.ids = std::make_shared<FeatureIdSource>();
     return s;
   };
@@ -550,18 +552,21 @@ EngineAgreement cpuAgainstEmulatedCuda(const OneCamera& run) {
 TEST(CudaTracker, TheCudaEngineRunByTheEmulatorTracksAsTheCpuEngineDoes) {
   // The whole tracker — prediction, masks, RANSAC, spacing, quad-tree, anchors — around the
   // CUDA engine's kernels against the same tracker around the CPU engine: on euroc-like
-  // (pinhole, no mask) and on the helmet's 190-degree fisheye (the image circle's mask goes
-  // to the device, Harris honours it there). The engines' results differ by float rounding
-  // (sums in another order: LK within 0.05 px, Harris responses to 1e-5), which can flip a tie
-  // between two corners; so nearly every feature, not every one, must have the same id at the
-  // same pixel in both (on these sequences all do: 3,150 of 3,150 and 2,250 of 2,250).
-  for (const auto& [scenario, seconds, min_features] :
-       {std::tuple{"euroc-like", 1.0, 2000u}, std::tuple{"helmet-fisheye", 0.6, 1000u}}) {
+  // (pinhole, no mask) in both profiles (the fast one: no anchors, the backward check on
+  // level 1) and on the helmet's 190-degree fisheye (the image circle's mask goes to the
+  // device, Harris honours it there). The engines' results differ by float rounding (sums in
+  // another order: LK within 0.05 px, Harris responses to 1e-5), which can flip a tie between
+  // two corners; so nearly every feature, not every one, must have the same id at the same
+  // pixel in both (on these sequences all do: 150 features in each of 21 and 15 frames).
+  for (const auto& [scenario, seconds, profile, min_features] :
+       {std::tuple{"euroc-like", 1.0, "accurate", 2000u}, std::tuple{"euroc-like", 1.0, "fast", 2000u},
+        std::tuple{"helmet-fisheye", 0.6, "accurate", 1000u}}) {
     const OneCamera run = oneCameraOf(scenario, seconds, "frontend_cuda_emulated");
-    const EngineAgreement r = cpuAgainstEmulatedCuda(run);
-    EXPECT_GT(r.features, min_features) << scenario;
-    EXPECT_GT(r.refreshed, 5u) << scenario;  // new corners were detected and selected along the way
-    EXPECT_GE(static_cast<double>(r.same), 0.97 * static_cast<double>(r.features)) << scenario << ": " << r.same << " of " << r.features;
+    const EngineAgreement r = cpuAgainstEmulatedCuda(run, profile);
+    EXPECT_GT(r.features, min_features) << scenario << " " << profile;
+    EXPECT_GT(r.refreshed, 5u) << scenario << " " << profile;  // new corners were detected and selected along the way
+    EXPECT_GE(static_cast<double>(r.same), 0.97 * static_cast<double>(r.features))
+        << scenario << " " << profile << ": " << r.same << " of " << r.features;
     fs::remove_all(run.dir);
   }
 }
