@@ -11,6 +11,7 @@
 #include <cuda_runtime.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <cstdio>
@@ -516,6 +517,9 @@ class CudaEngine final : public TrackerEngine {
   const char* name() const override { return "cuda"; }
 
   void pushImage(const ImageU8& image, int levels) override {
+    // Kernels take a pyramid by value (PyramidView), and its graph's key holds every level.
+    if (levels < 0 || levels + 1 > kMaxLevels)
+      throw std::runtime_error("CUDA engine: " + std::to_string(levels) + " pyramid levels (0 to " + std::to_string(kMaxLevels - 1) + ")");
     cur_ ^= 1;
     auto& pyr = pyr_[cur_];
     pyr.resize(static_cast<std::size_t>(levels) + 1);
@@ -708,9 +712,9 @@ class CudaEngine final : public TrackerEngine {
   bool launchPyramidGraph(int width, int height) {
     auto& pyr = pyr_[cur_];
     PyramidGraph& g = graphs_[cur_];
-    std::vector<std::uintptr_t> key{reinterpret_cast<std::uintptr_t>(staging_.ptr), static_cast<std::uintptr_t>(width),
-                                    static_cast<std::uintptr_t>(height)};
-    for (const auto& l : pyr) key.push_back(reinterpret_cast<std::uintptr_t>(l.data));
+    PyramidGraph::Key key{reinterpret_cast<std::uintptr_t>(staging_.ptr), static_cast<std::uintptr_t>(width),
+                          static_cast<std::uintptr_t>(height)};
+    for (std::size_t l = 0; l < pyr.size(); ++l) key[3 + l] = reinterpret_cast<std::uintptr_t>(pyr[l].data);
     if (!g.exec || g.key != key) {
       if (g.exec) cudaGraphExecDestroy(g.exec);
       g.exec = nullptr;
@@ -731,7 +735,7 @@ class CudaEngine final : public TrackerEngine {
         g.exec = nullptr;
         return graphsOff("instantiation");
       }
-      g.key = std::move(key);
+      g.key = key;
     }
     check(cudaGraphLaunch(g.exec, stream_), "pyramid graph");
     return true;
@@ -814,18 +818,21 @@ class CudaEngine final : public TrackerEngine {
   PinnedBuffer<std::uint8_t> job_host_;  // anchor calls (jobLayout)
   DeviceBuffer<std::uint8_t> job_dev_;
   cudaStream_t stream_{};
-  cudaEvent_t uploaded_{};  // recorded after each image's copy out of staging_
+  cudaEvent_t uploaded_{};  // recorded after each image's pyramid work (its copy out of staging_ first)
   std::vector<DeviceLevel> pyr_[2];
   struct PyramidGraph {
+    // The staging buffer, the image size, the levels' buffers (unused levels 0): checked
+    // every frame, so a fixed array rather than a vector to build.
+    using Key = std::array<std::uintptr_t, 3 + kMaxLevels>;
     cudaGraphExec_t exec = nullptr;
-    std::vector<std::uintptr_t> key;  // the staging buffer, the image size, the levels' buffers
+    Key key{};
   };
   PyramidGraph graphs_[2];  // one per pyramid buffer
   bool graphs_on_ = true;   // MCVIO_CUDA_GRAPHS=0 turns them off (to measure what they save)
   int cur_ = 0;
   PinnedBuffer<std::uint8_t> staging_;
-  PinnedBuffer<unsigned char> lk_host_;  // track(): points and predictions up, results and statuses back
-  DeviceBuffer<unsigned char> lk_dev_;
+  PinnedBuffer<std::uint8_t> lk_host_;  // track(): points and predictions up, results and statuses back
+  DeviceBuffer<std::uint8_t> lk_dev_;
   PinnedBuffer<std::uint8_t> host_detected_;  // detect(): the counters, then the corners
   DeviceBuffer<float> response_;
   DeviceBuffer<std::uint8_t> detected_;
