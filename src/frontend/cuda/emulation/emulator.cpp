@@ -10,13 +10,13 @@
 #include <cstdlib>
 #include <exception>
 #include <functional>
-#include <memory>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <sstream>
-#include <thread>
 #include <stdexcept>
+#include <thread>
 #include <vector>
 
 // On x86-64 and 64-bit ARM fibers switch in a few instructions; elsewhere (or with
@@ -187,14 +187,41 @@ const char* stateName(State s) {
   return "?";
 }
 
-struct Fiber {
+// Where a switch left off: the saved stack pointer (or ucontext).
+struct Context {
   void* sp = nullptr;
 #if !CUEMU_ASM_SWITCH
   ucontext_t uc{};
 #endif
+};
+
+// Leaves `from` for `to`. AddressSanitizer is told of the stack that comes next (`to_bottom`,
+// `to_size`) and keeps `from`'s fake frames in *fake (fake null: `from` never comes back);
+// back in `from`, it reports the stack it came from in *came_bottom / *came_size, if asked.
+void jump(Context& from, const Context& to, void** fake, const void* to_bottom, std::size_t to_size,
+          const void** came_bottom, std::size_t* came_size) {
+#if CUEMU_ASAN
+  __sanitizer_start_switch_fiber(fake, to_bottom, to_size);
+#else
+  (void)to_bottom, (void)to_size, (void)came_bottom, (void)came_size;
+#endif
+#if CUEMU_ASM_SWITCH
+  cuemu_switch(&from.sp, to.sp);
+#else
+  swapcontext(&from.uc, &to.uc);
+#endif
+#if CUEMU_ASAN
+  __sanitizer_finish_switch_fiber(fake ? *fake : nullptr, came_bottom, came_size);
+#else
+  (void)fake;
+#endif
+}
+
+struct Fiber {
+  Context context;
   Stack stack;
   ThreadContext ctx;
-  int lane = 0, warp = 0;
+  int lane = 0;
   State state = State::Ready;
   bool started = false;
   unsigned mask = 0;
@@ -204,10 +231,7 @@ struct Fiber {
 };
 
 struct Scheduler {
-  void* sp = nullptr;
-#if !CUEMU_ASM_SWITCH
-  ucontext_t uc{};
-#endif
+  Context context;
   const char* kernel = "";
   void (*body)(void*) = nullptr;
   void* arg = nullptr;
@@ -243,19 +267,8 @@ Fiber& runningFiber(const char* what) {
 
 void switchToScheduler(Fiber& f, bool exiting) {
   Scheduler& s = *t_sched;
-#if CUEMU_ASAN
-  __sanitizer_start_switch_fiber(exiting ? nullptr : &f.fake_stack, s.main_bottom, s.main_size);
-#else
-  (void)exiting;
-#endif
-#if CUEMU_ASM_SWITCH
-  cuemu_switch(&f.sp, s.sp);
-#else
-  swapcontext(&f.uc, &s.uc);
-#endif
-#if CUEMU_ASAN
-  __sanitizer_finish_switch_fiber(f.fake_stack, &s.main_bottom, &s.main_size);
-#endif
+  jump(f.context, s.context, exiting ? nullptr : &f.fake_stack, s.main_bottom, s.main_size, &s.main_bottom,
+       &s.main_size);
 }
 
 void cuemuFiberMain(Fiber* f) {
@@ -299,7 +312,7 @@ void resume(Scheduler& s, Fiber& f) {
     frame[4] = reinterpret_cast<std::uint64_t>(&f);                  // r12: its argument
     frame[5] = frame[6] = 0;                                         // rbx, rbp
     frame[7] = reinterpret_cast<std::uint64_t>(&cuemu_fiber_start);  // return address
-    f.sp = frame;
+    f.context.sp = frame;
 #elif CUEMU_ASM_SWITCH == 2
     // x19 (argument), x20 (entry), x21-x28, x29 (frame pointer: none), x30 (return into
     // cuemu_fiber_start), d8-d15; the stack pointer ends at the 16-byte aligned top.
@@ -308,30 +321,21 @@ void resume(Scheduler& s, Fiber& f) {
     frame[0] = reinterpret_cast<std::uint64_t>(&f);
     frame[1] = reinterpret_cast<std::uint64_t>(&cuemuFiberMain);
     frame[11] = reinterpret_cast<std::uint64_t>(&cuemu_fiber_start);
-    f.sp = frame;
+    f.context.sp = frame;
 #else
-    getcontext(&f.uc);
-    f.uc.uc_stack.ss_sp = f.stack.base;
-    f.uc.uc_stack.ss_size = f.stack.size;
-    f.uc.uc_link = nullptr;
+    ucontext_t& uc = f.context.uc;
+    getcontext(&uc);
+    uc.uc_stack.ss_sp = f.stack.base;
+    uc.uc_stack.ss_size = f.stack.size;
+    uc.uc_link = nullptr;
     const auto bits = reinterpret_cast<std::uintptr_t>(&f);
-    makecontext(&f.uc, reinterpret_cast<void (*)()>(&ucontextEntry), 2, static_cast<unsigned>(bits >> 32),
+    makecontext(&uc, reinterpret_cast<void (*)()>(&ucontextEntry), 2, static_cast<unsigned>(bits >> 32),
                 static_cast<unsigned>(bits & 0xffffffffu));
     (void)top;
 #endif
   }
   s.running = &f;
-#if CUEMU_ASAN
-  __sanitizer_start_switch_fiber(&s.main_fake, f.stack.base, f.stack.size);
-#endif
-#if CUEMU_ASM_SWITCH
-  cuemu_switch(&s.sp, f.sp);
-#else
-  swapcontext(&s.uc, &f.uc);
-#endif
-#if CUEMU_ASAN
-  __sanitizer_finish_switch_fiber(s.main_fake, nullptr, nullptr);
-#endif
+  jump(s.context, f.context, &s.main_fake, f.stack.base, f.stack.size, nullptr, nullptr);
   s.running = nullptr;
 }
 
@@ -424,7 +428,6 @@ void runBlock(Scheduler& s, dim3 grid, dim3 block, dim3 block_idx) {
     f.ctx.block_dim = block;
     f.ctx.grid_dim = grid;
     f.lane = static_cast<int>(i % 32);
-    f.warp = static_cast<int>(i / 32);
   }
   std::fill(s.shared.begin(), s.shared.end(), static_cast<unsigned char>(0xff));  // uninitialised on a GPU
   std::size_t remaining = n;
@@ -504,28 +507,22 @@ Runtime& runtime() {
   return r;
 }
 
-// The allocation holding [p, p + bytes), if any (caller holds the lock).
-const Allocation* findLocked(Runtime& r, const void* p, std::size_t bytes, const unsigned char** base = nullptr) {
+// Whether [p, p + bytes) lies inside one allocation of device memory (`device`) or of pinned
+// host memory.
+bool inAllocation(const void* p, std::size_t bytes, bool device) {
+  Runtime& r = runtime();
+  std::lock_guard<std::mutex> lock(r.m);
   const auto* c = static_cast<const unsigned char*>(p);
   auto it = r.allocations.upper_bound(c);
-  if (it == r.allocations.begin()) return nullptr;
+  if (it == r.allocations.begin()) return false;
   --it;
-  if (c < it->first || c + bytes > it->first + it->second.size) return nullptr;
-  if (base) *base = it->first;
-  return &it->second;
+  return c >= it->first && c + bytes <= it->first + it->second.size && it->second.device == device;
 }
-
 bool isDeviceRange(const void* p, std::size_t bytes) {
-  Runtime& r = runtime();
-  std::lock_guard<std::mutex> lock(r.m);
-  const Allocation* a = findLocked(r, p, bytes);
-  return a && a->device;
+  return inAllocation(p, bytes, true);
 }
 bool isPinned(const void* p, std::size_t bytes) {
-  Runtime& r = runtime();
-  std::lock_guard<std::mutex> lock(r.m);
-  const Allocation* a = findLocked(r, p, bytes);
-  return a && !a->device;
+  return inAllocation(p, bytes, false);
 }
 
 std::string hexAddress(const void* p) {
@@ -605,7 +602,9 @@ void count(std::size_t Stats::*counter) {
   ++(r.stats.*counter);
 }
 
+// Allocations and frees are not allowed while this thread captures (but in relaxed mode).
 cudaError_t allocate(void** p, std::size_t bytes, bool device) {
+  if (const auto e = forbiddenInCapture(nullptr); e != cudaSuccess) return e;
   if (!p) return cudaErrorInvalidValue;
   *p = nullptr;
   if (bytes == 0) return cudaSuccess;
@@ -622,6 +621,7 @@ cudaError_t allocate(void** p, std::size_t bytes, bool device) {
 }
 
 cudaError_t release(void* p, bool device, const char* call) {
+  if (const auto e = forbiddenInCapture(nullptr); e != cudaSuccess) return e;
   if (!p) return cudaSuccess;
   Runtime& r = runtime();
   {
@@ -737,7 +737,8 @@ bool capturing(const void* stream) {
 
 void captureLaunch(const void* stream, const char* kernel, dim3 grid, dim3 block, std::size_t shared_bytes,
                    std::function<void()> node) {
-  if (t_sched) throw std::logic_error(std::string("CUDA emulator: kernel ") + kernel + " launched from inside a kernel");
+  if (t_sched)
+    throw std::logic_error(std::string("CUDA emulator: kernel ") + kernel + " launched from inside a kernel");
   if (!launchable(grid, block, shared_bytes)) {
     t_last_error = cudaErrorInvalidConfiguration;
     invalidateCapture(stream);
@@ -819,27 +820,23 @@ const char* cudaGetErrorString(cudaError_t e) {
   }
   return "unknown error";
 }
-// Allocations and frees are not allowed while this thread captures (but in relaxed mode).
 cudaError_t cudaMalloc(void** p, std::size_t bytes) {
-  if (const auto e = cuemu::forbiddenInCapture(nullptr); e != cudaSuccess) return cuemu::record(e);
   return cuemu::record(cuemu::allocate(p, bytes, true));
 }
 cudaError_t cudaFree(void* p) {
-  if (const auto e = cuemu::forbiddenInCapture(nullptr); e != cudaSuccess) return cuemu::record(e);
   return cuemu::record(cuemu::release(p, true, "cudaFree"));
 }
 cudaError_t cudaMallocHost(void** p, std::size_t bytes) {
-  if (const auto e = cuemu::forbiddenInCapture(nullptr); e != cudaSuccess) return cuemu::record(e);
   return cuemu::record(cuemu::allocate(p, bytes, false));
 }
 cudaError_t cudaFreeHost(void* p) {
-  if (const auto e = cuemu::forbiddenInCapture(nullptr); e != cudaSuccess) return cuemu::record(e);
   return cuemu::record(cuemu::release(p, false, "cudaFreeHost"));
 }
 
 namespace {
 // On a captured stream a copy becomes a node; its host side must be pinned there.
-bool capturedCopy(cudaStream_t s, cudaMemcpyKind kind, const void* host_side, std::size_t bytes, std::function<void()> copy) {
+bool capturedCopy(cudaStream_t s, cudaMemcpyKind kind, const void* host_side, std::size_t bytes,
+                  std::function<void()> copy) {
   if (!cuemu::detail::capturing(s)) return false;
   if (kind != cudaMemcpyDeviceToDevice && bytes > 0 && !cuemu::isPinned(host_side, 1)) {
     cuemu::invalidateCapture(s);
@@ -848,20 +845,30 @@ bool capturedCopy(cudaStream_t s, cudaMemcpyKind kind, const void* host_side, st
   cuemu::addNode(s, std::move(copy));
   return true;
 }
+
+bool copyKind(cudaMemcpyKind kind) {
+  return kind == cudaMemcpyHostToDevice || kind == cudaMemcpyDeviceToHost || kind == cudaMemcpyDeviceToDevice;
+}
+
+// A checked copy's data movement: now, or as a node of the stream's capture; counted either way.
+void copyOrCapture(cudaStream_t s, cudaMemcpyKind kind, const void* host_side, std::size_t bytes,
+                   std::function<void()> move) {
+  auto run = [=](bool graph_node) {
+    move();
+    cuemu::countCopy(kind, bytes, host_side, graph_node);
+  };
+  if (!capturedCopy(s, kind, host_side, bytes, [run] { run(true); })) run(false);
+}
 }  // namespace
 
 cudaError_t cudaMemcpyAsync(void* dst, const void* src, std::size_t bytes, cudaMemcpyKind kind, cudaStream_t s) {
   if (const auto e = checkHandle(cuemu::runtime().streams, s, true); e != cudaSuccess) return cuemu::record(e);
-  if (kind != cudaMemcpyHostToDevice && kind != cudaMemcpyDeviceToHost && kind != cudaMemcpyDeviceToDevice)
-    return cuemu::record(cudaErrorInvalidValue);
+  if (!copyKind(kind)) return cuemu::record(cudaErrorInvalidValue);
   cuemu::checkSide("cudaMemcpyAsync", "destination", dst, bytes, kind != cudaMemcpyDeviceToHost);
   cuemu::checkSide("cudaMemcpyAsync", "source", src, bytes, kind != cudaMemcpyHostToDevice);
-  const void* host_side = kind == cudaMemcpyHostToDevice ? src : dst;
-  auto copy = [=](bool graph_node) {
+  copyOrCapture(s, kind, kind == cudaMemcpyHostToDevice ? src : dst, bytes, [=] {
     if (bytes > 0) std::memmove(dst, src, bytes);
-    cuemu::countCopy(kind, bytes, host_side, graph_node);
-  };
-  if (!capturedCopy(s, kind, host_side, bytes, [copy] { copy(true); })) copy(false);
+  });
   return cudaSuccess;
 }
 
@@ -869,20 +876,16 @@ cudaError_t cudaMemcpy2DAsync(void* dst, std::size_t dpitch, const void* src, st
                               std::size_t height, cudaMemcpyKind kind, cudaStream_t s) {
   if (const auto e = checkHandle(cuemu::runtime().streams, s, true); e != cudaSuccess) return cuemu::record(e);
   if (width > dpitch || width > spitch) return cuemu::record(cudaErrorInvalidValue);
-  if (kind != cudaMemcpyHostToDevice && kind != cudaMemcpyDeviceToHost && kind != cudaMemcpyDeviceToDevice)
-    return cuemu::record(cudaErrorInvalidValue);
+  if (!copyKind(kind)) return cuemu::record(cudaErrorInvalidValue);
   if (height == 0 || width == 0) return cudaSuccess;
   cuemu::checkSide("cudaMemcpy2DAsync", "destination", dst, (height - 1) * dpitch + width,
                    kind != cudaMemcpyDeviceToHost);
   cuemu::checkSide("cudaMemcpy2DAsync", "source", src, (height - 1) * spitch + width, kind != cudaMemcpyHostToDevice);
-  const void* host_side = kind == cudaMemcpyHostToDevice ? src : dst;
-  auto copy = [=](bool graph_node) {
+  copyOrCapture(s, kind, kind == cudaMemcpyHostToDevice ? src : dst, width * height, [=] {
     for (std::size_t y = 0; y < height; ++y)
       std::memmove(static_cast<unsigned char*>(dst) + y * dpitch, static_cast<const unsigned char*>(src) + y * spitch,
                    width);
-    cuemu::countCopy(kind, width * height, host_side, graph_node);
-  };
-  if (!capturedCopy(s, kind, host_side, width * height, [copy] { copy(true); })) copy(false);
+  });
   return cudaSuccess;
 }
 
@@ -1010,7 +1013,8 @@ cudaError_t cudaGraphLaunch(cudaGraphExec_t exec, cudaStream_t s) {
     g = it->second;
     ++r.stats.graph_launches;
   }
-  if (checkHandle(cuemu::runtime().streams, s, true) != cudaSuccess) return cuemu::record(cudaErrorInvalidResourceHandle);
+  if (checkHandle(cuemu::runtime().streams, s, true) != cudaSuccess)
+    return cuemu::record(cudaErrorInvalidResourceHandle);
   for (const auto& node : g->nodes) node();
   return cudaSuccess;
 }
