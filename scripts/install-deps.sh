@@ -2,7 +2,8 @@
 # Installs the Debian 12 packages mcvio needs to build and test. Idempotent: when everything
 # is present it only checks (a second or so) and touches nothing. Needs root for apt-get.
 # --arm64 adds the aarch64 cross compiler and qemu's user-mode emulation, for
-# scripts/arm64-check.sh (the test suite runs it).
+# scripts/arm64-check.sh (the test suite runs it); --fuzz adds clang and its libFuzzer runtime,
+# for scripts/fuzz.sh.
 set -euo pipefail
 
 PACKAGES=(
@@ -14,7 +15,8 @@ PACKAGES=(
 for arg in "$@"; do
   case "$arg" in
     --arm64) PACKAGES+=(g++-aarch64-linux-gnu qemu-user) ;;
-    *) echo "install-deps: unknown option '$arg' (expected --arm64)" >&2; exit 2 ;;
+    --fuzz) PACKAGES+=(clang libclang-rt-14-dev) ;;
+    *) echo "install-deps: unknown option '$arg' (expected --arm64 or --fuzz)" >&2; exit 2 ;;
   esac
 done
 

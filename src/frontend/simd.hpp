@@ -38,6 +38,22 @@ inline Lanes load(const float* p) {
   return v;
 }
 inline void store(float* p, Lanes v) { std::memcpy(p, &v, sizeof v); }
+/// The even and the odd lanes of the sixteen floats a, b (GCC and clang name the shuffle
+/// builtin differently; the core also builds with clang, for the fuzz targets).
+__attribute__((always_inline)) inline Lanes evenLanes(Lanes a, Lanes b) {
+#if defined(__clang__)
+  return __builtin_shufflevector(a, b, 0, 2, 4, 6, 8, 10, 12, 14);
+#else
+  return __builtin_shuffle(a, b, Ints8{0, 2, 4, 6, 8, 10, 12, 14});
+#endif
+}
+__attribute__((always_inline)) inline Lanes oddLanes(Lanes a, Lanes b) {
+#if defined(__clang__)
+  return __builtin_shufflevector(a, b, 1, 3, 5, 7, 9, 11, 13, 15);
+#else
+  return __builtin_shuffle(a, b, Ints8{1, 3, 5, 7, 9, 11, 13, 15});
+#endif
+}
 inline Lanes splat(float x) { return x - Lanes{}; }
 inline float sum(Lanes v) {
   float s = 0;

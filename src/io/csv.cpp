@@ -81,8 +81,13 @@ std::optional<std::int64_t> decimalSecondsAsNanos(std::string_view f) {
   const std::size_t dot = f.find('.');
   const std::string_view whole = f.substr(0, dot);
   std::string frac(dot == std::string_view::npos ? std::string_view() : f.substr(dot + 1));
+  // Stamps of int64 nanoseconds reach 9,223,372,036 s (the year 2262); a larger one is left to
+  // the caller's range check.
   std::int64_t ns = 0;
-  for (char c : whole) ns = ns * 10 + (c - '0');
+  for (char c : whole) {
+    ns = ns * 10 + (c - '0');
+    if (ns > 9'223'372'035LL) return std::nullopt;
+  }
   ns *= 1'000'000'000LL;
   std::int64_t fr = 0;
   int digits = 0;
@@ -100,7 +105,11 @@ std::optional<std::int64_t> decimalSecondsAsNanos(std::string_view f) {
 
 std::int64_t TableReader::secondsAsNanos(std::size_t i, const char* column) const {
   if (const auto ns = decimalSecondsAsNanos(fields_.at(i))) return *ns;
-  return static_cast<std::int64_t>(std::llround(number(i, column) * 1e9));  // signs, exponents
+  const double s = number(i, column);  // signs, exponents
+  if (!(std::abs(s) < 9.2e9))
+    throw Error(where(), std::string("column ") + std::to_string(i + 1) + " (" + column + "): " + std::string(fields_.at(i)) +
+                             " s is beyond the range of nanosecond stamps (year 2262)");
+  return static_cast<std::int64_t>(std::llround(s * 1e9));
 }
 
 void TableReader::expectFields(std::size_t min, std::size_t max, const char* layout) const {

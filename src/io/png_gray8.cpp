@@ -120,6 +120,12 @@ std::optional<ImageU8> decodePngGray8(const std::vector<std::uint8_t>& bytes, co
   const std::size_t z_len = idat_chunks == 1 ? single_len : joined.size();
 
   const std::size_t row_bytes = static_cast<std::size_t>(width) + 1;
+  // Deflate expands at most 1032:1, so data this short cannot hold the rows the header
+  // claims: refused before anything is sized by the header (a 60-byte file claiming
+  // 65536 x 65536 pixels would otherwise take 4 GiB first).
+  if (row_bytes * height > 1032 * z_len + 1032)
+    throw Error(path, "truncated PNG (" + std::to_string(z_len) + " bytes of image data cannot hold " + std::to_string(width) +
+                          "x" + std::to_string(height) + " pixels)");
   thread_local std::vector<std::uint8_t> raw;
   raw.resize(row_bytes * height);
   // Exact output size required, and the zlib wrapper's Adler-32 is verified: corrupt or

@@ -1,5 +1,8 @@
 #include "mcvio/io/point_cloud_io.hpp"
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -118,11 +121,11 @@ PointCloud readPly(const fs::path& path) {
       seen_format = true;
     } else if (word == "element") {
       std::string name;
-      std::size_t n;
-      is >> name >> n;
+      long long n = -1;
+      if (!(is >> name >> n) || n < 0) throw Error(atLine(src, lineno), "element line needs a name and a count of zero or more");
       in_vertex = name == "vertex";
       if (in_vertex) {
-        vertices = n;
+        vertices = static_cast<std::size_t>(n);
         seen_vertex = true;
       } else if (!seen_vertex && n > 0) {
         // Elements after the vertices are simply not read; before them they would need skipping.
@@ -155,8 +158,17 @@ PointCloud readPly(const fs::path& path) {
   if (ix < 0 || iy < 0 || iz < 0) throw Error(src, "PLY vertices have no x, y, z properties");
   const bool rgb = ir >= 0 && ig >= 0 && ib >= 0;
   const bool nrm = inx >= 0 && iny >= 0 && inz >= 0;
+  // The header's count is checked against what the file can hold before anything is sized by it.
+  const auto body_start = in.tellg();
+  in.seekg(0, std::ios::end);
+  const auto body_bytes = static_cast<std::uintmax_t>(in.tellg() - body_start);
+  in.seekg(body_start);
+  if (!ascii && vertices > 0 && (stride == 0 || vertices > body_bytes / static_cast<std::uintmax_t>(stride)))
+    throw Error(src, "the header lists " + std::to_string(vertices) + " vertices of " + std::to_string(stride) +
+                         " bytes, the file holds " + std::to_string(body_bytes) + " bytes after it (truncated)");
   PointCloud cloud;
-  cloud.points.reserve(vertices);
+  // An ASCII vertex takes at least two characters a value.
+  cloud.points.reserve(std::min<std::uintmax_t>(vertices, body_bytes / (2 * props.size())));
   std::vector<double> values(props.size());
   std::vector<char> buf(static_cast<std::size_t>(stride));
   for (std::size_t v = 0; v < vertices; ++v) {
@@ -164,17 +176,27 @@ PointCloud readPly(const fs::path& path) {
       if (!std::getline(in, line)) throw Error(src, "file ends at vertex " + std::to_string(v) + " of " + std::to_string(vertices));
       std::istringstream is(line);
       for (auto& x : values)
-        if (!(is >> x)) throw Error(atLine(src, lineno + v + 1), "vertex line has too few values");
+        if (!(is >> x)) throw Error(atLine(src, lineno + v + 1), "vertex line has fewer than " + std::to_string(values.size()) + " numbers");
     } else {
       if (!in.read(buf.data(), stride))
         throw Error(src, "file ends at vertex " + std::to_string(v) + " of " + std::to_string(vertices) + " (truncated)");
       for (std::size_t i = 0; i < props.size(); ++i) values[i] = props[i].decode(buf.data() + offset[i]);
     }
+    // Where the vertex is, for the checks: its line in an ASCII file, its index in a binary one.
+    auto where = [&] { return ascii ? atLine(src, lineno + v + 1) : src + ": vertex " + std::to_string(v); };
+    for (std::size_t i = 0; i < props.size(); ++i)
+      if (!std::isfinite(values[i])) throw Error(where(), "property '" + props[i].name + "' is not a finite number");
     cloud.points.emplace_back(values[ix], values[iy], values[iz]);
     if (nrm) cloud.normals.emplace_back(values[inx], values[iny], values[inz]);
-    if (rgb)
-      cloud.colors.push_back({static_cast<std::uint8_t>(values[ir]), static_cast<std::uint8_t>(values[ig]),
-                              static_cast<std::uint8_t>(values[ib])});
+    if (rgb) {
+      std::array<std::uint8_t, 3> c{};
+      for (int k = 0; k < 3; ++k) {
+        const double x = values[k == 0 ? ir : k == 1 ? ig : ib];
+        if (!(x >= 0 && x <= 255)) throw Error(where(), "colour " + std::to_string(x) + " is outside 0..255");
+        c[k] = static_cast<std::uint8_t>(std::lround(x));
+      }
+      cloud.colors.push_back(c);
+    }
     if (it >= 0) cloud.times.push_back(values[it]);
   }
   return cloud;

@@ -24,6 +24,23 @@ struct BuiltinScenario {
 // Generated at configure time from share/scenarios/*.yaml.
 #include "builtin_scenarios.inc"
 
+// Every number a scenario gives is held to a range that a simulated rig can mean: what lies
+// outside would overflow the nanosecond clock, produce NaN pixels, or size a scene or a map
+// beyond memory (found by fuzz/fuzz_scenario.cpp's sweep of extreme values).
+std::string shownNumber(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+void inRange(const yaml::Map& m, const std::string& key, double v, double lo, double hi, bool lo_open = false) {
+  if (v < lo || v > hi || (lo_open && v == lo))
+    throw Error(m.where(key), "must be in " + std::string(lo_open ? "(" : "[") + shownNumber(lo) + ", " + shownNumber(hi) + "], got " +
+                                  shownNumber(v));
+}
+void inRange(const yaml::Map& m, const std::string& key, const Vec3& v, double lo, double hi, bool lo_open = false) {
+  for (int i = 0; i < 3; ++i) inRange(m, key, v[i], lo, hi, lo_open);
+}
+
 Vec3 vec3(yaml::Map& m, const std::string& key, const Vec3& fallback) {
   if (!m.has(key)) {
     m.ignore(key);
@@ -75,7 +92,7 @@ Scenario parseScenario(const std::string& text, const std::string& source, const
   sc.description = root.get<std::string>("description", "");
   while (!sc.description.empty() && std::isspace(static_cast<unsigned char>(sc.description.back()))) sc.description.pop_back();
   sc.duration_s = root.get<double>("duration_s");
-  if (!(sc.duration_s > 0)) throw Error(root.where("duration_s"), "must be positive");
+  inRange(root, "duration_s", sc.duration_s, 0, 86400, true);
   sc.seed = static_cast<std::uint64_t>(root.get<int>("seed", 1));
 
   {
@@ -101,8 +118,14 @@ Scenario parseScenario(const std::string& text, const std::string& source, const
     const std::vector<std::string> known = {"room", "corridor", "room-corridor", "hall", "yard"};
     if (std::find(known.begin(), known.end(), sc.scene.type) == known.end())
       throw Error(m.where("type"), "unknown scene '" + sc.scene.type + "' (room, corridor, room-corridor, hall, yard)");
-    if (sc.scene.texture_size < 16 || (sc.scene.texture_size & (sc.scene.texture_size - 1)))
-      throw Error(m.where("texture_size"), "must be a power of two >= 16");
+    if (sc.scene.texture_size < 16 || sc.scene.texture_size > 4096 || (sc.scene.texture_size & (sc.scene.texture_size - 1)))
+      throw Error(m.where("texture_size"), "must be a power of two from 16 to 4096");
+    inRange(m, "size", sc.scene.size, 0, 1000, true);
+    inRange(m, "center", sc.scene.center, -1e4, 1e4);
+    inRange(m, "margin", sc.scene.margin, 0, 100);
+    inRange(m, "boxes", sc.scene.boxes, 0, 1000);
+    inRange(m, "textureless_fraction", sc.scene.textureless_fraction, 0, 1);
+    inRange(m, "texel_m", sc.scene.texel_m, 0, 1, true);
   }
   {
     yaml::Map m = root.map("trajectory");
@@ -120,15 +143,23 @@ Scenario parseScenario(const std::string& text, const std::string& source, const
     if (std::find(known.begin(), known.end(), t.type) == known.end())
       throw Error(m.where("type"), "unknown trajectory '" + t.type + "' (figure-eight, handheld, ground-robot, replay)");
     if (t.type == "replay" && t.file.empty()) throw Error(m.where("file"), "a replayed trajectory needs a file");
-    if (!(t.speed > 0)) throw Error(m.where("speed"), "must be positive");
-    if (!(t.knot_spacing_s > 0)) throw Error(m.where("knot_spacing_s"), "must be positive");
+    inRange(m, "center", t.center, -1e4, 1e4);
+    inRange(m, "size", t.size, 0, 1000);
+    inRange(m, "speed", t.speed, 0, 100, true);
+    inRange(m, "corner_radius", t.corner_radius, 0, 1000);
+    inRange(m, "start_offset_s", t.start_offset_s, 0, 1e6);
+    inRange(m, "knot_spacing_s", t.knot_spacing_s, 0.001, 10);
   }
   {
     const YAML::Node cams = root.node("cameras");
     if (!cams.IsSequence() || cams.size() == 0) throw Error(root.where("cameras"), "expected a non-empty list of cameras");
     for (std::size_t i = 0; i < cams.size(); ++i) {
       CameraConfig c = parseCameraConfig(yaml::Map(cams[i], source, "cameras[" + std::to_string(i) + "]"), i);
-      if (!(c.rate_hz > 0)) throw Error(atKey(source, "cameras[" + std::to_string(i) + "].rate_hz"), "a simulated camera needs a positive rate");
+      const std::string key = "cameras[" + std::to_string(i) + "]";
+      if (!(c.rate_hz >= 0.1 && c.rate_hz <= 1000))
+        throw Error(atKey(source, key + ".rate_hz"), "a simulated camera needs a rate in [0.1, 1000] Hz, got " + shownNumber(c.rate_hz));
+      if (c.width > 8192 || c.height > 8192)
+        throw Error(atKey(source, key + ".resolution"), "a simulated camera has at most 8192 x 8192 pixels");
       sc.cameras.push_back(std::move(c));
     }
   }
@@ -146,7 +177,9 @@ Scenario parseScenario(const std::string& text, const std::string& source, const
     if (sc.imu_source == "real" && sc.real_imu_file.empty()) throw Error(m.where("file"), "a real IMU needs its data.csv");
     if (sc.imu_source == "real" && sc.trajectory.type != "replay")
       throw Error(m.where("source"), "a real IMU needs the matching ground truth: trajectory.type must be replay");
-    if (!(sc.imu.rate_hz > 0)) throw Error(m.where("rate_hz"), "must be positive");
+    inRange(m, "rate_hz", sc.imu.rate_hz, 1, 10000);
+    inRange(m, "initial_gyro_bias", sc.imu_synth.initial_gyro_bias, -1, 1);
+    inRange(m, "initial_accel_bias", sc.imu_synth.initial_accel_bias, -10, 10);
   }
   if (root.has("rendering")) {
     yaml::Map m = root.map("rendering");
@@ -158,8 +191,12 @@ Scenario parseScenario(const std::string& text, const std::string& source, const
     r.exposure_time_s = m.get("exposure_time_s", r.exposure_time_s);
     r.sky = static_cast<float>(m.get("sky", static_cast<double>(r.sky)));
     m.finish();
-    if (r.motion_blur_samples < 1) throw Error(m.where("motion_blur_samples"), "must be at least 1");
-    if (r.noise_std < 0) throw Error(m.where("noise_std"), "must not be negative");
+    inRange(m, "motion_blur_samples", r.motion_blur_samples, 1, 64);
+    inRange(m, "noise_std", r.noise_std, 0, 255);
+    inRange(m, "vignetting", r.vignetting, 0, 1);
+    inRange(m, "exposure_variation", r.exposure_variation, 0, 1);
+    inRange(m, "exposure_time_s", r.exposure_time_s, 0, 1);
+    inRange(m, "sky", r.sky, 0, 1);
   } else {
     root.ignore("rendering");
   }
@@ -168,10 +205,16 @@ Scenario parseScenario(const std::string& text, const std::string& source, const
     sc.write_depth = m.get("depth", sc.write_depth);
     sc.map_density = m.get("map_density", sc.map_density);
     m.finish();
+    inRange(m, "map_density", sc.map_density, 0, 10000, true);
   } else {
     root.ignore("output");
   }
   root.finish();
+  // The rig must be one mcvio accepts (positive noise densities, say; `imu.noise: false` is
+  // how a scenario turns the noise off), or `mcvio run` would refuse the dataset written.
+  Config rig = scenarioConfig(sc);
+  rig.source = source;
+  rig.validate();
   return sc;
 }
 

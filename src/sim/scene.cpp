@@ -166,7 +166,16 @@ float Scene::shade(const Hit& h, double footprint_m) const {
 }
 
 PointCloud Scene::samplePoints(double density, std::uint64_t seed) const {
+  // The map's size is known before it is drawn: a large scene at a high density is refused
+  // rather than left to exhaust memory (2e7 points are 1.2 GB as doubles, 0.4 GB in map.ply).
+  double expected = 0;
+  for (std::size_t qi = 0; qi < quads_.size(); ++qi)
+    if (textured(static_cast<int>(qi))) expected += quads_[qi].u_len * quads_[qi].v_len * density;
+  if (!(expected <= 2e7))
+    throw Error("output.map_density", "the map would hold " + std::to_string(static_cast<long long>(std::min(expected, 9e18))) +
+                                          " points (at most 2e7): lower the density or the scene's size");
   PointCloud cloud;
+  cloud.points.reserve(static_cast<std::size_t>(expected) + quads_.size());
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u01(0, 1);
   for (std::size_t qi = 0; qi < quads_.size(); ++qi) {

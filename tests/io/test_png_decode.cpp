@@ -139,6 +139,49 @@ TEST(PngGray8, DamagedFilesFailWithTheirName) {
   EXPECT_THROW(readImageGray(dir / "short.png"), Error);
 }
 
+// Found by fuzz/fuzz_image.cpp: OpenCV, given bytes that are none of the formats it is meant
+// for, tries every decoder it has, and GDCM's DICOM reader aborts the process on a malformed
+// file. Such bytes are refused before OpenCV sees them.
+TEST(PngGray8, BytesOfNoDatasetFormatAreRefusedBeforeOpenCv) {
+  const auto dir = test::tempDir("png_not_image");
+  std::vector<std::uint8_t> dicom(132, 0xC4);
+  dicom[0] = 'P', dicom[1] = '4', dicom[2] = 'A';  // 'P4' without the space PNM needs
+  std::memcpy(dicom.data() + 128, "DICM", 4);
+  writeBytes(dir / "dicom.png", dicom);
+  try {
+    readImageGray(dir / "dicom.png");
+    FAIL() << "decoded";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("dicom.png: not an image"), std::string::npos) << e.what();
+  }
+  // A PGM still decodes through OpenCV.
+  std::vector<std::uint8_t> pgm = {'P', '5', '\n', '3', ' ', '2', '\n', '2', '5', '5', '\n', 1, 2, 3, 4, 5, 6};
+  writeBytes(dir / "a.pgm", pgm);
+  const ImageU8 img = readImageGray(dir / "a.pgm");
+  ASSERT_EQ(img.width, 3);
+  ASSERT_EQ(img.height, 2);
+  EXPECT_EQ(img.pixels, std::vector<std::uint8_t>({1, 2, 3, 4, 5, 6}));
+  int w = 0, h = 0;
+  EXPECT_THROW(readPng16(dir / "a.pgm", w, h), Error);
+}
+
+// A header may claim what the data cannot hold: 65536 x 65536 pixels in a few bytes of
+// deflate (which expands at most 1032:1) is refused before 4 GiB are allocated for it.
+TEST(PngGray8, AHeaderClaimingMoreThanItsDataCanHoldIsRefused) {
+  const auto dir = test::tempDir("png_huge");
+  writeWithFilters(dir / "ok.png", testImage(8, 8, 1), PNG_ALL_FILTERS);
+  auto bytes = fileBytes(dir / "ok.png");
+  // IHDR's width and height (big-endian, at bytes 16 and 20), its CRC left stale: the fast
+  // path does not check chunk CRCs, the size test comes first.
+  for (int k : {16, 20}) bytes[k] = 0, bytes[k + 1] = 1, bytes[k + 2] = 0, bytes[k + 3] = 0;
+  try {
+    (void)detail::decodePngGray8(bytes, "huge.png");
+    FAIL() << "decoded";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot hold 65536x65536 pixels"), std::string::npos) << e.what();
+  }
+}
+
 TEST(PngGray8, UnfilterMatchesTheSpecificationByHand) {
   // PNG spec, filter type 4 (Paeth) and 3 (average) on a tiny row pair.
   const std::uint8_t prior[4] = {10, 200, 30, 40};

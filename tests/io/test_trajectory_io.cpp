@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "mcvio/core/error.hpp"
 #include "mcvio/io/point_cloud_io.hpp"
 #include "mcvio/io/trajectory_io.hpp"
@@ -106,6 +108,65 @@ TEST(TrajectoryIo, ErrorsNameFileAndLine) {
   test::writeFile(dir / "back.tum", "2.0 0 0 0 0 0 0 1\n1.0 0 0 0 0 0 0 1\n");
   EXPECT_THROW(readTrajectory(dir / "back.tum"), Error);
   EXPECT_THROW(readTrajectory(dir / "absent.tum"), Error);
+  fs::remove_all(dir);
+}
+
+// Found by fuzz/fuzz_tables.cpp: a stamp past int64 nanoseconds (the year 2262) overflowed
+// while it was scaled; now it is an error naming the line.
+TEST(TrajectoryIo, AStampBeyondTheNanosecondRangeIsAnError) {
+  const auto dir = test::tempDir("traj_range");
+  for (const char* stamp : {"4444110500000", "9223372036.9", "-1e12"}) {
+    test::writeFile(dir / "far.tum", std::string("1.0 0 0 0 0 0 0 1\n") + stamp + " 0 0 0 0 0 0 1\n");
+    try {
+      readTrajectory(dir / "far.tum", TrajectoryFormat::Tum);
+      FAIL() << stamp;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("far.tum:2"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("beyond the range"), std::string::npos) << e.what();
+    }
+  }
+  // The largest stamp that fits still reads exactly.
+  test::writeFile(dir / "edge.tum", "9223372035.123456789 0 0 0 0 0 0 1\n");
+  EXPECT_EQ(readTrajectory(dir / "edge.tum").at(0).t, 9223372035123456789LL);
+  fs::remove_all(dir);
+}
+
+// Found by fuzz/fuzz_tables.cpp (a colour of 275 was cast to a byte); the rest of the same
+// family by reading the reader again: what a PLY header or vertex claims is checked before use.
+TEST(PointCloudIo, BadValuesAndCountsAreErrorsNamingTheVertex) {
+  const auto dir = test::tempDir("ply_bad");
+  const std::string head = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n";
+  const std::string colour = "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n";
+  auto error = [&](const std::string& text) {
+    test::writeFile(dir / "c.ply", text);
+    try {
+      readPly(dir / "c.ply");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(error(head + colour + "0 0 0 1 2 3\n1 1 1 275 0 0\n").find("c.ply:12: colour 275"), std::string::npos);
+  EXPECT_NE(error(head + colour + "0 0 0 1 2 3\n1 nan 1 0 0 0\n").find("c.ply:12: vertex line has fewer than 6 numbers"),
+            std::string::npos);
+  std::string binary = "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty double x\nproperty double y\n"
+                       "property double z\nend_header\n";
+  const double xyz[6] = {0, 0, 0, 1, std::numeric_limits<double>::quiet_NaN(), 1};
+  binary.append(reinterpret_cast<const char*>(xyz), sizeof xyz);
+  EXPECT_NE(error(binary).find("c.ply: vertex 1: property 'y' is not a finite number"), std::string::npos) << error(binary);
+  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex many\n").find("c.ply:3: element line needs"), std::string::npos);
+  // A binary header claiming more vertices than the file holds: refused before anything is
+  // allocated for them.
+  EXPECT_NE(error("ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\nproperty double x\n"
+                  "property double y\nproperty double z\nend_header\n" + std::string(48, '\0'))
+                .find("lists 1000000000000 vertices of 24 bytes, the file holds 48 bytes"),
+            std::string::npos);
+  // Colours written by mcvio itself still read back (the round trip below), and 0..255 in
+  // an ASCII file as floats too.
+  test::writeFile(dir / "ok.ply", head + colour + "0 0 0 0 127.0 255\n1 1 1 3 2 1\n");
+  const PointCloud ok = readPly(dir / "ok.ply");
+  ASSERT_EQ(ok.colors.size(), 2u);
+  EXPECT_EQ(ok.colors[0], (std::array<std::uint8_t, 3>{0, 127, 255}));
   fs::remove_all(dir);
 }
 

@@ -473,3 +473,62 @@ TEST(Simulator, BadScenarioFilesAreNamed) {
   EXPECT_NE(msg.find("trajectory.type"), std::string::npos) << msg;
   EXPECT_THROW(loadScenario("no-such-scenario"), Error);
 }
+
+// Found by sweeping every number of the built-in scenarios through extreme values under
+// fuzz/fuzz_scenario.cpp: sizes that exhausted memory, rates that never advanced the clock,
+// a texel size that made NaN pixels, an IMU without noise whose dataset `mcvio run` refused.
+// Each is now refused at its key; the values a rig can mean still pass.
+TEST(Simulator, ScenarioNumbersOutsideWhatARigCanMeanAreRefusedAtTheirKey) {
+  const std::string good = *builtinScenarioText("mono");
+  auto errorOf = [](const std::string& text) {
+    try {
+      parseScenario(text, "bad.yaml", ".");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  auto edit = [&](const std::string& from, const std::string& to) {
+    std::string s = good;
+    const auto pos = s.find(from);
+    EXPECT_NE(pos, std::string::npos) << from;
+    return s.replace(pos, from.size(), to);
+  };
+  const struct {
+    const char *from, *to, *key;
+  } cases[] = {
+      {"duration_s: 60", "duration_s: 1e300", "duration_s"},
+      {"  size: [8, 8, 3.5]", "  size: [8, 1e9, 3.5]", "scene.size"},
+      {"  size: [8, 8, 3.5]", "  size: [8, -8, 3.5]", "scene.size"},
+      {"  boxes: 8", "  boxes: 2147483647", "scene.boxes"},
+      {"  boxes: 8", "  boxes: 8\n  texel_m: 1e300", "scene.texel_m"},
+      {"  boxes: 8", "  boxes: 8\n  texture_size: 1048576", "scene.texture_size"},
+      {"  speed: 1.2", "  speed: 1e9", "trajectory.speed"},
+      {"  speed: 1.2", "  speed: 1.2\n  knot_spacing_s: 1e-9", "trajectory.knot_spacing_s"},
+      {"  rate_hz: 200", "  rate_hz: 1e-300", "imu.rate_hz"},
+      {"  accelerometer_noise_density: 2.0e-3", "  accelerometer_noise_density: 0", "imu.accelerometer_noise_density"},
+      {"    rate_hz: 20\n", "    rate_hz: 1e9\n", "cameras[0].rate_hz"},
+      {"    resolution: [752, 480]", "    resolution: [100000, 480]", "cameras[0].resolution"},
+  };
+  for (const auto& c : cases) {
+    const std::string msg = errorOf(edit(c.from, c.to));
+    EXPECT_NE(msg.find(std::string("'") + c.key + "'"), std::string::npos) << c.to << " -> " << msg;
+  }
+  // The edges themselves are accepted, and a noise-free IMU is asked for as such.
+  EXPECT_EQ(errorOf(edit("duration_s: 60", "duration_s: 86400")), "");
+  EXPECT_EQ(errorOf(edit("  rate_hz: 200", "  rate_hz: 10000\n  noise: false")), "");
+  // A map too large for memory is refused when the scene is built, before it is drawn.
+  SceneSpec spec;
+  spec.type = "yard";
+  spec.size = Vec3(1000, 1000, 10);
+  spec.fit_to_trajectory = false;
+  spec.texture_size = 16;
+  const Scene scene = buildScene(spec, nullptr);
+  try {
+    (void)scene.samplePoints(10000, 1);
+    FAIL() << "a map of 1e10 points was drawn";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("at most 2e7"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(scene.samplePoints(0.1, 1).points.empty());
+}

@@ -1,0 +1,67 @@
+#pragma once
+// Shared by the fuzz targets. Each target defines LLVMFuzzerTestOneInput; built with clang's
+// libFuzzer (MCVIO_BUILD_FUZZERS=ON) it searches for inputs, built with any compiler it links
+// replay_main.cpp instead and runs the files of its corpus once (a ctest per target), so the
+// inputs found once keep being checked in every CI run.
+//
+// The contract every reader must keep, whatever the bytes: return a result or throw
+// mcvio::Error (whose message names the file, line or key). Any other exception, a crash, a
+// sanitizer report, a hang or an allocation far beyond the input's size is a finding.
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <typeinfo>
+
+#include <unistd.h>
+
+#include "mcvio/core/error.hpp"
+
+namespace mcvio::fuzz {
+
+/// The input written to a file of this process's own (readers take paths), named with
+/// `extension` where the reader looks at it.
+inline std::filesystem::path inputFile(const std::uint8_t* data, std::size_t size,
+                                       const std::string& extension = ".txt", const std::string& stem = "input") {
+  static const std::filesystem::path dir = [] {
+    auto d = std::filesystem::temp_directory_path() / ("mcvio-fuzz-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(d);
+    return d;
+  }();
+  const auto path = dir / (stem + extension);
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
+  return path;
+}
+
+/// A folder of this process's own for targets that need several files.
+inline std::filesystem::path scratchDir(const std::string& name) {
+  const auto d = std::filesystem::temp_directory_path() / ("mcvio-fuzz-" + std::to_string(::getpid())) / name;
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+[[noreturn]] inline void finding(const char* what) {
+  std::fprintf(stderr, "FUZZ FINDING: %s\n", what);
+  std::abort();
+}
+
+/// Runs `f`; mcvio::Error is an accepted answer to bad bytes, anything else aborts.
+template <typename F>
+void expectOnlyMcvioErrors(F&& f) {
+  try {
+    f();
+  } catch (const mcvio::Error&) {
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "FUZZ FINDING: %s escaped instead of mcvio::Error: %s\n", typeid(e).name(), e.what());
+    std::abort();
+  } catch (...) {
+    finding("a non-std exception escaped");
+  }
+}
+
+}  // namespace mcvio::fuzz
