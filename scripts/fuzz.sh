@@ -23,9 +23,11 @@ for t in "${targets[@]}"; do
   mkdir -p "$build/corpus/$t" "$build/findings/$t"
   seeds=("fuzz/corpus/$t")
   [ "$t" = scenario ] && seeds+=(share/scenarios)
+  dict=()
+  [ -f "fuzz/$t.dict" ] && dict=(-dict="fuzz/$t.dict")  # extreme values for a target's numbers
   # -rss_limit_mb: an input that makes a reader take 2 GiB is a finding (sizes trusted from a
   # header); -timeout: one that takes 10 s is a hang.
-  "$build/fuzz/fuzz_$t" "$build/corpus/$t" "${seeds[@]}" -max_total_time="$secs" -rss_limit_mb=2048 -timeout=10 \
+  "$build/fuzz/fuzz_$t" "$build/corpus/$t" "${seeds[@]}" "${dict[@]}" -max_total_time="$secs" -rss_limit_mb=2048 -timeout=10 \
     -max_len=8192 -artifact_prefix="$build/findings/$t/" -print_final_stats=1 > "$build/fuzz_$t.log" 2>&1
   rc=$?
   runs=$(grep -a 'stat::number_of_executed_units' "$build/fuzz_$t.log" | awk '{print $2}')

@@ -40,8 +40,8 @@ void decimateRow(const float* const* r, int dst_w, float* even, float* odd, floa
       const int o = j + h * kLanes;
       c[h] = (load(r[0] + o) + load(r[4] + o)) + four * (load(r[1] + o) + load(r[3] + o)) + six * load(r[2] + o);
     }
-    simd::store(even + k, simd::evenLanes(c[0], c[1]));
-    simd::store(odd + k, simd::oddLanes(c[0], c[1]));
+    simd::store(even + k, simd::everyOtherLane<0>(c[0], c[1]));
+    simd::store(odd + k, simd::everyOtherLane<1>(c[0], c[1]));
   }
   const Lanes half = simd::splat(128.f), scale = simd::splat(1.f / 256.f);
   for (int x = 0; x < dst_w; x += kLanes) {

@@ -38,20 +38,15 @@ inline Lanes load(const float* p) {
   return v;
 }
 inline void store(float* p, Lanes v) { std::memcpy(p, &v, sizeof v); }
-/// The even and the odd lanes of the sixteen floats a, b (GCC and clang name the shuffle
-/// builtin differently; the core also builds with clang, for the fuzz targets).
-__attribute__((always_inline)) inline Lanes evenLanes(Lanes a, Lanes b) {
+/// Every other lane of the sixteen floats a, b from lane First (0: the even ones, 1: the odd
+/// ones). GCC and clang name the shuffle builtin differently; the core also builds with
+/// clang, for the fuzz targets.
+template <int First>
+__attribute__((always_inline)) inline Lanes everyOtherLane(Lanes a, Lanes b) {
 #if defined(__clang__)
-  return __builtin_shufflevector(a, b, 0, 2, 4, 6, 8, 10, 12, 14);
+  return __builtin_shufflevector(a, b, First, First + 2, First + 4, First + 6, First + 8, First + 10, First + 12, First + 14);
 #else
-  return __builtin_shuffle(a, b, Ints8{0, 2, 4, 6, 8, 10, 12, 14});
-#endif
-}
-__attribute__((always_inline)) inline Lanes oddLanes(Lanes a, Lanes b) {
-#if defined(__clang__)
-  return __builtin_shufflevector(a, b, 1, 3, 5, 7, 9, 11, 13, 15);
-#else
-  return __builtin_shuffle(a, b, Ints8{1, 3, 5, 7, 9, 11, 13, 15});
+  return __builtin_shuffle(a, b, Ints8{First, First + 2, First + 4, First + 6, First + 8, First + 10, First + 12, First + 14});
 #endif
 }
 inline Lanes splat(float x) { return x - Lanes{}; }

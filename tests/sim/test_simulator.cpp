@@ -444,32 +444,39 @@ TEST(Simulator, TexturesFromImageFiles) {
   fs::remove_all(dir);
 }
 
+namespace {
+
+// The error parsing a scenario gives ("" when it parses), and a scenario's text with its first
+// `from` replaced by `to`.
+std::string scenarioError(const std::string& text) {
+  try {
+    parseScenario(text, "bad.yaml", ".");
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+std::string edited(std::string text, const std::string& from, const std::string& to) {
+  const auto pos = text.find(from);
+  EXPECT_NE(pos, std::string::npos) << from;
+  return pos == std::string::npos ? text : text.replace(pos, from.size(), to);
+}
+
+}  // namespace
+
 TEST(Simulator, BadScenarioFilesAreNamed) {
   const std::string good = *builtinScenarioText("mono");
-  auto errorOf = [](const std::string& text) {
-    try {
-      parseScenario(text, "bad.yaml", ".");
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string();
-  };
-  auto edit = [&](const std::string& from, const std::string& to) {
-    std::string s = good;
-    const auto pos = s.find(from);
-    EXPECT_NE(pos, std::string::npos) << from;
-    return s.replace(pos, from.size(), to);
-  };
-  std::string msg = errorOf(edit("type: room", "type: castle"));
+  auto edit = [&](const std::string& from, const std::string& to) { return edited(good, from, to); };
+  std::string msg = scenarioError(edit("type: room", "type: castle"));
   EXPECT_NE(msg.find("scene.type"), std::string::npos) << msg;
   EXPECT_NE(msg.find("castle"), std::string::npos) << msg;
-  msg = errorOf(edit("    resolution: [752, 480]\n", ""));
+  msg = scenarioError(edit("    resolution: [752, 480]\n", ""));
   EXPECT_NE(msg.find("cameras[0].resolution"), std::string::npos) << msg;
-  msg = errorOf(edit("    rate_hz: 20\n", "    rate_hz: -20\n"));
+  msg = scenarioError(edit("    rate_hz: 20\n", "    rate_hz: -20\n"));
   EXPECT_NE(msg.find("cameras[0].rate_hz"), std::string::npos) << msg;
-  msg = errorOf(edit("duration_s: 60", "duration_s: 60\nspeed_of_light: 3"));
+  msg = scenarioError(edit("duration_s: 60", "duration_s: 60\nspeed_of_light: 3"));
   EXPECT_NE(msg.find("speed_of_light"), std::string::npos) << msg;
-  msg = errorOf(edit("type: figure-eight", "type: teleport"));
+  msg = scenarioError(edit("type: figure-eight", "type: teleport"));
   EXPECT_NE(msg.find("trajectory.type"), std::string::npos) << msg;
   EXPECT_THROW(loadScenario("no-such-scenario"), Error);
 }
@@ -480,20 +487,7 @@ TEST(Simulator, BadScenarioFilesAreNamed) {
 // Each is now refused at its key; the values a rig can mean still pass.
 TEST(Simulator, ScenarioNumbersOutsideWhatARigCanMeanAreRefusedAtTheirKey) {
   const std::string good = *builtinScenarioText("mono");
-  auto errorOf = [](const std::string& text) {
-    try {
-      parseScenario(text, "bad.yaml", ".");
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string();
-  };
-  auto edit = [&](const std::string& from, const std::string& to) {
-    std::string s = good;
-    const auto pos = s.find(from);
-    EXPECT_NE(pos, std::string::npos) << from;
-    return s.replace(pos, from.size(), to);
-  };
+  auto edit = [&](const std::string& from, const std::string& to) { return edited(good, from, to); };
   const struct {
     const char *from, *to, *key;
   } cases[] = {
@@ -511,12 +505,12 @@ TEST(Simulator, ScenarioNumbersOutsideWhatARigCanMeanAreRefusedAtTheirKey) {
       {"    resolution: [752, 480]", "    resolution: [100000, 480]", "cameras[0].resolution"},
   };
   for (const auto& c : cases) {
-    const std::string msg = errorOf(edit(c.from, c.to));
+    const std::string msg = scenarioError(edit(c.from, c.to));
     EXPECT_NE(msg.find(std::string("'") + c.key + "'"), std::string::npos) << c.to << " -> " << msg;
   }
   // The edges themselves are accepted, and a noise-free IMU is asked for as such.
-  EXPECT_EQ(errorOf(edit("duration_s: 60", "duration_s: 86400")), "");
-  EXPECT_EQ(errorOf(edit("  rate_hz: 200", "  rate_hz: 10000\n  noise: false")), "");
+  EXPECT_EQ(scenarioError(edit("duration_s: 60", "duration_s: 86400")), "");
+  EXPECT_EQ(scenarioError(edit("  rate_hz: 200", "  rate_hz: 10000\n  noise: false")), "");
   // A map too large for memory is refused when the scene is built, before it is drawn.
   SceneSpec spec;
   spec.type = "yard";
