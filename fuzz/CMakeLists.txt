@@ -5,7 +5,7 @@
 set(MCVIO_FUZZ_TARGETS image config calibration tables dataset scenario tracker)
 # What each target reads with (mcvio_io unless named here).
 set(MCVIO_FUZZ_LIBS_scenario mcvio_sim)
-set(MCVIO_FUZZ_LIBS_tracker mcvio_frontend)
+set(MCVIO_FUZZ_LIBS_tracker mcvio_frontend mcvio_frontend_cuda_emulated)
 # Seeds that live elsewhere in the tree: the built-in scenarios.
 set(MCVIO_FUZZ_MORE_SEEDS_scenario ${PROJECT_SOURCE_DIR}/share/scenarios)
 foreach(t IN LISTS MCVIO_FUZZ_TARGETS)

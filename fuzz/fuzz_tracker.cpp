@@ -1,15 +1,17 @@
-// The `cpu` tracker, or the `opencv` baseline, on images no dataset should hold but a camera
-// can send: the input describes a short sequence of 160 x 120 frames — a textured base image
-// moved by sub-pixel shifts, with damage laid over it (constant rectangles, a black or a
-// saturated frame, stripes, the input's own bytes pasted in) — and the choice of backend,
-// profile, camera model (pinhole, or a 190-degree fisheye with its image circle) and gyro
-// rotation (none, right, or wrong). Whatever the pixels, every output feature must be finite,
-// inside the image, with a unit bearing, ids unique, the budget kept, and a track's length one
-// more than the frame before.
+// The `cpu` tracker (around the CPU engine, or the CUDA engine's kernels run by the CPU
+// emulator), or the `opencv` baseline, on images no dataset should hold but a camera can send:
+// the input describes a short sequence of 160 x 120 frames — a textured base image moved by
+// sub-pixel shifts, with damage laid over it (constant rectangles, a black or a saturated
+// frame, stripes, the input's own bytes pasted in) — and the choice of backend, profile,
+// camera model (pinhole, or a 190-degree fisheye with its image circle) and gyro rotation
+// (none, right, or wrong). Whatever the pixels, every output feature must be finite, inside
+// the image, with a unit bearing, ids unique, the budget kept, and a track's length one more
+// than the frame before.
 #include <cmath>
 #include <map>
 #include <set>
 
+#include "emulated_engine.hpp"
 #include "fuzz_support.hpp"
 #include "mcvio/frontend/tracker.hpp"
 #include "mcvio/io/config.hpp"  // CameraConfig::makeModel
@@ -44,8 +46,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::uint8_t mode = in.next();
   const bool fast = mode & 1, fisheye = mode & 2;
   const int gyro = (mode >> 2) % 3;
-  const bool opencv = mode & 32;  // the VINS-Mono baseline, which a user can pick as well  // 0 none, 1 identity (right
-                                  // for pure shifts only), 2 a wrong 10-degree turn
+  const bool opencv = mode & 32;             // the VINS-Mono baseline, which a user can pick as well
+  const bool cuda = !opencv && (mode & 64);  // the CUDA engine's kernels, run by the CPU emulator  // 0 none, 1
+                                             // identity (right for pure shifts only), 2 a wrong 10-degree turn
   const unsigned seed = in.next();
   const int frames = 2 + in.next() % 5;
 
@@ -71,7 +74,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const int max_features = setup.options.max_features;
 
   mcvio::fuzz::expectOnlyMcvioErrors([&] {
-    auto tracker = mcvio::makeCameraTracker(opencv ? "opencv" : "cpu", setup);
+    auto tracker = cuda ? mcvio::makeEngineTracker(setup, mcvio::fe::makeEmulatedCudaEngine())
+                        : mcvio::makeCameraTracker(opencv ? "opencv" : "cpu", setup);
     std::map<std::uint64_t, int> last_length;
     double sx = 0, sy = 0;
     for (int f = 0; f < frames; ++f) {

@@ -31,8 +31,9 @@ endif()
 
 # The CUDA engine's own source compiled as C++ against a CPU emulator of the CUDA runtime
 # (cuda/emulation/emulator.hpp), for the tests: the kernels and the engine's host code then
-# run in every build, with or without nvcc and a GPU, under the sanitizers too.
-if(MCVIO_BUILD_TESTS)
+# run in every build, with or without nvcc and a GPU, under the sanitizers too (and under
+# the tracker's fuzz target).
+if(MCVIO_BUILD_TESTS OR MCVIO_BUILD_FUZZERS)
   add_library(mcvio_frontend_cuda_emulated STATIC cuda/emulation/emulator.cpp cuda/emulation/cuda_engine_emulated.cpp)
   target_include_directories(mcvio_frontend_cuda_emulated PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cuda/emulation)
   target_link_libraries(mcvio_frontend_cuda_emulated PUBLIC mcvio_frontend_core)
