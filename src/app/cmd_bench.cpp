@@ -393,8 +393,8 @@ void addBenchCommand(CLI::App& app, Commands& commands) {
   be->add_option("--dataset", bargs->dataset, "dataset folder with ground truth")->required();
   be->add_option("--config", bargs->config, "config (default: DATASET/mcvio.yaml or its sensor.yaml files)");
   be->add_option("--frontend", bargs->frontend, "front-end for the camera subsets: cpu, opencv, cuda; cpu:fast / cuda:fast for the fast profile")->capture_default_str();
-  be->add_option("--windows", bargs->windows, "evenly spaced windows, each from a ground-truth start")->capture_default_str();
-  be->add_option("--window", bargs->window_s, "seconds per window")->capture_default_str();
+  be->add_option("--windows", bargs->windows, "evenly spaced windows, each from a ground-truth start")->capture_default_str()->check(positive());
+  be->add_option("--window", bargs->window_s, "seconds per window")->capture_default_str()->check(positive());
   be->add_flag("--no-true-tracks", bargs->no_true_tracks, "leave out the true-track subset");
   be->add_flag("--json", bargs->json, "print JSON on stdout");
   be->add_flag("--quiet", bargs->quiet, "no progress display");

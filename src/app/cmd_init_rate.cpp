@@ -77,8 +77,8 @@ void addInitRateCommand(CLI::App& app, Commands& commands) {
   sub->add_option("--dataset", args->dataset, "dataset folder")->required();
   sub->add_option("--config", args->config, "mcvio config (default: the dataset's)");
   sub->add_option("--cameras", args->cameras, "subsets, comma-separated: all, or a camera index/name (default: each alone, then all)");
-  sub->add_option("--starts", args->starts, "evenly spaced starts")->capture_default_str();
-  sub->add_option("--timeout", args->timeout, "seconds of data a start may take")->capture_default_str();
+  sub->add_option("--starts", args->starts, "evenly spaced starts")->capture_default_str()->check(positive());
+  sub->add_option("--timeout", args->timeout, "seconds of data a start may take")->capture_default_str()->check(positive());
   sub->add_option("--frontend", args->frontend, "front-end backend (cpu:fast for the fast profile)")->capture_default_str();
   sub->add_option("--excited-accel", args->excited_accel,
                   "m/s^2: a start counts as excited when its true motion accelerates this much within the timeout")

@@ -23,12 +23,15 @@ inline bool parsesAsNumber(const std::string& v, double& x) {
   x = std::strtod(v.c_str(), &end);
   return !v.empty() && end == v.c_str() + v.size();
 }
-// A number above zero (or at least zero, when zero_allowed).
+// A number above zero (or at least zero, when zero_allowed), and at most 1e9: no count or
+// span of seconds means more, and "inf" or 1e300 seconds would overflow the nanosecond clock.
 inline CLI::Validator numberFromZero(bool zero_allowed) {
   return CLI::Validator(
       [zero_allowed](std::string& v) {
         double x = 0;
-        const bool ok = parsesAsNumber(v, x) && (x > 0 || (zero_allowed && x == 0));
+        const bool number = parsesAsNumber(v, x);
+        if (number && x > 1e9) return "must be a finite number up to 1e9, got '" + v + "'";
+        const bool ok = number && (x > 0 || (zero_allowed && x == 0));
         return ok ? std::string() : std::string(zero_allowed ? "must be zero or positive" : "must be positive") + ", got '" + v + "'";
       },
       zero_allowed ? ">= 0" : "> 0");

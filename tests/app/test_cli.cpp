@@ -84,6 +84,11 @@ TEST(Cli, NumericOptionsOutOfRangeAreRefusedNamingTheOption) {
       {"simulate --scenario euroc-like --threads x --out " + out, "--threads: must be positive, got 'x'"},
       {"eval --groundtruth a.tum --estimate b.tum --max-diff -0.1", "--max-diff: must be positive"},
       {"eval-cloud --map a.ply --cloud b.ply --max-dist 0", "--max-dist: must be positive"},
+      // Spans that would overflow the nanosecond clock: accepted before, garbage after.
+      {"run --dataset " + ds + " --duration inf", "--duration: must be a finite number up to 1e9, got 'inf'"},
+      {"simulate --scenario euroc-like --duration 1e300 --out " + out, "--duration: must be a finite number up to 1e9"},
+      {"init-rate --dataset " + ds + " --timeout inf", "--timeout: must be a finite number up to 1e9"},
+      {"bench backend --dataset " + ds + " --window nan", "--window: must be positive, got 'nan'"},
   };
   for (const auto& [args, message] : cases) {
     const auto r = run(args);
