@@ -19,8 +19,7 @@ const char* kCameraYaml =
     "distortion_model: radial-tangential\ndistortion_coefficients: [0, 0, 0, 0]\n";
 
 void write(const fs::path& path, const std::string& text) {
-  fs::create_directories(path.parent_path());
-  std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
+  mcvio::fuzz::writeBytes(path, text.data(), text.size());
 }
 
 // The fixed part of the folder: IMU from 1.0 to 1.2 s at 200 Hz, two images a camera.

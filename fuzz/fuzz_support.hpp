@@ -23,26 +23,30 @@
 
 namespace mcvio::fuzz {
 
+/// A folder of this process's own (`name` under it, where given): several fuzzing processes
+/// may run side by side.
+inline std::filesystem::path scratchDir(const std::string& name = "") {
+  auto d = std::filesystem::temp_directory_path() / ("mcvio-fuzz-" + std::to_string(::getpid()));
+  if (!name.empty()) d /= name;
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+/// Writes `size` bytes to `path` (its folder made if missing), replacing what was there.
+inline void writeBytes(const std::filesystem::path& path, const void* data, std::size_t size) {
+  std::filesystem::create_directories(path.parent_path());
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
+}
+
 /// The input written to a file of this process's own (readers take paths), named with
 /// `extension` where the reader looks at it.
 inline std::filesystem::path inputFile(const std::uint8_t* data, std::size_t size,
                                        const std::string& extension = ".txt", const std::string& stem = "input") {
-  static const std::filesystem::path dir = [] {
-    auto d = std::filesystem::temp_directory_path() / ("mcvio-fuzz-" + std::to_string(::getpid()));
-    std::filesystem::create_directories(d);
-    return d;
-  }();
+  static const std::filesystem::path dir = scratchDir();
   const auto path = dir / (stem + extension);
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
+  writeBytes(path, data, size);
   return path;
-}
-
-/// A folder of this process's own for targets that need several files.
-inline std::filesystem::path scratchDir(const std::string& name) {
-  const auto d = std::filesystem::temp_directory_path() / ("mcvio-fuzz-" + std::to_string(::getpid())) / name;
-  std::filesystem::create_directories(d);
-  return d;
 }
 
 [[noreturn]] inline void finding(const char* what) {

@@ -13,7 +13,6 @@
 #include <cstring>
 #include <fstream>
 #include <initializer_list>
-#include <string_view>
 #include <iterator>
 
 #include "mcvio/core/error.hpp"
@@ -23,42 +22,45 @@ namespace mcvio {
 
 namespace {
 
+bool startsWith(const std::vector<std::uint8_t>& b, std::initializer_list<std::uint8_t> magic) {
+  return b.size() >= magic.size() && std::equal(magic.begin(), magic.end(), b.begin());
+}
+bool isPng(const std::vector<std::uint8_t>& b) { return startsWith(b, {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'}); }
+
 // The image formats camera datasets come in, told by their first bytes. Only these reach
 // OpenCV: given other bytes it tries every decoder it was built with (DICOM, JPEG 2000,
 // OpenEXR, Radiance, ...), and one of those aborts the process on a malformed file instead
 // of failing (GDCM's assertions: found by fuzz/fuzz_image.cpp). Each test is the signature
 // OpenCV's own decoder for the format checks, so that no other decoder gets the bytes.
-const char* knownImageFormat(const std::vector<std::uint8_t>& b) {
-  auto starts = [&](std::initializer_list<std::uint8_t> magic) {
-    return b.size() >= magic.size() && std::equal(magic.begin(), magic.end(), b.begin());
-  };
-  if (starts({0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'})) return "PNG";
-  if (starts({0xFF, 0xD8, 0xFF})) return "JPEG";
-  if (b.size() >= 3 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6' && std::isspace(b[2])) return "PNM";
-  if (starts({'B', 'M'})) return "BMP";
-  if (starts({'I', 'I', '*', 0}) || starts({'M', 'M', 0, '*'})) return "TIFF";
-  return nullptr;
+bool isDatasetImageFormat(const std::vector<std::uint8_t>& b) {
+  const bool pnm = b.size() >= 3 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6' && std::isspace(b[2]);
+  return isPng(b) || startsWith(b, {0xFF, 0xD8, 0xFF}) /* JPEG */ || pnm || startsWith(b, {'B', 'M'}) ||
+         startsWith(b, {'I', 'I', '*', 0}) || startsWith(b, {'M', 'M', 0, '*'}) /* TIFF */;
 }
 
-}  // namespace
-
-ImageU8 readImageGray(const std::filesystem::path& path) {
+// The whole file, for one read and one decode from memory.
+std::vector<std::uint8_t> fileBytes(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw Error(path.string(), std::filesystem::exists(path) ? "cannot open image" : "image file not found");
   std::vector<std::uint8_t> bytes(static_cast<std::size_t>(in.tellg()));
   in.seekg(0);
   if (!in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(bytes.size())))
     throw Error(path.string(), "cannot read image");
+  return bytes;
+}
+
+}  // namespace
+
+ImageU8 readImageGray(const std::filesystem::path& path) {
+  const std::vector<std::uint8_t> bytes = fileBytes(path);
   if (bytes.empty()) throw Error(path.string(), "empty image file (0 bytes)");
   // PNG: the IEND chunk must close the file, else the image is truncated (libpng may still
   // decode the rows it has and fill the rest, which would be silent garbage).
-  static const std::uint8_t kPngMagic[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   static const std::uint8_t kIend[8] = {'I', 'E', 'N', 'D', 0xAE, 0x42, 0x60, 0x82};
-  if (bytes.size() >= 8 && std::memcmp(bytes.data(), kPngMagic, 8) == 0 &&
-      (bytes.size() < 20 || std::memcmp(bytes.data() + bytes.size() - 8, kIend, 8) != 0))
+  if (isPng(bytes) && (bytes.size() < 20 || std::memcmp(bytes.data() + bytes.size() - 8, kIend, 8) != 0))
     throw Error(path.string(), "truncated PNG (no IEND chunk at the end of the file)");
   if (auto img = detail::decodePngGray8(bytes, path.string())) return std::move(*img);
-  if (!knownImageFormat(bytes)) throw Error(path.string(), "not an image (neither PNG, JPEG, PNM, BMP nor TIFF)");
+  if (!isDatasetImageFormat(bytes)) throw Error(path.string(), "not an image (neither PNG, JPEG, PNM, BMP nor TIFF)");
   cv::Mat m;
   try {
     m = cv::imdecode(bytes, cv::IMREAD_GRAYSCALE);
@@ -128,16 +130,9 @@ void writePng16(const std::filesystem::path& path, int width, int height, const 
 }
 
 std::vector<std::uint16_t> readPng16(const std::filesystem::path& path, int& width, int& height) {
-  if (!std::filesystem::exists(path)) throw Error(path.string(), "image file not found");
-  {
-    std::ifstream in(path, std::ios::binary);
-    std::vector<std::uint8_t> head(8);
-    in.read(reinterpret_cast<char*>(head.data()), 8);
-    head.resize(static_cast<std::size_t>(in.gcount()));
-    const char* format = knownImageFormat(head);
-    if (!format || std::string_view(format) != "PNG") throw Error(path.string(), "not a PNG file");
-  }
-  const cv::Mat m = cv::imread(path.string(), cv::IMREAD_ANYDEPTH);
+  const std::vector<std::uint8_t> bytes = fileBytes(path);
+  if (!isPng(bytes)) throw Error(path.string(), "not a PNG file");
+  const cv::Mat m = cv::imdecode(bytes, cv::IMREAD_ANYDEPTH);
   if (m.empty() || m.type() != CV_16UC1) throw Error(path.string(), "not a 16-bit single-channel PNG");
   width = m.cols;
   height = m.rows;

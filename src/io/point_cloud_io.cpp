@@ -171,19 +171,20 @@ PointCloud readPly(const fs::path& path) {
   cloud.points.reserve(std::min<std::uintmax_t>(vertices, body_bytes / (2 * props.size())));
   std::vector<double> values(props.size());
   std::vector<char> buf(static_cast<std::size_t>(stride));
+  const int colour_of[3] = {ir, ig, ib};
   for (std::size_t v = 0; v < vertices; ++v) {
+    // Where the vertex is, for errors: its line in an ASCII file, its index in a binary one.
+    auto where = [&] { return ascii ? atLine(src, lineno + v + 1) : src + ": vertex " + std::to_string(v); };
     if (ascii) {
       if (!std::getline(in, line)) throw Error(src, "file ends at vertex " + std::to_string(v) + " of " + std::to_string(vertices));
       std::istringstream is(line);
       for (auto& x : values)
-        if (!(is >> x)) throw Error(atLine(src, lineno + v + 1), "vertex line has fewer than " + std::to_string(values.size()) + " numbers");
+        if (!(is >> x)) throw Error(where(), "vertex line has fewer than " + std::to_string(values.size()) + " numbers");
     } else {
       if (!in.read(buf.data(), stride))
         throw Error(src, "file ends at vertex " + std::to_string(v) + " of " + std::to_string(vertices) + " (truncated)");
       for (std::size_t i = 0; i < props.size(); ++i) values[i] = props[i].decode(buf.data() + offset[i]);
     }
-    // Where the vertex is, for the checks: its line in an ASCII file, its index in a binary one.
-    auto where = [&] { return ascii ? atLine(src, lineno + v + 1) : src + ": vertex " + std::to_string(v); };
     for (std::size_t i = 0; i < props.size(); ++i)
       if (!std::isfinite(values[i])) throw Error(where(), "property '" + props[i].name + "' is not a finite number");
     cloud.points.emplace_back(values[ix], values[iy], values[iz]);
@@ -191,7 +192,7 @@ PointCloud readPly(const fs::path& path) {
     if (rgb) {
       std::array<std::uint8_t, 3> c{};
       for (int k = 0; k < 3; ++k) {
-        const double x = values[k == 0 ? ir : k == 1 ? ig : ib];
+        const double x = values[colour_of[k]];
         if (!(x >= 0 && x <= 255)) throw Error(where(), "colour " + std::to_string(x) + " is outside 0..255");
         c[k] = static_cast<std::uint8_t>(std::lround(x));
       }

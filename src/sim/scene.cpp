@@ -175,7 +175,10 @@ PointCloud Scene::samplePoints(double density, std::uint64_t seed) const {
     throw Error("output.map_density", "the map would hold " + std::to_string(static_cast<long long>(std::min(expected, 9e18))) +
                                           " points (at most 2e7): lower the density or the scene's size");
   PointCloud cloud;
-  cloud.points.reserve(static_cast<std::size_t>(expected) + quads_.size());
+  const auto at_most = static_cast<std::size_t>(expected) + quads_.size();  // each quad's count rounded
+  cloud.points.reserve(at_most);
+  cloud.normals.reserve(at_most);
+  cloud.colors.reserve(at_most);
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u01(0, 1);
   for (std::size_t qi = 0; qi < quads_.size(); ++qi) {
