@@ -7,7 +7,28 @@ namespace mcvio {
 
 namespace {
 constexpr int P = 0, R = 3, V = 6, BA = 9, BG = 12;
-}
+
+// One step's error-state transition: F = I but for these 3 x 3 blocks (row, column), the bias
+// rows being the identity. F X by the blocks is a third of the dense product's
+// multiplications, in 3 x 3 by 3 x 15 products that Eigen evaluates in place: the dense
+// 15 x 15 products went through its general blocked product, which the preintegration's
+// share of a run was (and under the sanitizers, a third of the estimator tests' time).
+struct Transition {
+  Mat3 pr, pba, pbg, rr, rbg, vr, vba, vbg;
+  double dt = 0;  // the (P, V) block: dt I
+
+  Mat15 times(const Mat15& X) const {
+    const auto r = [&X](int k) { return X.middleRows<3>(k); };
+    Mat15 Y;
+    Y.middleRows<3>(P) = r(P) + pr.lazyProduct(r(R)) + dt * r(V) + pba.lazyProduct(r(BA)) + pbg.lazyProduct(r(BG));
+    Y.middleRows<3>(R) = rr.lazyProduct(r(R)) + rbg.lazyProduct(r(BG));
+    Y.middleRows<3>(V) = vr.lazyProduct(r(R)) + r(V) + vba.lazyProduct(r(BA)) + vbg.lazyProduct(r(BG));
+    Y.middleRows<3>(BA) = r(BA);
+    Y.middleRows<3>(BG) = r(BG);
+    return Y;
+  }
+};
+}  // namespace
 
 Preintegration::Preintegration(const ImuSample& first, const Vec3& ba, const Vec3& bg, const ImuConfig& noise)
     : noise_(noise), gravity_(0, 0, -noise.gravity_magnitude), ba_(ba), bg_(bg) {
@@ -62,23 +83,25 @@ void Preintegration::integrate(const ImuSample& s0, const ImuSample& s1, bool un
   const Mat3 R1 = q1.toRotationMatrix();
   const Vec3 acc = 0.5 * (R0 * a0 + R1 * a1);  // midpoint, in the interval's first body frame
 
-  // Error-state transition F and noise input G of this step (midpoint), linearised here.
+  // Error-state transition F and noise input G of this step (midpoint), linearised here. F
+  // is the identity but for the blocks of `Transition`; G's measurement part is its first
+  // nine rows and twelve columns, its bias part the identity.
   const Mat3 I = Mat3::Identity();
   const Mat3 A0x = skew(a0), A1x = skew(a1);
   const Mat3 Rw = so3::exp(-w * dt);  // d(theta_1)/d(theta_0): the step's rotation, transposed
   const double dt2 = dt * dt;
-  Mat15 F = Mat15::Identity();
-  F.block<3, 3>(P, R) = -0.25 * R0 * A0x * dt2 - 0.25 * R1 * A1x * Rw * dt2;
-  F.block<3, 3>(P, V) = I * dt;
-  F.block<3, 3>(P, BA) = -0.25 * (R0 + R1) * dt2;
-  F.block<3, 3>(P, BG) = 0.25 * R1 * A1x * dt2 * dt;
-  F.block<3, 3>(R, R) = Rw;
-  F.block<3, 3>(R, BG) = -so3::rightJacobian(w * dt) * dt;
-  F.block<3, 3>(V, R) = -0.5 * R0 * A0x * dt - 0.5 * R1 * A1x * Rw * dt;
-  F.block<3, 3>(V, BA) = -0.5 * (R0 + R1) * dt;
-  F.block<3, 3>(V, BG) = 0.5 * R1 * A1x * dt2;
-  // Noise inputs [n_a0, n_g0, n_a1, n_g1, w_ba, w_bg].
-  Eigen::Matrix<double, 15, 18> G = Eigen::Matrix<double, 15, 18>::Zero();
+  Transition F;
+  F.dt = dt;
+  F.pr = -0.25 * R0 * A0x * dt2 - 0.25 * R1 * A1x * Rw * dt2;
+  F.pba = -0.25 * (R0 + R1) * dt2;
+  F.pbg = 0.25 * R1 * A1x * dt2 * dt;
+  F.rr = Rw;
+  F.rbg = -so3::rightJacobian(w * dt) * dt;
+  F.vr = -0.5 * R0 * A0x * dt - 0.5 * R1 * A1x * Rw * dt;
+  F.vba = -0.5 * (R0 + R1) * dt;
+  F.vbg = 0.5 * R1 * A1x * dt2;
+  // Noise inputs [n_a0, n_g0, n_a1, n_g1] of the rows P, R, V (w_ba, w_bg drive the biases).
+  Eigen::Matrix<double, 9, 12> G = Eigen::Matrix<double, 9, 12>::Zero();
   G.block<3, 3>(P, 0) = 0.25 * R0 * dt2;
   G.block<3, 3>(P, 3) = -0.125 * R1 * A1x * dt2 * dt;
   G.block<3, 3>(P, 6) = 0.25 * R1 * dt2;
@@ -89,15 +112,13 @@ void Preintegration::integrate(const ImuSample& s0, const ImuSample& s1, bool un
   G.block<3, 3>(V, 3) = -0.25 * R1 * A1x * dt2;
   G.block<3, 3>(V, 6) = 0.5 * R1 * dt;
   G.block<3, 3>(V, 9) = G.block<3, 3>(V, 3);
-  G.block<3, 3>(BA, 12) = I;
-  G.block<3, 3>(BG, 15) = I;
   // Each of the two samples of a step enters at half weight; giving each the variance
   // 2 sigma^2 / dt makes the step's mean measurement carry sigma^2 / dt, so that the
   // integrated noise grows as sigma^2 T, as continuous white noise does (per-sample
   // sigma^2 / dt would halve it: the midpoint steps share samples). Checked by Monte Carlo.
   // An uncovered step adds the unknown motion's density, so that the guess over a gap grows
   // as sigma^2 T however the gap's time is cut into steps (by the frames in it).
-  Eigen::Matrix<double, 18, 1> q;
+  Eigen::Matrix<double, 12, 1> q;
   const double qa = noise_.accel_noise_density * noise_.accel_noise_density +
                     (uncovered ? kUnknownAccelDensity * kUnknownAccelDensity : 0.0);
   const double qg = noise_.gyro_noise_density * noise_.gyro_noise_density +
@@ -105,15 +126,20 @@ void Preintegration::integrate(const ImuSample& s0, const ImuSample& s1, bool un
   const double na = 2.0 * qa / dt, ng = 2.0 * qg / dt;
   const double wa = noise_.accel_random_walk * noise_.accel_random_walk * dt;
   const double wg = noise_.gyro_random_walk * noise_.gyro_random_walk * dt;
-  q << na, na, na, ng, ng, ng, na, na, na, ng, ng, ng, wa, wa, wa, wg, wg, wg;
+  q << na, na, na, ng, ng, ng, na, na, na, ng, ng, ng;
 
   dp_ += dv_ * dt + 0.5 * acc * dt2;
   dv_ += acc * dt;
   dq_ = q1;
   sum_dt_ += dt;
   if (uncovered) uncovered_dt_ += dt;
-  jacobian_ = F * jacobian_;
-  covariance_ = F * covariance_ * F.transpose() + G * q.asDiagonal() * G.transpose();
+  jacobian_ = F.times(jacobian_);
+  // F C F^T as F (F C)^T, C being symmetric; then G Q G^T.
+  const Mat15 FC = F.times(covariance_);
+  covariance_ = F.times(FC.transpose());
+  covariance_.topLeftCorner<9, 9>() += (G * q.asDiagonal()).lazyProduct(G.transpose());
+  covariance_.block<3, 3>(BA, BA).diagonal().array() += wa;
+  covariance_.block<3, 3>(BG, BG).diagonal().array() += wg;
 }
 
 void Preintegration::corrected(const Vec3& ba, const Vec3& bg, Vec3& dp, Quat& dq, Vec3& dv) const {
