@@ -10,9 +10,9 @@ constexpr int P = 0, R = 3, V = 6, BA = 9, BG = 12;
 
 // One step's error-state transition: F = I but for these 3 x 3 blocks (row, column), the bias
 // rows being the identity. F X by the blocks is a third of the dense product's
-// multiplications, in 3 x 3 by 3 x 15 products that Eigen evaluates in place: the dense
-// 15 x 15 products went through its general blocked product, which the preintegration's
-// share of a run was (and under the sanitizers, a third of the estimator tests' time).
+// multiplications, in 3 x 3 by 3 x 15 products that Eigen evaluates in place, where dense
+// 15 x 15 products go through its general blocked product: a frame's 10 steps 27.5 -> 12.7 us
+// (docs/benchmarks.md, single steps).
 struct Transition {
   Mat3 pr, pba, pbg, rr, rbg, vr, vba, vbg;
   double dt = 0;  // the (P, V) block: dt I
