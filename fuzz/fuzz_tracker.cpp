@@ -45,10 +45,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   Bytes in{data, size};
   const std::uint8_t mode = in.next();
   const bool fast = mode & 1, fisheye = mode & 2;
+  // The gyro rotation: 0 none, 1 the identity (right for pure shifts only), 2 a wrong 10-degree turn.
   const int gyro = (mode >> 2) % 3;
   const bool opencv = mode & 32;             // the VINS-Mono baseline, which a user can pick as well
-  const bool cuda = !opencv && (mode & 64);  // the CUDA engine's kernels, run by the CPU emulator  // 0 none, 1
-                                             // identity (right for pure shifts only), 2 a wrong 10-degree turn
+  const bool cuda = !opencv && (mode & 64);  // the CUDA engine's kernels, run by the CPU emulator
   const unsigned seed = in.next();
   const int frames = 2 + in.next() % 5;
 
