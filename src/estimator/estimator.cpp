@@ -848,8 +848,14 @@ struct Estimator::Impl {
     window.push_back(std::move(f));
     Frame& cur = *window.back();
 
-    // Keyframe: enough rotation-compensated parallax against the last keyframe, or too few
-    // tracks to rely on.
+    // Keyframe: enough rotation-compensated parallax against the last keyframe, too few
+    // tracks to rely on, or max_keyframe_interval_s since the last one. Without that limit a
+    // stand made no keyframe: each dropped frame's interval was re-integrated with the next
+    // (0.24 ms more per frame for each second stood), the tracks begun during the stand kept
+    // only their newest observation (a turnover of 2 % a frame counted as blind after 8 s,
+    // and reset), and after 120 s the takeoff's first frames hung on one 120 s interval
+    // (jumped 1 m, reset). In motion keyframes come sooner (euroc-like, helmet: the same
+    // bits with the limit).
     const Frame* last_key = nullptr;
     for (auto it = window.rbegin() + 1; it != window.rend(); ++it)
       if ((*it)->keyframe) {
@@ -858,16 +864,18 @@ struct Estimator::Impl {
       }
     const std::vector<int> per_camera = trackedPerCamera(cur, false);
     const int tracked = std::accumulate(per_camera.begin(), per_camera.end(), 0);
-    cur.keyframe = !last_key || tracked < opt.keyframe_min_tracked || parallaxPx(*last_key, cur) >= opt.keyframe_parallax_px;
+    cur.keyframe = !last_key || tracked < opt.keyframe_min_tracked || parallaxPx(*last_key, cur) >= opt.keyframe_parallax_px ||
+                   (opt.max_keyframe_interval_s > 0 && toSeconds(cur.t - last_key->t) >= opt.max_keyframe_interval_s);
     cur.at_rest = atRest(cur);  // against the previous frame, before it may go
-    // Leaving rest, the last frame at rest stays, as a keyframe. A stand makes no keyframe (no
-    // parallax), and each frame at rest gives way to the next, its zero-velocity factor with it:
-    // at the takeoff the window was [the keyframe before the stand, the newest frame], the
-    // newest frame's velocity one IMU interval over the whole stand away, and the IMU's
+    // Leaving rest, the last frame at rest stays, as a keyframe. Before the time limit a stand
+    // made no keyframe, and each frame at rest gave way to the next, its zero-velocity factor
+    // with it: at the takeoff the window was [the keyframe before the stand, the newest frame],
+    // the newest frame's velocity one IMU interval over the whole stand away, and the IMU's
     // accelerometer bias, which a stand does not show, carried it off (synthetic tracks on the
     // real V1_01 IMU, 4 s stand: 4 cm/s off within 0.2 s, and "vision and the IMU disagree"
     // reset it on 6 of 8 seeds). Kept, the motion starts from a frame held at rest, one frame
-    // interval back.
+    // interval back (with the limit the last keyframe is at most 0.5 s back; the rule still
+    // gains 0.1-0.3 cm on 5 of those seeds).
     if (window.size() >= 3 && window[window.size() - 2]->at_rest && !cur.at_rest)
       window[window.size() - 2]->keyframe = true;
     if (window.size() >= 3 && !window[window.size() - 2]->keyframe) dropSecondNewest();

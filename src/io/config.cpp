@@ -87,6 +87,8 @@ void Config::validate() const {
   const auto& e = estimator;
   check(e.window_size >= 4, "estimator.window_size", "must be at least 4");
   check(e.keyframe_parallax_px > 0, "estimator.keyframe_parallax_px", "must be positive");
+  check(e.max_keyframe_interval_s >= 0 && e.max_keyframe_interval_s <= 1e6, "estimator.max_keyframe_interval_s",
+        "must lie in [0, 1e6] s (0: no limit)");
   check(e.cauchy_scale_px > 0, "estimator.cauchy_scale_px", "must be positive");
   check(e.pixel_noise_px > 0, "estimator.pixel_noise_px", "must be positive");
   check(e.max_iterations > 0, "estimator.max_iterations", "must be positive");
@@ -219,6 +221,7 @@ template <class O, class V>
 void estimatorFields(O& e, V&& v) {
   v("window_size", e.window_size);
   v("keyframe_parallax_px", e.keyframe_parallax_px);
+  v("max_keyframe_interval_s", e.max_keyframe_interval_s);
   v("keyframe_min_tracked", e.keyframe_min_tracked);
   v("cauchy_scale_px", e.cauchy_scale_px);
   v("pixel_noise_px", e.pixel_noise_px);

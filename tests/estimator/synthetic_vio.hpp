@@ -5,9 +5,11 @@
 // keeps up to `max_features` tracks like a tracker (a track ends when its point leaves the
 // image, or at random with `track_loss` per frame, and a new id starts when a point is picked
 // up again), with Gaussian pixel noise, independent per frame or correlated along a track.
+// Optionally the rig stands still first (`stand_s`).
 #include <functional>
 #include <map>
 #include <random>
+#include <stdexcept>
 
 #include "mcvio/frontend/frontend.hpp"
 #include "mcvio/sim/imu_synth.hpp"
@@ -41,7 +43,30 @@ struct SyntheticVioOptions {
   /// A camera that sees the points as if they were infinitely far (their directions from
   /// where the rig started): its tracks turn with the rig but have no parallax. -1: none.
   int camera_at_infinity = -1;
+  /// The rig stands still at the motion's first pose for this long, then sets off smoothly
+  /// (its speed eased in over `takeoff_s`). Synthesized IMUs only: a real IMU has its own
+  /// stand.
+  double stand_s = 0.0;
+  double takeoff_s = 2.0;
 };
+
+// The motion delayed by a stand: the pose at t is the motion's at tau(t), tau = 0 for t <
+// stand, then eased in (tau' = smoothstep over takeoff_s: no jump in velocity or
+// acceleration), then t - stand - takeoff / 2. Refitted as a spline through 20 Hz samples,
+// still exactly at rest where the samples are one pose.
+inline sim::PoseSpline withStand(const sim::PoseSpline& motion, Timestamp t0, double duration_s, double stand_s,
+                                 double takeoff_s) {
+  const auto tau = [&](double t) {
+    if (t <= stand_s) return 0.0;
+    const double u = (t - stand_s) / takeoff_s;
+    if (u < 1) return takeoff_s * (u * u * u - 0.5 * u * u * u * u);
+    return t - stand_s - 0.5 * takeoff_s;
+  };
+  std::vector<std::pair<Timestamp, Pose>> samples;
+  for (double t = -0.2; t <= duration_s + 0.2; t += 0.05)
+    samples.emplace_back(t0 + fromSeconds(t), motion.pose(t0 + fromSeconds(tau(t))));
+  return sim::PoseSpline::fit(samples, fromSeconds(0.05));
+}
 
 inline SyntheticVio makeSyntheticVio(const SyntheticVioOptions& o) {
   SyntheticVio out;
@@ -54,6 +79,7 @@ inline SyntheticVio makeSyntheticVio(const SyntheticVioOptions& o) {
   Timestamp t0 = fromSeconds(1000.0);
   sim::PoseSpline traj;
   if (sc.imu_source == "real") {  // a recorded flight with its own IMU, on its clock
+    if (o.stand_s > 0) throw std::invalid_argument("stand_s needs a synthesized IMU");
     sim::RealImuFlight flight = sim::loadRealImuFlight(sc, o.duration_s + 0.5);
     t0 = flight.t0;
     traj = std::move(flight.trajectory);
@@ -63,6 +89,7 @@ inline SyntheticVio makeSyntheticVio(const SyntheticVioOptions& o) {
     sim::TrajectorySpec spec = sc.trajectory;
     if (spec.type == "replay") spec.file = sim::resolveDataPath(spec.file, sc.base_dir).string();
     traj = sim::makeTrajectory(spec, t0, o.duration_s + 1.0, sc.base_dir);
+    if (o.stand_s > 0) traj = withStand(traj, t0, o.duration_s + 1.0, o.stand_s, o.takeoff_s);
     sim::ImuSynthOptions io = sc.imu_synth;
     io.seed = o.seed;
     const auto imu = sim::synthesizeImu(traj, t0, t0 + fromSeconds(o.duration_s + 0.5), out.config.imu, io);

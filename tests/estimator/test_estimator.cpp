@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <map>
 #include <random>
 
 #include "estimator/synthetic_vio.hpp"
@@ -596,13 +597,15 @@ TEST(Estimator, AStandingRigIsNotResetByLandmarksTriangulatedFromNoise) {
 
 TEST(Estimator, ARigThatStoodTakesOffWithoutAReset) {
   // The first 9 s of V1_01 as above: the stand, the takeoff at 5.1 s, the first metres of
-  // flight. A stand makes no keyframe, and each frame at rest gave way to the next with its
-  // zero-velocity factor, so at the takeoff the newest frame was one IMU interval of 4 s from
-  // the window's keyframe, with an accelerometer bias that a stand does not show: the
-  // velocity went 4 cm/s off within 0.2 s, the few landmarks with depth disagreed, and "vision
-  // and the IMU disagree" reset it (these seeds, 6 of 8 in all, 0.25-0.7 s after the
-  // stand). The last frame at rest now stays as a keyframe: no reset, no blind frame, every
-  // frame estimated. The last two (seed, duration) pairs reset 0.1-0.2 s after the takeoff
+  // flight. A stand made no keyframe (before estimator.max_keyframe_interval_s), and each
+  // frame at rest gave way to the next with its zero-velocity factor, so at the takeoff the
+  // newest frame was one IMU interval of 4 s from the window's keyframe, with an
+  // accelerometer bias that a stand does not show: the velocity went 4 cm/s off within 0.2 s,
+  // the few landmarks with depth disagreed, and "vision and the IMU disagree" reset it (these
+  // seeds, 6 of 8 in all, 0.25-0.7 s after the stand). The last frame at rest stays as a
+  // keyframe: no reset, no blind frame, every frame estimated (with the keyframes every 0.5 s
+  // at rest it is at most that far back; without the rule these still pass, 0.1-0.3 cm
+  // worse on 5 of 6). The last two (seed, duration) pairs reset 0.1-0.2 s after the takeoff
   // while the failure test still counted the stand's landmarks that the first frames in motion
   // put behind the camera (removeOutliers): 12 of 33 such in 5 frames, over a quarter, and
   // nothing to do with the state.
@@ -618,7 +621,7 @@ TEST(Estimator, ARigThatStoodTakesOffWithoutAReset) {
               0);
     EXPECT_EQ(r.estimate.size(), data.frames.size() - firstStart(r));
     // The takeoff costs nothing beyond what the start does: a start from the truth on the same
-    // tracks, 1 s earlier and with no bias unknown, gives 0.9-1.1 cm; this one 0.7-1.4 cm.
+    // tracks, 1 s earlier and with no bias unknown, gives 0.85-1.3 cm; this one 1.0-1.3 cm.
     Estimator from_truth(data.config, {});
     const RunResult reference = run(data, from_truth);
     EXPECT_TRUE(reference.failures.empty()) << reference.failures.front();
@@ -633,12 +636,17 @@ TEST(Estimator, ANewestFrameTheImuLeftOffIsSolvedToConvergence) {
   // under the robust loss one frame's misfit hardly shows in it: the newest frame's
   // landmarks were left 1-2.7 px off, growing over frames, until the outlier test threw them
   // away. Where the newest frame's median error exceeds estimator.settle_error_px (1 px) the
-  // solve goes on to convergence; on 20 s (stand, takeoff, flight) the ATE is lower on each
-  // of six seeds (here seed 5: 2.58 -> 1.65 cm; seed 4: 2.36 -> 2.17). The synthesized IMU of
-  // the other tests fits its trajectory, and the rule does not fire there (see
-  // FollowsTheTruthWithTwoCamerasFromAGroundTruthStart).
+  // solve goes on to convergence; on 20 s (stand, takeoff, flight), with no limit on the time
+  // between keyframes, the ATE is lower on each of six seeds (here seed 5: 2.58 -> 1.65 cm;
+  // seed 4: 2.36 -> 2.17). The synthesized IMU of the other tests fits its trajectory, and the
+  // rule does not fire there (see FollowsTheTruthWithTwoCamerasFromAGroundTruthStart). The
+  // stand's long IMU interval left the takeoff's frames off most: with the default
+  // estimator.max_keyframe_interval_s (0.5 s) the same 20 s give 1.86 cm with the rule and
+  // without (it fires on 14 frames; seeds 1-6: better on 4, worse on 1, by 0.05 cm at most).
+  // This test measures the rule where it matters, with no such limit.
   MCVIO_REQUIRE_SHARED(gt_file, "euroc/V1_01_micro/mav0/state_groundtruth_estimate0/data.csv");
-  const auto data = test::makeSyntheticVio(standingV101(5, 20.0));
+  auto data = test::makeSyntheticVio(standingV101(5, 20.0));
+  data.config.estimator.max_keyframe_interval_s = 0;
   Config off = data.config;
   off.estimator.settle_error_px = 1e9;
   Estimator with_rule(data.config, {}), without(off, {});
@@ -779,5 +787,58 @@ TEST(Estimator, RunsAgainToTheSameBitsWhereverTheHeapPutItsStates) {
       // Exact: not a tolerance, the same arithmetic in the same order.
       ASSERT_EQ(bits(a.state), bits(b.state)) << "run " << k << ", frame " << i;
     }
+  }
+}
+
+TEST(Estimator, ALongStandNeitherResetsNorSlowsAndTheTakeoffFollows) {
+  // 12 s standing still (a drone on its pad), then the euroc-like figure-eight, eased in over
+  // 2 s; the synthesized IMU, tracks with a real tracker's error, 2 % of them ending each
+  // frame and replaced, the built-in start (static). A stand has no parallax, and before
+  // estimator.max_keyframe_interval_s it made no keyframe: each frame at rest gave way to the
+  // next and its IMU interval was re-integrated with it (0.24 ms more per frame for each
+  // second stood), and the tracks begun during the stand kept only their newest observation;
+  // as the turnover replaced the first keyframe's tracks, every camera counted as blind and
+  // the estimator reset 10.5-10.7 s into the stand (seeds 3-5, and the runs from the truth),
+  // the stand's estimate wandering 13-19 cm. Now a keyframe comes every 0.5 s.
+  for (const std::uint64_t seed : {3, 4}) {
+    SCOPED_TRACE(seed);
+    test::SyntheticVioOptions o;
+    o.stand_s = 12.0;
+    o.duration_s = 18.0;
+    o.seed = seed;
+    o.noise_correlation = 0.95;
+    const auto data = test::makeSyntheticVio(o);
+    Estimator est(data.config, {});
+    const RunResult r = run(data, est, makeBuiltinInitSource(data.config, {0, 1}));
+    EXPECT_TRUE(r.failures.empty()) << r.failures.front();
+    EXPECT_EQ(est.resets(), 0);
+    EXPECT_EQ(std::count_if(r.frames.begin(), r.frames.end(), [](const EstimatorFrameResult& f) { return f.blind; }),
+              0);
+    EXPECT_EQ(r.estimate.size(), data.frames.size() - firstStart(r));
+    // The stand's IMU intervals: one keyframe interval at most, plus the frame that passes it.
+    const Timestamp t0 = data.frames.front().t;
+    const double limit = data.config.estimator.max_keyframe_interval_s + 1.0 / data.config.cameras[0].rate_hz;
+    std::optional<Timestamp> last_key;
+    std::optional<Vec3> first;
+    double wander = 0;
+    for (const auto& f : r.frames) {
+      if (!f.initialized || toSeconds(f.t - t0) > o.stand_s) continue;
+      if (f.keyframe) {
+        if (last_key) {
+          EXPECT_LE(toSeconds(f.t - *last_key), limit + 1e-6) << formatSeconds(f.t);
+        }
+        last_key = f.t;
+      }
+      if (!first) first = f.state.T_world_body.p();
+      wander = std::max(wander, (f.state.T_world_body.p() - *first).norm());
+    }
+    // The truth stands still; the estimate wandered 1.0 and 2.6 cm (seeds 5, 6: 0.8, 0.7).
+    EXPECT_LT(wander, 0.05);
+    // The takeoff costs nothing beyond what the start does: the same tracks from a
+    // ground-truth start gave 0.66 and 0.65 cm; this one 0.76 and 0.91 cm.
+    Estimator from_truth(data.config, {});
+    const RunResult reference = run(data, from_truth);
+    EXPECT_TRUE(reference.failures.empty()) << reference.failures.front();
+    EXPECT_LT(r.ate, 2.0 * reference.ate);
   }
 }

@@ -172,6 +172,10 @@ TEST(Config, WrongTypesAndValues) {
   EXPECT_NE(msg.find("estimator.window_size"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "window_size: 8", "window_size: 8\n  max_outlier_share: 1.5"));
   EXPECT_NE(msg.find("estimator.max_outlier_share"), std::string::npos) << msg;
+  for (const char* bad : {"-0.5", ".nan"}) {
+    msg = errorOf(replace(kValid, "window_size: 8", std::string("window_size: 8\n  max_keyframe_interval_s: ") + bad));
+    EXPECT_NE(msg.find("estimator.max_keyframe_interval_s"), std::string::npos) << msg;
+  }
   msg = errorOf(replace(kValid, "name: back", "name: front"));
   EXPECT_NE(msg.find("duplicate camera name"), std::string::npos) << msg;
   msg = errorOf(replace(kValid, "  window_size: 8", "  window_size: 8\ninitializer:\n  ground_height_m: -0.4"));

@@ -8,6 +8,9 @@ struct EstimatorOptions {
   int window_size = 10;                 ///< keyframes in the sliding window (plus the newest frame)
   double keyframe_parallax_px = 10.0;   ///< rotation-compensated parallax for a new keyframe (the largest camera mean)
   int keyframe_min_tracked = 20;        ///< fewer tracked features than this forces a keyframe
+  /// A frame this long after the last keyframe is a keyframe whatever its parallax (0: no
+  /// limit). Bounds a stand's or a slow motion's IMU interval (docs/estimator.md).
+  double max_keyframe_interval_s = 0.5;
   double cauchy_scale_px = 1.0;         ///< Cauchy loss scale, in pixels at the focal length
   double pixel_noise_px = 1.0;          ///< reprojection standard deviation [px at the focal length]; 1.0, not
                                         ///< VINS's 1.5: better ATE on euroc-like and helmet (docs/benchmarks.md)
