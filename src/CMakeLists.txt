@@ -48,7 +48,7 @@ target_include_directories(mcvio_sim PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generat
 target_compile_definitions(mcvio_sim PRIVATE MCVIO_DEFAULT_DATA_DIR="${MCVIO_DEFAULT_DATA_DIR}")
 target_link_libraries(mcvio_sim PUBLIC mcvio_io)
 
-add_library(mcvio_imu imu/preintegration.cpp imu/imu_interval.cpp)
+add_library(mcvio_imu imu/preintegration.cpp imu/imu_interval.cpp imu/noise_meter.cpp)
 target_link_libraries(mcvio_imu PUBLIC mcvio_io)
 
 add_library(mcvio_estimator

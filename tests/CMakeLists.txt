@@ -24,7 +24,7 @@ add_dependencies(test_app mcvio)
 mcvio_add_test(test_sim SOURCES sim/test_simulator.cpp LIBS mcvio_sim)
 add_subdirectory(frontend)
 mcvio_add_test(test_eval SOURCES eval/test_trajectory_eval.cpp eval/test_cloud_eval.cpp LIBS mcvio_eval)
-mcvio_add_test(test_imu SOURCES imu/test_preintegration.cpp LIBS mcvio_imu mcvio_sim)
+mcvio_add_test(test_imu SOURCES imu/test_preintegration.cpp imu/test_noise_meter.cpp LIBS mcvio_imu mcvio_sim)
 mcvio_add_test(test_estimator SOURCES estimator/test_factors.cpp estimator/test_marginalization.cpp
   estimator/test_estimator.cpp estimator/test_initializer.cpp estimator/test_rig_scale.cpp estimator/test_ground_scale.cpp
   LIBS mcvio_estimator mcvio_sim mcvio_eval)

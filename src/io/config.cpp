@@ -223,6 +223,7 @@ void estimatorFields(O& e, V&& v) {
   v("keyframe_parallax_px", e.keyframe_parallax_px);
   v("max_keyframe_interval_s", e.max_keyframe_interval_s);
   v("keyframe_min_tracked", e.keyframe_min_tracked);
+  v("imu_noise_from_data", e.imu_noise_from_data);
   v("cauchy_scale_px", e.cauchy_scale_px);
   v("pixel_noise_px", e.pixel_noise_px);
   v("camera_weights", e.camera_weights);

@@ -48,6 +48,9 @@ struct SyntheticVioOptions {
   /// stand.
   double stand_s = 0.0;
   double takeoff_s = 2.0;
+  /// The synthesized IMU's white noise this many times the densities the config states (a
+  /// drone's rotors shaking the IMU beyond its datasheet).
+  double imu_noise_scale = 1.0;
 };
 
 // The motion delayed by a stand: the pose at t is the motion's at tau(t), tau = 0 for t <
@@ -92,7 +95,10 @@ inline SyntheticVio makeSyntheticVio(const SyntheticVioOptions& o) {
     if (o.stand_s > 0) traj = withStand(traj, t0, o.duration_s + 1.0, o.stand_s, o.takeoff_s);
     sim::ImuSynthOptions io = sc.imu_synth;
     io.seed = o.seed;
-    const auto imu = sim::synthesizeImu(traj, t0, t0 + fromSeconds(o.duration_s + 0.5), out.config.imu, io);
+    ImuConfig shaken = out.config.imu;
+    shaken.accel_noise_density *= o.imu_noise_scale;
+    shaken.gyro_noise_density *= o.imu_noise_scale;
+    const auto imu = sim::synthesizeImu(traj, t0, t0 + fromSeconds(o.duration_s + 0.5), shaken, io);
     out.imu = imu.samples;
     out.truth = imu.truth;
   }

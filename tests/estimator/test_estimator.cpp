@@ -604,8 +604,8 @@ TEST(Estimator, ARigThatStoodTakesOffWithoutAReset) {
   // the few landmarks with depth disagreed, and "vision and the IMU disagree" reset it (these
   // seeds, 6 of 8 in all, 0.25-0.7 s after the stand). The last frame at rest stays as a
   // keyframe: no reset, no blind frame, every frame estimated (with the keyframes every 0.5 s
-  // at rest it is at most that far back; without the rule these still pass, 0.1-0.3 cm
-  // worse on 5 of 6). The last two (seed, duration) pairs reset 0.1-0.2 s after the takeoff
+  // at rest it is at most that far back; without the rule these still passed, 0.1-0.3 cm
+  // worse on 5 of 6, with the IMU at its datasheet's noise). The last two (seed, duration) pairs reset 0.1-0.2 s after the takeoff
   // while the failure test still counted the stand's landmarks that the first frames in motion
   // put behind the camera (removeOutliers): 12 of 33 such in 5 frames, over a quarter, and
   // nothing to do with the state.
@@ -621,7 +621,7 @@ TEST(Estimator, ARigThatStoodTakesOffWithoutAReset) {
               0);
     EXPECT_EQ(r.estimate.size(), data.frames.size() - firstStart(r));
     // The takeoff costs nothing beyond what the start does: a start from the truth on the same
-    // tracks, 1 s earlier and with no bias unknown, gives 0.85-1.3 cm; this one 1.0-1.3 cm.
+    // tracks, 1 s earlier and with no bias unknown, gives 0.8-2.1 cm; this one 0.6-0.75 cm.
     Estimator from_truth(data.config, {});
     const RunResult reference = run(data, from_truth);
     EXPECT_TRUE(reference.failures.empty()) << reference.failures.front();
@@ -643,10 +643,15 @@ TEST(Estimator, ANewestFrameTheImuLeftOffIsSolvedToConvergence) {
   // stand's long IMU interval left the takeoff's frames off most: with the default
   // estimator.max_keyframe_interval_s (0.5 s) the same 20 s give 1.86 cm with the rule and
   // without (it fires on 14 frames; seeds 1-6: better on 4, worse on 1, by 0.05 cm at most).
-  // This test measures the rule where it matters, with no such limit.
+  // And the prediction was off because the IMU was trusted at its datasheet's densities,
+  // which its rotors' shaking exceeds 40 times: with the densities from its samples
+  // (estimator.imu_noise_from_data, the default) the rule fires on 0-10 frames of these 20 s
+  // (seeds 1-6) and the ATE is 1.0-2.1 cm, with it or without to 0.02 cm. This test measures the rule where it
+  // matters: no limit, the datasheet's densities.
   MCVIO_REQUIRE_SHARED(gt_file, "euroc/V1_01_micro/mav0/state_groundtruth_estimate0/data.csv");
   auto data = test::makeSyntheticVio(standingV101(5, 20.0));
   data.config.estimator.max_keyframe_interval_s = 0;
+  data.config.estimator.imu_noise_from_data = false;
   Config off = data.config;
   off.estimator.settle_error_px = 1e9;
   Estimator with_rule(data.config, {}), without(off, {});
@@ -841,4 +846,53 @@ TEST(Estimator, ALongStandNeitherResetsNorSlowsAndTheTakeoffFollows) {
     EXPECT_TRUE(reference.failures.empty()) << reference.failures.front();
     EXPECT_LT(r.ate, 2.0 * reference.ate);
   }
+}
+
+TEST(Estimator, TheImusNoiseIsRaisedToWhatItsSamplesShow) {
+  // The euroc-like IMU shaken 30 times beyond the densities the config states (white noise, as
+  // a drone's rotors add it), a ground-truth start, 12 s. Trusting the datasheet, the IMU
+  // factors outweighed vision by 900 in variance: 17.0 cm ATE and a reset. With the densities
+  // the samples show (ImuNoiseMeter; estimator.imu_noise_from_data, the default): 3.4 cm, no
+  // reset, and the meter reads 31.2 and 29.4 times the stated densities.
+  test::SyntheticVioOptions o;
+  o.duration_s = 12.0;
+  o.imu_noise_scale = 30.0;
+  const auto data = test::makeSyntheticVio(o);
+  Config trusting = data.config;
+  trusting.estimator.imu_noise_from_data = false;
+  Estimator est(data.config, {}), datasheet(trusting, {});
+  const RunResult r = run(data, est), ref = run(data, datasheet);
+  EXPECT_TRUE(r.failures.empty()) << r.failures.front();
+  EXPECT_LT(r.ate, 0.5 * ref.ate);
+  // The meter's 2 s estimate spreads by ~3 % (tests/imu/test_noise_meter.cpp): 10 %.
+  EXPECT_NEAR(r.frames.back().accel_noise_density / (30 * data.config.imu.accel_noise_density), 1.0, 0.1);
+  EXPECT_NEAR(r.frames.back().gyro_noise_density / (30 * data.config.imu.gyro_noise_density), 1.0, 0.1);
+
+  // An IMU as its config states: the densities are the configured ones on every frame, so
+  // the estimate is the one without the meter to the bit (euroc-like, helmet: bench backend).
+  test::SyntheticVioOptions as_stated;
+  as_stated.duration_s = 8.0;
+  const auto clean = test::makeSyntheticVio(as_stated);
+  Estimator plain(clean.config, {});
+  const RunResult c = run(clean, plain);
+  for (const auto& f : c.frames) {
+    if (!f.initialized || f.just_initialized) continue;  // a start has no interval of its own
+    ASSERT_EQ(f.accel_noise_density, clean.config.imu.accel_noise_density) << formatSeconds(f.t);
+    ASSERT_EQ(f.gyro_noise_density, clean.config.imu.gyro_noise_density) << formatSeconds(f.t);
+  }
+
+  // The real V1_01 IMU (its datasheet: 0.002 m/s^2/sqrt(Hz), 0.00017 rad/s/sqrt(Hz); the
+  // meter reads 0.083 and 0.0028 in flight) under synthetic tracks, 14 s (stand, takeoff,
+  // flight), the built-in start: seeds 3, 4, 5 give 0.73, 1.73, 0.92 cm against 2.11, 1.73,
+  // 2.00 with the datasheet's densities.
+  MCVIO_REQUIRE_SHARED(gt_file, "euroc/V1_01_micro/mav0/state_groundtruth_estimate0/data.csv");
+  const auto real = test::makeSyntheticVio(standingV101(5, 14.0));
+  Config real_trusting = real.config;
+  real_trusting.estimator.imu_noise_from_data = false;
+  Estimator real_est(real.config, {}), real_datasheet(real_trusting, {});
+  const RunResult rr = run(real, real_est, makeBuiltinInitSource(real.config, {0, 1}));
+  const RunResult rref = run(real, real_datasheet, makeBuiltinInitSource(real_trusting, {0, 1}));
+  EXPECT_TRUE(rr.failures.empty()) << rr.failures.front();
+  EXPECT_GT(rr.frames.back().accel_noise_density, 0.03);  // 42 times the datasheet's
+  EXPECT_LT(rr.ate, 0.7 * rref.ate);
 }

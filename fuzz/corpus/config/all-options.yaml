@@ -68,6 +68,7 @@ estimator:
   window_size: 10
   keyframe_parallax_px: 10
   max_keyframe_interval_s: 0.5
+  imu_noise_from_data: true
   keyframe_min_tracked: 20
   cauchy_scale_px: 1
   pixel_noise_px: 1

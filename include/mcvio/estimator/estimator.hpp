@@ -79,6 +79,8 @@ struct EstimatorFrameResult {
   double imu_bridged_s = 0;       ///< seconds of this frame's interval in an IMU gap, carried by vision
   bool blind = false;             ///< every camera below estimator.min_tracked_landmarks tracked: the IMU alone carried this frame
   bool at_rest = false;           ///< the rig stood still since the previous frame: a zero-velocity factor held it
+  double accel_noise_density = 0;  ///< [m/s^2/sqrt(Hz)] the noise model of this frame's IMU interval
+  double gyro_noise_density = 0;   ///< [rad/s/sqrt(Hz)] (estimator.imu_noise_from_data); 0 at a start
   std::string failure;            ///< non-empty: a failure was detected here and the estimator reset
 };
 

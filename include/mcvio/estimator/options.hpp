@@ -11,6 +11,9 @@ struct EstimatorOptions {
   /// A frame this long after the last keyframe is a keyframe whatever its parallax (0: no
   /// limit). Bounds a stand's or a slow motion's IMU interval (docs/estimator.md).
   double max_keyframe_interval_s = 0.5;
+  /// The preintegration's white-noise densities raised to what the IMU's samples show, where
+  /// that is 1.5 times the configured ones or more (ImuNoiseMeter: a drone's rotors).
+  bool imu_noise_from_data = true;
   double cauchy_scale_px = 1.0;         ///< Cauchy loss scale, in pixels at the focal length
   double pixel_noise_px = 1.0;          ///< reprojection standard deviation [px at the focal length]; 1.0, not
                                         ///< VINS's 1.5: better ATE on euroc-like and helmet (docs/benchmarks.md)

@@ -53,6 +53,8 @@ class Preintegration {
   const Vec3& biasAccel() const { return ba_; }
   const Vec3& biasGyro() const { return bg_; }
   double gravityMagnitude() const { return noise_.gravity_magnitude; }
+  /// The noise model it was integrated with.
+  const ImuConfig& noise() const { return noise_; }
 
   /// First-order bias correction of the deltas for other bias estimates.
   void corrected(const Vec3& ba, const Vec3& bg, Vec3& dp, Quat& dq, Vec3& dv) const;
