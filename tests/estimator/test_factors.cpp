@@ -3,6 +3,7 @@
 
 #include <random>
 
+#include "imu/euroc_imu.hpp"
 #include "mcvio/estimator/factors.hpp"
 #include "mcvio/sim/imu_synth.hpp"
 #include "mcvio/sim/trajectory.hpp"
@@ -77,14 +78,7 @@ struct TemplatedBearing {
   }
 };
 
-ImuConfig imuConfig() {
-  ImuConfig c;
-  c.gyro_noise_density = 1.7e-4;
-  c.gyro_random_walk = 2e-5;
-  c.accel_noise_density = 2e-3;
-  c.accel_random_walk = 3e-3;
-  return c;
-}
+ImuConfig imuConfig() { return test::eurocImu(); }
 
 }  // namespace
 

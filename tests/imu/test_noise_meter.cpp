@@ -6,6 +6,7 @@
 #include <random>
 #include <vector>
 
+#include "imu/euroc_imu.hpp"
 #include "mcvio/imu/noise_meter.hpp"
 
 using namespace mcvio;
@@ -73,16 +74,12 @@ TEST(ImuNoiseMeter, IsEmptyUntilOneTimeConstantAndSkipsGapsAndGlitches) {
 }
 
 TEST(ImuNoiseMeter, RaisesTheConfiguredDensitiesOnlyWhereTheDataShowFarMore) {
-  ImuConfig c;
-  c.accel_noise_density = 2.0e-3;
-  c.gyro_noise_density = 1.7e-4;
-  c.accel_random_walk = 3.0e-3;
-  c.gyro_random_walk = 1.9e-5;
+  const ImuConfig c = test::eurocImu();
   ImuNoiseMeter none;
   EXPECT_EQ(noiseFromData(c, none).accel_noise_density, c.accel_noise_density);  // nothing measured yet
   // Noise as configured: kept to the bit.
   ImuNoiseMeter same;
-  for (const auto& s : samples(2.0e-3, 1.7e-4, 6.0, 4)) same.add(s);
+  for (const auto& s : samples(c.accel_noise_density, c.gyro_noise_density, 6.0, 4)) same.add(s);
   const ImuConfig kept = noiseFromData(c, same);
   EXPECT_EQ(kept.accel_noise_density, c.accel_noise_density);
   EXPECT_EQ(kept.gyro_noise_density, c.gyro_noise_density);

@@ -4,6 +4,7 @@
 #include <deque>
 #include <random>
 
+#include "imu/euroc_imu.hpp"
 #include "mcvio/core/error.hpp"
 #include "mcvio/imu/imu_interval.hpp"
 #include "mcvio/imu/preintegration.hpp"
@@ -14,14 +15,7 @@ using namespace mcvio;
 
 namespace {
 
-ImuConfig euroc() {
-  ImuConfig c;
-  c.gyro_noise_density = 1.6968e-04;
-  c.gyro_random_walk = 1.9393e-05;
-  c.accel_noise_density = 2.0e-3;
-  c.accel_random_walk = 3.0e-3;
-  return c;
-}
+ImuConfig euroc() { return test::eurocImu(); }
 
 struct Motion {
   sim::PoseSpline traj;
