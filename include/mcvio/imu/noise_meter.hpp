@@ -39,9 +39,9 @@ class ImuNoiseMeter {
   double tau_;
   int count_ = 0;  // samples in the history below (at most 2 kept)
   ImuSample prev_[2];
-  std::vector<double> accel_q_, gyro_q_;  // the open block's per-axis density^2 samples
-  double block_s_ = 0;                    // time the open block covers
-  double span_s_ = 0;                     // time the closed blocks cover
+  std::vector<double> accel_q_, gyro_q_;              // the open block's per-axis density^2 samples
+  double block_s_ = 0;                                // time the open block covers
+  double span_s_ = 0;                                 // time the closed blocks cover
   double accel_sum_ = 0, gyro_sum_ = 0, weight_ = 0;  // over blocks, exponentially weighted
 };
 
