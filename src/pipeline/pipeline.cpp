@@ -112,6 +112,8 @@ std::string RunSummary::json() const {
   j["blind_s"] = blind_s;
   j["rest_spells"] = rest_spells;
   j["rest_s"] = rest_s;
+  j["imu_noise_density"] = {{"accelerometer", {{"configured", accel_noise_configured}, {"used_median", accel_noise_used}}},
+                            {"gyroscope", {{"configured", gyro_noise_configured}, {"used_median", gyro_noise_used}}}};
   j["duration_s"] = duration_s;
   j["wall_s"] = wall_s;
   j["realtime_factor"] = realtime_factor;
@@ -324,6 +326,7 @@ class RunTally {
       ++s_.optimizations;
       be_opt_.push_back(r.solve_wall_ms);
       be_opt_cpu_.push_back(r.solve_cpu_ms);
+      if (r.accel_noise_density > 0) accel_noise_.push_back(r.accel_noise_density), gyro_noise_.push_back(r.gyro_noise_density);
     }
     if (r.just_initialized && !s_.initialized_at_s) {
       s_.initialized_at_s = toSeconds(r.t - t_begin_);
@@ -375,6 +378,8 @@ class RunTally {
     for (auto& v : fe_cam_) s_.frontend_cpu_ms_per_camera.push_back(summarize(v));
     s_.backend_ms_per_optimization = summarize(be_opt_);
     s_.backend_cpu_ms_per_optimization = summarize(be_opt_cpu_);
+    s_.accel_noise_used = summarize(accel_noise_).median;
+    s_.gyro_noise_used = summarize(gyro_noise_).median;
     s_.backend_ms_per_frame = summarize(be_frame_);
     s_.latency_ms = summarize(latency_);
   }
@@ -386,6 +391,7 @@ class RunTally {
   RunSummary& s_;
   Timestamp t_begin_;
   std::vector<double> fe_cpu_, fe_wall_, be_opt_, be_opt_cpu_, be_frame_, latency_;
+  std::vector<double> accel_noise_, gyro_noise_;  // the densities each optimised frame used
   std::vector<std::vector<double>> fe_cam_;
   Trajectory estimate_;
   std::vector<Timestamp> resets_;
@@ -514,6 +520,8 @@ RunSummary runPipeline(const PipelineOptions& o) {
   Frontend frontend(cfg, cams, o.frontend, o.frontend_threads, o.dataset);
   summary.frontend = frontend.backend();
   summary.frontend_profile = frontend.profile();
+  summary.accel_noise_configured = cfg.imu.accel_noise_density;
+  summary.gyro_noise_configured = cfg.imu.gyro_noise_density;
   Config est_cfg = cfg;
   if (!o.realtime) est_cfg.estimator = offlineOptions(cfg.estimator);
   Estimator estimator(est_cfg, cams);

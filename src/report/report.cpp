@@ -295,6 +295,16 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
   countRow("IMU gaps bridged on vision", "imu_gaps_bridged", "imu_bridged_s");
   countRow("every camera blind, the IMU alone carrying the estimate", "blind_spells", "blind_s");
   countRow("at rest, a zero-velocity factor holding the state", "rest_spells", "rest_s");
+  // The IMU's noise where the estimator raised it from the samples (an older summary has none).
+  if (s.contains("imu_noise_density") && s["imu_noise_density"].is_object()) {
+    const auto& n = s["imu_noise_density"];
+    const auto used = [&](const char* k) { return n[k].value("used_median", 0.0); };
+    const auto conf = [&](const char* k) { return n[k].value("configured", 0.0); };
+    if (used("accelerometer") != conf("accelerometer") || used("gyroscope") != conf("gyroscope"))
+      row("IMU noise from its samples (median; configured)",
+          fmt::format("accelerometer {:.3g} m/s&sup2;/&radic;Hz ({:.3g}), gyroscope {:.3g} rad/s/&radic;Hz ({:.3g})",
+                      used("accelerometer"), conf("accelerometer"), used("gyroscope"), conf("gyroscope")));
+  }
   row("dropped frames", cell(s, "dropped_frames"));
   row("front-end CPU per frame (median / p95)",
       cell(s, "frontend_cpu_ms_per_frame", "median", " ms") + " / " + cell(s, "frontend_cpu_ms_per_frame", "p95", " ms"));

@@ -237,6 +237,10 @@ TEST(Pipeline, BothCamerasBlackForThreeSecondsAreCarriedOnTheImu) {
   const auto j = nlohmann::json::parse(s.json());
   EXPECT_EQ(j["blind_spells"].get<int>(), 1);
   EXPECT_EQ(j["rest_spells"].get<int>(), 0);  // the rig never stands
+  // The simulator's IMU is as its config states: its densities used as configured.
+  EXPECT_EQ(j["imu_noise_density"]["accelerometer"]["used_median"].get<double>(),
+            j["imu_noise_density"]["accelerometer"]["configured"].get<double>());
+  EXPECT_EQ(s.gyro_noise_used, s.gyro_noise_configured);
   EXPECT_NEAR(j["blind_s"].get<double>(), 3.10, 1e-6);
   const std::string html = report::renderHtml(o.out, std::nullopt);
   EXPECT_NE(html.find("<th>every camera blind, the IMU alone carrying the estimate</th><td>1 (3.1"), std::string::npos);
@@ -495,6 +499,13 @@ TEST(Pipeline, RealEurocStandingStartInitialisesFromTheAccelerometer) {
   const auto j = nlohmann::json::parse(s.json());
   EXPECT_EQ(j["rest_spells"].get<int>(), 1);
   EXPECT_NEAR(j["rest_s"].get<double>(), s.rest_s, 1e-9);
+  // The rotors shake the real IMU beyond its datasheet already while it stands (0.012 m/s^2
+  // and 0.0005 rad/s per sqrt(Hz) against 0.002 and 0.00017; in flight 40 times): the
+  // densities used are raised.
+  EXPECT_GT(j["imu_noise_density"]["accelerometer"]["used_median"].get<double>(), 3 * s.accel_noise_configured);
+  EXPECT_GT(s.gyro_noise_used, 2 * s.gyro_noise_configured);
+  EXPECT_NE(report::renderHtml(o.out, std::nullopt).find("<th>IMU noise from its samples (median; configured)</th><td>accelerometer 0.01"),
+            std::string::npos);
   EXPECT_NE(report::renderHtml(o.out, std::nullopt).find("<th>at rest, a zero-velocity factor holding the state</th><td>1 ("),
             std::string::npos);
 }

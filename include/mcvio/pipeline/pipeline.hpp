@@ -63,6 +63,11 @@ struct RunSummary {
   /// each such frame's interval from the frame before it.
   std::size_t rest_spells = 0;
   double rest_s = 0;
+  /// The IMU's white-noise densities: as configured, and the median over the optimised frames
+  /// of those the estimator used (raised where the samples show more,
+  /// estimator.imu_noise_from_data) [m/s^2/sqrt(Hz), rad/s/sqrt(Hz)].
+  double accel_noise_configured = 0, accel_noise_used = 0;
+  double gyro_noise_configured = 0, gyro_noise_used = 0;
   double duration_s = 0, wall_s = 0, realtime_factor = 0;  ///< duration_s: from the data's start to its last camera frame
   Summary frontend_cpu_ms_per_frame, frontend_wall_ms_per_frame;
   std::vector<Summary> frontend_cpu_ms_per_camera;
