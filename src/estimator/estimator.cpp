@@ -885,9 +885,8 @@ struct Estimator::Impl {
     const std::vector<int> per_camera = trackedPerCamera(cur, false);
     const int tracked = std::accumulate(per_camera.begin(), per_camera.end(), 0);
     cur.at_rest = atRest(cur);  // against the previous frame, before it may go
-    static const bool tmp_rest_only = std::getenv("TMP_REST_ONLY") != nullptr;
     cur.keyframe = !last_key || tracked < opt.keyframe_min_tracked || parallaxPx(*last_key, cur) >= opt.keyframe_parallax_px ||
-                   ((!tmp_rest_only || cur.at_rest) && opt.max_keyframe_interval_s > 0 && toSeconds(cur.t - last_key->t) >= opt.max_keyframe_interval_s);
+                   (opt.max_keyframe_interval_s > 0 && toSeconds(cur.t - last_key->t) >= opt.max_keyframe_interval_s);
     // Leaving rest, the last frame at rest stays, as a keyframe. Before the time limit a stand
     // made no keyframe, and each frame at rest gave way to the next, its zero-velocity factor
     // with it: at the takeoff the window was [the keyframe before the stand, the newest frame],
