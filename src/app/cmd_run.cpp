@@ -57,7 +57,7 @@ int runRun(const RunArgs& a) {
     fmt::print("every camera blind, the IMU alone carrying the estimate: {} spell(s), {:.2f} s in all\n", s.blind_spells, s.blind_s);
   if (s.rest_spells > 0)
     fmt::print("at rest, a zero-velocity factor holding the state: {} stretch(es), {:.2f} s in all\n", s.rest_spells, s.rest_s);
-  if (s.accel_noise_used != s.accel_noise_configured || s.gyro_noise_used != s.gyro_noise_configured)
+  if (s.imuNoiseRaised())
     fmt::print("IMU noise from its samples (median): accelerometer {:.3g} m/s^2/sqrt(Hz) (configured {:.3g}), gyroscope {:.3g} "
                "rad/s/sqrt(Hz) (configured {:.3g})\n",
                s.accel_noise_used, s.accel_noise_configured, s.gyro_noise_used, s.gyro_noise_configured);

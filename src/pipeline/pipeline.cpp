@@ -113,7 +113,8 @@ std::string RunSummary::json() const {
   j["rest_spells"] = rest_spells;
   j["rest_s"] = rest_s;
   j["imu_noise_density"] = {{"accelerometer", {{"configured", accel_noise_configured}, {"used_median", accel_noise_used}}},
-                            {"gyroscope", {{"configured", gyro_noise_configured}, {"used_median", gyro_noise_used}}}};
+                            {"gyroscope", {{"configured", gyro_noise_configured}, {"used_median", gyro_noise_used}}},
+                            {"raised", imuNoiseRaised()}};
   j["duration_s"] = duration_s;
   j["wall_s"] = wall_s;
   j["realtime_factor"] = realtime_factor;

@@ -300,7 +300,7 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
     const auto& n = s["imu_noise_density"];
     const auto used = [&](const char* k) { return n[k].value("used_median", 0.0); };
     const auto conf = [&](const char* k) { return n[k].value("configured", 0.0); };
-    if (used("accelerometer") != conf("accelerometer") || used("gyroscope") != conf("gyroscope"))
+    if (n.value("raised", false))
       row("IMU noise from its samples (median; configured)",
           fmt::format("accelerometer {:.3g} m/s&sup2;/&radic;Hz ({:.3g}), gyroscope {:.3g} rad/s/&radic;Hz ({:.3g})",
                       used("accelerometer"), conf("accelerometer"), used("gyroscope"), conf("gyroscope")));

@@ -241,6 +241,7 @@ TEST(Pipeline, BothCamerasBlackForThreeSecondsAreCarriedOnTheImu) {
   EXPECT_EQ(j["imu_noise_density"]["accelerometer"]["used_median"].get<double>(),
             j["imu_noise_density"]["accelerometer"]["configured"].get<double>());
   EXPECT_EQ(s.gyro_noise_used, s.gyro_noise_configured);
+  EXPECT_FALSE(j["imu_noise_density"]["raised"].get<bool>());
   EXPECT_NEAR(j["blind_s"].get<double>(), 3.10, 1e-6);
   const std::string html = report::renderHtml(o.out, std::nullopt);
   EXPECT_NE(html.find("<th>every camera blind, the IMU alone carrying the estimate</th><td>1 (3.1"), std::string::npos);
@@ -504,6 +505,7 @@ TEST(Pipeline, RealEurocStandingStartInitialisesFromTheAccelerometer) {
   // densities used are raised.
   EXPECT_GT(j["imu_noise_density"]["accelerometer"]["used_median"].get<double>(), 3 * s.accel_noise_configured);
   EXPECT_GT(s.gyro_noise_used, 2 * s.gyro_noise_configured);
+  EXPECT_TRUE(j["imu_noise_density"]["raised"].get<bool>());
   EXPECT_NE(report::renderHtml(o.out, std::nullopt).find("<th>IMU noise from its samples (median; configured)</th><td>accelerometer 0.01"),
             std::string::npos);
   EXPECT_NE(report::renderHtml(o.out, std::nullopt).find("<th>at rest, a zero-velocity factor holding the state</th><td>1 ("),

@@ -68,6 +68,11 @@ struct RunSummary {
   /// estimator.imu_noise_from_data) [m/s^2/sqrt(Hz), rad/s/sqrt(Hz)].
   double accel_noise_configured = 0, accel_noise_used = 0;
   double gyro_noise_configured = 0, gyro_noise_used = 0;
+  /// Whether the samples raised a density (used is 0 where no frame was optimised).
+  bool imuNoiseRaised() const {
+    return (accel_noise_used > 0 && accel_noise_used != accel_noise_configured) ||
+           (gyro_noise_used > 0 && gyro_noise_used != gyro_noise_configured);
+  }
   double duration_s = 0, wall_s = 0, realtime_factor = 0;  ///< duration_s: from the data's start to its last camera frame
   Summary frontend_cpu_ms_per_frame, frontend_wall_ms_per_frame;
   std::vector<Summary> frontend_cpu_ms_per_camera;
