@@ -114,6 +114,8 @@ void Config::validate() const {
   check(initializer.min_tracked_features > 0, "initializer.min_tracked_features", "must be positive");
   check(initializer.min_parallax_px > 0, "initializer.min_parallax_px", "must be positive");
   check(initializer.max_scale_uncertainty > 0, "initializer.max_scale_uncertainty", "must be positive");
+  check(initializer.accel_bias_sigma >= 0 && std::isfinite(initializer.accel_bias_sigma),
+        "initializer.accel_bias_sigma", "must be 0 (the bias taken as 0) or the prior's standard deviation in m/s^2");
   check(initializer.ground_height_m >= 0 && std::isfinite(initializer.ground_height_m), "initializer.ground_height_m",
         "must be 0 (unknown) or the body's height above the floor in metres");
   check(initializer.min_window_span_s >= 0, "initializer.min_window_span_s", "must not be negative");
@@ -256,6 +258,7 @@ void initializerFields(O& i, V&& v) {
   v("min_parallax_px", i.min_parallax_px);
   v("max_gravity_error", i.max_gravity_error);
   v("max_scale_uncertainty", i.max_scale_uncertainty);
+  v("accel_bias_sigma", i.accel_bias_sigma);
   v("rig_scale", i.rig_scale);
   v("ground_height_m", i.ground_height_m);
   v("allow_static_start", i.allow_static_start);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -237,6 +238,12 @@ Config scenarioConfig(const Scenario& sc) {
   cfg.cameras = sc.cameras;
   cfg.imu = sc.imu;
   cfg.source = "scenario '" + sc.name + "'";
+  // The synthesized IMU's accelerometer bias as its datasheet would state it: its turn-on
+  // value and how far its random walk takes it over the sequence (a real IMU, replayed,
+  // keeps the default, its real bias unknown).
+  if (sc.imu_source == "synthetic")
+    cfg.initializer.accel_bias_sigma =
+        std::hypot(sc.imu_synth.initial_accel_bias.norm(), sc.imu.accel_random_walk * std::sqrt(sc.duration_s));
   return cfg;
 }
 

@@ -7,6 +7,7 @@
 #include "mcvio/estimator/initialization/five_point.hpp"
 #include "mcvio/estimator/initialization/initializer.hpp"
 #include "mcvio/imu/preintegration.hpp"
+#include "test_support.hpp"
 
 using namespace mcvio;
 
@@ -167,50 +168,70 @@ TEST(Initializer, RecoversGravityScaleVelocityAndGyroBiasFromSyntheticTracks) {
   }
 }
 
+// A window of 10 frames 0.12 s apart from a synthetic flight's truth, as the alignment sees
+// it: body rotations and camera positions in an arbitrary SfM frame (the world rotated and
+// shifted, positions divided by `scale`), and the IMU integrated between them about the true
+// biases plus `accel_bias_error`.
+struct ExactWindow {
+  std::vector<Mat3> R;
+  std::vector<Vec3> pc, v_true;
+  std::vector<std::unique_ptr<Preintegration>> pre;
+  std::vector<const Preintegration*> ptr;
+  Vec3 g_true;
+};
+
+ExactWindow exactWindow(const test::SyntheticVio& data, const Pose& Tbc, const Pose& T_sfm_w, double scale,
+                        const Vec3& accel_bias_error = Vec3::Zero(), double start_s = 0.5) {
+  ExactWindow w;
+  const Timestamp t0 = data.frames.front().t;
+  for (int k = 0; k < 10; ++k) {
+    const Timestamp t = t0 + fromSeconds(start_s + 0.12 * k);
+    const auto& s = truthAt(data, t);
+    const Pose Twc = s.T_world_body * Tbc;
+    w.R.push_back((T_sfm_w.q() * s.T_world_body.q()).toRotationMatrix());
+    w.pc.push_back((T_sfm_w * Twc).p() / scale);
+    w.v_true.push_back(T_sfm_w.q() * s.v_world);
+    if (k == 0) {
+      w.pre.push_back(nullptr);
+    } else {
+      const Timestamp ta = t0 + fromSeconds(start_s + 0.12 * (k - 1));
+      std::unique_ptr<Preintegration> p;
+      for (const auto& x : data.imu) {
+        if (x.t < ta || x.t > t) continue;
+        if (!p)
+          p = std::make_unique<Preintegration>(x, s.bias_accel + accel_bias_error, s.bias_gyro, data.config.imu);
+        else p->add(x);
+      }
+      w.pre.push_back(std::move(p));
+    }
+    w.ptr.push_back(w.pre.back().get());
+  }
+  w.g_true = T_sfm_w.q() * Vec3(0, 0, -data.config.imu.gravity_magnitude);
+  return w;
+}
+
+double angleDeg(const Vec3& a, const Vec3& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180 / M_PI;
+}
+
 TEST(Initializer, LinearAlignmentRecoversScaleGravityAndVelocitiesFromExactInputs) {
   test::SyntheticVioOptions o;
   o.duration_s = 3.0;
   const auto data = test::makeSyntheticVio(o);
   const Pose Tbc = data.config.cameras[0].T_body_cam;
-  // An arbitrary SfM frame: the world rotated and shifted, positions divided by 2.5.
   const Pose T_sfm_w(so3::expQuat(Vec3(0.3, -0.2, 1.0)), Vec3(1, 2, 3));
   const double scale = 2.5;
-  std::vector<Mat3> R;
-  std::vector<Vec3> pc, v_true;
-  std::vector<std::unique_ptr<Preintegration>> pre;
-  std::vector<const Preintegration*> ptr;
-  const Timestamp t0 = data.frames.front().t;
-  for (int k = 0; k < 10; ++k) {
-    const Timestamp t = t0 + fromSeconds(0.5 + 0.12 * k);
-    const auto& s = truthAt(data, t);
-    const Pose Twc = s.T_world_body * Tbc;
-    R.push_back((T_sfm_w.q() * s.T_world_body.q()).toRotationMatrix());
-    pc.push_back((T_sfm_w * Twc).p() / scale);
-    v_true.push_back(T_sfm_w.q() * s.v_world);
-    if (k == 0) {
-      pre.push_back(nullptr);
-    } else {
-      const Timestamp ta = t0 + fromSeconds(0.5 + 0.12 * (k - 1));
-      std::unique_ptr<Preintegration> p;
-      for (const auto& x : data.imu) {
-        if (x.t < ta || x.t > t) continue;
-        if (!p) p = std::make_unique<Preintegration>(x, s.bias_accel, s.bias_gyro, data.config.imu);
-        else p->add(x);
-      }
-      pre.push_back(std::move(p));
-    }
-    ptr.push_back(pre.back().get());
-  }
+  const ExactWindow w = exactWindow(data, Tbc, T_sfm_w, scale);
+  const auto& [R, pc, v_true, pre, ptr, g_true] = w;
   const double g = data.config.imu.gravity_magnitude;
   const auto a = alignVisualInertial(R, pc, ptr, Tbc.p(), g, 0);
   ASSERT_TRUE(a);
   EXPECT_NEAR(a->scale, scale, 0.02 * scale);
-  const Vec3 g_true = T_sfm_w.q() * Vec3(0, 0, -g);
   EXPECT_LT((a->gravity - g_true).norm(), 0.1);
   const auto r = alignVisualInertial(R, pc, ptr, Tbc.p(), g, 4, a->gravity);
   ASSERT_TRUE(r);
   EXPECT_NEAR(r->scale, scale, 0.01 * scale);
-  EXPECT_LT(std::acos(std::clamp(r->gravity.normalized().dot(g_true.normalized()), -1.0, 1.0)) * 180 / M_PI, 0.3);
+  EXPECT_LT(angleDeg(r->gravity, g_true), 0.3);
   for (std::size_t k = 0; k < v_true.size(); ++k) EXPECT_LT((r->velocities[k] - v_true[k]).norm(), 0.05) << k;
 
   // A scale prior (the rig's lever arms) as precise as the fit itself and 20 % off: the
@@ -222,6 +243,99 @@ TEST(Initializer, LinearAlignmentRecoversScaleGravityAndVelocitiesFromExactInput
   ASSERT_TRUE(j);
   EXPECT_NEAR(j->scale, 0.5 * (r->scale + prior.scale), 0.1 * (prior.scale - r->scale));
   EXPECT_NEAR(j->scale_sigma, r->scale_sigma / std::sqrt(2.0), 0.1 * r->scale_sigma);
+}
+
+TEST(Initializer, LinearAlignmentEstimatesTheAccelerometerBias) {
+  // The IMU integrated about an accelerometer bias 0.27 m/s^2 off (EuRoC V1_01's real bias,
+  // 0.16-0.26 m/s^2, against a start at 0): taken as 0, the window's 1-2 m/s^2 of
+  // acceleration carry the error into scale and gravity; estimated, under the 0.2 m/s^2 prior,
+  // both come back.
+  test::SyntheticVioOptions o;
+  o.duration_s = 3.0;
+  const auto data = test::makeSyntheticVio(o);
+  const Pose Tbc = data.config.cameras[0].T_body_cam;
+  const Pose T_sfm_w(so3::expQuat(Vec3(0.3, -0.2, 1.0)), Vec3(1, 2, 3));
+  const double scale = 2.5, g = data.config.imu.gravity_magnitude;
+  const Vec3 d(0.15, -0.20, 0.10);
+  const ExactWindow w = exactWindow(data, Tbc, T_sfm_w, scale, d);
+  const auto align = [&](double sigma) {
+    const auto a = alignVisualInertial(w.R, w.pc, w.ptr, Tbc.p(), g, 0, std::nullopt, std::nullopt, sigma);
+    EXPECT_TRUE(a);
+    return alignVisualInertial(w.R, w.pc, w.ptr, Tbc.p(), g, 4, a ? a->gravity : w.g_true, std::nullopt, sigma);
+  };
+  const auto off = align(0.0), on = align(0.2);
+  ASSERT_TRUE(off && on);
+  // Measured: taken as 0, the scale 32 % off and gravity 2.9 deg; estimated, 1.0 % and 0.19
+  // deg, the bias to 0.023 m/s^2. The bias-free exact window above reaches 1 % and 0.3 deg;
+  // the bias's first-order Jacobians add their linearisation error.
+  EXPECT_EQ(off->accel_bias, Vec3::Zero());
+  EXPECT_EQ(off->accel_bias_directions, 0);
+  EXPECT_GT(std::abs(off->scale / scale - 1), 0.2);
+  EXPECT_GT(angleDeg(off->gravity, w.g_true), 1.5);
+  EXPECT_EQ(on->accel_bias_directions, 3);  // the window turns 45 deg
+  EXPECT_LE(on->accel_bias_sigma, 0.2 / std::sqrt(2.0));
+  EXPECT_NEAR(on->scale, scale, 0.02 * scale);
+  EXPECT_LT(angleDeg(on->gravity, w.g_true), 0.3);
+  EXPECT_LT((on->accel_bias + d).norm(), 0.15 * d.norm());  // the correction: the integrations' bias minus the true one
+}
+
+TEST(Initializer, ABiasIsEstimatedOnlyAlongTheDirectionsTheWindowMeasures) {
+  // A window that does not turn: a bias across gravity is then the same as a tilt of gravity,
+  // and nothing in the window tells them apart; along gravity the known |g| does. The bias is
+  // estimated along gravity alone; across it, it stays as integrated and the tilt takes it.
+  const auto p = [](double t) {
+    return Vec3(0.5 * std::sin(1.5 * t), 0.4 * std::sin(2.1 * t + 0.3), 0.2 * std::sin(1.1 * t));
+  };
+
+  const auto a = [](double t) {
+    return Vec3(-1.125 * std::sin(1.5 * t), -1.764 * std::sin(2.1 * t + 0.3), -0.242 * std::sin(1.1 * t));
+  };
+  const double g = 9.81, dt_imu = 0.005;
+  const Vec3 bias(0.15, -0.20, 0.10);
+  ImuConfig noise;
+  noise.accel_noise_density = 0.002;
+  noise.gyro_noise_density = 0.00017;
+  noise.accel_random_walk = 0.003;
+  noise.gyro_random_walk = 2e-5;
+  noise.gravity_magnitude = g;
+  const auto sample = [&](double t) {
+    ImuSample s;
+    s.t = fromSeconds(t);
+    s.accel = a(t) + Vec3(0, 0, g) + bias;  // specific force in the body (= world) frame
+    return s;
+  };
+  std::vector<Mat3> R(10, Mat3::Identity());
+  std::vector<Vec3> pc;
+  std::vector<std::unique_ptr<Preintegration>> pre;
+  std::vector<const Preintegration*> ptr;
+  for (int k = 0; k < 10; ++k) {
+    const double t = 0.12 * k;
+    pc.push_back(p(t) / 2.0);
+    if (k == 0) {
+      pre.push_back(nullptr);
+    } else {
+      auto q = std::make_unique<Preintegration>(sample(t - 0.12), Vec3::Zero(), Vec3::Zero(), noise);
+      for (int i = 1; i <= 24; ++i) q->add(sample(t - 0.12 + i * dt_imu));
+      pre.push_back(std::move(q));
+    }
+    ptr.push_back(pre.back().get());
+  }
+  const auto align = [&](double sigma) {
+    const auto f = alignVisualInertial(R, pc, ptr, Vec3::Zero(), g, 0, std::nullopt, std::nullopt, sigma);
+    EXPECT_TRUE(f);
+    return alignVisualInertial(R, pc, ptr, Vec3::Zero(), g, 4, f ? f->gravity : Vec3(0, 0, -g), std::nullopt, sigma);
+  };
+  const auto off = align(0.0), on = align(0.2);
+  ASSERT_TRUE(off && on);
+  EXPECT_EQ(on->accel_bias_directions, 1);
+  // Measured: the bias correction (0.0016, -0.0021, 0.1031), the scale 2.0000, the tilt 1.445
+  // deg; taken as 0, the vertical bias put the scale at 1.668 (|g| held, it has nowhere else
+  // to go). Exact inputs: what is left is the bias Jacobians' linearisation.
+  EXPECT_NEAR(on->accel_bias.z(), bias.z(), 0.01);
+  EXPECT_LT(on->accel_bias.head<2>().norm(), 0.01);
+  EXPECT_NEAR(on->scale, 2.0, 0.005 * 2.0);
+  EXPECT_GT(std::abs(off->scale / 2.0 - 1), 0.1);
+  EXPECT_NEAR(angleDeg(on->gravity, Vec3(0, 0, -g)), std::atan(bias.head<2>().norm() / g) * 180 / M_PI, 0.05);
 }
 
 TEST(Initializer, StartsAfterADarkSpell) {
@@ -375,4 +489,3 @@ TEST(Initializer, AWrongFloorHeightIsOutvotedWhereTheImuSeesTheScale) {
   const double d_gt = (gt.T_world_body.p() - gt0.T_world_body.p()).norm();
   EXPECT_NEAR(d_est / d_gt, 1.0, 0.05) << "start " << start;
 }
-

@@ -184,6 +184,16 @@ TEST(Config, WrongTypesAndValues) {
       parseConfig(replace(kValid, "  window_size: 8", "  window_size: 8\ninitializer:\n  ground_height_m: 0.4"), "g.yaml");
   EXPECT_DOUBLE_EQ(g.initializer.ground_height_m, 0.4);
   EXPECT_DOUBLE_EQ(parseConfig(configToYaml(g), "roundtrip.yaml").initializer.ground_height_m, 0.4);
+  for (const char* bad : {"-0.1", ".inf"}) {
+    msg = errorOf(
+        replace(kValid, "  window_size: 8", std::string("  window_size: 8\ninitializer:\n  accel_bias_sigma: ") + bad));
+    EXPECT_NE(msg.find("initializer.accel_bias_sigma"), std::string::npos) << msg;
+  }
+  EXPECT_DOUBLE_EQ(
+      parseConfig(replace(kValid, "  window_size: 8", "  window_size: 8\ninitializer:\n  accel_bias_sigma: 0"),
+                  "b.yaml")
+          .initializer.accel_bias_sigma,
+      0.0);
 }
 
 TEST(Config, TheImusRangesAreReadCheckedAndWrittenBack) {

@@ -304,6 +304,19 @@ TEST(Simulator, AGroundRobotsConfigCarriesItsHeightAboveTheFloor) {
   fs::remove_all(dir);
 }
 
+TEST(Simulator, ASynthesizedImusConfigStatesItsAccelerometerBias) {
+  // As a datasheet would: the turn-on bias's size and how far its random walk goes over the
+  // sequence, for the initializer's prior; a replayed real IMU's bias is unknown (the default).
+  Scenario sc = loadScenario("euroc-like");
+  sc.duration_s = 60;
+  const Config c = scenarioConfig(sc);
+  EXPECT_NEAR(c.initializer.accel_bias_sigma,
+              std::hypot(sc.imu_synth.initial_accel_bias.norm(), sc.imu.accel_random_walk * std::sqrt(60.0)), 1e-12);
+  EXPECT_NEAR(c.initializer.accel_bias_sigma, 0.044, 0.001);  // (0.02, -0.01, 0.03) m/s^2 and 0.003 m/s^3/sqrt(Hz)
+  EXPECT_EQ(scenarioConfig(loadScenario("euroc-v101-real-imu")).initializer.accel_bias_sigma,
+            InitializerOptions{}.accel_bias_sigma);
+}
+
 TEST(Renderer, NothingOutsideTheLensImageCircle) {
   // A 190-degree lens on an equidistant fisheye, inside a textured box that surrounds it:
   // every pixel within the image circle sees a surface, every pixel outside it is black with

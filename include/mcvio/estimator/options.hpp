@@ -73,6 +73,7 @@ struct InitializerOptions {
   double min_parallax_px = 20.0;        ///< at the principal camera's focal length
   double max_gravity_error = 0.5;       ///< |g| must be within this of the configured magnitude [m/s^2]
   double max_scale_uncertainty = 0.06;  ///< relative standard deviation of the aligned scale above which an attempt waits (0.06: docs/benchmarks.md)
+  double accel_bias_sigma = 0.2;        ///< [m/s^2] the accelerometer bias's prior std in the alignment; 0: taken as 0
   bool rig_scale = true;                ///< also measure the scale from the other cameras' lever arms (rig_scale.hpp) and fuse it
   double ground_height_m = 0;           ///< a ground robot's body above its flat floor [m]: scale from the floor; 0 = unknown
   bool allow_static_start = true;       ///< initialise from the accelerometer when at rest

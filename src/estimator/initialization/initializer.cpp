@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <algorithm>
 #include <map>
@@ -164,20 +165,26 @@ std::optional<ScalePrior> fuseScales(const std::optional<ScalePrior>& a, const S
 }  // namespace
 
 std::optional<Alignment> alignVisualInertial(const std::vector<Mat3>& R, const std::vector<Vec3>& pc,
-                                             const std::vector<const Preintegration*>& pre, const Vec3& p_bc, double g_mag,
-                                             int refine_iterations, const std::optional<Vec3>& g_start,
-                                             const std::optional<ScalePrior>& scale_prior) {
+                                             const std::vector<const Preintegration*>& pre, const Vec3& p_bc,
+                                             double g_mag, int refine_iterations, const std::optional<Vec3>& g_start,
+                                             const std::optional<ScalePrior>& scale_prior, double accel_bias_sigma) {
   const std::size_t n = R.size();
   if (n < 3 || pc.size() != n || pre.size() != n) return std::nullopt;
   const int nv = static_cast<int>(3 * n);
+  const int nb = accel_bias_sigma > 0 ? 3 : 0;
+  constexpr double kBiasGate = 0.70710678118654752;  // posterior variance at most half the prior's
+  constexpr double kPinned = 1e4;  // times the prior's weight: holds a direction at the integrations' bias
   Vec3 g_dir = g_start ? g_start->normalized() : Vec3::Zero();
   Alignment out;
   for (int iter = 0; iter <= refine_iterations; ++iter) {
     const bool tangent = iter > 0 || g_start.has_value();
-    // Unknowns: v_0..v_{n-1}, then g (3) or its 2-DoF correction on the tangent plane, then s.
+    // Unknowns: v_0..v_{n-1}, then g (3) or its 2-DoF correction on the tangent plane, then
+    // s, then (where estimated) the accelerometer bias's correction from the integrations'.
     const int ng = tangent ? 2 : 3;
-    const int dim = nv + ng + 1;
-    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(6 * (n - 1)), dim);
+    const int is = nv + ng;  // the scale's column
+    const int dim = is + 1 + nb;
+    const auto data_rows = static_cast<Eigen::Index>(6 * (n - 1));
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(data_rows, dim);
     Eigen::VectorXd b = Eigen::VectorXd::Zero(A.rows());
     const Eigen::Matrix<double, 3, 2> Bt = BearingFactor::tangentBasis(tangent ? g_dir : Vec3::UnitZ());
     const Vec3 g0 = g_mag * g_dir;
@@ -203,32 +210,96 @@ std::optional<Alignment> alignVisualInertial(const std::vector<Mat3>& R, const s
         A.block(r0, nv, 3, 3) = -0.5 * RkT * dt * dt;
         A.block(r0 + 3, nv, 3, 3) = -RkT * dt;
       }
-      A.block(r0, dim - 1, 3, 1) = RkT * (pc[k + 1] - pc[k]);
+      A.block(r0, is, 3, 1) = RkT * (pc[k + 1] - pc[k]);
+      // alpha and beta move with the bias by their Jacobians: alpha + J_p,ba d_ba.
+      if (nb) {
+        A.block(r0, is + 1, 3, 3) = -pk.jacobian().block<3, 3>(0, 9);
+        A.block(r0 + 3, is + 1, 3, 3) = -pk.jacobian().block<3, 3>(6, 9);
+      }
       b.segment(r0, 3) = rhs;
       b.segment(r0 + 3, 3) = rhs2;
     }
-    Eigen::VectorXd x = A.colPivHouseholderQr().solve(b);
-    if (!x.allFinite()) return std::nullopt;
-    // The scale's standard deviation from the fit's own residuals.
-    const Eigen::Index dof = A.rows() - dim;
-    const double var = dof > 0 ? (A * x - b).squaredNorm() / static_cast<double>(dof) : 0.0;
+    // The fit without the bias, and its residuals' variance: the unit in which the priors
+    // below (the bias's, the rig's scale) weigh as their standard deviations say.
+    Eigen::MatrixXd A0 = A.leftCols(is + 1);
+    Eigen::VectorXd x0 = A0.colPivHouseholderQr().solve(b);
+    if (!x0.allFinite()) return std::nullopt;
+    const Eigen::Index dof = data_rows - (is + 1);
+    const double var0 = dof > 0 ? (A0 * x0 - b).squaredNorm() / static_cast<double>(dof) : 0.0;
+    double var = var0;
+    Eigen::VectorXd x = x0;
+    bool with_bias = nb > 0;
+    if (with_bias) {
+      // A window that turns little cannot tell a bias from a tilt of gravity: the prior
+      // (mean: the integrations' bias) holds what it cannot. Its weight is in the unit of the
+      // residuals, and a bias left out inflates those: so the fit and its residuals' variance
+      // are found together (a few rounds; with exact inputs the prior fades away).
+      A.conservativeResize(A.rows() + 3, Eigen::NoChange);
+      A.bottomRows(3).setZero();
+      b.conservativeResize(b.rows() + 3);
+      b.tail(3).setZero();
+      for (int round = 0; round < 5; ++round) {
+        A.bottomRightCorner(3, 3) = std::sqrt(std::max(var, 1e-12)) / accel_bias_sigma * Mat3::Identity();
+        x = A.colPivHouseholderQr().solve(b);
+        if (!x.allFinite()) return std::nullopt;
+        const double before = var;
+        if (dof > 0) var = (A.topRows(data_rows) * x - b.head(data_rows)).squaredNorm() / static_cast<double>(dof);
+        if (std::abs(var - before) <= 0.01 * before) break;
+      }
+      // Kept only along the directions in which the window itself measures the bias at least
+      // as well as the prior does (the posterior variance at most half the prior's); held at
+      // the integrations' bias along the others. A window that does not turn measures the
+      // bias along gravity (|g| is known) but not across it, where it is a tilt of gravity,
+      // and a bias left to the prior there only soaks up the positions' errors and costs the
+      // scale.
+      const double unit = std::max(var, 1e-12);
+      const Eigen::MatrixXd AtA = A.transpose() * A;
+      const Mat3 cov_b =
+          unit * Mat3(AtA.ldlt().solve(Eigen::MatrixXd::Identity(A.cols(), A.cols())).bottomRightCorner(3, 3));
+      const Eigen::SelfAdjointEigenSolver<Mat3> eig(cov_b);
+      Mat3 rows = Mat3::Zero();
+      out.accel_bias_directions = 0;
+      out.accel_bias_sigma = 0;
+      for (int i = 0; i < 3; ++i) {
+        const double sd = std::sqrt(std::max(0.0, eig.eigenvalues()[i]));
+        const bool measured = sd <= kBiasGate * accel_bias_sigma;
+        if (measured) ++out.accel_bias_directions, out.accel_bias_sigma = std::max(out.accel_bias_sigma, sd);
+        rows.row(i) =
+            (measured ? 1.0 : kPinned) * std::sqrt(unit) / accel_bias_sigma * eig.eigenvectors().col(i).transpose();
+      }
+      if (out.accel_bias_directions == 0) {
+        with_bias = false;
+        A = std::move(A0);
+        b.conservativeResize(data_rows);
+        x = x0;
+        var = var0;
+      } else if (out.accel_bias_directions < 3) {
+        A.bottomRightCorner(3, 3) = rows;
+        x = A.colPivHouseholderQr().solve(b);
+        if (!x.allFinite()) return std::nullopt;
+        if (dof > 0) var = (A.topRows(data_rows) * x - b.head(data_rows)).squaredNorm() / static_cast<double>(dof);
+      }
+    }
     if (scale_prior && scale_prior->sigma > 0) {
       // One more row, (s - s_prior) / sigma_prior in the units of the fit's residuals.
       const double w = std::sqrt(std::max(var, 1e-12)) / scale_prior->sigma;
       A.conservativeResize(A.rows() + 1, Eigen::NoChange);
       A.row(A.rows() - 1).setZero();
-      A(A.rows() - 1, dim - 1) = w;
+      A(A.rows() - 1, is) = w;
       b.conservativeResize(b.rows() + 1);
       b[b.rows() - 1] = w * scale_prior->scale;
       x = A.colPivHouseholderQr().solve(b);
       if (!x.allFinite()) return std::nullopt;
     }
+    // The scale's standard deviation from the fit's own residuals.
     const Eigen::MatrixXd AtA = A.transpose() * A;
-    const Eigen::VectorXd e = Eigen::VectorXd::Unit(dim, dim - 1);
-    out.scale_sigma = std::sqrt(std::max(0.0, var * AtA.ldlt().solve(e)[dim - 1]));
+    const Eigen::VectorXd e = Eigen::VectorXd::Unit(A.cols(), is);
+    out.scale_sigma = std::sqrt(std::max(0.0, var * AtA.ldlt().solve(e)[is]));
     out.velocities.resize(n);
     for (std::size_t k = 0; k < n; ++k) out.velocities[k] = x.segment<3>(static_cast<Eigen::Index>(3 * k));
-    out.scale = x[dim - 1];
+    out.scale = x[is];
+    out.accel_bias = with_bias ? Vec3(x.segment<3>(is + 1)) : Vec3::Zero();
+    if (!with_bias) out.accel_bias_directions = 0, out.accel_bias_sigma = 0;
     if (tangent) {
       out.gravity = (g0 + Bt * x.segment<2>(nv)).normalized() * g_mag;
     } else {
@@ -611,7 +682,9 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
         if (rs->scale > 0) rig_prior = ScalePrior{rs->scale, rs->sigma};
       }
     }
-    auto al = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 0, std::nullopt, rig_prior);
+    const double ba_sigma = opt_.accel_bias_sigma;
+    auto al = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 0, std::nullopt, rig_prior,
+                                  ba_sigma);
     // A ground robot's floor: the known height of the cameras above it measures the scale too,
     // in gravity's direction from the alignment above (determined even where the scale is
     // not); fused, the alignment is solved again.
@@ -633,7 +706,8 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
         const double z = (gs->scale - al->scale) / std::hypot(gs->sigma, al->scale_sigma);
         if (std::abs(z) <= 5.0) {
           prior = fuseScales(prior, ScalePrior{gs->scale, gs->sigma});
-          al = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 0, std::nullopt, prior);
+          al = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 0, std::nullopt, prior,
+                                   ba_sigma);
         } else {
           spdlog::debug("ground scale {}: dropped, {:.1f} sigma from the IMU's (initializer.ground_height_m = {} m?)",
                         name, z, opt_.ground_height_m);
@@ -651,7 +725,8 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
                                     al->scale, al->gravity.norm(), config_.imu.gravity_magnitude, opt_.max_gravity_error));
       continue;
     }
-    const auto refined = alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 4, al->gravity, prior);
+    const auto refined =
+        alignVisualInertial(Rb, pc, pre_ptr, Tbc.p(), config_.imu.gravity_magnitude, 4, al->gravity, prior, ba_sigma);
     if (!refined || !(refined->scale > 0)) {
       reasons.push_back(fmt::format("{}: refined scale not positive", name));
       continue;
@@ -661,7 +736,11 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
                     refined->scale, refined->scale_sigma);
     const Vec3 gvec = refined->gravity;
     const double scale = refined->scale;
-    spdlog::debug("alignment {}: scale {:.4f} +- {:.4f} ({:.1f} %)", name, scale, refined->scale_sigma, 100 * refined->scale_sigma / scale);
+    spdlog::debug(
+        "alignment {}: scale {:.4f} +- {:.4f} ({:.1f} %), accelerometer bias {:.3f} {:.3f} {:.3f} m/s^2 (measured "
+        "along {} directions, sigma {:.3f})",
+        name, scale, refined->scale_sigma, 100 * refined->scale_sigma / scale, refined->accel_bias.x(),
+        refined->accel_bias.y(), refined->accel_bias.z(), refined->accel_bias_directions, refined->accel_bias_sigma);
     // The fit's own uncertainty tells a window whose accelerations do not yet fix the scale
     // (constant speed, a plane): wait for more motion, or let the next camera try.
     if (!(refined->scale_sigma <= opt_.max_scale_uncertainty * scale)) {
@@ -684,6 +763,7 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
       states[k].T_world_body = Pose(q_w_c0 * Quat(Rb[k]), q_w_c0 * pb);
       states[k].v_world = q_w_c0 * refined->velocities[k];
       states[k].bias_gyro = bg;
+      states[k].bias_accel = refined->accel_bias;
     }
     const Vec3 origin = states.front().T_world_body.p();
     for (auto& s : states) s.T_world_body = Pose(s.T_world_body.q(), s.T_world_body.p() - origin);

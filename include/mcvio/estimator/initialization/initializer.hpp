@@ -37,11 +37,19 @@ class Preintegration;
 /// (pre[k]: frame k-1 to k; pre[0] unused) and the camera's position in the body, by linear
 /// least squares on the preintegration equations. With refine_iterations > 0 and a
 /// starting gravity, |g| is held at g_mag and its direction refined on the tangent plane.
+/// With accel_bias_sigma > 0 [m/s^2] the accelerometer bias is estimated too, under a
+/// zero-mean prior of that standard deviation, along the directions in which the window
+/// measures it at least as well as the prior (across gravity only where the window turns).
 struct Alignment {
   std::vector<Vec3> velocities;  ///< per frame, SfM frame [m/s]
   Vec3 gravity = Vec3::Zero();   ///< gravity acceleration in the SfM frame (pointing down)
   double scale = 0;              ///< metres per SfM unit
   double scale_sigma = 0;        ///< its standard deviation from the fit's residuals
+  /// The accelerometer bias's correction to the integrations' bias (accel_bias_sigma > 0),
+  /// along the accel_bias_directions (0-3) the window measured; 0 along the others.
+  Vec3 accel_bias = Vec3::Zero();
+  int accel_bias_directions = 0;
+  double accel_bias_sigma = 0;  ///< its largest standard deviation along those (0: none)
 };
 /// An independent measurement of the scale (the rig's lever arms, rig_scale.hpp): with it
 /// the fit becomes their joint estimate, each weighted by its standard deviation.
@@ -50,9 +58,11 @@ struct ScalePrior {
   double sigma = 0;
 };
 std::optional<Alignment> alignVisualInertial(const std::vector<Mat3>& R, const std::vector<Vec3>& pc,
-                                             const std::vector<const Preintegration*>& pre, const Vec3& p_bc, double g_mag,
-                                             int refine_iterations, const std::optional<Vec3>& g_start = std::nullopt,
-                                             const std::optional<ScalePrior>& scale_prior = std::nullopt);
+                                             const std::vector<const Preintegration*>& pre, const Vec3& p_bc,
+                                             double g_mag, int refine_iterations,
+                                             const std::optional<Vec3>& g_start = std::nullopt,
+                                             const std::optional<ScalePrior>& scale_prior = std::nullopt,
+                                             double accel_bias_sigma = 0);
 
 struct InitAttempt {
   Timestamp t = 0;
