@@ -205,7 +205,10 @@ bool StatePriorFactor::operator()(const T* pose, const T* sb, T* residual) const
   using V3 = Eigen::Matrix<T, 3, 1>;
   const Eigen::Map<const V3> P(pose), V(sb), Ba(sb + 3), Bg(sb + 6);
   const Eigen::Map<const Eigen::Quaternion<T>> Q(pose + 3);
-  const Eigen::Quaternion<T> e = q_.conjugate().cast<T>() * Q;
+  // The rotation's error in the world frame: its x and y are the tilt, z the yaw, whichever
+  // way the IMU is mounted (EuRoC's has x up, and a body-frame error fixed its yaw's sigma on a
+  // tilt).
+  const Eigen::Quaternion<T> e = Q * q_.conjugate().cast<T>();
   const T qe[4] = {e.w(), e.x(), e.y(), e.z()};
   T aa[3];
   ceres::QuaternionToAngleAxis(qe, aa);

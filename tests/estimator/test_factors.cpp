@@ -191,8 +191,8 @@ TEST(StatePriorFactor, ZeroAtThePriorAndNumericJacobians) {
   double r[15];
   ASSERT_TRUE(cost->Evaluate(params.data(), r, nullptr));
   EXPECT_LT(Eigen::Map<Vec15>(r).norm(), 1e-12);
-  // A known offset: 1 sigma in x position and 2 sigmas about z.
-  const Pose T2(T.q() * so3::expQuat(Vec3(0, 0, 0.002)), T.p() + Vec3(0.01, 0, 0));
+  // A known offset: 1 sigma in x position and 2 sigmas about the world's z (yaw).
+  const Pose T2(so3::expQuat(Vec3(0, 0, 0.002)) * T.q(), T.p() + Vec3(0.01, 0, 0));
   auto p2 = poseBlock(T2);
   params[0] = p2.data();
   ASSERT_TRUE(cost->Evaluate(params.data(), r, nullptr));

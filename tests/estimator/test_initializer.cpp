@@ -165,6 +165,13 @@ TEST(Initializer, RecoversGravityScaleVelocityAndGyroBiasFromSyntheticTracks) {
     EXPECT_NEAR(init.state.v_world.norm(), gt.v_world.norm(), 0.1 * gt.v_world.norm() + 0.05) << "start " << start;
     EXPECT_LT((init.state.bias_gyro - gt.bias_gyro).norm(), 0.005) << "start " << start;
     EXPECT_LT(r->second, 1.5);
+    // The hand-over holds the accelerometer's bias within its prior and the tilt within what
+    // that bias can tilt gravity by; yaw is the gauge.
+    const double sb = data.config.initializer.accel_bias_sigma;
+    ASSERT_GT(sb, 0.0);
+    EXPECT_DOUBLE_EQ(init.sigmas[9], sb);
+    EXPECT_DOUBLE_EQ(init.sigmas[3], sb / data.config.imu.gravity_magnitude);
+    EXPECT_DOUBLE_EQ(init.sigmas[5], 1e-3);
   }
 }
 

@@ -48,7 +48,8 @@ struct ImuRateState {
 
 /// A starting state: the frame's, and optionally the states of earlier frames (with their
 /// features) that become the first window; `sigmas` are the standard deviations of
-/// [p, theta, v, b_a, b_g] of the prior on the oldest of them (it also fixes the gauge).
+/// [p, theta, v, b_a, b_g] of the prior on the oldest of them (it also fixes the gauge);
+/// theta is the rotation's error in the world frame (x, y: tilt; z: yaw).
 struct Initialization {
   NavState state;
   Vec15 sigmas = Vec15::Constant(1e-3);

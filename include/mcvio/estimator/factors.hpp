@@ -69,7 +69,8 @@ class BearingFactor final : public ceres::SizedCostFunction<2, 7, 7, 7, 1, 1> {
 };
 
 /// Prior on one frame's pose, velocity and biases (the gauge and the biases of a
-/// ground-truth or static initialisation): residual sqrt_info * [dp, dtheta, dv, dba, dbg].
+/// ground-truth or static initialisation): residual sqrt_info * [dp, dtheta, dv, dba, dbg],
+/// dtheta the rotation's error in the world frame (x, y: tilt; z: yaw).
 class StatePriorFactor {
  public:
   StatePriorFactor(const Pose& pose, const Vec3& v, const Vec3& ba, const Vec3& bg, const Vec15& sigmas);

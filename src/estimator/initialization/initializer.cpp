@@ -769,11 +769,16 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
     for (auto& s : states) s.T_world_body = Pose(s.T_world_body.q(), s.T_world_body.p() - origin);
     init.state = states.back();
     for (std::size_t k = 0; k + 1 < n; ++k) init.history.push_back({window_[k].frame, states[k]});
-    // The oldest window state anchors the gauge; roll, pitch, velocity and biases are as
-    // good as the alignment.
-    // The prior on the oldest state fixes the gauge (position, yaw); roll, pitch, velocity
-    // and biases stay free for the window's IMU and features to settle.
-    init.sigmas << 1e-3, 1e-3, 1e-3, 0.05, 0.05, 1e-3, 1.0, 1.0, 1.0, 0.5, 0.5, 0.5, 0.05, 0.05, 0.05;
+    // The prior on the oldest state fixes the gauge (position, yaw); velocity and the gyro's
+    // bias stay free for the window's IMU and features to settle. The accelerometer's bias
+    // and the tilt are held as the alignment left them, within the bias's prior: across
+    // gravity the window may not have measured the bias, and what it did not shows as a tilt
+    // of up to sigma / g. Free (0.5 m/s^2, 0.05 rad, as before the bias was estimated), the
+    // first optimisation traded one for the other along that weak direction: on the V1_01
+    // rendering it moved the bias 0.5 m/s^2 and gravity by 3 deg (docs/benchmarks.md).
+    const double ba_s = ba_sigma > 0 ? ba_sigma : 0.5;
+    const double tilt_s = ba_sigma > 0 ? ba_sigma / config_.imu.gravity_magnitude : 0.05;
+    init.sigmas << 1e-3, 1e-3, 1e-3, tilt_s, tilt_s, 1e-3, 1.0, 1.0, 1.0, ba_s, ba_s, ba_s, 0.05, 0.05, 0.05;
     attempt.principal = p;
     return init;
   }
