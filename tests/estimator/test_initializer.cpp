@@ -175,45 +175,53 @@ TEST(Initializer, RecoversGravityScaleVelocityAndGyroBiasFromSyntheticTracks) {
   }
 }
 
-// A window of 10 frames 0.12 s apart from a synthetic flight's truth, as the alignment sees
-// it: body rotations and camera positions in an arbitrary SfM frame (the world rotated and
-// shifted, positions divided by `scale`), and the IMU integrated between them about the true
-// biases plus `accel_bias_error`.
+// A window of 10 frames 0.12 s apart from a 3 s synthetic flight's truth (euroc-like), as
+// the alignment sees it: body rotations and cam0's positions in an arbitrary SfM frame (the
+// world rotated and shifted, positions divided by `scale` = 2.5), and the IMU integrated
+// between them about the true biases plus `accel_bias_error`.
 struct ExactWindow {
   std::vector<Mat3> R;
   std::vector<Vec3> pc, v_true;
   std::vector<std::unique_ptr<Preintegration>> pre;
   std::vector<const Preintegration*> ptr;
-  Vec3 g_true;
+  Vec3 g_true, p_bc;
+  double scale = 2.5, g = 0;
 };
 
-ExactWindow exactWindow(const test::SyntheticVio& data, const Pose& Tbc, const Pose& T_sfm_w, double scale,
-                        const Vec3& accel_bias_error = Vec3::Zero(), double start_s = 0.5) {
+ExactWindow exactWindow(const Vec3& accel_bias_error = Vec3::Zero()) {
+  test::SyntheticVioOptions o;
+  o.duration_s = 3.0;
+  const auto data = test::makeSyntheticVio(o);
+  const Pose Tbc = data.config.cameras[0].T_body_cam;
+  const Pose T_sfm_w(so3::expQuat(Vec3(0.3, -0.2, 1.0)), Vec3(1, 2, 3));
   ExactWindow w;
+  w.p_bc = Tbc.p();
+  w.g = data.config.imu.gravity_magnitude;
   const Timestamp t0 = data.frames.front().t;
   for (int k = 0; k < 10; ++k) {
-    const Timestamp t = t0 + fromSeconds(start_s + 0.12 * k);
+    const Timestamp t = t0 + fromSeconds(0.5 + 0.12 * k);
     const auto& s = truthAt(data, t);
     const Pose Twc = s.T_world_body * Tbc;
     w.R.push_back((T_sfm_w.q() * s.T_world_body.q()).toRotationMatrix());
-    w.pc.push_back((T_sfm_w * Twc).p() / scale);
+    w.pc.push_back((T_sfm_w * Twc).p() / w.scale);
     w.v_true.push_back(T_sfm_w.q() * s.v_world);
     if (k == 0) {
       w.pre.push_back(nullptr);
     } else {
-      const Timestamp ta = t0 + fromSeconds(start_s + 0.12 * (k - 1));
+      const Timestamp ta = t0 + fromSeconds(0.5 + 0.12 * (k - 1));
       std::unique_ptr<Preintegration> p;
       for (const auto& x : data.imu) {
         if (x.t < ta || x.t > t) continue;
         if (!p)
           p = std::make_unique<Preintegration>(x, s.bias_accel + accel_bias_error, s.bias_gyro, data.config.imu);
-        else p->add(x);
+        else
+          p->add(x);
       }
       w.pre.push_back(std::move(p));
     }
     w.ptr.push_back(w.pre.back().get());
   }
-  w.g_true = T_sfm_w.q() * Vec3(0, 0, -data.config.imu.gravity_magnitude);
+  w.g_true = T_sfm_w.q() * Vec3(0, 0, -w.g);
   return w;
 }
 
@@ -222,20 +230,13 @@ double angleDeg(const Vec3& a, const Vec3& b) {
 }
 
 TEST(Initializer, LinearAlignmentRecoversScaleGravityAndVelocitiesFromExactInputs) {
-  test::SyntheticVioOptions o;
-  o.duration_s = 3.0;
-  const auto data = test::makeSyntheticVio(o);
-  const Pose Tbc = data.config.cameras[0].T_body_cam;
-  const Pose T_sfm_w(so3::expQuat(Vec3(0.3, -0.2, 1.0)), Vec3(1, 2, 3));
-  const double scale = 2.5;
-  const ExactWindow w = exactWindow(data, Tbc, T_sfm_w, scale);
-  const auto& [R, pc, v_true, pre, ptr, g_true] = w;
-  const double g = data.config.imu.gravity_magnitude;
-  const auto a = alignVisualInertial(R, pc, ptr, Tbc.p(), g, 0);
+  const ExactWindow w = exactWindow();
+  const auto& [R, pc, v_true, pre, ptr, g_true, p_bc, scale, g] = w;
+  const auto a = alignVisualInertial(R, pc, ptr, p_bc, g, 0);
   ASSERT_TRUE(a);
   EXPECT_NEAR(a->scale, scale, 0.02 * scale);
   EXPECT_LT((a->gravity - g_true).norm(), 0.1);
-  const auto r = alignVisualInertial(R, pc, ptr, Tbc.p(), g, 4, a->gravity);
+  const auto r = alignVisualInertial(R, pc, ptr, p_bc, g, 4, a->gravity);
   ASSERT_TRUE(r);
   EXPECT_NEAR(r->scale, scale, 0.01 * scale);
   EXPECT_LT(angleDeg(r->gravity, g_true), 0.3);
@@ -246,7 +247,7 @@ TEST(Initializer, LinearAlignmentRecoversScaleGravityAndVelocitiesFromExactInput
   // row), with sigma / sqrt(2).
   ASSERT_GT(r->scale_sigma, 0.0);
   const ScalePrior prior{1.2 * r->scale, r->scale_sigma};
-  const auto j = alignVisualInertial(R, pc, ptr, Tbc.p(), g, 4, a->gravity, prior);
+  const auto j = alignVisualInertial(R, pc, ptr, p_bc, g, 4, a->gravity, prior);
   ASSERT_TRUE(j);
   EXPECT_NEAR(j->scale, 0.5 * (r->scale + prior.scale), 0.1 * (prior.scale - r->scale));
   EXPECT_NEAR(j->scale_sigma, r->scale_sigma / std::sqrt(2.0), 0.1 * r->scale_sigma);
@@ -257,18 +258,13 @@ TEST(Initializer, LinearAlignmentEstimatesTheAccelerometerBias) {
   // 0.16-0.26 m/s^2, against a start at 0): taken as 0, the window's 1-2 m/s^2 of
   // acceleration carry the error into scale and gravity; estimated, under the 0.2 m/s^2 prior,
   // both come back.
-  test::SyntheticVioOptions o;
-  o.duration_s = 3.0;
-  const auto data = test::makeSyntheticVio(o);
-  const Pose Tbc = data.config.cameras[0].T_body_cam;
-  const Pose T_sfm_w(so3::expQuat(Vec3(0.3, -0.2, 1.0)), Vec3(1, 2, 3));
-  const double scale = 2.5, g = data.config.imu.gravity_magnitude;
   const Vec3 d(0.15, -0.20, 0.10);
-  const ExactWindow w = exactWindow(data, Tbc, T_sfm_w, scale, d);
+  const ExactWindow w = exactWindow(d);
+  const double scale = w.scale;
   const auto align = [&](double sigma) {
-    const auto a = alignVisualInertial(w.R, w.pc, w.ptr, Tbc.p(), g, 0, std::nullopt, std::nullopt, sigma);
+    const auto a = alignVisualInertial(w.R, w.pc, w.ptr, w.p_bc, w.g, 0, std::nullopt, std::nullopt, sigma);
     EXPECT_TRUE(a);
-    return alignVisualInertial(w.R, w.pc, w.ptr, Tbc.p(), g, 4, a ? a->gravity : w.g_true, std::nullopt, sigma);
+    return alignVisualInertial(w.R, w.pc, w.ptr, w.p_bc, w.g, 4, a ? a->gravity : w.g_true, std::nullopt, sigma);
   };
   const auto off = align(0.0), on = align(0.2);
   ASSERT_TRUE(off && on);
