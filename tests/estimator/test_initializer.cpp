@@ -16,6 +16,11 @@ namespace {
 std::mt19937 rng(21);
 double u() { return std::uniform_real_distribution<double>(-1, 1)(rng); }
 
+// The angle between two directions [deg].
+double angleDeg(const Vec3& a, const Vec3& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180 / M_PI;
+}
+
 // Random points around the first camera, up to `max_off_axis` from its axis (beyond 90 deg
 // for fisheyes), seen from a second pose.
 void randomPairs(int n, double max_off_axis, const Mat3& R, const Vec3& t, std::vector<Vec3>& b1, std::vector<Vec3>& b2) {
@@ -80,7 +85,7 @@ TEST(FivePoint, RansacRecoversThePoseWith30PercentOutliers) {
   EXPECT_GT(r->inlier_count, 130);
   EXPECT_LT(r->inlier_count, 150);
   EXPECT_LT(so3::log(Mat3(r->pose.R.transpose() * R)).norm() * 180 / M_PI, 0.2);
-  EXPECT_LT(std::acos(std::clamp(r->pose.t.dot(t.normalized()), -1.0, 1.0)) * 180 / M_PI, 1.0);
+  EXPECT_LT(angleDeg(r->pose.t, t), 1.0);
   int wrong = 0;
   for (std::size_t i = 0; i < b1.size(); ++i) wrong += r->inliers[i] && (i % 10 < 3);
   EXPECT_LE(wrong, 2);  // a random outlier rarely falls within 1 px of its epipolar line
@@ -155,7 +160,7 @@ TEST(Initializer, RecoversGravityScaleVelocityAndGyroBiasFromSyntheticTracks) {
     // Gravity direction in the body frame.
     const Vec3 ge = init.state.T_world_body.q().conjugate() * Vec3::UnitZ();
     const Vec3 gg = gt.T_world_body.q().conjugate() * Vec3::UnitZ();
-    EXPECT_LT(std::acos(std::clamp(ge.dot(gg), -1.0, 1.0)) * 180 / M_PI, 1.5) << "start " << start;
+    EXPECT_LT(angleDeg(ge, gg), 1.5) << "start " << start;
     // Scale through the window's displacement, speed directly.
     ASSERT_FALSE(init.history.empty());
     const auto& gt0 = truthAt(data, init.history.front().second.t);
@@ -223,10 +228,6 @@ ExactWindow exactWindow(const Vec3& accel_bias_error = Vec3::Zero()) {
   }
   w.g_true = T_sfm_w.q() * Vec3(0, 0, -w.g);
   return w;
-}
-
-double angleDeg(const Vec3& a, const Vec3& b) {
-  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180 / M_PI;
 }
 
 TEST(Initializer, LinearAlignmentRecoversScaleGravityAndVelocitiesFromExactInputs) {
@@ -368,7 +369,7 @@ TEST(Initializer, InitialisesAFisheyeRigAndSaysWhyItCannotWithoutFeatures) {
   const auto& gt = truthAt(data, r->first.state.t);
   const Vec3 ge = r->first.state.T_world_body.q().conjugate() * Vec3::UnitZ();
   const Vec3 gg = gt.T_world_body.q().conjugate() * Vec3::UnitZ();
-  EXPECT_LT(std::acos(std::clamp(ge.dot(gg), -1.0, 1.0)) * 180 / M_PI, 2.0);
+  EXPECT_LT(angleDeg(ge, gg), 2.0);
   EXPECT_NEAR(r->first.state.v_world.norm(), gt.v_world.norm(), 0.1 * gt.v_world.norm() + 0.05);
   EXPECT_LT(r->second, 3.0);
 
@@ -454,7 +455,7 @@ TEST(Initializer, AGroundRobotDrivingStraightInitialisesFromItsHeightAboveTheFlo
   const auto& gt = truthAt(data, init.state.t);
   const Vec3 ge = init.state.T_world_body.q().conjugate() * Vec3::UnitZ();
   const Vec3 gg = gt.T_world_body.q().conjugate() * Vec3::UnitZ();
-  EXPECT_LT(std::acos(std::clamp(ge.dot(gg), -1.0, 1.0)) * 180 / M_PI, 1.5);
+  EXPECT_LT(angleDeg(ge, gg), 1.5);
   ASSERT_FALSE(init.history.empty());
   const auto& gt0 = truthAt(data, init.history.front().second.t);
   const double d_est = (init.state.T_world_body.p() - init.history.front().second.T_world_body.p()).norm();
@@ -479,7 +480,7 @@ TEST(Initializer, AWrongFloorHeightIsOutvotedWhereTheImuSeesTheScale) {
     const Timestamp t0 = data.frames.front().t + fromSeconds(s);
     const Vec3 a = truthAt(data, t0).T_world_body.R().col(0);
     const Vec3 b = truthAt(data, t0 + fromSeconds(2.0)).T_world_body.R().col(0);
-    if (std::acos(std::clamp(a.dot(b), -1.0, 1.0)) > M_PI / 6) start = s;
+    if (angleDeg(a, b) > 30.0) start = s;
   }
   ASSERT_GE(start, 0.0) << "no corner in the synthetic quad sequence";
   data.config.initializer.ground_height_m = 0.55;

@@ -221,19 +221,23 @@ std::optional<Alignment> alignVisualInertial(const std::vector<Mat3>& R, const s
     }
     // The fit without the bias, and its residuals' variance: the unit in which the priors
     // below (the bias's, the rig's scale) weigh as their standard deviations say.
-    Eigen::MatrixXd A0 = A.leftCols(is + 1);
-    Eigen::VectorXd x0 = A0.colPivHouseholderQr().solve(b);
-    if (!x0.allFinite()) return std::nullopt;
     const Eigen::Index dof = data_rows - (is + 1);
-    const double var0 = dof > 0 ? (A0 * x0 - b).squaredNorm() / static_cast<double>(dof) : 0.0;
-    double var = var0;
+    const auto variance = [&](const Eigen::VectorXd& sol) {
+      const Eigen::VectorXd r = A.topLeftCorner(data_rows, sol.size()) * sol - b.head(data_rows);
+      return dof > 0 ? r.squaredNorm() / static_cast<double>(dof) : 0.0;
+    };
+    const Eigen::VectorXd x0 = A.leftCols(is + 1).colPivHouseholderQr().solve(b);
+    if (!x0.allFinite()) return std::nullopt;
+    double var = variance(x0);
     Eigen::VectorXd x = x0;
-    bool with_bias = nb > 0;
-    if (with_bias) {
+    out.accel_bias_directions = 0;
+    out.accel_bias_sigma = 0;
+    if (nb) {
       // A window that turns little cannot tell a bias from a tilt of gravity: the prior
       // (mean: the integrations' bias) holds what it cannot. Its weight is in the unit of the
       // residuals, and a bias left out inflates those: so the fit and its residuals' variance
       // are found together (a few rounds; with exact inputs the prior fades away).
+      const double var0 = var;
       A.conservativeResize(A.rows() + 3, Eigen::NoChange);
       A.bottomRows(3).setZero();
       b.conservativeResize(b.rows() + 3);
@@ -243,7 +247,7 @@ std::optional<Alignment> alignVisualInertial(const std::vector<Mat3>& R, const s
         x = A.colPivHouseholderQr().solve(b);
         if (!x.allFinite()) return std::nullopt;
         const double before = var;
-        if (dof > 0) var = (A.topRows(data_rows) * x - b.head(data_rows)).squaredNorm() / static_cast<double>(dof);
+        var = variance(x);
         if (std::abs(var - before) <= 0.01 * before) break;
       }
       // Kept only along the directions in which the window itself measures the bias at least
@@ -254,12 +258,10 @@ std::optional<Alignment> alignVisualInertial(const std::vector<Mat3>& R, const s
       // scale.
       const double unit = std::max(var, 1e-12);
       const Eigen::MatrixXd AtA = A.transpose() * A;
-      const Mat3 cov_b =
-          unit * Mat3(AtA.ldlt().solve(Eigen::MatrixXd::Identity(A.cols(), A.cols())).bottomRightCorner(3, 3));
+      const Eigen::MatrixXd E = Eigen::MatrixXd::Identity(A.cols(), A.cols()).rightCols(3);
+      const Mat3 cov_b = unit * Mat3(AtA.ldlt().solve(E).bottomRows(3));  // the bias's block of the inverse
       const Eigen::SelfAdjointEigenSolver<Mat3> eig(cov_b);
       Mat3 rows = Mat3::Zero();
-      out.accel_bias_directions = 0;
-      out.accel_bias_sigma = 0;
       for (int i = 0; i < 3; ++i) {
         const double sd = std::sqrt(std::max(0.0, eig.eigenvalues()[i]));
         const bool measured = sd <= kBiasGate * accel_bias_sigma;
@@ -267,9 +269,8 @@ std::optional<Alignment> alignVisualInertial(const std::vector<Mat3>& R, const s
         rows.row(i) =
             (measured ? 1.0 : kPinned) * std::sqrt(unit) / accel_bias_sigma * eig.eigenvectors().col(i).transpose();
       }
-      if (out.accel_bias_directions == 0) {
-        with_bias = false;
-        A = std::move(A0);
+      if (out.accel_bias_directions == 0) {  // the fit without the bias, exactly
+        A.conservativeResize(data_rows, is + 1);
         b.conservativeResize(data_rows);
         x = x0;
         var = var0;
@@ -277,7 +278,7 @@ std::optional<Alignment> alignVisualInertial(const std::vector<Mat3>& R, const s
         A.bottomRightCorner(3, 3) = rows;
         x = A.colPivHouseholderQr().solve(b);
         if (!x.allFinite()) return std::nullopt;
-        if (dof > 0) var = (A.topRows(data_rows) * x - b.head(data_rows)).squaredNorm() / static_cast<double>(dof);
+        var = variance(x);
       }
     }
     if (scale_prior && scale_prior->sigma > 0) {
@@ -298,8 +299,7 @@ std::optional<Alignment> alignVisualInertial(const std::vector<Mat3>& R, const s
     out.velocities.resize(n);
     for (std::size_t k = 0; k < n; ++k) out.velocities[k] = x.segment<3>(static_cast<Eigen::Index>(3 * k));
     out.scale = x[is];
-    out.accel_bias = with_bias ? Vec3(x.segment<3>(is + 1)) : Vec3::Zero();
-    if (!with_bias) out.accel_bias_directions = 0, out.accel_bias_sigma = 0;
+    out.accel_bias = out.accel_bias_directions > 0 ? Vec3(x.segment<3>(is + 1)) : Vec3::Zero();
     if (tangent) {
       out.gravity = (g0 + Bt * x.segment<2>(nv)).normalized() * g_mag;
     } else {
