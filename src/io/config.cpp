@@ -118,7 +118,10 @@ void Config::validate() const {
         "initializer.accel_bias_sigma", "must be 0 (the bias taken as 0) or the prior's standard deviation in m/s^2");
   check(initializer.ground_height_m >= 0 && std::isfinite(initializer.ground_height_m), "initializer.ground_height_m",
         "must be 0 (unknown) or the body's height above the floor in metres");
-  check(initializer.min_window_span_s >= 0, "initializer.min_window_span_s", "must not be negative");
+  check(initializer.min_window_span_s >= 0 && std::isfinite(initializer.min_window_span_s),
+        "initializer.min_window_span_s", "must be a time in seconds, not negative");
+  check(initializer.min_window_span_vibrating_s >= 0 && std::isfinite(initializer.min_window_span_vibrating_s),
+        "initializer.min_window_span_vibrating_s", "must be a time in seconds, not negative");
   check(initializer.min_window_frames >= 4, "initializer.min_window_frames", "must be at least 4");
   check(initializer.static_max_gyro_bias > 0, "initializer.static_max_gyro_bias", "must be positive");
   check(initializer.static_window_s > 0, "initializer.static_window_s", "must be positive");
@@ -266,6 +269,7 @@ void initializerFields(O& i, V&& v) {
   v("static_max_accel_std", i.static_max_accel_std);
   v("min_window_frames", i.min_window_frames);
   v("min_window_span_s", i.min_window_span_s);
+  v("min_window_span_vibrating_s", i.min_window_span_vibrating_s);
   v("static_max_gyro_bias", i.static_max_gyro_bias);
   v("static_window_s", i.static_window_s);
   v("static_max_pixel_motion", i.static_max_pixel_motion);

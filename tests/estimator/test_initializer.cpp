@@ -424,6 +424,42 @@ TEST(Initializer, WaitsWhileTheAlignedScaleIsUncertainAndSaysSo) {
   EXPECT_NE(init.lastFailure().find("uncertain"), std::string::npos) << init.lastFailure();
 }
 
+TEST(Initializer, AnImuShakenBeyondItsDatasheetWaitsForTheLongerWindow) {
+  // The same tracks, the IMU's white noise 10 times the configured density (a drone's rotors;
+  // the V1_01 flight shows 35-55 times its datasheet's). With the datasheet's noise the window
+  // spans min_window_span_s (1 s) and a little more (1.55 s); shaken, the start waits until it spans
+  // min_window_span_vibrating_s (2 s) — the meter sees the samples' noise within its first
+  // second — and is still right. Set to 1 s, the shaken IMU starts as early as before.
+  test::SyntheticVioOptions o;
+  o.duration_s = 8.0;
+  const auto calm = test::makeSyntheticVio(o);
+  o.imu_noise_scale = 10.0;
+  auto shaken = test::makeSyntheticVio(o);
+  const auto span = [](const Initialization& init) {
+    return init.history.empty() ? 0.0 : toSeconds(init.state.t - init.history.front().second.t);
+  };
+  const auto a = initialise(calm, {0, 1}, 1.0);
+  ASSERT_TRUE(a);
+  EXPECT_GE(span(a->first), calm.config.initializer.min_window_span_s);
+  EXPECT_LT(span(a->first), 1.9);
+  const auto b = initialise(shaken, {0, 1}, 1.0);
+  ASSERT_TRUE(b);
+  ASSERT_DOUBLE_EQ(shaken.config.initializer.min_window_span_vibrating_s, 2.0);
+  EXPECT_GE(span(b->first), 2.0);
+  EXPECT_GE(b->second, 2.0);
+  const auto& gt = truthAt(shaken, b->first.state.t);
+  const auto& gt0 = truthAt(shaken, b->first.history.front().second.t);
+  const double d_est = (b->first.state.T_world_body.p() - b->first.history.front().second.T_world_body.p()).norm();
+  EXPECT_NEAR(d_est / (gt.T_world_body.p() - gt0.T_world_body.p()).norm(), 1.0, 0.05);
+  EXPECT_LT(angleDeg(b->first.state.T_world_body.q().conjugate() * Vec3::UnitZ(),
+                     gt.T_world_body.q().conjugate() * Vec3::UnitZ()),
+            1.5);
+  shaken.config.initializer.min_window_span_vibrating_s = 1.0;
+  const auto c = initialise(shaken, {0, 1}, 1.0);
+  ASSERT_TRUE(c);
+  EXPECT_DOUBLE_EQ(span(c->first), span(a->first));
+}
+
 TEST(Initializer, AGroundRobotDrivingStraightInitialisesFromItsHeightAboveTheFloor) {
   // The quad's robot at constant speed on a straight: no acceleration for the IMU, no turn
   // for the lever arms (only the floor's 0.6-degree vibration), so the scale is all but

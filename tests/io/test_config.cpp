@@ -194,6 +194,16 @@ TEST(Config, WrongTypesAndValues) {
                   "b.yaml")
           .initializer.accel_bias_sigma,
       0.0);
+  for (const char* key : {"min_window_span_s", "min_window_span_vibrating_s"}) {
+    msg =
+        errorOf(replace(kValid, "  window_size: 8", std::string("  window_size: 8\ninitializer:\n  ") + key + ": -1"));
+    EXPECT_NE(msg.find(std::string("initializer.") + key), std::string::npos) << msg;
+  }
+  const Config v = parseConfig(
+      replace(kValid, "  window_size: 8", "  window_size: 8\ninitializer:\n  min_window_span_vibrating_s: 3.5"),
+      "v.yaml");
+  EXPECT_DOUBLE_EQ(v.initializer.min_window_span_vibrating_s, 3.5);
+  EXPECT_DOUBLE_EQ(parseConfig(configToYaml(v), "roundtrip.yaml").initializer.min_window_span_vibrating_s, 3.5);
 }
 
 TEST(Config, TheImusRangesAreReadCheckedAndWrittenBack) {

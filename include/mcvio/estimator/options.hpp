@@ -82,6 +82,9 @@ struct InitializerOptions {
   double static_max_gyro_bias = 0.2;    ///< [rad/s] a larger mean rate is a turn, not a bias
   int min_window_frames = 10;           ///< window frames before a visual-inertial attempt (short windows mistake acceleration for gravity)
   double min_window_span_s = 1.0;      ///< time the aligned frames must span: scale comes from accelerations
+  /// The same where the IMU's samples show 1.5 times the configured accelerometer noise or
+  /// more (ImuNoiseMeter: a drone's rotors), whose integrations need a longer window.
+  double min_window_span_vibrating_s = 2.0;
   double static_window_s = 1.0;         ///< how long the rig must have been at rest
   double static_max_pixel_motion = 1.0; ///< mean rotation-compensated image motion over that time [px]
 };

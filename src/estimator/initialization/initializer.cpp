@@ -325,6 +325,27 @@ std::string Initializer::lastFailure() const {
   return {};
 }
 
+double Initializer::minWindowSpan(const std::deque<ImuSample>& imu) {
+  for (auto it = std::upper_bound(imu.begin(), imu.end(), noise_fed_until_,
+                                  [](Timestamp t, const ImuSample&s) { return t < s.t; });
+       it != imu.end(); ++it)
+    noise_meter_.add(*it);
+  if (!imu.empty()) noise_fed_until_ = std::max(noise_fed_until_, imu.back().t);
+  // The estimator's test (estimator.imu_noise_from_data): 1.5 times the configured density.
+  const bool vibrating =
+      noiseFromData(config_.imu, noise_meter_).accel_noise_density != config_.imu.accel_noise_density;
+  if (!vibrating || opt_.min_window_span_vibrating_s <= opt_.min_window_span_s) return opt_.min_window_span_s;
+  if (!vibrating_said_) {
+    vibrating_said_ = true;
+    spdlog::info(
+        "initializer: the accelerometer's samples show {:.3g} m/s^2/sqrt(Hz) of noise "
+        "(imu.accelerometer_noise_density {:.3g}): a visual-inertial start waits for a window of {} s "
+        "(initializer.min_window_span_vibrating_s)",
+        noise_meter_.accelDensity().value_or(0), config_.imu.accel_noise_density, opt_.min_window_span_vibrating_s);
+  }
+  return opt_.min_window_span_vibrating_s;
+}
+
 // Mean distance at the focal length between a's bearings and b's, b's rotated by the gyro
 // into a's orientation (so only translation counts).
 double Initializer::parallaxPx(int slot, const WindowFrame& a, const WindowFrame& b, const std::deque<ImuSample>& imu,
@@ -376,8 +397,8 @@ std::optional<Initialization> Initializer::addFrame(Timestamp t, const FrontendF
       window_.erase(window_.begin(), window_.end() - 1);
       newest_kept_ = true;
     } else {
-      // Enough parallax, and spaced so that a full window can span min_window_span_s.
-      const double spacing = opt_.min_window_span_s / std::max(1, config_.estimator.window_size);
+      // Enough parallax, and spaced so that a full window can span the time it must.
+      const double spacing = minWindowSpan(imu) / std::max(1, config_.estimator.window_size);
       newest_kept_ = best >= config_.estimator.keyframe_parallax_px && toSeconds(window_.back().t - prev.t) >= 0.9 * spacing;
     }
   }
@@ -557,10 +578,11 @@ std::optional<Initialization> Initializer::tryVisualInertial(const std::deque<Im
     }
     // Scale comes from accelerations: the aligned frames must span enough time.
     const double span = toSeconds(window_.back().t - window_.front().t);
-    if (n < 5 || span < opt_.min_window_span_s) {
-      reasons.push_back(fmt::format("{}: the window frames that connect to the newest span {:.2f} s ({} frames; "
-                                    "initializer.min_window_span_s = {})",
-                                    name, span, n, opt_.min_window_span_s));
+    if (const double need = minWindowSpan(imu); n < 5 || span < need) {
+      reasons.push_back(
+          fmt::format("{}: the window frames that connect to the newest span {:.2f} s ({} frames; "
+                      "initializer.min_window_span{}_s = {})",
+                      name, span, n, need > opt_.min_window_span_s ? "_vibrating" : "", need));
       continue;
     }
     for (std::size_t a = 0; a < n; ++a)

@@ -21,12 +21,14 @@
 // A static start (gyro and accelerometer quiet, images not moving) initialises from the
 // accelerometer instead. Every failed attempt says which check failed for which camera.
 #include <deque>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "mcvio/estimator/camera_rig.hpp"
 #include "mcvio/estimator/estimator.hpp"
+#include "mcvio/imu/noise_meter.hpp"
 
 namespace mcvio {
 
@@ -95,6 +97,9 @@ class Initializer {
   std::optional<Initialization> tryVisualInertial(const std::deque<ImuSample>& imu, InitAttempt& attempt);
   double parallaxPx(int slot, const WindowFrame& a, const WindowFrame& b, const std::deque<ImuSample>& imu, int* common,
                     const Vec3& gyro_bias = Vec3::Zero()) const;
+  /// The time the window must span: min_window_span_s, or min_window_span_vibrating_s once
+  /// the samples received so far show the IMU shaken beyond its configured noise.
+  double minWindowSpan(const std::deque<ImuSample>& imu);
 
   Config config_;
   InitializerOptions opt_;
@@ -106,6 +111,9 @@ class Initializer {
   bool newest_kept_ = true;
   std::string restarted_;  ///< why the window last started again from its newest frame (empty: it did not)
   std::vector<InitAttempt> attempts_;
+  ImuNoiseMeter noise_meter_{1.0};  // over the last second: decided before a window can be complete
+  Timestamp noise_fed_until_ = std::numeric_limits<Timestamp>::min();  // the newest sample given to it
+  bool vibrating_said_ = false;
 };
 
 /// An InitSource running the built-in initializer (static start or visual-inertial).
