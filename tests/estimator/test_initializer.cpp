@@ -529,3 +529,55 @@ TEST(Initializer, AWrongFloorHeightIsOutvotedWhereTheImuSeesTheScale) {
   const double d_gt = (gt.T_world_body.p() - gt0.T_world_body.p()).norm();
   EXPECT_NEAR(d_est / d_gt, 1.0, 0.05) << "start " << start;
 }
+
+TEST(Initializer, OnTheRealV101ImuAStartInFlightWaitsForTwoSecondsAndIsRight) {
+  // Synthetic tracks (0.5 px, correlated along a track as a tracker's) over the real IMU of
+  // EuRoC V1_01, whose rotors shake it 25-60 times beyond its datasheet (the meter reads 0.05-0.12
+  // m/s^2/sqrt(Hz) here, the datasheet 0.002); cam0 alone, started
+  // every 3 s from 6 to 63 s of the flight. The meter sees the shaking, and every window spans
+  // 2 s: 18 of 20 starts correct (scale within 10 %, gravity within 3 deg), the scale at most
+  // 13.2 % off. With 1 s windows, as before: 17, the worst 22.7 % off. Over seeds 1-6: 18-20
+  // against 15-18 correct (113 against 101 of 120), the worst 8.7-13.9 % against 19.0-22.7 %.
+  MCVIO_REQUIRE_SHARED(gt_file, "euroc/V1_01_micro/mav0/state_groundtruth_estimate0/data.csv");
+  test::SyntheticVioOptions o;
+  o.scenario = "euroc-v101-real-imu";
+  o.duration_s = 66.0;
+  o.noise_correlation = 0.95;
+  auto data = test::makeSyntheticVio(o);
+  struct Tally {
+    int initialised = 0, correct = 0;
+    double worst_scale = 0, shortest_window = 1e9;
+  };
+  const auto tally = [&]() {
+    Tally t;
+    for (double start = 6; start <= 63; start += 3) {
+      const auto r = initialise(data, {0}, start);
+      if (!r || r->first.history.empty()) continue;
+      ++t.initialised;
+      const Initialization& init = r->first;
+      const auto& gt = truthAt(data, init.state.t);
+      const auto& gt0 = truthAt(data, init.history.front().second.t);
+      const double scale =
+          std::abs((init.state.T_world_body.p() - init.history.front().second.T_world_body.p()).norm() /
+                       (gt.T_world_body.p() - gt0.T_world_body.p()).norm() -
+                   1);
+      const double gravity = angleDeg(init.state.T_world_body.q().conjugate() * Vec3::UnitZ(),
+                                      gt.T_world_body.q().conjugate() * Vec3::UnitZ());
+      t.correct += scale <= 0.10 && gravity <= 3.0;
+      t.worst_scale = std::max(t.worst_scale, scale);
+      t.shortest_window = std::min(t.shortest_window, toSeconds(init.state.t - init.history.front().second.t));
+    }
+    return t;
+  };
+  const Tally two = tally();
+  EXPECT_EQ(two.initialised, 20);
+  EXPECT_GE(two.correct, 17);
+  EXPECT_LT(two.worst_scale, 0.15);
+  EXPECT_GE(two.shortest_window, data.config.initializer.min_window_span_vibrating_s);
+  data.config.initializer.min_window_span_vibrating_s = data.config.initializer.min_window_span_s;
+  const Tally one = tally();
+  EXPECT_EQ(one.initialised, 20);
+  EXPECT_LT(one.shortest_window, 2.0);
+  EXPECT_LT(one.correct, two.correct);
+  EXPECT_GT(one.worst_scale, 1.3 * two.worst_scale);  // 1.37-2.3 over the six seeds
+}

@@ -111,7 +111,7 @@ class Initializer {
   bool newest_kept_ = true;
   std::string restarted_;  ///< why the window last started again from its newest frame (empty: it did not)
   std::vector<InitAttempt> attempts_;
-  ImuNoiseMeter noise_meter_{1.0};  // over the last second: decided before a window can be complete
+  ImuNoiseMeter noise_meter_{0.5};  // over the last half second: decided before any window can be complete
   Timestamp noise_fed_until_ = std::numeric_limits<Timestamp>::min();  // the newest sample given to it
   bool vibrating_said_ = false;
 };
