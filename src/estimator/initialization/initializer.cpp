@@ -327,7 +327,7 @@ std::string Initializer::lastFailure() const {
 
 double Initializer::minWindowSpan(const std::deque<ImuSample>& imu) {
   for (auto it = std::upper_bound(imu.begin(), imu.end(), noise_fed_until_,
-                                  [](Timestamp t, const ImuSample&s) { return t < s.t; });
+                                  [](Timestamp t, const ImuSample& s) { return t < s.t; });
        it != imu.end(); ++it)
     noise_meter_.add(*it);
   if (!imu.empty()) noise_fed_until_ = std::max(noise_fed_until_, imu.back().t);
