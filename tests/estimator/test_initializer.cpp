@@ -548,7 +548,7 @@ TEST(Initializer, OnTheRealV101ImuAStartInFlightWaitsForTwoSecondsAndIsRight) {
     int initialised = 0, correct = 0;
     double worst_scale = 0, shortest_window = 1e9;
   };
-  const auto tally = [&]() {
+  const auto tally = [&] {
     Tally t;
     for (double start = 6; start <= 63; start += 3) {
       const auto r = initialise(data, {0}, start);
@@ -569,15 +569,12 @@ TEST(Initializer, OnTheRealV101ImuAStartInFlightWaitsForTwoSecondsAndIsRight) {
     }
     return t;
   };
+  // The 1 s windows' worst (19.0-22.7 % over the six seeds) is beyond the bound below; they
+  // are measured in docs/benchmarks.md rather than here, where under the sanitizers 20 more
+  // starts would cost a minute.
   const Tally two = tally();
   EXPECT_EQ(two.initialised, 20);
   EXPECT_GE(two.correct, 17);
   EXPECT_LT(two.worst_scale, 0.15);
   EXPECT_GE(two.shortest_window, data.config.initializer.min_window_span_vibrating_s);
-  data.config.initializer.min_window_span_vibrating_s = data.config.initializer.min_window_span_s;
-  const Tally one = tally();
-  EXPECT_EQ(one.initialised, 20);
-  EXPECT_LT(one.shortest_window, 2.0);
-  EXPECT_LT(one.correct, two.correct);
-  EXPECT_GT(one.worst_scale, 1.3 * two.worst_scale);  // 1.37-2.3 over the six seeds
 }
