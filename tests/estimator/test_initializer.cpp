@@ -125,6 +125,25 @@ const GroundTruthState& truthAt(const test::SyntheticVio& d, Timestamp t) {
                            [&](const auto& a, const auto& b) { return std::llabs(a.t - t) < std::llabs(b.t - t); });
 }
 
+// The angle between a state's gravity direction in the body frame and the truth's [deg].
+double gravityErrorDeg(const test::SyntheticVio& d, const NavState& s) {
+  return angleDeg(s.T_world_body.q().conjugate() * Vec3::UnitZ(),
+                  truthAt(d, s.t).T_world_body.q().conjugate() * Vec3::UnitZ());
+}
+
+// The handed-over window's scale: its displacement from the oldest state to the newest
+// against the truth's (1: right). The window must have a history.
+double windowScale(const test::SyntheticVio& d, const Initialization& init) {
+  const NavState& first = init.history.front().second;
+  const double est = (init.state.T_world_body.p() - first.T_world_body.p()).norm();
+  return est / (truthAt(d, init.state.t).T_world_body.p() - truthAt(d, first.t).T_world_body.p()).norm();
+}
+
+// The time the handed-over window spans [s] (0 without a history: a static start).
+double windowSpan(const Initialization& init) {
+  return init.history.empty() ? 0.0 : toSeconds(init.state.t - init.history.front().second.t);
+}
+
 }  // namespace
 
 TEST(Initializer, RecoversGravityScaleVelocityAndGyroBiasFromSyntheticTracks) {
@@ -158,15 +177,10 @@ TEST(Initializer, RecoversGravityScaleVelocityAndGyroBiasFromSyntheticTracks) {
       std::printf("bias gt %f %f %f\n", gt.bias_gyro.x(), gt.bias_gyro.y(), gt.bias_gyro.z());
     }
     // Gravity direction in the body frame.
-    const Vec3 ge = init.state.T_world_body.q().conjugate() * Vec3::UnitZ();
-    const Vec3 gg = gt.T_world_body.q().conjugate() * Vec3::UnitZ();
-    EXPECT_LT(angleDeg(ge, gg), 1.5) << "start " << start;
+    EXPECT_LT(gravityErrorDeg(data, init.state), 1.5) << "start " << start;
     // Scale through the window's displacement, speed directly.
     ASSERT_FALSE(init.history.empty());
-    const auto& gt0 = truthAt(data, init.history.front().second.t);
-    const double d_est = (init.state.T_world_body.p() - init.history.front().second.T_world_body.p()).norm();
-    const double d_gt = (gt.T_world_body.p() - gt0.T_world_body.p()).norm();
-    EXPECT_NEAR(d_est / d_gt, 1.0, 0.05) << "start " << start;
+    EXPECT_NEAR(windowScale(data, init), 1.0, 0.05) << "start " << start;
     EXPECT_NEAR(init.state.v_world.norm(), gt.v_world.norm(), 0.1 * gt.v_world.norm() + 0.05) << "start " << start;
     EXPECT_LT((init.state.bias_gyro - gt.bias_gyro).norm(), 0.005) << "start " << start;
     EXPECT_LT(r->second, 1.5);
@@ -367,9 +381,7 @@ TEST(Initializer, InitialisesAFisheyeRigAndSaysWhyItCannotWithoutFeatures) {
   const auto r = initialise(data, {0, 1}, 1.0);
   ASSERT_TRUE(r);
   const auto& gt = truthAt(data, r->first.state.t);
-  const Vec3 ge = r->first.state.T_world_body.q().conjugate() * Vec3::UnitZ();
-  const Vec3 gg = gt.T_world_body.q().conjugate() * Vec3::UnitZ();
-  EXPECT_LT(angleDeg(ge, gg), 2.0);
+  EXPECT_LT(gravityErrorDeg(data, r->first.state), 2.0);
   EXPECT_NEAR(r->first.state.v_world.norm(), gt.v_world.norm(), 0.1 * gt.v_world.norm() + 0.05);
   EXPECT_LT(r->second, 3.0);
 
@@ -426,38 +438,31 @@ TEST(Initializer, WaitsWhileTheAlignedScaleIsUncertainAndSaysSo) {
 
 TEST(Initializer, AnImuShakenBeyondItsDatasheetWaitsForTheLongerWindow) {
   // The same tracks, the IMU's white noise 10 times the configured density (a drone's rotors;
-  // the V1_01 flight shows 35-55 times its datasheet's). With the datasheet's noise the window
-  // spans min_window_span_s (1 s) and a little more (1.55 s); shaken, the start waits until it spans
-  // min_window_span_vibrating_s (2 s) — the meter sees the samples' noise within its first
-  // second — and is still right. Set to 1 s, the shaken IMU starts as early as before.
+  // the V1_01 flight shows 30-70 times its datasheet's). With the datasheet's noise the window
+  // spans min_window_span_s (1 s) and a little more (1.55 s); shaken, the start waits until it
+  // spans min_window_span_vibrating_s (2 s) — the meter sees the samples' noise within their
+  // first half second — and is still right. Set to 1 s, the shaken IMU starts as early as
+  // before.
   test::SyntheticVioOptions o;
   o.duration_s = 8.0;
   const auto calm = test::makeSyntheticVio(o);
   o.imu_noise_scale = 10.0;
   auto shaken = test::makeSyntheticVio(o);
-  const auto span = [](const Initialization& init) {
-    return init.history.empty() ? 0.0 : toSeconds(init.state.t - init.history.front().second.t);
-  };
   const auto a = initialise(calm, {0, 1}, 1.0);
   ASSERT_TRUE(a);
-  EXPECT_GE(span(a->first), calm.config.initializer.min_window_span_s);
-  EXPECT_LT(span(a->first), 1.9);
+  EXPECT_GE(windowSpan(a->first), calm.config.initializer.min_window_span_s);
+  EXPECT_LT(windowSpan(a->first), 1.9);
   const auto b = initialise(shaken, {0, 1}, 1.0);
   ASSERT_TRUE(b);
   ASSERT_DOUBLE_EQ(shaken.config.initializer.min_window_span_vibrating_s, 2.0);
-  EXPECT_GE(span(b->first), 2.0);
+  EXPECT_GE(windowSpan(b->first), 2.0);
   EXPECT_GE(b->second, 2.0);
-  const auto& gt = truthAt(shaken, b->first.state.t);
-  const auto& gt0 = truthAt(shaken, b->first.history.front().second.t);
-  const double d_est = (b->first.state.T_world_body.p() - b->first.history.front().second.T_world_body.p()).norm();
-  EXPECT_NEAR(d_est / (gt.T_world_body.p() - gt0.T_world_body.p()).norm(), 1.0, 0.05);
-  EXPECT_LT(angleDeg(b->first.state.T_world_body.q().conjugate() * Vec3::UnitZ(),
-                     gt.T_world_body.q().conjugate() * Vec3::UnitZ()),
-            1.5);
+  EXPECT_NEAR(windowScale(shaken, b->first), 1.0, 0.05);
+  EXPECT_LT(gravityErrorDeg(shaken, b->first.state), 1.5);
   shaken.config.initializer.min_window_span_vibrating_s = 1.0;
   const auto c = initialise(shaken, {0, 1}, 1.0);
   ASSERT_TRUE(c);
-  EXPECT_DOUBLE_EQ(span(c->first), span(a->first));
+  EXPECT_DOUBLE_EQ(windowSpan(c->first), windowSpan(a->first));
 }
 
 TEST(Initializer, AGroundRobotDrivingStraightInitialisesFromItsHeightAboveTheFloor) {
@@ -488,16 +493,10 @@ TEST(Initializer, AGroundRobotDrivingStraightInitialisesFromItsHeightAboveTheFlo
   const auto r = initialise(data, all, start);
   ASSERT_TRUE(r) << "start " << start;
   const Initialization& init = r->first;
-  const auto& gt = truthAt(data, init.state.t);
-  const Vec3 ge = init.state.T_world_body.q().conjugate() * Vec3::UnitZ();
-  const Vec3 gg = gt.T_world_body.q().conjugate() * Vec3::UnitZ();
-  EXPECT_LT(angleDeg(ge, gg), 1.5);
+  EXPECT_LT(gravityErrorDeg(data, init.state), 1.5);
   ASSERT_FALSE(init.history.empty());
-  const auto& gt0 = truthAt(data, init.history.front().second.t);
-  const double d_est = (init.state.T_world_body.p() - init.history.front().second.T_world_body.p()).norm();
-  const double d_gt = (gt.T_world_body.p() - gt0.T_world_body.p()).norm();
   // The floor's scale is good to its 1 % model floor plus the SfM's noise: 3 % is the bound.
-  EXPECT_NEAR(d_est / d_gt, 1.0, 0.03);
+  EXPECT_NEAR(windowScale(data, init), 1.0, 0.03);
   EXPECT_NEAR(init.state.v_world.norm(), 0.8, 0.05);  // the robot's 0.8 m/s
   EXPECT_LE(init.scale_rel_sigma, data.config.initializer.max_scale_uncertainty);
   EXPECT_LT(r->second, 3.0);
@@ -522,12 +521,8 @@ TEST(Initializer, AWrongFloorHeightIsOutvotedWhereTheImuSeesTheScale) {
   data.config.initializer.ground_height_m = 0.55;
   const auto r = initialise(data, {0, 1, 2, 3}, start);
   ASSERT_TRUE(r) << "start " << start;
-  const Initialization& init = r->first;
-  const auto& gt = truthAt(data, init.state.t);
-  const auto& gt0 = truthAt(data, init.history.front().second.t);
-  const double d_est = (init.state.T_world_body.p() - init.history.front().second.T_world_body.p()).norm();
-  const double d_gt = (gt.T_world_body.p() - gt0.T_world_body.p()).norm();
-  EXPECT_NEAR(d_est / d_gt, 1.0, 0.05) << "start " << start;
+  ASSERT_FALSE(r->first.history.empty());
+  EXPECT_NEAR(windowScale(data, r->first), 1.0, 0.05) << "start " << start;
 }
 
 TEST(Initializer, OnTheRealV101ImuAStartInFlightWaitsForTwoSecondsAndIsRight) {
@@ -544,37 +539,22 @@ TEST(Initializer, OnTheRealV101ImuAStartInFlightWaitsForTwoSecondsAndIsRight) {
   o.duration_s = 66.0;
   o.noise_correlation = 0.95;
   auto data = test::makeSyntheticVio(o);
-  struct Tally {
-    int initialised = 0, correct = 0;
-    double worst_scale = 0, shortest_window = 1e9;
-  };
-  const auto tally = [&] {
-    Tally t;
-    for (double start = 6; start <= 63; start += 3) {
-      const auto r = initialise(data, {0}, start);
-      if (!r || r->first.history.empty()) continue;
-      ++t.initialised;
-      const Initialization& init = r->first;
-      const auto& gt = truthAt(data, init.state.t);
-      const auto& gt0 = truthAt(data, init.history.front().second.t);
-      const double scale =
-          std::abs((init.state.T_world_body.p() - init.history.front().second.T_world_body.p()).norm() /
-                       (gt.T_world_body.p() - gt0.T_world_body.p()).norm() -
-                   1);
-      const double gravity = angleDeg(init.state.T_world_body.q().conjugate() * Vec3::UnitZ(),
-                                      gt.T_world_body.q().conjugate() * Vec3::UnitZ());
-      t.correct += scale <= 0.10 && gravity <= 3.0;
-      t.worst_scale = std::max(t.worst_scale, scale);
-      t.shortest_window = std::min(t.shortest_window, toSeconds(init.state.t - init.history.front().second.t));
-    }
-    return t;
-  };
+  int initialised = 0, correct = 0;
+  double worst_scale = 0, shortest_window = 1e9;
+  for (double start = 6; start <= 63; start += 3) {
+    const auto r = initialise(data, {0}, start);
+    if (!r || r->first.history.empty()) continue;
+    ++initialised;
+    const double scale = std::abs(windowScale(data, r->first) - 1);
+    correct += scale <= 0.10 && gravityErrorDeg(data, r->first.state) <= 3.0;
+    worst_scale = std::max(worst_scale, scale);
+    shortest_window = std::min(shortest_window, windowSpan(r->first));
+  }
   // The 1 s windows' worst (19.0-22.7 % over the six seeds) is beyond the bound below; they
   // are measured in docs/benchmarks.md rather than here, where under the sanitizers 20 more
   // starts would cost a minute.
-  const Tally two = tally();
-  EXPECT_EQ(two.initialised, 20);
-  EXPECT_GE(two.correct, 17);
-  EXPECT_LT(two.worst_scale, 0.15);
-  EXPECT_GE(two.shortest_window, data.config.initializer.min_window_span_vibrating_s);
+  EXPECT_EQ(initialised, 20);
+  EXPECT_GE(correct, 17);
+  EXPECT_LT(worst_scale, 0.15);
+  EXPECT_GE(shortest_window, data.config.initializer.min_window_span_vibrating_s);
 }
