@@ -33,6 +33,7 @@ namespace {
 
 struct BenchArgs {
   std::string dataset, config, frontend = "cpu,opencv", gyro_bias = "auto";
+  std::vector<std::string> set;
   std::vector<int> cameras;
   int max_features = 0, frames = 0, warmup = 5;
   bool json = false;
@@ -238,7 +239,7 @@ std::vector<nlohmann::json> runBackends(const BenchArgs& a, const Config& cfg, c
 }
 
 int runBenchFrontend(const BenchArgs& a) {
-  Config cfg = configForDataset(a.dataset, a.config.empty() ? std::nullopt : std::optional<std::filesystem::path>(a.config));
+  Config cfg = configForDataset(a.dataset, std::filesystem::path(a.config), a.set);
   if (a.max_features > 0) cfg.frontend.max_features = a.max_features;
   EurocReaderOptions ro;
   ro.cameras = a.cameras;
@@ -324,6 +325,7 @@ int runBenchFrontend(const BenchArgs& a) {
 
 struct BackendArgs {
   std::string dataset, config, frontend = "cpu";
+  std::vector<std::string> set;
   int windows = 5;
   double window_s = 30.0;
   bool no_true_tracks = false, json = false, quiet = false;
@@ -333,6 +335,7 @@ int runBenchBackendCmd(const BackendArgs& a) {
   BackendBenchOptions o;
   o.dataset = a.dataset;
   o.config = a.config;
+  o.config_set = a.set;
   o.frontend = a.frontend;
   o.windows = a.windows;
   o.window_s = a.window_s;
@@ -374,6 +377,7 @@ void addBenchCommand(CLI::App& app, Commands& commands) {
   CLI::App* fe = bench->add_subcommand("frontend", "The front-end alone: time per frame per camera, tracking quality");
   fe->add_option("--dataset", args->dataset, "dataset folder")->required();
   fe->add_option("--config", args->config, "config (default: DATASET/mcvio.yaml or its sensor.yaml files)");
+  addSetOption(fe, args->set);
   fe->add_option("--frontend", args->frontend, "backend(s), comma-separated: cpu, opencv, cuda, groundtruth (simulated data); cpu:fast / cuda:fast for the fast profile")
       ->capture_default_str();
   fe->add_option("--cameras", args->cameras, "camera indices, e.g. 0,1 (default: all)")->delimiter(',');
@@ -392,6 +396,7 @@ void addBenchCommand(CLI::App& app, Commands& commands) {
   CLI::App* be = bench->add_subcommand("backend", "The back-end experiment: ATE over windows for all cameras, each alone, and true tracks");
   be->add_option("--dataset", bargs->dataset, "dataset folder with ground truth")->required();
   be->add_option("--config", bargs->config, "config (default: DATASET/mcvio.yaml or its sensor.yaml files)");
+  addSetOption(be, bargs->set);
   be->add_option("--frontend", bargs->frontend, "front-end for the camera subsets: cpu, opencv, cuda; cpu:fast / cuda:fast for the fast profile")->capture_default_str();
   be->add_option("--windows", bargs->windows, "evenly spaced windows, each from a ground-truth start")->capture_default_str()->check(positive());
   be->add_option("--window", bargs->window_s, "seconds per window")->capture_default_str()->check(positive());

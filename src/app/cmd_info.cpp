@@ -19,11 +19,12 @@ namespace {
 struct InfoArgs {
   std::string dataset, config;
   std::vector<int> cameras;
+  std::vector<std::string> set;
   bool check_images = false, json = false;
 };
 
 int runInfo(const InfoArgs& a) {
-  const Config cfg = configForDataset(a.dataset, a.config.empty() ? std::nullopt : std::optional<std::filesystem::path>(a.config));
+  const Config cfg = configForDataset(a.dataset, std::filesystem::path(a.config), a.set);
   EurocReaderOptions opt;
   opt.cameras = a.cameras;
   const EurocDataset ds = EurocDataset::open(a.dataset, cfg, opt);
@@ -95,6 +96,7 @@ void addInfoCommand(CLI::App& app, Commands& commands) {
   CLI::App* sub = app.add_subcommand("info", "Summarise and check a dataset (EuRoC/ASL folder)");
   sub->add_option("--dataset", args->dataset, "dataset folder (containing mav0/)")->required();
   sub->add_option("--config", args->config, "calibration/config file (default: DATASET/mcvio.yaml or the sensor.yaml files)");
+  addSetOption(sub, args->set);
   sub->add_option("--cameras", args->cameras, "camera indices to read, e.g. 0,1 (default: all)")->delimiter(',');
   sub->add_flag("--check-images", args->check_images, "decode every image and report the ones that fail");
   sub->add_flag("--json", args->json, "print one JSON object on stdout");

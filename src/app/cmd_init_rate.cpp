@@ -15,6 +15,7 @@ namespace {
 
 struct InitRateArgs {
   std::string dataset, config, cameras = "", frontend = "cpu";
+  std::vector<std::string> set;
   int starts = 30;
   double timeout = 4.0, excited_accel = 0.2;
   bool json = false;
@@ -24,12 +25,13 @@ int runInitRateCmd(const InitRateArgs& a) {
   InitRateOptions o;
   o.dataset = a.dataset;
   o.config = a.config;
+  o.config_set = a.set;
   o.frontend = a.frontend;
   o.starts = a.starts;
   o.timeout_s = a.timeout;
   o.excited_accel_mps2 = a.excited_accel;
   if (!a.cameras.empty() && a.cameras != "default") {
-    const Config cfg = configForDataset(a.dataset, a.config.empty() ? std::nullopt : std::optional<std::filesystem::path>(a.config));
+    const Config cfg = configForDataset(a.dataset, std::filesystem::path(a.config), a.set);
     std::vector<int> all;
     for (std::size_t i = 0; i < cfg.cameras.size(); ++i) all.push_back(static_cast<int>(i));
     std::size_t start = 0;
@@ -76,6 +78,7 @@ void addInitRateCommand(CLI::App& app, Commands& commands) {
   CLI::App* sub = app.add_subcommand("init-rate", "Initialisation success rate from evenly spaced starts, per camera subset");
   sub->add_option("--dataset", args->dataset, "dataset folder")->required();
   sub->add_option("--config", args->config, "mcvio config (default: the dataset's)");
+  addSetOption(sub, args->set);
   sub->add_option("--cameras", args->cameras, "subsets, comma-separated: all, or a camera index/name (default: each alone, then all)");
   sub->add_option("--starts", args->starts, "evenly spaced starts")->capture_default_str()->check(positive());
   sub->add_option("--timeout", args->timeout, "seconds of data a start may take")->capture_default_str()->check(positive());

@@ -17,7 +17,7 @@ namespace {
 struct RunArgs {
   std::string dataset, config, out, frontend, init = "auto";
   std::vector<int> cameras;
-  std::vector<std::string> faults;
+  std::vector<std::string> faults, set;
   double start = 0, duration = 0;
   bool realtime = false, json = false, quiet = false;
 };
@@ -28,6 +28,7 @@ int runRun(const RunArgs& a) {
   PipelineOptions o;
   o.dataset = a.dataset;
   o.config = a.config;
+  o.config_set = a.set;
   o.out = a.out;
   o.frontend = a.frontend;
   o.cameras = a.cameras;
@@ -36,7 +37,7 @@ int runRun(const RunArgs& a) {
   o.start_s = a.start;
   o.duration_s = a.duration;
   if (!a.faults.empty()) {
-    const Config cfg = configForDataset(a.dataset, a.config.empty() ? std::nullopt : std::optional<std::filesystem::path>(a.config));
+    const Config cfg = configForDataset(a.dataset, std::filesystem::path(a.config), a.set);
     for (const auto& f : a.faults) o.faults.push_back(parseStreamFault(f, cfg));
   }
   std::unique_ptr<Progress> bar;
@@ -104,6 +105,7 @@ void addRunCommand(CLI::App& app, Commands& commands) {
   CLI::App* sub = app.add_subcommand("run", "Run the visual-inertial odometry over a dataset (EuRoC/ASL folder)");
   sub->add_option("--dataset", args->dataset, "dataset folder")->required();
   sub->add_option("--config", args->config, "mcvio config (default: DATASET/mcvio.yaml, else the EuRoC sensor.yaml files)");
+  addSetOption(sub, args->set);
   sub->add_option("--frontend", args->frontend, "cpu, opencv, cuda, auto or groundtruth (default: the config's); cpu:fast / cuda:fast for the fast profile");
   sub->add_option("--cameras", args->cameras, "camera indices, e.g. 0,1 (default: all)")->delimiter(',');
   sub->add_option("--out", args->out, "output folder (trajectories, points, timing, summary)");

@@ -37,6 +37,15 @@ inline CLI::Validator numberFromZero(bool zero_allowed) {
       zero_allowed ? ">= 0" : "> 0");
 }
 inline CLI::Validator positive() { return numberFromZero(false); }
+
+// `--set KEY=VALUE`, repeatable: a few of the config's keys changed for one run, without a
+// copy of the dataset's calibration (mcvio::withSettings checks them as the file's own).
+inline void addSetOption(CLI::App* sub, std::vector<std::string>& set) {
+  sub->add_option("--set", set,
+                  "set a config key for this run, e.g. --set estimator.window_size=12 (repeatable; docs/config.md)")
+      ->take_all()
+      ->allow_extra_args(false);
+}
 inline CLI::Validator nonNegative() { return numberFromZero(true); }
 
 void addInfoCommand(CLI::App& app, Commands& commands);

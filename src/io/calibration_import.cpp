@@ -89,6 +89,11 @@ CalibrationFormat detectCalibrationFormat(const fs::path& path) {
   if (root["cam0"] && root["cam0"].IsMap()) return CalibrationFormat::Kalibr;
   if (root["model_type"] || root["cam0_calib"] || root["num_of_cam"] || root["imu_topic"]) return CalibrationFormat::Vins;
   if (root["sensor_type"]) return CalibrationFormat::EurocDataset;
+  // Options alone, as if they would be laid over the dataset's calibration: say how to do that.
+  if (root["frontend"] || root["estimator"] || root["initializer"] || root["imu"])
+    throw Error(path.string(),
+                "an mcvio config needs its rig (a 'cameras' list and an 'imu' block); to change a few "
+                "options of a dataset's own config, leave --config out and pass --set KEY=VALUE");
   throw Error(path.string(), "cannot tell the calibration format (mcvio, kalibr, basalt, vins); pass --from");
 }
 
@@ -428,10 +433,11 @@ Config importCalibration(const fs::path& path, std::optional<CalibrationFormat> 
   throw Error(path.string(), "unknown calibration format");
 }
 
-Config configForDataset(const fs::path& dataset, const std::optional<fs::path>& config) {
-  if (config) return importCalibration(*config);
-  if (fs::exists(dataset / "mcvio.yaml")) return loadConfig(dataset / "mcvio.yaml");
-  return importEurocDataset(dataset);
+Config configForDataset(const fs::path& dataset, const std::optional<fs::path>& config,
+                        const std::vector<std::string>& set) {
+  if (config) return withSettings(importCalibration(*config), set);
+  if (fs::exists(dataset / "mcvio.yaml")) return withSettings(loadConfig(dataset / "mcvio.yaml"), set);
+  return withSettings(importEurocDataset(dataset), set);
 }
 
 }  // namespace mcvio

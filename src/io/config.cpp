@@ -1,15 +1,17 @@
 #include "mcvio/io/config.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <string_view>
-#include <type_traits>
+#include <optional>
 #include <sstream>
 #include <string>
+#include <string_view>
+#include <type_traits>
 
 #include "mcvio/core/error.hpp"
 #include "mcvio/frontend/lk.hpp"
@@ -289,8 +291,8 @@ void parseBlock(yaml::Map& root, const char* key, O& options, Fields fields) {
 // Writes the block's keys; with `all` false only those that differ from the defaults, so a
 // written config does not freeze today's defaults into a dataset.
 template <class O, class Fields>
-void emitBlock(YAML::Emitter& out, const char* key, const O& options, Fields fields, bool all) {
-  const O defaults{};
+void emitBlock(YAML::Emitter& out, const char* key, const O& options, Fields fields, bool all,
+               const O& defaults = O{}) {
   std::vector<const char*> changed;
   fields(options, [&](const char* k, const auto& field) {
     bool differs = true;
@@ -315,8 +317,9 @@ constexpr auto kInitializerFields = [](auto& o, auto&& v) { initializerFields(o,
 
 }  // namespace
 
-Config parseConfig(const std::string& text, const std::string& source) {
-  const YAML::Node root_node = yaml::loadString(text, source);
+namespace {
+
+Config parseConfigNode(const YAML::Node& root_node, const std::string& source, bool validate) {
   yaml::Map root(root_node, source, "");
   Config cfg;
   cfg.source = source;
@@ -341,8 +344,95 @@ Config parseConfig(const std::string& text, const std::string& source) {
   parseBlock(root, "initializer", cfg.initializer, kInitializerFields);
   root.ignore("mcvio_config_version");
   root.finish();
-  cfg.validate();
+  if (validate) cfg.validate();
   return cfg;
+}
+
+// One `--set` path's step: a key, with an index where it names a list's element ("cameras[1]").
+struct KeyStep {
+  std::string key;
+  std::optional<std::size_t> index;
+};
+
+std::vector<KeyStep> keySteps(const std::string& path, const std::string& src) {
+  std::vector<KeyStep> steps;
+  std::size_t from = 0;
+  while (true) {
+    const std::size_t dot = path.find('.', from);
+    std::string part = path.substr(from, dot == std::string::npos ? std::string::npos : dot - from);
+    KeyStep step;
+    if (const auto open = part.find('['); open != std::string::npos) {
+      const std::string digits = part.substr(open + 1, part.size() - open - 2);
+      if (part.back() != ']' || digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos ||
+          digits.size() > 6)
+        throw Error(src, "'" + part + "': an index is written key[N], N a number");
+      step.index = static_cast<std::size_t>(std::stoul(digits));
+      part.resize(open);
+    }
+    if (part.empty())
+      throw Error(src, "the key '" + path + "' has an empty step; keys are written like estimator.window_size");
+    step.key = part;
+    steps.push_back(step);
+    if (dot == std::string::npos) return steps;
+    from = dot + 1;
+  }
+}
+
+// Puts `value` at `steps` under `node`, making the maps on the way that are not there yet
+// (an options block the config leaves at its defaults); a list must already hold the element.
+void setAt(YAML::Node node, const std::vector<KeyStep>& steps, std::size_t i, const YAML::Node& value,
+           const std::string& src) {
+  const KeyStep& s = steps[i];
+  const bool last = i + 1 == steps.size();
+  if (!node.IsMap()) throw Error(src, "'" + s.key + "' is inside a value that is not a map of keys");
+  if (s.index) {
+    YAML::Node list = node[s.key];
+    if (!list.IsSequence()) throw Error(src, "'" + s.key + "' is not a list here");
+    if (*s.index >= list.size())
+      throw Error(src, fmt::format("{}[{}]: the list has {} element(s)", s.key, *s.index, list.size()));
+    if (last)
+      list[*s.index] = value;
+    else
+      setAt(list[*s.index], steps, i + 1, value, src);
+    return;
+  }
+  if (last) {
+    node.remove(s.key);  // a new key carries no line of the text it was read from
+    node[s.key] = value;
+    return;
+  }
+  if (!node[s.key]) node[s.key] = YAML::Node(YAML::NodeType::Map);
+  setAt(node[s.key], steps, i + 1, value, src);
+}
+
+}  // namespace
+
+Config parseConfig(const std::string& text, const std::string& source) {
+  return parseConfigNode(yaml::loadString(text, source), source, true);
+}
+
+Config withSettings(const Config& config, const std::vector<std::string>& settings) {
+  if (settings.empty()) return config;
+  const std::string base = config.source.empty() ? "config" : config.source;
+  YAML::Node root = yaml::loadString(configToYaml(config), base);
+  for (const auto& s : settings) {
+    const std::string src = "--set " + s;
+    const auto eq = s.find('=');
+    if (eq == std::string::npos || eq == 0) throw Error(src, "expected KEY=VALUE, e.g. estimator.window_size=12");
+    YAML::Node value;
+    try {
+      value = YAML::Load(s.substr(eq + 1));
+    } catch (const YAML::Exception& e) {
+      throw Error(src, "the value is not YAML: " + e.msg);
+    }
+    setAt(root, keySteps(s.substr(0, eq), src), 0, value, src);
+    // Read as a file with it would be, so that an unknown key or a wrong type names this
+    // setting; the values' cross-checks wait for all of them (a depth range set in two).
+    parseConfigNode(root, src, false);
+  }
+  Config out = parseConfigNode(root, base + " with --set " + fmt::format("{}", fmt::join(settings, " --set ")), true);
+  out.source = config.source;  // masks stay relative to the config file
+  return out;
 }
 
 Config loadConfig(const std::filesystem::path& path) {
@@ -408,7 +498,12 @@ std::string configToYaml(const Config& cfg, bool all_options) {
   if (i.gyro_range != defaults.gyro_range) out << YAML::Key << "gyroscope_range" << YAML::Value << i.gyro_range;
   if (!i.topic.empty()) out << YAML::Key << "topic" << YAML::Value << i.topic;
   out << YAML::EndMap;
-  emitBlock(out, "frontend", cfg.frontend, kFrontendFields, all_options);
+  // Against the profile's values: a fast config says `profile: fast`, not the keys it implies
+  // (and a --set of the profile changes them all).
+  FrontendOptions profile_defaults;
+  applyFrontendProfile(profile_defaults, cfg.frontend.profile);
+  profile_defaults.profile = FrontendOptions{}.profile;
+  emitBlock(out, "frontend", cfg.frontend, kFrontendFields, all_options, profile_defaults);
   emitBlock(out, "estimator", cfg.estimator, kEstimatorFields, all_options);
   emitBlock(out, "initializer", cfg.initializer, kInitializerFields, all_options);
   out << YAML::EndMap;

@@ -27,7 +27,7 @@ double medianOf(std::vector<double> v) {
 BackendBenchResult runBackendBench(const BackendBenchOptions& o) {
   if (o.windows < 1) throw Error("--windows", "must be at least 1");
   if (!(o.window_s > 0)) throw Error("--window", "must be positive");
-  const Config cfg = configForDataset(o.dataset, o.config.empty() ? std::nullopt : std::optional(o.config));
+  const Config cfg = configForDataset(o.dataset, o.config, o.config_set);
   const EurocDataset ds = EurocDataset::open(o.dataset, cfg);
   if (!ds.hasGroundTruth()) throw Error(o.dataset.string(), "bench backend needs ground truth (mav0/state_groundtruth_estimate0)");
   if (ds.frames().empty()) throw Error(o.dataset.string(), "no frames");
@@ -77,6 +77,7 @@ BackendBenchResult runBackendBench(const BackendBenchOptions& o) {
       PipelineOptions p;
       p.dataset = o.dataset;
       p.config = o.config;
+      p.config_set = o.config_set;
       p.frontend = s.frontend;
       p.cameras = s.cameras;
       p.init = "groundtruth";

@@ -64,7 +64,7 @@ double trueMotionAccel(const std::vector<GroundTruthState>& gt, Timestamp t0, Ti
 }  // namespace
 
 InitRateResult runInitRate(const InitRateOptions& o) {
-  Config cfg = configForDataset(o.dataset, o.config.empty() ? std::nullopt : std::optional<std::filesystem::path>(o.config));
+  Config cfg = configForDataset(o.dataset, o.config, o.config_set);
   cfg.estimator = offlineOptions(cfg.estimator);  // the same verdicts on any machine, under any load
   const EurocDataset ds = EurocDataset::open(o.dataset, cfg);
   const std::vector<int> all = ds.cameras();

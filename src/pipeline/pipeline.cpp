@@ -494,7 +494,7 @@ std::vector<SensorEvent> runStream(std::vector<SensorEvent> events, const Pipeli
 }  // namespace
 
 RunSummary runPipeline(const PipelineOptions& o) {
-  const Config cfg = configForDataset(o.dataset, o.config.empty() ? std::nullopt : std::optional<fs::path>(o.config));
+  const Config cfg = configForDataset(o.dataset, o.config, o.config_set);
   EurocReaderOptions ro;
   ro.cameras = o.cameras;
   const EurocDataset ds = EurocDataset::open(o.dataset, cfg, ro);  // it logs its own warnings

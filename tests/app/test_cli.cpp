@@ -186,6 +186,24 @@ TEST(Cli, BadConfigExitsNonZeroNamingTheKey) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Cli, SetChangesAKeyOfTheDatasetsConfigAndABadOneIsNamed) {
+  MCVIO_REQUIRE_SHARED(root, "euroc/V1_01_micro");
+  const auto ok =
+      run("info --dataset " + root.string() + " --set estimator.window_size=12 --set frontend.profile=fast");
+  EXPECT_EQ(ok.status, 0) << ok.out;
+  const auto bad = run("info --dataset " + root.string() + " --set estimator.windw_size=12");
+  EXPECT_EQ(bad.status, 1) << bad.out;
+  EXPECT_NE(bad.out.find("--set estimator.windw_size=12: key 'estimator.windw_size': unknown key"), std::string::npos)
+      << bad.out;
+  // A file of options alone is no config: the message says what to do instead.
+  const auto dir = mcvio::test::tempDir("cli_options_only");
+  mcvio::test::writeFile(dir / "tuning.yaml", "estimator:\n  window_size: 12\n");
+  const auto partial = run("info --dataset " + root.string() + " --config " + (dir / "tuning.yaml").string());
+  EXPECT_EQ(partial.status, 1) << partial.out;
+  EXPECT_NE(partial.out.find("pass --set KEY=VALUE"), std::string::npos) << partial.out;
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Cli, RunPrintsItsSummaryAndSaysWhatTheOfflineLatencyIs) {
   // Offline the dataset is handed over faster than the estimator takes it, so the printed
   // image -> pose latency is mostly queueing (hundreds of ms on a 20 s run): the text says

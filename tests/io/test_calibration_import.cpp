@@ -215,3 +215,17 @@ TEST(ImportVins, MissingCameraFileAndUnsupportedModel) {
   }
   std::filesystem::remove_all(dir);
 }
+
+TEST(ImportCalibration, AFileOfOptionsAloneSaysToUseSet) {
+  const auto dir = mcvio::test::tempDir("options_only");
+  mcvio::test::writeFile(dir / "tuning.yaml", "estimator:\n  window_size: 12\n");
+  try {
+    importCalibration(dir / "tuning.yaml");
+    ADD_FAILURE() << "an options-only file was taken for a calibration";
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("tuning.yaml"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("--set KEY=VALUE"), std::string::npos) << msg;
+  }
+  std::filesystem::remove_all(dir);
+}

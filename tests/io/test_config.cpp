@@ -246,3 +246,97 @@ TEST(Config, SaveAndLoadFile) {
   EXPECT_EQ(b.source, (dir / "sub" / "mcvio.yaml").string());
   std::filesystem::remove_all(dir);
 }
+
+namespace {
+
+std::string settingsErrorOf(const Config& base, const std::vector<std::string>& set) {
+  try {
+    withSettings(base, set);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Config, SettingsChangeTheirKeysAndNothingElse) {
+  const Config base = parseConfig(kValid, "dir/test.yaml");
+  const Config none = withSettings(base, {});
+  EXPECT_EQ(configToYaml(none), configToYaml(base));
+  const Config c = withSettings(
+      base, {"estimator.window_size=12", "initializer.min_parallax_px=25.5", "cameras[1].time_offset_s=-0.002",
+             "cameras[0].intrinsics=[460, 459, 367, 248]", "estimator.camera_weights=false"});
+  EXPECT_EQ(c.estimator.window_size, 12);
+  EXPECT_EQ(c.initializer.min_parallax_px, 25.5);
+  EXPECT_EQ(c.cameras[1].time_offset_s, -0.002);
+  EXPECT_EQ(c.cameras[0].intrinsics, (std::vector<double>{460, 459, 367, 248}));
+  EXPECT_FALSE(c.estimator.camera_weights);
+  EXPECT_EQ(c.source, "dir/test.yaml");  // a mask stays relative to the config file
+  // Every other key as it was: set back to the base's values, the configs write alike. The
+  // base goes through its text as a file would, so a camera's rotation comes back through its
+  // quaternion, to the last bit or two (WriteReadRoundTrip's 1e-15).
+  Config back = c;
+  for (std::size_t i = 0; i < base.cameras.size(); ++i) {
+    EXPECT_LT((c.cameras[i].T_body_cam.matrix() - base.cameras[i].T_body_cam.matrix()).norm(), 1e-15);
+    back.cameras[i].T_body_cam = base.cameras[i].T_body_cam;
+  }
+  back.estimator.window_size = base.estimator.window_size;
+  back.initializer.min_parallax_px = base.initializer.min_parallax_px;
+  back.cameras[1].time_offset_s = base.cameras[1].time_offset_s;
+  back.cameras[0].intrinsics = base.cameras[0].intrinsics;
+  back.estimator.camera_weights = base.estimator.camera_weights;
+  EXPECT_EQ(configToYaml(back), configToYaml(base));
+  // A later setting of the same key wins, as a later line of a file cannot (it would be a
+  // duplicate key): the settings are applied in order.
+  EXPECT_EQ(withSettings(base, {"estimator.window_size=12", "estimator.window_size=9"}).estimator.window_size, 9);
+}
+
+TEST(Config, ASettingOfTheProfileSetsTheKeysItImplies) {
+  const Config base = parseConfig(kValid, "test.yaml");
+  const Config fast = withSettings(base, {"frontend.profile=fast"});
+  EXPECT_FALSE(fast.frontend.anchor_refinement);
+  EXPECT_EQ(fast.frontend.fb_level, 1);
+  EXPECT_EQ(fast.frontend.max_features, 120);  // the file's own key stays
+  // A fast config is written as its profile, so that setting it back restores its keys.
+  const std::string yaml = configToYaml(fast);
+  EXPECT_NE(yaml.find("profile: fast"), std::string::npos) << yaml;
+  EXPECT_EQ(yaml.find("anchor_refinement"), std::string::npos) << yaml;
+  EXPECT_EQ(yaml.find("fb_level"), std::string::npos) << yaml;
+  const Config accurate = withSettings(fast, {"frontend.profile=accurate"});
+  EXPECT_TRUE(accurate.frontend.anchor_refinement);
+  EXPECT_EQ(accurate.frontend.fb_level, 0);
+  // A key that departs from its profile is still written, and read back over it.
+  const Config mixed = withSettings(base, {"frontend.profile=fast", "frontend.fb_level=0"});
+  EXPECT_EQ(mixed.frontend.fb_level, 0);
+  const Config mixed_back = parseConfig(configToYaml(mixed), "roundtrip.yaml");
+  EXPECT_EQ(mixed_back.frontend.fb_level, 0);
+  EXPECT_FALSE(mixed_back.frontend.anchor_refinement);
+}
+
+TEST(Config, ABadSettingIsNamed) {
+  const Config base = parseConfig(kValid, "test.yaml");
+  auto expectNamed = [&](const std::string& setting, const std::string& says) {
+    const std::string msg = settingsErrorOf(base, {"estimator.window_size=12", setting});
+    EXPECT_NE(msg.find("--set " + setting), std::string::npos) << msg;
+    EXPECT_NE(msg.find(says), std::string::npos) << msg;
+    EXPECT_EQ(msg.find("line"), std::string::npos) << msg;  // no line of a file the user never wrote
+  };
+  expectNamed("estimator.windw_size=10", "key 'estimator.windw_size': unknown key (known here:");
+  expectNamed("estimatr.window_size=10", "key 'estimatr': unknown key");
+  expectNamed("frontend.max_features=many", "key 'frontend.max_features': expected an integer, got 'many'");
+  expectNamed("cameras[2].rate_hz=10", "cameras[2]: the list has 2 element(s)");
+  expectNamed("cameras[x].rate_hz=10", "an index is written key[N]");
+  expectNamed("imu.rate_hz.x=1", "not a map of keys");
+  expectNamed("estimator..window_size=1", "empty step");
+  expectNamed("estimator.window_size", "expected KEY=VALUE");
+  expectNamed("=3", "expected KEY=VALUE");
+  expectNamed("estimator.window_size=[1", "the value is not YAML");
+  // The values' cross-checks run once all are set: a range moved in two settings is fine,
+  // and one left inverted names the key and every setting.
+  const Config moved = withSettings(base, {"estimator.min_depth_m=150", "estimator.max_depth_m=300"});
+  EXPECT_EQ(moved.estimator.min_depth_m, 150.0);
+  const std::string msg = settingsErrorOf(base, {"estimator.min_depth_m=150"});
+  EXPECT_NE(msg.find("test.yaml with --set estimator.min_depth_m=150"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("estimator.max_depth_m"), std::string::npos) << msg;
+}

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "mcvio/io/config.hpp"
 
@@ -40,7 +41,14 @@ Config importCalibration(const std::filesystem::path& path, std::optional<Calibr
                          const std::optional<std::filesystem::path>& imu = std::nullopt);
 
 /// The config of a dataset folder: `config` if given, else DIR/mcvio.yaml if it exists
-/// (written by `mcvio simulate`), else the EuRoC sensor.yaml files.
-Config configForDataset(const std::filesystem::path& dataset, const std::optional<std::filesystem::path>& config);
+/// (written by `mcvio simulate`), else the EuRoC sensor.yaml files; then `set`'s keys
+/// (withSettings, the command line's `--set`).
+Config configForDataset(const std::filesystem::path& dataset, const std::optional<std::filesystem::path>& config,
+                        const std::vector<std::string>& set = {});
+/// The same with an empty `config` for none (the command line's options).
+inline Config configForDataset(const std::filesystem::path& dataset, const std::filesystem::path& config,
+                               const std::vector<std::string>& set) {
+  return configForDataset(dataset, config.empty() ? std::nullopt : std::optional(config), set);
+}
 
 }  // namespace mcvio

@@ -66,6 +66,11 @@ struct Config {
 Config loadConfig(const std::filesystem::path& path);
 /// Parses mcvio YAML text; `source` names it in error messages.
 Config parseConfig(const std::string& text, const std::string& source);
+/// The config with keys set from "key.path=value" strings (`--set`), each value YAML ("12",
+/// "fast", "[1, 0.5]"), as if the file had said so: read as strictly (an unknown key or a wrong
+/// type is an error naming the setting), then validated with all of them applied. Lists are
+/// indexed: "cameras[1].time_offset_s=0.002". `source` stays the config's.
+Config withSettings(const Config& config, const std::vector<std::string>& settings);
 /// Writes a config that loadConfig() reads back to the same values. Option blocks list only
 /// the keys that differ from the defaults unless `all_options`.
 void saveConfig(const Config& config, const std::filesystem::path& path, bool all_options = false);

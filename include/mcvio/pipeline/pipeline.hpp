@@ -31,6 +31,7 @@ StreamFault parseStreamFault(const std::string& text, const Config& config);
 struct PipelineOptions {
   std::filesystem::path dataset;
   std::filesystem::path config;     ///< empty: the dataset's own (see configForDataset)
+  std::vector<std::string> config_set;  ///< "key.path=value" over the config (withSettings)
   std::filesystem::path out;        ///< output folder; empty = no files
   std::string frontend;             ///< empty = config's frontend.backend
   std::vector<int> cameras;         ///< config indices; empty = all
