@@ -14,6 +14,7 @@ namespace {
 
 struct ConfigArgs {
   std::string input, from = "auto", imu, out;
+  std::vector<std::string> set;
   bool all_options = false;
 };
 
@@ -22,6 +23,12 @@ std::optional<CalibrationFormat> formatArg(const std::string& from) {
   const auto f = parseCalibrationFormat(from);
   if (!f) throw Error("--from", "unknown format '" + from + "' (auto, mcvio, euroc, kalibr, basalt, vins)");
   return f;
+}
+
+Config imported(const ConfigArgs& a) {
+  return withSettings(importCalibration(a.input, formatArg(a.from),
+                                        a.imu.empty() ? std::nullopt : std::optional<std::filesystem::path>(a.imu)),
+                      a.set);
 }
 
 void printSummary(const Config& cfg) {
@@ -47,14 +54,16 @@ void addConfigCommand(CLI::App& app, Commands& commands) {
   imp->add_option("--from", args->from, "auto, euroc, kalibr, basalt, vins or mcvio")->capture_default_str();
   imp->add_option("--imu", args->imu, "Kalibr imu YAML (noise densities), for --from kalibr");
   imp->add_option("--out", args->out, "write the mcvio YAML here (default: stdout)");
+  addSetOption(imp, args->set);
   imp->add_flag("--all-options", args->all_options, "also write every option at its default value");
   commands.push_back({imp, [args] {
-                        const Config c = importCalibration(args->input, formatArg(args->from),
-                                                           args->imu.empty() ? std::nullopt : std::optional<std::filesystem::path>(args->imu));
+                        const Config c = imported(*args);
                         fmt::print(stderr, "imported {} camera(s) from {}\n", c.cameras.size(), args->input);
                         printSummary(c);
-                        if (args->out.empty()) fmt::print("{}", configToYaml(c, args->all_options));
-                        else saveConfig(c, args->out, args->all_options);
+                        if (args->out.empty())
+                          fmt::print("{}", configToYaml(c, args->all_options));
+                        else
+                          saveConfig(c, args->out, args->all_options);
                         return 0;
                       }});
 
@@ -62,9 +71,9 @@ void addConfigCommand(CLI::App& app, Commands& commands) {
   chk->add_option("input", args->input, "config file")->required();
   chk->add_option("--from", args->from, "auto, euroc, kalibr, basalt, vins or mcvio")->capture_default_str();
   chk->add_option("--imu", args->imu, "Kalibr imu YAML");
+  addSetOption(chk, args->set);
   commands.push_back({chk, [args] {
-                        const Config c = importCalibration(args->input, formatArg(args->from),
-                                                           args->imu.empty() ? std::nullopt : std::optional<std::filesystem::path>(args->imu));
+                        const Config c = imported(*args);
                         fmt::print(stderr, "{}: valid, {} camera(s)\n", args->input, c.cameras.size());
                         printSummary(c);
                         return 0;

@@ -195,6 +195,13 @@ TEST(Cli, SetChangesAKeyOfTheDatasetsConfigAndABadOneIsNamed) {
   EXPECT_EQ(bad.status, 1) << bad.out;
   EXPECT_NE(bad.out.find("--set estimator.windw_size=12: key 'estimator.windw_size': unknown key"), std::string::npos)
       << bad.out;
+  // `config import` writes the settings into the config it makes.
+  const auto dir0 = mcvio::test::tempDir("cli_import_set");
+  const auto tuned =
+      run("config import " + root.string() + " --set estimator.window_size=12 --out " + (dir0 / "t.yaml").string());
+  ASSERT_EQ(tuned.status, 0) << tuned.out;
+  EXPECT_NE(mcvio::test::readFile(dir0 / "t.yaml").find("window_size: 12"), std::string::npos);
+  std::filesystem::remove_all(dir0);
   // A file of options alone is no config: the message says what to do instead.
   const auto dir = mcvio::test::tempDir("cli_options_only");
   mcvio::test::writeFile(dir / "tuning.yaml", "estimator:\n  window_size: 12\n");
