@@ -198,9 +198,12 @@ TEST(Cli, SetChangesAKeyOfTheDatasetsConfigAndABadOneIsNamed) {
   // `config import` writes the settings into the config it makes.
   const auto dir0 = mcvio::test::tempDir("cli_import_set");
   const auto tuned =
-      run("config import " + root.string() + " --set estimator.window_size=12 --out " + (dir0 / "t.yaml").string());
+      run("config import " + root.string() + " --set estimator.window_size=12 --set frontend.profile=fast --out " +
+          (dir0 / "t.yaml").string());
   ASSERT_EQ(tuned.status, 0) << tuned.out;
-  EXPECT_NE(mcvio::test::readFile(dir0 / "t.yaml").find("window_size: 12"), std::string::npos);
+  const std::string written = mcvio::test::readFile(dir0 / "t.yaml");
+  EXPECT_NE(written.find("window_size: 12"), std::string::npos) << written;  // every --set, not the last one only
+  EXPECT_NE(written.find("profile: fast"), std::string::npos) << written;
   std::filesystem::remove_all(dir0);
   // A file of options alone is no config: the message says what to do instead.
   const auto dir = mcvio::test::tempDir("cli_options_only");
