@@ -29,28 +29,37 @@ ImuNoiseMeter::ImuNoiseMeter(double time_constant_s) : tau_(time_constant_s) {
 }
 
 void ImuNoiseMeter::add(const ImuSample& s) {
-  if (count_ < 2) {
+  if (count_ < kHistory) {
     prev_[count_++] = s;
     return;
   }
-  const ImuSample& a = prev_[0];
-  const ImuSample& b = prev_[1];
-  const double dt1 = toSeconds(b.t - a.t), dt2 = toSeconds(s.t - b.t);
-  if (dt1 > 0 && dt2 > 0 && dt1 <= 0.1 && dt2 <= 0.1 && std::abs(dt1 - dt2) <= 0.1 * dt1) {
-    const double dt = 0.5 * (dt1 + dt2);
-    // Per axis d^2 / 6 estimates the sample variance s^2 = density^2 / dt.
-    const Vec3 da = s.accel - 2 * b.accel + a.accel, dg = s.gyro - 2 * b.gyro + a.gyro;
+  // The six samples (five kept, this one) must be evenly spaced: a gap's or a jitter's
+  // differences are not the noise's.
+  const double dt = toSeconds(prev_[1].t - prev_[0].t);
+  bool even = dt > 0 && dt <= 0.1;
+  for (int i = 1; i <= kHistory && even; ++i) {
+    const double step = toSeconds((i < kHistory ? prev_[i].t : s.t) - prev_[i - 1].t);
+    even = step > 0 && std::abs(step - dt) <= 0.1 * dt;
+  }
+  if (even) {
+    // Means of pairs p0 = (x0 + x1) / 2, p1 = (x2 + x3) / 2, p2 = (x4 + x5) / 2, and their
+    // second difference: white noise of variance s^2 per sample gives it variance 3 s^2, and
+    // s^2 = density^2 / dt, so per axis d^2 / 3 * dt estimates density^2.
+    const Vec3 da =
+        0.5 * ((s.accel + prev_[4].accel) - 2 * (prev_[3].accel + prev_[2].accel) + (prev_[1].accel + prev_[0].accel));
+    const Vec3 dg =
+        0.5 * ((s.gyro + prev_[4].gyro) - 2 * (prev_[3].gyro + prev_[2].gyro) + (prev_[1].gyro + prev_[0].gyro));
     if (da.allFinite() && dg.allFinite()) {
       for (int k = 0; k < 3; ++k) {
-        accel_q_.push_back(da[k] * da[k] / 6.0 * dt);
-        gyro_q_.push_back(dg[k] * dg[k] / 6.0 * dt);
+        accel_q_.push_back(da[k] * da[k] / 3.0 * dt);
+        gyro_q_.push_back(dg[k] * dg[k] / 3.0 * dt);
       }
       block_s_ += dt;
       if (block_s_ >= kBlockS || accel_q_.size() >= 3 * 512) closeBlock();
     }
   }
-  prev_[0] = prev_[1];
-  prev_[1] = s;
+  for (int i = 0; i + 1 < kHistory; ++i) prev_[i] = prev_[i + 1];
+  prev_[kHistory - 1] = s;
 }
 
 void ImuNoiseMeter::closeBlock() {

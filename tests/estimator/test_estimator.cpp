@@ -882,9 +882,9 @@ TEST(Estimator, TheImusNoiseIsRaisedToWhatItsSamplesShow) {
   }
 
   // The real V1_01 IMU (its datasheet: 0.002 m/s^2/sqrt(Hz), 0.00017 rad/s/sqrt(Hz); the
-  // meter reads 0.083 and 0.0028 in flight) under synthetic tracks, 14 s (stand, takeoff,
-  // flight), the built-in start: seeds 3, 4, 5 give 0.73, 1.73, 0.92 cm against 2.11, 1.73,
-  // 2.00 with the datasheet's densities.
+  // meter reads 0.030 and 0.0012 as the flight begins) under synthetic tracks, 14 s (stand,
+  // takeoff, flight), the built-in start: this seed gives 0.71 cm against 1.91 with the
+  // datasheet's densities (the meter's first form, on single samples' differences: 0.92).
   MCVIO_REQUIRE_SHARED(gt_file, "euroc/V1_01_micro/mav0/state_groundtruth_estimate0/data.csv");
   const auto real = test::makeSyntheticVio(standingV101(5, 14.0));
   Config real_trusting = real.config;
@@ -893,6 +893,7 @@ TEST(Estimator, TheImusNoiseIsRaisedToWhatItsSamplesShow) {
   const RunResult rr = run(real, real_est, makeBuiltinInitSource(real.config, {0, 1}));
   const RunResult rref = run(real, real_datasheet, makeBuiltinInitSource(real_trusting, {0, 1}));
   EXPECT_TRUE(rr.failures.empty()) << rr.failures.front();
-  EXPECT_GT(rr.frames.back().accel_noise_density, 0.03);  // 42 times the datasheet's
+  // 15 times the datasheet's; the model is raised from 1.5 times.
+  EXPECT_GT(rr.frames.back().accel_noise_density, 0.015);
   EXPECT_LT(rr.ate, 0.7 * rref.ate);
 }
