@@ -37,6 +37,9 @@ inline CLI::Validator numberFromZero(bool zero_allowed) {
       zero_allowed ? ">= 0" : "> 0");
 }
 inline CLI::Validator positive() { return numberFromZero(false); }
+inline CLI::Validator nonNegative() {
+  return numberFromZero(true);
+}
 
 // `--set KEY=VALUE`, repeatable: a few of the config's keys changed for one run, without a
 // copy of the dataset's calibration (mcvio::withSettings checks them as the file's own).
@@ -46,7 +49,6 @@ inline void addSetOption(CLI::App* sub, std::vector<std::string>& set) {
       ->take_all()
       ->allow_extra_args(false);
 }
-inline CLI::Validator nonNegative() { return numberFromZero(true); }
 
 void addInfoCommand(CLI::App& app, Commands& commands);
 void addConfigCommand(CLI::App& app, Commands& commands);

@@ -435,9 +435,10 @@ Config importCalibration(const fs::path& path, std::optional<CalibrationFormat> 
 
 Config configForDataset(const fs::path& dataset, const std::optional<fs::path>& config,
                         const std::vector<std::string>& set) {
-  if (config) return withSettings(importCalibration(*config), set);
-  if (fs::exists(dataset / "mcvio.yaml")) return withSettings(loadConfig(dataset / "mcvio.yaml"), set);
-  return withSettings(importEurocDataset(dataset), set);
+  const Config base = config                               ? importCalibration(*config)
+                      : fs::exists(dataset / "mcvio.yaml") ? loadConfig(dataset / "mcvio.yaml")
+                                                           : importEurocDataset(dataset);
+  return withSettings(base, set);
 }
 
 }  // namespace mcvio
