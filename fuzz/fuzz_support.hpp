@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <system_error>
 #include <typeinfo>
 
 #include <unistd.h>
@@ -23,10 +24,28 @@
 
 namespace mcvio::fuzz {
 
-/// A folder of this process's own (`name` under it, where given): several fuzzing processes
-/// may run side by side.
+/// The process's own folder under the temporary directory (several fuzzing processes may run
+/// side by side), removed when the process exits normally: a replay in every test run would
+/// otherwise leave one behind each time. A crash leaves it, with the input that caused it.
+class ScratchRoot {
+ public:
+  ScratchRoot() : path_(std::filesystem::temp_directory_path() / ("mcvio-fuzz-" + std::to_string(::getpid()))) {}
+  ~ScratchRoot() {
+    std::error_code ignored;
+    std::filesystem::remove_all(path_, ignored);
+  }
+  ScratchRoot(const ScratchRoot&) = delete;
+  ScratchRoot& operator=(const ScratchRoot&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+/// A folder of this process's own (`name` under it, where given).
 inline std::filesystem::path scratchDir(const std::string& name = "") {
-  auto d = std::filesystem::temp_directory_path() / ("mcvio-fuzz-" + std::to_string(::getpid()));
+  static const ScratchRoot root;
+  auto d = root.path();
   if (!name.empty()) d /= name;
   std::filesystem::create_directories(d);
   return d;
