@@ -34,10 +34,10 @@ void ImuNoiseMeter::add(const ImuSample& s) {
     return;
   }
   // The six samples (five kept, this one) must be evenly spaced: a gap's or a jitter's
-  // differences are not the noise's.
+  // differences are not the noise's. The first step sets the spacing the other four match.
   const double dt = toSeconds(prev_[1].t - prev_[0].t);
   bool even = dt > 0 && dt <= 0.1;
-  for (int i = 1; i <= kHistory && even; ++i) {
+  for (int i = 2; i <= kHistory && even; ++i) {
     const double step = toSeconds((i < kHistory ? prev_[i].t : s.t) - prev_[i - 1].t);
     even = step > 0 && std::abs(step - dt) <= 0.1 * dt;
   }
