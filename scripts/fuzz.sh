@@ -10,12 +10,12 @@ cd "$(dirname "$0")/.."
 secs=${1:-60}
 shift || true
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(image config calibration tables dataset scenario tracker)
+[ ${#targets[@]} -eq 0 ] && targets=(image config calibration tables dataset scenario tracker rosbag)
 bash scripts/install-deps.sh --fuzz || exit 1
 build=build-fuzz
 if [ ! -f "$build/CMakeCache.txt" ]; then
   CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMCVIO_BUILD_FUZZERS=ON \
-    -DMCVIO_BUILD_TESTS=OFF -DMCVIO_BUILD_BENCH=OFF -DMCVIO_WITH_CUDA=OFF -DMCVIO_WITH_ROS=OFF > /dev/null || exit 1
+    -DMCVIO_BUILD_TESTS=OFF -DMCVIO_BUILD_BENCH=OFF -DMCVIO_WITH_CUDA=OFF > /dev/null || exit 1
 fi
 cmake --build "$build" --target "${targets[@]/#/fuzz_}" --parallel "$(nproc)" || exit 1
 status=0
@@ -23,6 +23,7 @@ for t in "${targets[@]}"; do
   mkdir -p "$build/corpus/$t" "$build/findings/$t"
   seeds=("fuzz/corpus/$t")
   [ "$t" = scenario ] && seeds+=(share/scenarios)
+  [ "$t" = rosbag ] && seeds+=(tests/data/rosbag)
   dict=()
   [ -f "fuzz/$t.dict" ] && dict=(-dict="fuzz/$t.dict")  # extreme values for a target's numbers
   # -rss_limit_mb: an input that makes a reader take 2 GiB is a finding (sizes trusted from a

@@ -9,6 +9,7 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libceres-dev libopencv-dev libyaml-cpp-dev libpng-dev zlib1g-dev libdeflate-dev
+  libbz2-dev liblz4-dev
   libspdlog-dev libfmt-dev libcli11-dev libtbb-dev nlohmann-json3-dev libnanoflann-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )

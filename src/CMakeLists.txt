@@ -21,10 +21,11 @@ add_library(mcvio_io
   io/trajectory_io.cpp
   io/point_cloud_io.cpp
   io/image_io.cpp
-  io/png_gray8.cpp)
+  io/png_gray8.cpp
+  io/rosbag.cpp)
 target_link_libraries(mcvio_io
   PUBLIC mcvio_camera yaml-cpp
-  PRIVATE opencv_imgcodecs opencv_core PNG::PNG PkgConfig::libdeflate nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt)
+  PRIVATE opencv_imgcodecs opencv_core PNG::PNG PkgConfig::libdeflate BZip2::BZip2 PkgConfig::liblz4 nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt)
 
 # The built-in scenarios are compiled into the binary so `--scenario NAME` works anywhere.
 file(GLOB MCVIO_SCENARIO_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/share/scenarios/*.yaml)

@@ -18,7 +18,8 @@ endfunction()
 mcvio_add_test(test_core SOURCES core/test_geometry.cpp core/test_time_queue.cpp LIBS mcvio_core)
 mcvio_add_test(test_camera SOURCES camera/test_camera_models.cpp LIBS mcvio_camera)
 mcvio_add_test(test_io SOURCES io/test_config.cpp io/test_calibration_import.cpp io/test_euroc_reader.cpp
-  io/test_trajectory_io.cpp io/test_png_decode.cpp LIBS mcvio_io opencv_imgcodecs opencv_core PNG::PNG)
+  io/test_trajectory_io.cpp io/test_png_decode.cpp io/test_rosbag.cpp
+  LIBS mcvio_io opencv_imgcodecs opencv_imgproc opencv_core PNG::PNG fmt::fmt)
 mcvio_add_test(test_app SOURCES app/test_cli.cpp LIBS mcvio_core nlohmann_json::nlohmann_json)
 add_dependencies(test_app mcvio)
 mcvio_add_test(test_sim SOURCES sim/test_simulator.cpp LIBS mcvio_sim)

@@ -375,7 +375,7 @@ void addBenchCommand(CLI::App& app, Commands& commands) {
   CLI::App* bench = app.add_subcommand("bench", "Benchmarks of mcvio's stages on a dataset");
   bench->require_subcommand(1);
   CLI::App* fe = bench->add_subcommand("frontend", "The front-end alone: time per frame per camera, tracking quality");
-  fe->add_option("--dataset", args->dataset, "dataset folder")->required();
+  fe->add_option("--dataset", args->dataset, "dataset folder, or a ROS bag (with --config)")->required();
   fe->add_option("--config", args->config, "config (default: DATASET/mcvio.yaml or its sensor.yaml files)");
   addSetOption(fe, args->set);
   fe->add_option("--frontend", args->frontend, "backend(s), comma-separated: cpu, opencv, cuda, groundtruth (simulated data); cpu:fast / cuda:fast for the fast profile")

@@ -94,7 +94,8 @@ int runInfo(const InfoArgs& a) {
 void addInfoCommand(CLI::App& app, Commands& commands) {
   auto args = std::make_shared<InfoArgs>();
   CLI::App* sub = app.add_subcommand("info", "Summarise and check a dataset (EuRoC/ASL folder)");
-  sub->add_option("--dataset", args->dataset, "dataset folder (containing mav0/)")->required();
+  sub->add_option("--dataset", args->dataset, "dataset folder (containing mav0/), or a ROS bag (with --config)")
+      ->required();
   sub->add_option("--config", args->config, "calibration/config file (default: DATASET/mcvio.yaml or the sensor.yaml files)");
   addSetOption(sub, args->set);
   sub->add_option("--cameras", args->cameras, "camera indices to read, e.g. 0,1 (default: all)")->delimiter(',');

@@ -76,7 +76,7 @@ int runInitRateCmd(const InitRateArgs& a) {
 void addInitRateCommand(CLI::App& app, Commands& commands) {
   auto args = std::make_shared<InitRateArgs>();
   CLI::App* sub = app.add_subcommand("init-rate", "Initialisation success rate from evenly spaced starts, per camera subset");
-  sub->add_option("--dataset", args->dataset, "dataset folder")->required();
+  sub->add_option("--dataset", args->dataset, "dataset folder, or a ROS bag (with --config)")->required();
   sub->add_option("--config", args->config, "mcvio config (default: the dataset's)");
   addSetOption(sub, args->set);
   sub->add_option("--cameras", args->cameras, "subsets, comma-separated: all, or a camera index/name (default: each alone, then all)");

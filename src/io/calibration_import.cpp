@@ -1,5 +1,7 @@
 #include "mcvio/io/calibration_import.hpp"
 
+#include "mcvio/io/euroc_reader.hpp"
+
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -435,6 +437,10 @@ Config importCalibration(const fs::path& path, std::optional<CalibrationFormat> 
 
 Config configForDataset(const fs::path& dataset, const std::optional<fs::path>& config,
                         const std::vector<std::string>& set) {
+  if (!config && isRosBagPath(dataset))
+    throw Error(dataset.string(),
+                "a ROS bag holds no calibration: pass --config FILE (an mcvio YAML, or a Kalibr, "
+                "Basalt or VINS calibration; `mcvio config import` converts one)");
   const Config base = config                               ? importCalibration(*config)
                       : fs::exists(dataset / "mcvio.yaml") ? loadConfig(dataset / "mcvio.yaml")
                                                            : importEurocDataset(dataset);

@@ -1,6 +1,7 @@
 #include "mcvio/io/euroc_reader.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -11,6 +12,7 @@
 #include "mcvio/core/error.hpp"
 #include "mcvio/io/csv.hpp"
 #include "mcvio/io/image_io.hpp"
+#include "mcvio/io/rosbag.hpp"
 #include "mcvio/io/trajectory_io.hpp"
 
 namespace fs = std::filesystem;
@@ -28,51 +30,82 @@ std::string firstOf(const std::vector<std::string>& items, std::size_t n, const 
 }
 }  // namespace
 
+namespace {
+// The checks every IMU stream gets, whatever it was read from: stamps increase (else an error
+// naming the sample), and glitches beyond the sensor's range are dropped, said in one message.
+class ImuStream {
+ public:
+  ImuStream(std::string source, const ImuConfig* limits) : source_(std::move(source)), limits_(limits) {}
+  // `where` names the sample (a file's line, a bag's message) in errors and warnings.
+  void add(const ImuSample& s, const std::string& where, const std::string& short_where) {
+    if ((!out_.empty() || !dropped_.empty()) && s.t <= prev_)
+      throw Error(where, "IMU timestamp " + formatSeconds(s.t) + " s is not after the previous sample's " +
+                             formatSeconds(prev_) + " s");
+    prev_ = s.t;
+    // A glitch (a bit flip, a bus error) is one sample: dropped, its neighbours interpolate
+    // across it; a run of them becomes an IMU gap, which the estimator answers with a reset.
+    if (limits_) {
+      if (std::string why = limits_->implausible(s.gyro, s.accel); !why.empty()) {
+        dropped_.push_back(short_where + " (" + why + ")");
+        return;
+      }
+    }
+    out_.push_back(s);
+  }
+  std::vector<ImuSample> finish(std::string* warning) {
+    if (!dropped_.empty()) {
+      const std::string msg = source_ + ": " + std::to_string(dropped_.size()) +
+                              " IMU sample(s) beyond the sensor's range dropped:" + firstOf(dropped_, 5, "; ");
+      if (warning)
+        *warning = msg;
+      else
+        spdlog::warn("{}", msg);
+    }
+    if (out_.empty()) throw Error(source_, "no IMU samples");
+    return std::move(out_);
+  }
+
+ private:
+  std::string source_;
+  const ImuConfig* limits_;
+  std::vector<ImuSample> out_;
+  std::vector<std::string> dropped_;
+  Timestamp prev_ = 0;
+};
+}  // namespace
+
 std::vector<ImuSample> readEurocImu(const fs::path& csv, const ImuConfig* limits, std::string* warning) {
   TableReader r(csv, TableReader::Separator::Comma);
-  std::vector<ImuSample> out;
-  std::vector<std::string> dropped;
-  Timestamp prev = 0;
+  ImuStream stream(csv.string(), limits);
   while (r.next()) {
     r.expectFields(7, 7, "t[ns], w xyz, a xyz");
     ImuSample s;
     s.t = r.integer(0, "timestamp [ns]");
     s.gyro = Vec3(r.number(1, "w_x"), r.number(2, "w_y"), r.number(3, "w_z"));
     s.accel = Vec3(r.number(4, "a_x"), r.number(5, "a_y"), r.number(6, "a_z"));
-    if ((!out.empty() || !dropped.empty()) && s.t <= prev)
-      throw Error(r.where(), "IMU timestamp " + formatSeconds(s.t) + " s is not after the previous sample's " +
-                                 formatSeconds(prev) + " s");
-    prev = s.t;
-    // A glitch (a bit flip, a bus error) is one sample: dropped, its neighbours interpolate
-    // across it; a run of them becomes an IMU gap, which the estimator answers with a reset.
-    if (limits) {
-      if (std::string why = limits->implausible(s.gyro, s.accel); !why.empty()) {
-        dropped.push_back("line " + std::to_string(r.line()) + " (" + why + ")");
-        continue;
-      }
-    }
-    out.push_back(s);
+    stream.add(s, r.where(), "line " + std::to_string(r.line()));
   }
-  if (!dropped.empty()) {
-    const std::string msg = csv.string() + ": " + std::to_string(dropped.size()) +
-                            " IMU sample(s) beyond the sensor's range dropped:" + firstOf(dropped, 5, "; ");
-    if (warning) *warning = msg;
-    else spdlog::warn("{}", msg);
-  }
-  if (out.empty()) throw Error(csv.string(), "no IMU samples");
-  return out;
+  return stream.finish(warning);
+}
+
+bool isRosBagPath(const fs::path& path) {
+  std::error_code ec;
+  return path.extension() == ".bag" || fs::is_regular_file(path, ec);
 }
 
 struct EurocDataset::ImageEntry {
   Timestamp t;
   int slot;  // position in cameras_
-  fs::path path;
+  std::string source;
+  LazyImage::Loader loader;
 };
 
 EurocDataset EurocDataset::open(const fs::path& dir, const Config& config, const EurocReaderOptions& options) {
   EurocDataset ds;
-  ds.mav0_ = fs::exists(dir / "mav0") ? dir / "mav0" : dir;
-  if (!fs::is_directory(ds.mav0_)) throw Error(dir.string(), "dataset folder not found");
+  const bool bag = isRosBagPath(dir);
+  ds.mav0_ = bag || !fs::exists(dir / "mav0") ? dir : dir / "mav0";
+  if (bag ? !fs::is_regular_file(ds.mav0_) : !fs::is_directory(ds.mav0_))
+    throw Error(dir.string(), bag ? "bag file not found" : "dataset folder not found");
   ds.config_ = config;
   if (options.cameras.empty()) {
     for (int i = 0; i < static_cast<int>(config.cameras.size()); ++i) ds.cameras_.push_back(i);
@@ -85,17 +118,44 @@ EurocDataset EurocDataset::open(const fs::path& dir, const Config& config, const
     }
   }
 
-  const fs::path imu_csv = ds.mav0_ / "imu0" / "data.csv";
+  std::vector<ImageEntry> entries;
+  const std::string imu_source = bag ? ds.readBag(entries) : ds.readFolder(entries);
+
+  // Group images of different cameras taken within the tolerance into one frame.
+  std::stable_sort(entries.begin(), entries.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+  for (std::size_t i = 0; i < entries.size();) {
+    MultiCameraFrame frame;
+    frame.t = entries[i].t;
+    frame.images.resize(ds.cameras_.size());
+    std::size_t j = i;
+    while (j < entries.size() && entries[j].t - frame.t <= options.sync_tolerance && !frame.images[entries[j].slot]) {
+      const auto& e = entries[j];
+      frame.images[e.slot] = CameraImage{ds.cameras_[e.slot], e.t, LazyImage(e.source, e.loader)};
+      ++j;
+    }
+    ds.frames_.push_back(std::move(frame));
+    i = j;
+  }
+  ds.checkSynchronisation(entries, options.sync_tolerance);
+
+  ds.checkImuCoverage(imu_source);
+  const fs::path gt = ds.mav0_ / "state_groundtruth_estimate0" / "data.csv";
+  if (!bag && fs::exists(gt)) ds.groundtruth_ = readEurocGroundTruth(gt);
+  return ds;
+}
+
+// EuRoC's ASL layout: mav0/imu0/data.csv, mav0/camK/data.csv and data/*.png.
+std::string EurocDataset::readFolder(std::vector<ImageEntry>& entries) {
+  const fs::path imu_csv = mav0_ / "imu0" / "data.csv";
   {
     std::string warning;
-    ds.imu_ = readEurocImu(imu_csv, &config.imu, &warning);
-    if (!warning.empty()) ds.warn(warning);
+    imu_ = readEurocImu(imu_csv, &config_.imu, &warning);
+    if (!warning.empty()) warn(warning);
   }
 
-  std::vector<ImageEntry> entries;
-  for (std::size_t slot = 0; slot < ds.cameras_.size(); ++slot) {
-    const CameraConfig& cam = config.cameras[ds.cameras_[slot]];
-    const fs::path folder = ds.mav0_ / cam.folder;
+  for (std::size_t slot = 0; slot < cameras_.size(); ++slot) {
+    const CameraConfig& cam = config_.cameras[cameras_[slot]];
+    const fs::path folder = mav0_ / cam.folder;
     const fs::path csv = folder / "data.csv";
     // One directory listing instead of a stat per image.
     std::set<std::string> present;
@@ -118,39 +178,96 @@ EurocDataset EurocDataset::open(const fs::path& dir, const Config& config, const
         continue;
       }
       // The camera's clock maps to the IMU's by its time offset (t_imu = t_cam + offset).
-      entries.push_back({t + fromSeconds(cam.time_offset_s), static_cast<int>(slot), folder / "data" / name});
+      const fs::path path = folder / "data" / name;
+      entries.push_back({t + fromSeconds(cam.time_offset_s), static_cast<int>(slot), path.string(),
+                         [path] { return readImageGray(path); }});
     }
-    ds.listed_.push_back(listed);
+    listed_.push_back(listed);
     if (!missing_here.empty()) {
       // The first ten by name (`mcvio info --json` lists them all).
-      ds.warn(csv.string() + " lists " + std::to_string(missing_here.size()) + " image(s) that do not exist, skipped:" +
-              firstOf(missing_here, 10, " ", " (mcvio info --json lists them all)"));
-      ds.missing_.insert(ds.missing_.end(), missing_here.begin(), missing_here.end());
+      warn(csv.string() + " lists " + std::to_string(missing_here.size()) + " image(s) that do not exist, skipped:" +
+           firstOf(missing_here, 10, " ", " (mcvio info --json lists them all)"));
+      missing_.insert(missing_.end(), missing_here.begin(), missing_here.end());
     }
   }
+  return imu_csv.string();
+}
 
-  // Group images of different cameras taken within the tolerance into one frame.
-  std::stable_sort(entries.begin(), entries.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
-  for (std::size_t i = 0; i < entries.size();) {
-    MultiCameraFrame frame;
-    frame.t = entries[i].t;
-    frame.images.resize(ds.cameras_.size());
-    std::size_t j = i;
-    while (j < entries.size() && entries[j].t - frame.t <= options.sync_tolerance && !frame.images[entries[j].slot]) {
-      const auto& e = entries[j];
-      const std::string src = e.path.string();
-      frame.images[e.slot] = CameraImage{ds.cameras_[e.slot], e.t, LazyImage(src, [p = e.path] { return readImageGray(p); })};
-      ++j;
+// A ROS bag: the IMU's and each camera's topic (the config's, else /imu0 and /NAME/image_raw,
+// EuRoC's). Only the messages' stamps are read here; the images are decoded when used.
+std::string EurocDataset::readBag(std::vector<ImageEntry>& entries) {
+  const auto bag = RosBag::open(mav0_);
+  for (const auto& w : bag->warnings()) warnings_.push_back(w);  // RosBag logged them
+  const std::string name = mav0_.string();
+  // The connections on `topic`, checked to carry one of `types`; `key` is the config key that
+  // names it, `defaulted` whether the topic is that key's default.
+  auto topicOf = [&](const std::vector<std::string>& types, const std::string& topic, const std::string& key,
+                     bool defaulted) {
+    std::vector<std::uint32_t> ids = bag->connectionsOn(topic);
+    std::vector<std::string> offered;
+    for (const auto& c : bag->connections())
+      if (std::find(types.begin(), types.end(), c.type) != types.end() &&
+          std::find(offered.begin(), offered.end(), c.topic) == offered.end())
+        offered.push_back(c.topic);
+    std::sort(offered.begin(), offered.end());
+    const std::string kinds = fmt::format("{}", fmt::join(types, " or "));
+    if (ids.empty())
+      throw Error(name, fmt::format("no topic '{}' ({}{}); the bag's {} topics:{}", topic, key,
+                                    defaulted ? " not set, so EuRoC's name" : "", kinds,
+                                    offered.empty() ? std::string(" none") : firstOf(offered, 20, ", ")));
+    for (const auto id : ids)
+      if (const auto& c = bag->connection(id); std::find(types.begin(), types.end(), c.type) == types.end())
+        throw Error(name, fmt::format("topic '{}' ({}) carries {}, not {}", topic, key, c.type, kinds));
+    return ids;
+  };
+  auto on = [](const std::vector<std::uint32_t>& ids, std::uint32_t conn) {
+    return std::find(ids.begin(), ids.end(), conn) != ids.end();
+  };
+
+  const std::string imu_topic = config_.imu.topic.empty() ? "/imu0" : config_.imu.topic;
+  const auto imu_ids = topicOf({"sensor_msgs/Imu"}, imu_topic, "imu.topic", config_.imu.topic.empty());
+  const std::string imu_source = name + ", topic " + imu_topic;
+  {
+    ImuStream stream(imu_source, &config_.imu);
+    std::size_t k = 0;
+    for (const auto& m : bag->messages()) {
+      if (!on(imu_ids, m.connection)) continue;
+      const std::string where = bag->where(m);
+      stream.add(decodeRosImu(bag->read(m), where), where, "message " + std::to_string(k++));
     }
-    ds.frames_.push_back(std::move(frame));
-    i = j;
+    std::string warning;
+    imu_ = stream.finish(&warning);
+    if (!warning.empty()) warn(warning);
   }
-  ds.checkSynchronisation(entries, options.sync_tolerance);
 
-  ds.checkImuCoverage(imu_csv);
-  const fs::path gt = ds.mav0_ / "state_groundtruth_estimate0" / "data.csv";
-  if (fs::exists(gt)) ds.groundtruth_ = readEurocGroundTruth(gt);
-  return ds;
+  for (std::size_t slot = 0; slot < cameras_.size(); ++slot) {
+    const CameraConfig& cam = config_.cameras[cameras_[slot]];
+    const std::string topic = cam.topic.empty() ? "/" + cam.name + "/image_raw" : cam.topic;
+    const std::string key = "cameras[" + std::to_string(cameras_[slot]) + "].topic";
+    const auto ids = topicOf({"sensor_msgs/Image", "sensor_msgs/CompressedImage"}, topic, key, cam.topic.empty());
+    std::size_t listed = 0;
+    Timestamp prev = 0;
+    for (const auto& m : bag->messages()) {
+      if (!on(ids, m.connection)) continue;
+      const bool compressed = bag->connection(m.connection).type == "sensor_msgs/CompressedImage";
+      // The header's stamp: its first 12 bytes (seq, seconds, nanoseconds).
+      const std::string where = bag->where(m);
+      const Timestamp t = rosMessageStamp(bag->read(m, 12), where);
+      if (listed > 0 && t <= prev)
+        throw Error(where, "image stamp " + formatSeconds(t) + " s is not after the previous image's " +
+                               formatSeconds(prev) + " s");
+      prev = t;
+      ++listed;
+      const std::string source = fmt::format("{}, topic {}, image stamped t={} s", name, topic, formatSeconds(t));
+      entries.push_back(
+          {t + fromSeconds(cam.time_offset_s), static_cast<int>(slot), source, [bag, m, source, compressed] {
+             const auto bytes = bag->read(m);
+             return (compressed ? decodeRosCompressedImage(bytes, source) : decodeRosImage(bytes, source)).image;
+           }});
+    }
+    listed_.push_back(listed);
+  }
+  return imu_source;
 }
 
 // Cameras whose images never fall within the tolerance of the first camera's are grouped
@@ -196,7 +313,7 @@ void EurocDataset::checkSynchronisation(const std::vector<ImageEntry>& entries, 
 
 // Frames the IMU does not cover cannot be estimated (the estimator declines or resets at
 // them); said once here, with the times, rather than discovered as a failure mid-run.
-void EurocDataset::checkImuCoverage(const fs::path& imu_csv) {
+void EurocDataset::checkImuCoverage(const std::string& imu_source) {
   const EstimatorOptions& e = config_.estimator;
   const double max_gap = e.max_imu_gap_s, carried = e.longestCarriedImuGap();
   std::vector<std::string> bridged, resets;
@@ -205,12 +322,13 @@ void EurocDataset::checkImuCoverage(const fs::path& imu_csv) {
       (gap > carried ? resets : bridged)
           .push_back(fmt::format("{:.3f} s after t={}", gap, formatSeconds(imu_[k - 1].t)));
   if (!bridged.empty())
-    warn(fmt::format("{}: {} gap(s) longer than estimator.max_imu_gap_s ({:g} s), which the estimator bridges on vision "
-                     "where a camera sees enough landmarks (else it resets):",
-                     imu_csv.string(), bridged.size(), max_gap) +
-         firstOf(bridged, 5, "; "));
+    warn(
+        fmt::format("{}: {} gap(s) longer than estimator.max_imu_gap_s ({:g} s), which the estimator bridges on vision "
+                    "where a camera sees enough landmarks (else it resets):",
+                    imu_source, bridged.size(), max_gap) +
+        firstOf(bridged, 5, "; "));
   if (!resets.empty())
-    warn(fmt::format("{}: {} gap(s) longer than estimator.{} ({:g} s), where the estimator will reset:", imu_csv.string(),
+    warn(fmt::format("{}: {} gap(s) longer than estimator.{} ({:g} s), where the estimator will reset:", imu_source,
                      resets.size(), e.longestCarriedImuGapKey(), carried) +
          firstOf(resets, 5, "; "));
   if (frames_.empty()) return;
@@ -222,15 +340,16 @@ void EurocDataset::checkImuCoverage(const fs::path& imu_csv) {
     return past > max_gap && past <= carried;
   });
   if (before > 0)
-    warn(fmt::format("{}: the IMU starts at t={}, {:.3f} s after the first image: {} frame(s) before it cannot be estimated",
-                     imu_csv.string(), formatSeconds(imu_.front().t), toSeconds(imu_.front().t - frames_.front().t), before));
+    warn(fmt::format(
+        "{}: the IMU starts at t={}, {:.3f} s after the first image: {} frame(s) before it cannot be estimated",
+        imu_source, formatSeconds(imu_.front().t), toSeconds(imu_.front().t - frames_.front().t), before));
   if (after > 0 || on_vision > 0) {
     std::string what;
     if (on_vision > 0)
       what = fmt::format("{} frame(s) within estimator.max_imu_bridge_s ({:g} s) of it rest on vision alone", on_vision,
                          e.max_imu_bridge_s);
     if (after > 0) what += fmt::format("{}{} frame(s) after it cannot be estimated", what.empty() ? "" : "; ", after);
-    warn(fmt::format("{}: the IMU ends at t={}, {:.3f} s before the last image: {}", imu_csv.string(),
+    warn(fmt::format("{}: the IMU ends at t={}, {:.3f} s before the last image: {}", imu_source,
                      formatSeconds(imu_.back().t), toSeconds(frames_.back().t - imu_.back().t), what));
   }
 }

@@ -52,24 +52,27 @@ std::vector<std::uint8_t> fileBytes(const std::filesystem::path& path) {
 }  // namespace
 
 ImageU8 readImageGray(const std::filesystem::path& path) {
-  const std::vector<std::uint8_t> bytes = fileBytes(path);
-  if (bytes.empty()) throw Error(path.string(), "empty image file (0 bytes)");
+  return decodeImageGray(fileBytes(path), path);
+}
+
+ImageU8 decodeImageGray(const std::vector<std::uint8_t>& bytes, const std::string& source) {
+  if (bytes.empty()) throw Error(source, "empty image (0 bytes)");
   // PNG: the IEND chunk must close the file, else the image is truncated (libpng may still
   // decode the rows it has and fill the rest, which would be silent garbage).
   static const std::uint8_t kIend[8] = {'I', 'E', 'N', 'D', 0xAE, 0x42, 0x60, 0x82};
   if (isPng(bytes) && (bytes.size() < 20 || std::memcmp(bytes.data() + bytes.size() - 8, kIend, 8) != 0))
-    throw Error(path.string(), "truncated PNG (no IEND chunk at the end of the file)");
-  if (auto img = detail::decodePngGray8(bytes, path.string())) return std::move(*img);
-  if (!isDatasetImageFormat(bytes)) throw Error(path.string(), "not an image (neither PNG, JPEG, PNM, BMP nor TIFF)");
+    throw Error(source, "truncated PNG (no IEND chunk at the end of the file)");
+  if (auto img = detail::decodePngGray8(bytes, source)) return std::move(*img);
+  if (!isDatasetImageFormat(bytes)) throw Error(source, "not an image (neither PNG, JPEG, PNM, BMP nor TIFF)");
   cv::Mat m;
   try {
     m = cv::imdecode(bytes, cv::IMREAD_GRAYSCALE);
   } catch (const cv::Exception& e) {
     // OpenCV's message is a multi-line assertion; the log keeps its first line.
     const std::string what = e.what();
-    throw Error(path.string(), "cannot decode image: " + what.substr(0, what.find('\n')));
+    throw Error(source, "cannot decode image: " + what.substr(0, what.find('\n')));
   }
-  if (m.empty() || m.type() != CV_8UC1) throw Error(path.string(), "cannot decode image (corrupt or not an image)");
+  if (m.empty() || m.type() != CV_8UC1) throw Error(source, "cannot decode image (corrupt or not an image)");
   ImageU8 img(m.cols, m.rows);
   for (int y = 0; y < m.rows; ++y) std::memcpy(img.row(y), m.ptr<std::uint8_t>(y), static_cast<std::size_t>(m.cols));
   return img;

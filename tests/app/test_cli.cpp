@@ -214,6 +214,38 @@ TEST(Cli, SetChangesAKeyOfTheDatasetsConfigAndABadOneIsNamed) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Cli, ABagIsADatasetWithItsConfigNamed) {
+  const std::string bag = mcvio::test::testData("rosbag/lz4.bag").string();
+  // A bag carries no calibration.
+  const auto bare = run("info --dataset " + bag);
+  EXPECT_EQ(bare.status, 1) << bare.out;
+  EXPECT_NE(bare.out.find("lz4.bag: a ROS bag holds no calibration: pass --config FILE"), std::string::npos)
+      << bare.out;
+  const auto dir = mcvio::test::tempDir("cli_bag");
+  mcvio::test::writeFile(dir / "rig.yaml",
+                         "cameras:\n  - name: cam0\n    model: pinhole-radtan\n    intrinsics: [20, 20, 12, 8]\n"
+                         "    resolution: [24, 16]\n    T_body_cam: [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n"
+                         "  - name: cam1\n    model: pinhole-radtan\n    intrinsics: [20, 20, 12, 8]\n"
+                         "    resolution: [24, 16]\n    topic: /cam2/compressed\n"
+                         "    T_body_cam: [1,0,0,0, 0,1,0,0, 0,0,1,0.1, 0,0,0,1]\n"
+                         "imu:\n  rate_hz: 200\n  gyroscope_noise_density: 1e-4\n  gyroscope_random_walk: 1e-5\n"
+                         "  accelerometer_noise_density: 1e-3\n  accelerometer_random_walk: 1e-4\n");
+  const auto info =
+      run("info --dataset " + bag + " --config " + (dir / "rig.yaml").string() + " --check-images --json");
+  ASSERT_EQ(info.status, 0) << info.out;
+  const auto j = nlohmann::json::parse(info.out.substr(info.out.find('{')));
+  EXPECT_EQ(j["imu"]["samples"], 101) << info.out;
+  EXPECT_EQ(j["frames"], 6) << info.out;  // cam2's PNGs are stamped with cam0's images
+  EXPECT_EQ(j["cameras"][1]["images_present"], 6) << info.out;
+  EXPECT_TRUE(j["corrupt_images"].empty()) << info.out;  // every image decoded, of its calibrated size
+  // A topic changed for one run, and a wrong one named with the bag's topics.
+  const auto wrong = run("info --dataset " + bag + " --config " + (dir / "rig.yaml").string() +
+                         " --set 'cameras[1].topic=/cam9/image_raw'");
+  EXPECT_EQ(wrong.status, 1) << wrong.out;
+  EXPECT_NE(wrong.out.find("no topic '/cam9/image_raw' (cameras[1].topic)"), std::string::npos) << wrong.out;
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Cli, RunPrintsItsSummaryAndSaysWhatTheOfflineLatencyIs) {
   // Offline the dataset is handed over faster than the estimator takes it, so the printed
   // image -> pose latency is mostly queueing (hundreds of ms on a 20 s run): the text says

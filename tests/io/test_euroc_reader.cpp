@@ -218,7 +218,7 @@ TEST(EurocReader, MissingAndTruncatedImages) {
     FAIL() << "empty image decoded";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("1150500000.png"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("empty image file"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("empty image"), std::string::npos) << e.what();
   }
 }
 

@@ -1,6 +1,9 @@
 #pragma once
-// EuRoC / ASL dataset folders with N cameras:
-//   mav0/camK/data.csv + data/*.png, mav0/imu0/data.csv, mav0/state_groundtruth_estimate0/data.csv
+// Datasets with N cameras and one IMU, in either of two forms:
+//   - an EuRoC / ASL folder: mav0/camK/data.csv + data/*.png, mav0/imu0/data.csv,
+//     mav0/state_groundtruth_estimate0/data.csv;
+//   - a ROS 1 bag (a file): sensor_msgs/Image or CompressedImage per camera, sensor_msgs/Imu
+//     (topics from the config, else EuRoC's /camK/image_raw and /imu0), stamped by their headers.
 // The reader gives one time-ordered stream of IMU samples and multi-camera frames; images are
 // decoded lazily. Cameras are grouped into one frame when their stamps lie within a tolerance.
 #include <filesystem>
@@ -27,6 +30,8 @@ class EurocDataset {
   /// malformed rows, timestamps that do not increase and non-numeric fields throw mcvio::Error
   /// with file and line. IMU gaps longer than estimator.max_imu_gap_s and frames before the
   /// first or after the last IMU sample are warned of (warnings()), with their times.
+  /// A bag (a file, see isRosBagPath) gets the same checks with the bag, topic and message
+  /// named, and has no ground truth.
   static EurocDataset open(const std::filesystem::path& dir, const Config& config, const EurocReaderOptions& options = {});
 
   const std::filesystem::path& root() const { return mav0_; }
@@ -64,9 +69,16 @@ class EurocDataset {
 
   struct ImageEntry;
   void warn(const std::string& msg);  // logged and kept in warnings()
-  void checkImuCoverage(const std::filesystem::path& imu_csv);
+  // Each fills imu_, listed_ and the images' entries, and returns the IMU's name for messages.
+  std::string readFolder(std::vector<ImageEntry>& entries);
+  std::string readBag(std::vector<ImageEntry>& entries);
+  void checkImuCoverage(const std::string& imu_source);
   void checkSynchronisation(const std::vector<ImageEntry>& entries, Duration tolerance);
 };
+
+/// Whether `dataset` names a ROS bag rather than a dataset folder: a file, or a name ending
+/// in .bag.
+bool isRosBagPath(const std::filesystem::path& dataset);
 
 /// Decodes a dataset image and checks it has its camera's calibrated size; throws
 /// mcvio::Error naming the file otherwise (a reader skips such an image, the others go on).

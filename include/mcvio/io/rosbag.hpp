@@ -1,0 +1,100 @@
+#pragma once
+// ROS 1 bags (format 2.0, what `rosbag record` writes) without ROS: the records are scanned
+// once at opening, so an unindexed bag (a recording cut off) reads as well as an indexed one;
+// message payloads are read on demand. Chunks may be stored plain, bz2 or lz4 compressed.
+// Beside the container, the three message types a VIO needs are decoded here:
+// sensor_msgs/Image, sensor_msgs/CompressedImage and sensor_msgs/Imu (ROS 1 serialisation,
+// little-endian).
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mcvio/core/image.hpp"
+#include "mcvio/core/sensor.hpp"
+#include "mcvio/core/time.hpp"
+
+namespace mcvio {
+
+class RosBag {
+ public:
+  struct Connection {
+    std::uint32_t id = 0;
+    std::string topic, type, md5sum;
+  };
+  /// Where one message's bytes are: a chunk of the file and a place inside its (decompressed)
+  /// records.
+  struct Message {
+    std::uint32_t connection = 0;
+    Timestamp record_time = 0;  ///< when the recorder received it (not the sensor's stamp)
+    std::uint32_t chunk = 0;    ///< index into the bag's chunks
+    std::uint64_t offset = 0;   ///< of the payload, in the chunk's decompressed records
+    std::uint32_t size = 0;
+  };
+
+  /// Scans the bag. Throws mcvio::Error naming the file when it is not a bag of format 2.0, or
+  /// is damaged before its first message; damage after that (a recording cut off, a chunk that
+  /// does not decompress) ends the scan there with a warning (warnings()) and the messages
+  /// before it are kept.
+  static std::shared_ptr<const RosBag> open(const std::filesystem::path& path);
+
+  const std::filesystem::path& path() const { return path_; }
+  const std::vector<Connection>& connections() const { return connections_; }
+  /// Every message, in the order recorded.
+  const std::vector<Message>& messages() const { return messages_; }
+  const std::vector<std::string>& warnings() const { return warnings_; }
+  /// The connection with this id; throws if there is none.
+  const Connection& connection(std::uint32_t id) const;
+  /// Ids of the connections on `topic` (a bag may hold several, one per publisher).
+  std::vector<std::uint32_t> connectionsOn(const std::string& topic) const;
+
+  /// The message's payload. Thread-safe. Throws mcvio::Error naming the file and the byte
+  /// where the message lies when it cannot be read.
+  std::vector<std::uint8_t> read(const Message& m) const { return read(m, m.size); }
+  /// Its first `limit` bytes (all, if it is shorter).
+  std::vector<std::uint8_t> read(const Message& m, std::uint64_t limit) const;
+  /// "FILE, topic T, message at t=... s" for messages about one message.
+  std::string where(const Message& m) const;
+
+ private:
+  struct Chunk {
+    enum class Compression { None, Bz2, Lz4 } compression = Compression::None;
+    std::uint64_t data_pos = 0;   ///< where its (compressed) records start in the file
+    std::uint64_t data_size = 0;  ///< of the stored (compressed) records
+    std::uint64_t size = 0;       ///< of the decompressed records
+  };
+  std::filesystem::path path_;
+  std::uint64_t file_size_ = 0;
+  std::vector<Connection> connections_;
+  std::vector<Message> messages_;
+  std::vector<Chunk> chunks_;
+  std::vector<std::string> warnings_;
+
+  struct Cache;  // the file, and the last decompressed chunk behind a mutex
+  class Fields;  // a record header's fields
+  std::shared_ptr<Cache> cache_;
+
+  void scan();
+  void scanRecords(const std::uint8_t* data, std::uint64_t size, std::uint32_t chunk);
+  void addRecord(const Fields& f, const std::uint8_t* payload, std::uint64_t size, std::uint32_t chunk,
+                 std::uint64_t offset);
+  std::vector<std::uint8_t> decompress(const Chunk& c) const;
+};
+
+/// Decoded sensor_msgs messages. `where` names the message in errors.
+struct RosImage {
+  Timestamp stamp = 0;  ///< header.stamp
+  ImageU8 image;        ///< converted to 8-bit grey
+};
+/// The header.stamp of a message that begins with a std_msgs/Header (its first 12 bytes do).
+Timestamp rosMessageStamp(const std::vector<std::uint8_t>& bytes, const std::string& where);
+/// sensor_msgs/Image: mono8 / 8UC1, mono16 / 16UC1 (the high byte), rgb8, bgr8, rgba8, bgra8
+/// (converted to grey). Bayer and other encodings are refused with their name.
+RosImage decodeRosImage(const std::vector<std::uint8_t>& bytes, const std::string& where);
+/// sensor_msgs/CompressedImage: PNG, JPEG and the other formats readImageGray decodes.
+RosImage decodeRosCompressedImage(const std::vector<std::uint8_t>& bytes, const std::string& where);
+/// sensor_msgs/Imu: the angular velocity and linear acceleration, stamped by header.stamp.
+ImuSample decodeRosImu(const std::vector<std::uint8_t>& bytes, const std::string& where);
+
+}  // namespace mcvio
