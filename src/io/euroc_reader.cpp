@@ -196,9 +196,22 @@ std::string EurocDataset::readFolder(std::vector<ImageEntry>& entries) {
 // A ROS bag: the IMU's and each camera's topic (the config's, else /imu0 and /NAME/image_raw,
 // EuRoC's). Only the messages' stamps are read here; the images are decoded when used.
 std::string EurocDataset::readBag(std::vector<ImageEntry>& entries) {
-  const auto bag = RosBag::open(mav0_);
-  for (const auto& w : bag->warnings()) warnings_.push_back(w);  // RosBag logged them
   const std::string name = mav0_.string();
+  const std::string imu_topic = config_.imu.topic.empty() ? "/imu0" : config_.imu.topic;
+  const std::string imu_source = name + ", topic " + imu_topic;
+  // The IMU's samples are decoded as the scan meets them (a compressed chunk is then
+  // decompressed once at opening); the images' stamps come from the heads the scan keeps.
+  ImuStream imu(imu_source, &config_.imu);
+  std::size_t imu_count = 0;
+  const auto bag = RosBag::open(
+      mav0_, {"sensor_msgs/Imu"},
+      [&](const RosBag& b, const RosBag::Connection& c, const RosBag::Message& m, const std::uint8_t* payload) {
+        if (c.topic != imu_topic) return;
+        const std::string where = b.where(m);
+        imu.add(decodeRosImu(std::vector<std::uint8_t>(payload, payload + m.size), where), where,
+                "message " + std::to_string(imu_count++));
+      });
+  for (const auto& w : bag->warnings()) warnings_.push_back(w);  // RosBag logged them
   // The connections on `topic`, checked to carry one of `types`; `key` is the config key that
   // names it, `defaulted` whether the topic is that key's default.
   auto topicOf = [&](const std::vector<std::string>& types, const std::string& topic, const std::string& key,
@@ -224,49 +237,48 @@ std::string EurocDataset::readBag(std::vector<ImageEntry>& entries) {
     return std::find(ids.begin(), ids.end(), conn) != ids.end();
   };
 
-  const std::string imu_topic = config_.imu.topic.empty() ? "/imu0" : config_.imu.topic;
-  const auto imu_ids = topicOf({"sensor_msgs/Imu"}, imu_topic, "imu.topic", config_.imu.topic.empty());
-  const std::string imu_source = name + ", topic " + imu_topic;
-  {
-    ImuStream stream(imu_source, &config_.imu);
-    std::size_t k = 0;
-    for (const auto& m : bag->messages()) {
-      if (!on(imu_ids, m.connection)) continue;
-      const std::string where = bag->where(m);
-      stream.add(decodeRosImu(bag->read(m), where), where, "message " + std::to_string(k++));
-    }
-    std::string warning;
-    imu_ = stream.finish(&warning);
-    if (!warning.empty()) warn(warning);
-  }
-
-  for (std::size_t slot = 0; slot < cameras_.size(); ++slot) {
-    const CameraConfig& cam = config_.cameras[cameras_[slot]];
-    const std::string topic = cam.topic.empty() ? "/" + cam.name + "/image_raw" : cam.topic;
-    const std::string key = "cameras[" + std::to_string(cameras_[slot]) + "].topic";
-    const auto ids = topicOf({"sensor_msgs/Image", "sensor_msgs/CompressedImage"}, topic, key, cam.topic.empty());
+  topicOf({"sensor_msgs/Imu"}, imu_topic, "imu.topic", config_.imu.topic.empty());
+  struct Camera {
+    std::string topic;
+    std::vector<std::uint32_t> ids;
+    Duration offset;
     std::size_t listed = 0;
     Timestamp prev = 0;
-    for (const auto& m : bag->messages()) {
-      if (!on(ids, m.connection)) continue;
+  };
+  std::vector<Camera> cams;
+  for (const int c : cameras_) {
+    const CameraConfig& cam = config_.cameras[static_cast<std::size_t>(c)];
+    const std::string topic = cam.topic.empty() ? "/" + cam.name + "/image_raw" : cam.topic;
+    const std::string key = "cameras[" + std::to_string(c) + "].topic";
+    cams.push_back({topic, topicOf({"sensor_msgs/Image", "sensor_msgs/CompressedImage"}, topic, key, cam.topic.empty()),
+                    fromSeconds(cam.time_offset_s)});
+  }
+
+  for (const auto& m : bag->messages()) {
+    for (std::size_t slot = 0; slot < cams.size(); ++slot) {
+      Camera& cam = cams[slot];
+      if (!on(cam.ids, m.connection)) continue;
       const bool compressed = bag->connection(m.connection).type == "sensor_msgs/CompressedImage";
-      // The header's stamp: its first 12 bytes (seq, seconds, nanoseconds).
+      // The header's stamp, from the first bytes the scan kept (seq, seconds, nanoseconds).
       const std::string where = bag->where(m);
-      const Timestamp t = rosMessageStamp(bag->read(m, 12), where);
-      if (listed > 0 && t <= prev)
+      const Timestamp t = rosMessageStamp(m, where);
+      if (cam.listed > 0 && t <= cam.prev)
         throw Error(where, "image stamp " + formatSeconds(t) + " s is not after the previous image's " +
-                               formatSeconds(prev) + " s");
-      prev = t;
-      ++listed;
-      const std::string source = fmt::format("{}, topic {}, image stamped t={} s", name, topic, formatSeconds(t));
+                               formatSeconds(cam.prev) + " s");
+      cam.prev = t;
+      ++cam.listed;
+      const std::string source = fmt::format("{}, topic {}, image stamped t={} s", name, cam.topic, formatSeconds(t));
       entries.push_back(
-          {t + fromSeconds(cam.time_offset_s), static_cast<int>(slot), source, [bag, m, source, compressed] {
+          {t + cam.offset, static_cast<int>(slot), source, [bag, m, source, compressed] {
              const auto bytes = bag->read(m);
              return (compressed ? decodeRosCompressedImage(bytes, source) : decodeRosImage(bytes, source)).image;
            }});
     }
-    listed_.push_back(listed);
   }
+  std::string warning;
+  imu_ = imu.finish(&warning);
+  if (!warning.empty()) warn(warning);
+  for (const auto& cam : cams) listed_.push_back(cam.listed);
   return imu_source;
 }
 

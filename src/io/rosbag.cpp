@@ -139,11 +139,15 @@ struct RosBag::Cache {
   explicit Cache(const fs::path& p) : file(p) {}
   File file;
   std::mutex mutex;
-  std::uint32_t chunk = 0;
-  std::shared_ptr<const std::vector<std::uint8_t>> records;  // the last decompressed chunk
+  // The last few decompressed chunks, newest first: the front-end's threads decode the
+  // cameras' images of one frame, or of two frames next to each other, at once, and one chunk
+  // alone would be decompressed again each time they take turns.
+  static constexpr std::size_t kChunks = 4;
+  std::vector<std::pair<std::uint32_t, std::shared_ptr<const std::vector<std::uint8_t>>>> chunks;
 };
 
-std::shared_ptr<const RosBag> RosBag::open(const fs::path& path) {
+std::shared_ptr<const RosBag> RosBag::open(const fs::path& path, const std::vector<std::string>& visit_types,
+                                           const Visitor& visit) {
   auto bag = std::make_shared<RosBag>();
   bag->path_ = path;
   std::error_code ec;
@@ -152,7 +156,7 @@ std::shared_ptr<const RosBag> RosBag::open(const fs::path& path) {
   bag->file_size_ = fs::file_size(path, ec);
   bag->cache_ = std::make_shared<Cache>(path);
   if (!bag->cache_->file.ok()) throw Error(path.string(), std::string("cannot open: ") + std::strerror(errno));
-  bag->scan();
+  bag->scan(visit_types, visit);
   return bag;
 }
 
@@ -176,7 +180,7 @@ std::string RosBag::where(const Message& m) const {
   return fmt::format("{}, topic {}, message recorded at t={} s", path_.string(), topic, formatSeconds(m.record_time));
 }
 
-void RosBag::scan() {
+void RosBag::scan(const std::vector<std::string>& visit_types, const Visitor& visit) {
   const File& file = cache_->file;
   const std::string name = path_.string();
   if (file_size_ < kMagic.size()) throw Error(name, "not a ROS bag (shorter than its first line)");
@@ -194,7 +198,9 @@ void RosBag::scan() {
         fmt::format("{}: {} at byte {} of {}: the {} message(s) before it are read, the rest of the file is not", name,
                     why, pos, file_size_, messages_.size()));
   };
+  std::size_t unvisited = 0;
   while (pos < file_size_) {
+    const std::size_t first_message = messages_.size();
     std::uint8_t len4[4];
     if (file_size_ - pos < 8) {
       stop("the file ends inside a record (a recording cut off?)");
@@ -258,11 +264,14 @@ void RosBag::scan() {
           const std::uint64_t dl = u32(len4);
           if (dl > c.size - p - 8 - hl) break;
           const Fields rf(h.data(), hl);
-          std::vector<std::uint8_t> payload;
-          if (rf.op() == kConnection) payload = file.bytes(c.data_pos + p + 8 + hl, dl);
-          addRecord(rf, payload.data(), dl, index, p + 8 + hl);
+          // A connection's whole payload; a message's head only (its payload stays on disk).
+          const bool connection = rf.op() == kConnection;
+          const std::vector<std::uint8_t> payload =
+              file.bytes(c.data_pos + p + 8 + hl, connection ? dl : std::min<std::uint64_t>(dl, 12));
+          addRecord(rf, connection ? payload.data() : nullptr, dl, index, p + 8 + hl, payload.data());
           p += 8 + hl + dl;
         }
+        visitChunk(index, first_message, nullptr, visit_types, visit, unvisited);
         if (!complete) {
           pos = data_pos;
           stop("the file ends inside a chunk (a recording cut off?)");
@@ -285,6 +294,7 @@ void RosBag::scan() {
           break;
         }
         scanRecords(records.data(), records.size(), index);
+        visitChunk(index, first_message, records.data(), visit_types, visit, unvisited);
       }
     } else if (*op == kConnection) {
       if (!complete) {
@@ -303,7 +313,9 @@ void RosBag::scan() {
       c.data_size = c.size = 8 + header_len + data_len;
       const auto index = static_cast<std::uint32_t>(chunks_.size());
       chunks_.push_back(c);
-      addRecord(f, nullptr, data_len, index, 8 + header_len);
+      const auto head = file.bytes(data_pos, std::min<std::uint64_t>(data_len, 12));
+      addRecord(f, nullptr, data_len, index, 8 + header_len, head.data());
+      visitChunk(index, first_message, nullptr, visit_types, visit, unvisited);
     } else if (!complete) {
       stop("the file ends inside a record (a recording cut off?)");
       break;
@@ -312,7 +324,34 @@ void RosBag::scan() {
     pos = data_pos + data_len;
   }
   if (!seen_header) throw Error(name, "not a ROS bag (no bag header record)");
+  if (unvisited > 0)
+    warnings_.push_back(
+        fmt::format("{}: {} message(s) came before the record of their connection and were not read at "
+                    "opening (a damaged bag?)",
+                    name, unvisited));
   for (const auto& w : warnings_) spdlog::warn("{}", w);
+}
+
+void RosBag::visitChunk(std::uint32_t index, std::size_t first, const std::uint8_t* records,
+                        const std::vector<std::string>& types, const Visitor& visit, std::size_t& unvisited) {
+  if (!visit) return;
+  std::vector<std::uint8_t> payload;
+  for (std::size_t i = first; i < messages_.size(); ++i) {
+    const Message& m = messages_[i];
+    const auto c =
+        std::find_if(connections_.begin(), connections_.end(), [&](const auto& k) { return k.id == m.connection; });
+    if (c == connections_.end()) {
+      ++unvisited;
+      continue;
+    }
+    if (std::find(types.begin(), types.end(), c->type) == types.end()) continue;
+    const std::uint8_t* p = records ? records + m.offset : nullptr;
+    if (!p) {
+      payload = cache_->file.bytes(chunks_[index].data_pos + m.offset, m.size);
+      p = payload.data();
+    }
+    visit(*this, *c, m, p);
+  }
 }
 
 // The records of a decompressed chunk.
@@ -331,13 +370,17 @@ void RosBag::scanRecords(const std::uint8_t* data, std::uint64_t size, std::uint
 // A message (its place: `offset` in chunk `chunk`) or a connection (`payload` holds its
 // connection header); other records say nothing the scan needs.
 void RosBag::addRecord(const Fields& f, const std::uint8_t* payload, std::uint64_t size, std::uint32_t chunk,
-                       std::uint64_t offset) {
+                       std::uint64_t offset, const std::uint8_t* head) {
   if (!f.ok()) return;
   const auto op = f.op();
   if (op == kMessageData) {
     const auto conn = f.u32Field("conn");
     const auto t = f.time("time");
-    if (conn && t) messages_.push_back({*conn, *t, chunk, offset, static_cast<std::uint32_t>(size)});
+    if (!conn || !t) return;
+    Message m{*conn, *t, chunk, offset, static_cast<std::uint32_t>(size), {}};
+    const std::uint8_t* first = payload ? payload : head;
+    if (first) std::memcpy(m.head.data(), first, std::min<std::uint64_t>(size, m.head.size()));
+    messages_.push_back(m);
   } else if (op == kConnection && payload) {
     const auto conn = f.u32Field("conn");
     const auto topic = f.get("topic");
@@ -394,14 +437,21 @@ std::vector<std::uint8_t> RosBag::read(const Message& m, std::uint64_t limit) co
   if (m.offset > c.size || m.size > c.size - m.offset) throw Error(where(m), "the message runs past its chunk");
   const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(limit, m.size));
   if (c.compression == Chunk::Compression::None) return cache_->file.bytes(c.data_pos + m.offset, n);
-  std::shared_ptr<const std::vector<std::uint8_t>> records;
-  {
+  auto find = [&]() -> std::shared_ptr<const std::vector<std::uint8_t>> {
     std::lock_guard<std::mutex> lock(cache_->mutex);
-    if (!cache_->records || cache_->chunk != m.chunk) {
-      cache_->records = std::make_shared<const std::vector<std::uint8_t>>(decompress(c));
-      cache_->chunk = m.chunk;
-    }
-    records = cache_->records;
+    for (const auto& [index, records] : cache_->chunks)
+      if (index == m.chunk) return records;
+    return nullptr;
+  };
+  std::shared_ptr<const std::vector<std::uint8_t>> records = find();
+  if (!records) {
+    // Decompressed outside the lock, so that threads wanting different chunks do not wait for
+    // each other (two wanting the same one may both decompress it, once).
+    records = std::make_shared<const std::vector<std::uint8_t>>(decompress(c));
+    std::lock_guard<std::mutex> lock(cache_->mutex);
+    auto& chunks = cache_->chunks;
+    chunks.insert(chunks.begin(), {m.chunk, records});
+    if (chunks.size() > Cache::kChunks) chunks.pop_back();
   }
   const auto* b = records->data() + m.offset;
   return {b, b + n};
@@ -463,6 +513,11 @@ class MessageReader {
 };
 
 }  // namespace
+
+Timestamp rosMessageStamp(const RosBag::Message& m, const std::string& where) {
+  return rosMessageStamp(std::vector<std::uint8_t>(m.head.begin(), m.head.begin() + std::min<std::size_t>(m.size, 12)),
+                         where);
+}
 
 Timestamp rosMessageStamp(const std::vector<std::uint8_t>& bytes, const std::string& where) {
   MessageReader r(bytes, where);

@@ -108,6 +108,7 @@ TEST(RosBag, DecodesImagesOfEveryEncodingToTheFixturesPixels) {
     EXPECT_EQ(bgr.stamp, kT0 + k * 50000000LL + 500000);
     EXPECT_EQ(png.stamp, mono.stamp);
     EXPECT_EQ(rosMessageStamp(bag->read(cam0[k], 12), "cam0"), mono.stamp);
+    EXPECT_EQ(rosMessageStamp(cam0[k], "cam0"), mono.stamp);  // from the head the scan kept
     // The colour image's grey against OpenCV's conversion (BT.601 in 14-bit fixed point, where
     // ours is 8-bit: the two round apart by at most one grey level).
     cv::Mat colour(kH, kW, CV_8UC3), grey;
@@ -155,6 +156,7 @@ TEST(RosBag, CompressedChunksGiveTheSameMessages) {
       ASSERT_EQ(a.record_time, b.record_time);
       ASSERT_EQ(bag->connection(a.connection).topic, plain->connection(b.connection).topic);
       ASSERT_EQ(bag->read(a), plain->read(b)) << name << " message " << i;
+      ASSERT_EQ(a.head, b.head);
     }
   }
 }

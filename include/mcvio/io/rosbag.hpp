@@ -5,8 +5,10 @@
 // Beside the container, the three message types a VIO needs are decoded here:
 // sensor_msgs/Image, sensor_msgs/CompressedImage and sensor_msgs/Imu (ROS 1 serialisation,
 // little-endian).
+#include <array>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -31,13 +33,26 @@ class RosBag {
     std::uint32_t chunk = 0;    ///< index into the bag's chunks
     std::uint64_t offset = 0;   ///< of the payload, in the chunk's decompressed records
     std::uint32_t size = 0;
+    /// The payload's first bytes (fewer if it is shorter), kept by the scan: a std_msgs/Header's
+    /// seq and stamp, so that the stamps of a compressed bag need no second decompression.
+    std::array<std::uint8_t, 12> head{};
   };
+
+  /// Called by the scan for each message of the types asked for, in recorded order, with its
+  /// payload (m.size bytes) while its chunk is in memory: a compressed bag's messages needed at
+  /// opening (the IMU's) then cost no second decompression.
+  /// `bag` is the bag as far as it is scanned (where() works).
+  using Visitor =
+      std::function<void(const RosBag& bag, const Connection& c, const Message& m, const std::uint8_t* payload)>;
 
   /// Scans the bag. Throws mcvio::Error naming the file when it is not a bag of format 2.0, or
   /// is damaged before its first message; damage after that (a recording cut off, a chunk that
   /// does not decompress) ends the scan there with a warning (warnings()) and the messages
-  /// before it are kept.
-  static std::shared_ptr<const RosBag> open(const std::filesystem::path& path);
+  /// before it are kept. `visit` sees the messages whose connection's type is in
+  /// `visit_types`; what it throws ends the scan and leaves open().
+  static std::shared_ptr<const RosBag> open(const std::filesystem::path& path,
+                                            const std::vector<std::string>& visit_types = {},
+                                            const Visitor& visit = {});
 
   const std::filesystem::path& path() const { return path_; }
   const std::vector<Connection>& connections() const { return connections_; }
@@ -71,14 +86,20 @@ class RosBag {
   std::vector<Chunk> chunks_;
   std::vector<std::string> warnings_;
 
-  struct Cache;  // the file, and the last decompressed chunk behind a mutex
+  struct Cache;  // the file, and the last few decompressed chunks behind a mutex
   class Fields;  // a record header's fields
   std::shared_ptr<Cache> cache_;
 
-  void scan();
+  void scan(const std::vector<std::string>& visit_types, const Visitor& visit);
+  // The visits of chunk `index`'s messages from `first` on; `records` its decompressed
+  // records, or null for a plain chunk (read from the file).
+  void visitChunk(std::uint32_t index, std::size_t first, const std::uint8_t* records,
+                  const std::vector<std::string>& types, const Visitor& visit, std::size_t& unvisited);
   void scanRecords(const std::uint8_t* data, std::uint64_t size, std::uint32_t chunk);
+  // `payload`: the record's data where the caller has it (a connection's must be given), else
+  // null and `head` the first bytes of it.
   void addRecord(const Fields& f, const std::uint8_t* payload, std::uint64_t size, std::uint32_t chunk,
-                 std::uint64_t offset);
+                 std::uint64_t offset, const std::uint8_t* head = nullptr);
   std::vector<std::uint8_t> decompress(const Chunk& c) const;
 };
 
@@ -89,6 +110,8 @@ struct RosImage {
 };
 /// The header.stamp of a message that begins with a std_msgs/Header (its first 12 bytes do).
 Timestamp rosMessageStamp(const std::vector<std::uint8_t>& bytes, const std::string& where);
+/// The same from the head the scan kept.
+Timestamp rosMessageStamp(const RosBag::Message& m, const std::string& where);
 /// sensor_msgs/Image: mono8 / 8UC1, mono16 / 16UC1 (the high byte), rgb8, bgr8, rgba8, bgra8
 /// (converted to grey). Bayer and other encodings are refused with their name.
 RosImage decodeRosImage(const std::vector<std::uint8_t>& bytes, const std::string& where);
