@@ -189,6 +189,23 @@ TEST(RosBag, ACutOffRecordingKeepsTheMessagesBeforeTheCut) {
     for (std::size_t i = 0; i < bag->messages().size(); ++i)
       ASSERT_EQ(bag->read(bag->messages()[i]), full->read(full->messages()[i]));
   }
+  // A compressed chunk cut off is lost whole (its records cannot be told apart without the end of
+  // its stream); the chunks before it are read. A dataset opened from the cut bag keeps them.
+  const std::string lz4 = test::readFile(fixture("lz4.bag"));
+  const fs::path cut_lz4 = dir / "cut_lz4.bag";
+  std::ofstream(cut_lz4, std::ios::binary).write(lz4.data(), static_cast<std::streamsize>(lz4.size() / 2));
+  const auto half = RosBag::open(cut_lz4);
+  ASSERT_EQ(half->warnings().size(), 1u);
+  EXPECT_NE(half->warnings()[0].find("the file ends inside a compressed chunk"), std::string::npos)
+      << half->warnings()[0];
+  ASSERT_GT(half->messages().size(), full->messages().size() / 3);
+  ASSERT_LT(half->messages().size(), full->messages().size());
+  for (std::size_t i = 0; i < half->messages().size(); ++i)
+    ASSERT_EQ(half->read(half->messages()[i]), full->read(full->messages()[i]));
+  const EurocDataset ds = EurocDataset::open(cut_lz4, bagConfig({""}));
+  EXPECT_GE(ds.frames().size(), 2u);
+  EXPECT_LT(ds.frames().size(), static_cast<std::size_t>(kFrames));
+  EXPECT_EQ(ds.warnings().size(), 1u);
   // Cut inside the index: every message is there, the warning still says where it ends.
   const fs::path cut = dir / "cut_index.bag";
   std::ofstream(cut, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size() - 20));
