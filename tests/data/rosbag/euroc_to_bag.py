@@ -45,6 +45,9 @@ def main(src, out, compression="none", compressed=False):
         for seq, r in enumerate(rows(os.path.join(mav0, cam, "data.csv"))):
             t, name = int(r[0]), r[1].strip()
             path = os.path.join(mav0, cam, "data", name)
+            if not os.path.exists(path):  # listed but absent (V1_01 has four): not recorded
+                print("skipped, not found: " + path, file=sys.stderr)
+                continue
             if compressed:
                 m = CompressedImage(format="png")
                 with open(path, "rb") as f:
