@@ -1,8 +1,10 @@
 // `mcvio info`: what a dataset holds, checked: cameras and calibration, frames, IMU, ground
-// truth, missing and (with --check-images) undecodable images.
+// truth, missing and (with --check-images) undecodable images; of a bag without a config,
+// its topics.
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -10,6 +12,7 @@
 #include "mcvio/core/error.hpp"
 #include "mcvio/io/calibration_import.hpp"
 #include "mcvio/io/euroc_reader.hpp"
+#include "mcvio/io/rosbag.hpp"
 #include "progress.hpp"
 
 namespace mcvio::app {
@@ -23,7 +26,42 @@ struct InfoArgs {
   bool check_images = false, json = false;
 };
 
+// A bag without a config: its topics, so that the config's can be chosen.
+int bagTopics(const InfoArgs& a) {
+  const auto bag = RosBag::open(a.dataset);
+  struct Topic {
+    std::string type;
+    std::size_t messages = 0;
+    Timestamp first = 0, last = 0;
+  };
+  std::map<std::string, Topic> topics;
+  for (const auto& c : bag->connections()) topics[c.topic].type = c.type;
+  for (const auto& m : bag->messages()) {
+    Topic& t = topics[bag->connection(m.connection).topic];
+    if (t.messages++ == 0) t.first = m.record_time;
+    t.last = m.record_time;
+  }
+  auto rate = [](const Topic& t) { return t.messages > 1 ? (t.messages - 1) / toSeconds(t.last - t.first) : 0.0; };
+  if (a.json) {
+    nlohmann::json j;
+    j["dataset"] = a.dataset;
+    for (const auto& [name, t] : topics)
+      j["topics"].push_back({{"topic", name}, {"type", t.type}, {"messages", t.messages}, {"rate_hz", rate(t)}});
+    j["warnings"] = bag->warnings();
+    fmt::print("{}\n", j.dump(2));
+    return 0;
+  }
+  fmt::print("bag       {} ({} messages)\n", a.dataset, bag->messages().size());
+  for (const auto& [name, t] : topics)
+    fmt::print("  {:<32} {:<28} {:>8} messages {:>8.1f} Hz\n", name, t.type, t.messages, rate(t));
+  fmt::print(
+      "A bag holds no calibration: pass --config FILE to read it as a dataset (cameras[i].topic and imu.topic "
+      "choose the topics; EuRoC's /camK/image_raw and /imu0 when unset).\n");
+  return 0;
+}
+
 int runInfo(const InfoArgs& a) {
+  if (a.config.empty() && isRosBagPath(a.dataset)) return bagTopics(a);
   const Config cfg = configForDataset(a.dataset, std::filesystem::path(a.config), a.set);
   EurocReaderOptions opt;
   opt.cameras = a.cameras;
@@ -93,7 +131,8 @@ int runInfo(const InfoArgs& a) {
 
 void addInfoCommand(CLI::App& app, Commands& commands) {
   auto args = std::make_shared<InfoArgs>();
-  CLI::App* sub = app.add_subcommand("info", "Summarise and check a dataset (EuRoC/ASL folder)");
+  CLI::App* sub = app.add_subcommand(
+      "info", "Summarise and check a dataset (EuRoC/ASL folder or ROS bag; a bag without --config: its topics)");
   sub->add_option("--dataset", args->dataset, "dataset folder (containing mav0/), or a ROS bag (with --config)")
       ->required();
   sub->add_option("--config", args->config, "calibration/config file (default: DATASET/mcvio.yaml or the sensor.yaml files)");

@@ -216,8 +216,17 @@ TEST(Cli, SetChangesAKeyOfTheDatasetsConfigAndABadOneIsNamed) {
 
 TEST(Cli, ABagIsADatasetWithItsConfigNamed) {
   const std::string bag = mcvio::test::testData("rosbag/lz4.bag").string();
-  // A bag carries no calibration.
-  const auto bare = run("info --dataset " + bag);
+  // A bag carries no calibration: `info` lists its topics, `run` says what is missing.
+  const auto topics = run("info --dataset " + bag + " --json");
+  ASSERT_EQ(topics.status, 0) << topics.out;
+  const auto t = nlohmann::json::parse(topics.out.substr(topics.out.find('{')));
+  ASSERT_EQ(t["topics"].size(), 6u) << topics.out;
+  EXPECT_EQ(t["topics"][0]["topic"], "/cam0/image_raw");
+  EXPECT_EQ(t["topics"][0]["type"], "sensor_msgs/Image");
+  EXPECT_EQ(t["topics"][5]["topic"], "/imu0");
+  EXPECT_EQ(t["topics"][5]["messages"], 101);
+  EXPECT_NEAR(t["topics"][5]["rate_hz"].get<double>(), 200.0, 1e-6);  // recorded every 5 ms exactly
+  const auto bare = run("run --dataset " + bag + " --out " + mcvio::test::tempDir("cli_bag_run").string());
   EXPECT_EQ(bare.status, 1) << bare.out;
   EXPECT_NE(bare.out.find("lz4.bag: a ROS bag holds no calibration: pass --config FILE"), std::string::npos)
       << bare.out;
