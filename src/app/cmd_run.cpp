@@ -102,7 +102,8 @@ int runRun(const RunArgs& a) {
 
 void addRunCommand(CLI::App& app, Commands& commands) {
   auto args = std::make_shared<RunArgs>();
-  CLI::App* sub = app.add_subcommand("run", "Run the visual-inertial odometry over a dataset (EuRoC/ASL folder)");
+  CLI::App* sub =
+      app.add_subcommand("run", "Run the visual-inertial odometry over a dataset (EuRoC/ASL folder or ROS bag)");
   sub->add_option("--dataset", args->dataset, "dataset folder, or a ROS bag (with --config)")->required();
   sub->add_option("--config", args->config, "mcvio config (default: DATASET/mcvio.yaml, else the EuRoC sensor.yaml files)");
   addSetOption(sub, args->set);
