@@ -271,6 +271,7 @@ void RosBag::scan(const std::vector<std::string>& visit_types, const Visitor& vi
           addRecord(rf, connection ? payload.data() : nullptr, dl, index, p + 8 + hl, payload.data());
           p += 8 + hl + dl;
         }
+        if (complete && p < c.size) damagedChunk(c, p);
         visitChunk(index, first_message, nullptr, visit_types, visit, unvisited);
         if (!complete) {
           pos = data_pos;
@@ -286,14 +287,18 @@ void RosBag::scan(const std::vector<std::string>& visit_types, const Visitor& vi
           stop("a damaged chunk (decompressed size " + std::to_string(c.size) + ")");
           break;
         }
+        // A chunk that does not decompress is skipped: the file's framing around it is whole,
+        // so the chunks after it are read.
         std::vector<std::uint8_t> records;
         try {
           records = decompress(c);
         } catch (const Error& e) {
-          stop(e.what());
-          break;
+          warnings_.push_back(std::string(e.what()) + ": its messages are skipped, the chunks after it are read");
+          pos = data_pos + data_len;
+          continue;
         }
-        scanRecords(records.data(), records.size(), index);
+        if (const std::uint64_t end = scanRecords(records.data(), records.size(), index); end < c.size)
+          damagedChunk(c, end);
         visitChunk(index, first_message, records.data(), visit_types, visit, unvisited);
       }
     } else if (*op == kConnection) {
@@ -354,8 +359,8 @@ void RosBag::visitChunk(std::uint32_t index, std::size_t first, const std::uint8
   }
 }
 
-// The records of a decompressed chunk.
-void RosBag::scanRecords(const std::uint8_t* data, std::uint64_t size, std::uint32_t chunk) {
+// The records of a decompressed chunk; returns where the last whole one ends.
+std::uint64_t RosBag::scanRecords(const std::uint8_t* data, std::uint64_t size, std::uint32_t chunk) {
   std::uint64_t p = 0;
   while (p + 8 <= size) {
     const std::uint32_t hl = u32(data + p);
@@ -365,6 +370,16 @@ void RosBag::scanRecords(const std::uint8_t* data, std::uint64_t size, std::uint
     addRecord(Fields(data + p + 4, hl), data + p + 8 + hl, dl, chunk, p + 8 + hl);
     p += 8 + hl + dl;
   }
+  return p;
+}
+
+// A record inside a whole chunk whose lengths run past the chunk: the chunk's later records
+// cannot be found, the chunks after it can.
+void RosBag::damagedChunk(const Chunk& c, std::uint64_t at) {
+  warnings_.push_back(
+      fmt::format("{}: chunk at byte {}: a damaged record {} bytes into its records: the chunk's last {} "
+                  "bytes are skipped, the chunks after it are read",
+                  path_.string(), c.data_pos, at, c.size - at));
 }
 
 // A message (its place: `offset` in chunk `chunk`) or a connection (`payload` holds its

@@ -215,6 +215,54 @@ TEST(RosBag, ACutOffRecordingKeepsTheMessagesBeforeTheCut) {
   EXPECT_NE(bag->warnings()[0].find("cut off"), std::string::npos) << bag->warnings()[0];
 }
 
+TEST(RosBag, ADamagedChunkLosesOnlyItsOwnMessages) {
+  const auto full = RosBag::open(fixture("plain.bag"));
+  const fs::path dir = test::tempDir("rosbag_damaged");
+  // A message record's header length inside the second chunk made huge: the rest of that chunk
+  // cannot be found, the chunks after it are read. python's rosbag writes a message header's
+  // fields op, conn, time; the record begins 4 bytes before its first field's length.
+  std::string plain = test::readFile(fixture("plain.bag"));
+  const std::string op_message("\x04\x00\x00\x00op=\x02", 8);
+  const auto first_chunk = plain.find("compression=none");
+  const auto second_chunk = plain.find("compression=none", first_chunk + 1);
+  ASSERT_NE(second_chunk, std::string::npos);
+  const auto record = plain.find(op_message, second_chunk) - 4;
+  const std::uint32_t huge = 0x7fffffff;
+  std::memcpy(plain.data() + record, &huge, 4);
+  std::ofstream(dir / "damaged.bag", std::ios::binary).write(plain.data(), static_cast<std::streamsize>(plain.size()));
+  const auto bag = RosBag::open(dir / "damaged.bag");
+  ASSERT_EQ(bag->warnings().size(), 1u);
+  EXPECT_NE(bag->warnings()[0].find("a damaged record"), std::string::npos) << bag->warnings()[0];
+  EXPECT_NE(bag->warnings()[0].find("the chunks after it are read"), std::string::npos) << bag->warnings()[0];
+  EXPECT_LT(bag->messages().size(), full->messages().size());
+  EXPECT_GT(bag->messages().size(), full->messages().size() - 20);  // chunks of ~2 kB hold a few messages
+  // Every message read is one of the whole bag's, the same bytes.
+  std::size_t j = 0;
+  for (const auto& m : bag->messages()) {
+    auto same = [&](const RosBag::Message& f) {
+      return f.record_time == m.record_time &&
+             full->connection(f.connection).topic == bag->connection(m.connection).topic;
+    };
+    while (j < full->messages().size() && !same(full->messages()[j])) ++j;
+    ASSERT_LT(j, full->messages().size());
+    EXPECT_EQ(bag->read(m), full->read(full->messages()[j]));
+  }
+  EXPECT_EQ(bag->messages().back().record_time, full->messages().back().record_time);
+
+  // A bz2 chunk whose stream is corrupt (its CRC fails) is skipped; the others are read.
+  std::string bz2 = test::readFile(fixture("bz2.bag"));
+  const auto stream = bz2.find("BZh", bz2.find("compression=bz2"));
+  ASSERT_NE(stream, std::string::npos);
+  bz2[stream + 40] = static_cast<char>(bz2[stream + 40] ^ 0x55);
+  std::ofstream(dir / "corrupt.bag", std::ios::binary).write(bz2.data(), static_cast<std::streamsize>(bz2.size()));
+  const auto corrupt = RosBag::open(dir / "corrupt.bag");
+  ASSERT_EQ(corrupt->warnings().size(), 1u);
+  EXPECT_NE(corrupt->warnings()[0].find("bz2 data does not decompress"), std::string::npos) << corrupt->warnings()[0];
+  EXPECT_LT(corrupt->messages().size(), full->messages().size());
+  EXPECT_GT(corrupt->messages().size(), full->messages().size() - 20);
+  EXPECT_EQ(corrupt->messages().back().record_time, full->messages().back().record_time);
+}
+
 TEST(RosBag, WhatIsNotABagIsNamed) {
   const fs::path dir = test::tempDir("rosbag_bad");
   test::writeFile(dir / "text.bag", "hello, world\n");

@@ -46,9 +46,10 @@ class RosBag {
       std::function<void(const RosBag& bag, const Connection& c, const Message& m, const std::uint8_t* payload)>;
 
   /// Scans the bag. Throws mcvio::Error naming the file when it is not a bag of format 2.0, or
-  /// is damaged before its first message; damage after that (a recording cut off, a chunk that
-  /// does not decompress) ends the scan there with a warning (warnings()) and the messages
-  /// before it are kept. `visit` sees the messages whose connection's type is in
+  /// is damaged before its first message. Damage after that is a warning (warnings()) and
+  /// loses only what it must: a recording cut off is read to its last whole record; a chunk
+  /// that does not decompress, or the records after a damaged one inside a chunk, are skipped
+  /// and the chunks after them read. `visit` sees the messages whose connection's type is in
   /// `visit_types`; what it throws ends the scan and leaves open().
   static std::shared_ptr<const RosBag> open(const std::filesystem::path& path,
                                             const std::vector<std::string>& visit_types = {},
@@ -95,7 +96,8 @@ class RosBag {
   // records, or null for a plain chunk (read from the file).
   void visitChunk(std::uint32_t index, std::size_t first, const std::uint8_t* records,
                   const std::vector<std::string>& types, const Visitor& visit, std::size_t& unvisited);
-  void scanRecords(const std::uint8_t* data, std::uint64_t size, std::uint32_t chunk);
+  std::uint64_t scanRecords(const std::uint8_t* data, std::uint64_t size, std::uint32_t chunk);
+  void damagedChunk(const Chunk& c, std::uint64_t at);
   // `payload`: the record's data where the caller has it (a connection's must be given), else
   // null and `head` the first bytes of it.
   void addRecord(const Fields& f, const std::uint8_t* payload, std::uint64_t size, std::uint32_t chunk,
