@@ -414,35 +414,62 @@ void RosBag::addRecord(const Fields& f, const std::uint8_t* payload, std::uint64
 
 std::vector<std::uint8_t> RosBag::decompress(const Chunk& c) const {
   const auto stored = cache_->file.bytes(c.data_pos, c.data_size);
-  std::vector<std::uint8_t> out(c.size);
   const std::string where = fmt::format("{}: chunk at byte {}", path_.string(), c.data_pos);
+  // The output grows as the stream produces it, up to the size the chunk's header gives: a
+  // damaged header claiming a gigabyte over a few bytes costs what they decompress to.
+  std::vector<std::uint8_t> out(std::min<std::uint64_t>(c.size, 4 * stored.size() + (64u << 10)));
+  std::size_t produced = 0;
+  auto room = [&]() -> std::size_t {
+    if (produced == out.size() && out.size() < c.size) out.resize(std::min<std::uint64_t>(c.size, 2 * out.size()));
+    return out.size() - produced;
+  };
+  bool ended = false;
+  std::string why;
   if (c.compression == Chunk::Compression::Bz2) {
-    auto n = static_cast<unsigned int>(c.size);
-    const int rc = BZ2_bzBuffToBuffDecompress(reinterpret_cast<char*>(out.data()), &n,
-                                              const_cast<char*>(reinterpret_cast<const char*>(stored.data())),
-                                              static_cast<unsigned int>(stored.size()), 0, 0);
-    if (rc != BZ_OK || n != c.size)
-      throw Error(where, fmt::format("bz2 data does not decompress to the {} bytes its header gives (bzlib code {})",
-                                     c.size, rc));
+    bz_stream z{};
+    if (BZ2_bzDecompressInit(&z, 0, 0) != BZ_OK) throw Error(where, "no bzip2 stream");
+    z.next_in = const_cast<char*>(reinterpret_cast<const char*>(stored.data()));
+    z.avail_in = static_cast<unsigned int>(stored.size());
+    int rc = BZ_OK;
+    while (rc == BZ_OK) {
+      const std::size_t n = room();
+      if (n == 0) break;  // the header's size is reached and the stream goes on
+      z.next_out = reinterpret_cast<char*>(out.data() + produced);
+      z.avail_out = static_cast<unsigned int>(std::min<std::size_t>(n, 1u << 30));
+      rc = BZ2_bzDecompress(&z);
+      const std::size_t got = std::min<std::size_t>(n, 1u << 30) - z.avail_out;
+      produced += got;
+      if (rc == BZ_OK && got == 0 && z.avail_in == 0) break;  // the data ends before the stream
+    }
+    BZ2_bzDecompressEnd(&z);
+    ended = rc == BZ_STREAM_END;
+    if (rc != BZ_STREAM_END && rc != BZ_OK) why = fmt::format(" (bzlib code {})", rc);
   } else {
     LZ4F_dctx* ctx = nullptr;
     if (LZ4F_isError(LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION))) throw Error(where, "no lz4 context");
-    std::size_t in_pos = 0, out_pos = 0, rc = 1;
-    while (rc != 0 && in_pos < stored.size() && out_pos < out.size()) {
-      std::size_t in_n = stored.size() - in_pos, out_n = out.size() - out_pos;
-      rc = LZ4F_decompress(ctx, out.data() + out_pos, &out_n, stored.data() + in_pos, &in_n, nullptr);
-      if (LZ4F_isError(rc)) break;
+    std::size_t in_pos = 0, rc = 1;
+    while (in_pos < stored.size()) {
+      const std::size_t n = room();
+      if (n == 0) break;
+      std::size_t in_n = stored.size() - in_pos, out_n = n;
+      rc = LZ4F_decompress(ctx, out.data() + produced, &out_n, stored.data() + in_pos, &in_n, nullptr);
+      if (LZ4F_isError(rc)) {
+        why = std::string(" (") + LZ4F_getErrorName(rc) + ")";
+        break;
+      }
       in_pos += in_n;
-      out_pos += out_n;
+      produced += out_n;
+      if (rc == 0) {
+        ended = true;  // the frame is complete
+        break;
+      }
       if (in_n == 0 && out_n == 0) break;
     }
-    const bool failed = LZ4F_isError(rc);
-    const std::string why = failed ? LZ4F_getErrorName(rc) : "";
     LZ4F_freeDecompressionContext(ctx);
-    if (failed || out_pos != c.size)
-      throw Error(where, fmt::format("lz4 data does not decompress to the {} bytes its header gives{}", c.size,
-                                     failed ? " (" + why + ")" : ""));
   }
+  if (!ended || produced != c.size)
+    throw Error(where, fmt::format("{} data does not decompress to the {} bytes its header gives{}",
+                                   c.compression == Chunk::Compression::Bz2 ? "bz2" : "lz4", c.size, why));
   return out;
 }
 
