@@ -200,17 +200,20 @@ std::string EurocDataset::readBag(std::vector<ImageEntry>& entries) {
   const std::string imu_topic = config_.imu.topic.empty() ? "/imu0" : config_.imu.topic;
   const std::string imu_source = name + ", topic " + imu_topic;
   // The IMU's samples are decoded as the scan meets them (a compressed chunk is then
-  // decompressed once at opening); the images' stamps come from the heads the scan keeps.
-  ImuStream imu(imu_source, &config_.imu);
-  std::size_t imu_count = 0;
+  // decompressed once at opening), kept with their message's place, and checked in that
+  // order once the scan is done; the images' stamps come from the heads the scan keeps.
+  std::vector<std::pair<std::size_t, ImuSample>> samples;
   const auto bag = RosBag::open(
       mav0_, {"sensor_msgs/Imu"},
       [&](const RosBag& b, const RosBag::Connection& c, const RosBag::Message& m, const std::uint8_t* payload) {
         if (c.topic != imu_topic) return;
-        const std::string where = b.where(m);
-        imu.add(decodeRosImu(std::vector<std::uint8_t>(payload, payload + m.size), where), where,
-                "message " + std::to_string(imu_count++));
+        samples.emplace_back(static_cast<std::size_t>(&m - b.messages().data()),
+                             decodeRosImu(std::vector<std::uint8_t>(payload, payload + m.size), b.where(m)));
       });
+  std::stable_sort(samples.begin(), samples.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  ImuStream imu(imu_source, &config_.imu);
+  for (std::size_t k = 0; k < samples.size(); ++k)
+    imu.add(samples[k].second, bag->where(bag->messages()[samples[k].first]), "message " + std::to_string(k));
   for (const auto& w : bag->warnings()) warnings_.push_back(w);  // RosBag logged them
   // The connections on `topic`, checked to carry one of `types`; `key` is the config key that
   // names it, `defaulted` whether the topic is that key's default.

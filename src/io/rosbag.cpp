@@ -198,7 +198,7 @@ void RosBag::scan(const std::vector<std::string>& visit_types, const Visitor& vi
         fmt::format("{}: {} at byte {} of {}: the {} message(s) before it are read, the rest of the file is not", name,
                     why, pos, file_size_, messages_.size()));
   };
-  std::size_t unvisited = 0;
+  std::vector<std::size_t> unvisited;  // messages met before their connection's record
   while (pos < file_size_) {
     const std::size_t first_message = messages_.size();
     std::uint8_t len4[4];
@@ -329,16 +329,38 @@ void RosBag::scan(const std::vector<std::string>& visit_types, const Visitor& vi
     pos = data_pos + data_len;
   }
   if (!seen_header) throw Error(name, "not a ROS bag (no bag header record)");
-  if (unvisited > 0)
+  // Messages whose connection's record came after them (in the index at the end, when the
+  // chunk that held it was lost): visited now, out of their order.
+  std::size_t lost = 0;
+  if (visit) {
+    for (const std::size_t i : unvisited) {
+      const Message& m = messages_[i];
+      const auto c =
+          std::find_if(connections_.begin(), connections_.end(), [&](const auto& k) { return k.id == m.connection; });
+      if (c == connections_.end()) {
+        ++lost;
+        continue;
+      }
+      if (std::find(visit_types.begin(), visit_types.end(), c->type) == visit_types.end()) continue;
+      std::vector<std::uint8_t> bytes;
+      try {
+        bytes = read(m);
+      } catch (const Error&) {
+        ++lost;
+        continue;
+      }
+      visit(*this, *c, m, bytes.data());
+    }
+  }
+  if (lost > 0)
     warnings_.push_back(
-        fmt::format("{}: {} message(s) came before the record of their connection and were not read at "
-                    "opening (a damaged bag?)",
-                    name, unvisited));
+        fmt::format("{}: {} message(s) of no known connection, or unreadable, are left out", name, lost));
   for (const auto& w : warnings_) spdlog::warn("{}", w);
 }
 
 void RosBag::visitChunk(std::uint32_t index, std::size_t first, const std::uint8_t* records,
-                        const std::vector<std::string>& types, const Visitor& visit, std::size_t& unvisited) {
+                        const std::vector<std::string>& types, const Visitor& visit,
+                        std::vector<std::size_t>& unvisited) {
   if (!visit) return;
   std::vector<std::uint8_t> payload;
   for (std::size_t i = first; i < messages_.size(); ++i) {
@@ -346,7 +368,7 @@ void RosBag::visitChunk(std::uint32_t index, std::size_t first, const std::uint8
     const auto c =
         std::find_if(connections_.begin(), connections_.end(), [&](const auto& k) { return k.id == m.connection; });
     if (c == connections_.end()) {
-      ++unvisited;
+      unvisited.push_back(i);
       continue;
     }
     if (std::find(types.begin(), types.end(), c->type) == types.end()) continue;

@@ -261,6 +261,13 @@ TEST(RosBag, ADamagedChunkLosesOnlyItsOwnMessages) {
   EXPECT_LT(corrupt->messages().size(), full->messages().size());
   EXPECT_GT(corrupt->messages().size(), full->messages().size() - 20);
   EXPECT_EQ(corrupt->messages().back().record_time, full->messages().back().record_time);
+  // The lost chunk was the first: it held the connections' records, which the index at the
+  // end repeats. The dataset still has the IMU samples and images of every later chunk.
+  const EurocDataset ds = EurocDataset::open(dir / "corrupt.bag", bagConfig({""}));
+  EXPECT_GT(ds.imu().size(), 101u - 20u);
+  EXPECT_LT(ds.imu().size(), 101u);
+  EXPECT_GE(ds.frames().size(), static_cast<std::size_t>(kFrames - 1));
+  for (std::size_t i = 1; i < ds.imu().size(); ++i) ASSERT_GT(ds.imu()[i].t, ds.imu()[i - 1].t);
 }
 
 TEST(RosBag, WhatIsNotABagIsNamed) {

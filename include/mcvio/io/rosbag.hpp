@@ -38,9 +38,11 @@ class RosBag {
     std::array<std::uint8_t, 12> head{};
   };
 
-  /// Called by the scan for each message of the types asked for, in recorded order, with its
-  /// payload (m.size bytes) while its chunk is in memory: a compressed bag's messages needed at
-  /// opening (the IMU's) then cost no second decompression.
+  /// Called by the scan for each message of the types asked for, with its payload (m.size
+  /// bytes) while its chunk is in memory: a compressed bag's messages needed at opening (the
+  /// IMU's) then cost no second decompression. In recorded order, except for messages met
+  /// before their connection's record (a damaged bag whose index names it at the end), visited
+  /// when the scan ends.
   /// `bag` is the bag as far as it is scanned (where() works).
   using Visitor =
       std::function<void(const RosBag& bag, const Connection& c, const Message& m, const std::uint8_t* payload)>;
@@ -95,7 +97,7 @@ class RosBag {
   // The visits of chunk `index`'s messages from `first` on; `records` its decompressed
   // records, or null for a plain chunk (read from the file).
   void visitChunk(std::uint32_t index, std::size_t first, const std::uint8_t* records,
-                  const std::vector<std::string>& types, const Visitor& visit, std::size_t& unvisited);
+                  const std::vector<std::string>& types, const Visitor& visit, std::vector<std::size_t>& unvisited);
   std::uint64_t scanRecords(const std::uint8_t* data, std::uint64_t size, std::uint32_t chunk);
   void damagedChunk(const Chunk& c, std::uint64_t at);
   // `payload`: the record's data where the caller has it (a connection's must be given), else
