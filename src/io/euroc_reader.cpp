@@ -140,7 +140,10 @@ EurocDataset EurocDataset::open(const fs::path& dir, const Config& config, const
 
   ds.checkImuCoverage(imu_source);
   const fs::path gt = ds.mav0_ / "state_groundtruth_estimate0" / "data.csv";
-  if (!bag && fs::exists(gt)) ds.groundtruth_ = readEurocGroundTruth(gt);
+  if (!options.groundtruth.empty())
+    ds.groundtruth_ = readEurocGroundTruth(options.groundtruth);
+  else if (!bag && fs::exists(gt))
+    ds.groundtruth_ = readEurocGroundTruth(gt);
   return ds;
 }
 

@@ -94,6 +94,7 @@ std::string RunSummary::json() const {
   auto stat = [](const Summary& s) { return nlohmann::json{{"median", s.median}, {"p95", s.p95}, {"mean", s.mean}}; };
   nlohmann::json j;
   j["dataset"] = dataset;
+  if (!groundtruth.empty()) j["groundtruth"] = groundtruth;
   j["frontend"] = frontend;
   j["frontend_profile"] = frontend_profile.empty() ? nlohmann::json(nullptr) : nlohmann::json(frontend_profile);
   j["cameras"] = cameras;
@@ -497,11 +498,13 @@ RunSummary runPipeline(const PipelineOptions& o) {
   const Config cfg = configForDataset(o.dataset, o.config, o.config_set);
   EurocReaderOptions ro;
   ro.cameras = o.cameras;
+  ro.groundtruth = o.groundtruth;
   const EurocDataset ds = EurocDataset::open(o.dataset, cfg, ro);  // it logs its own warnings
   const std::vector<int> cams = ds.cameras();
 
   RunSummary summary;
   summary.dataset = fs::absolute(o.dataset).string();
+  if (!o.groundtruth.empty()) summary.groundtruth = fs::absolute(o.groundtruth).string();
   for (int c : cams) summary.cameras.push_back(cfg.cameras[static_cast<std::size_t>(c)].name);
 
   // The part of the sequence to run, with the faults applied.
@@ -528,7 +531,9 @@ RunSummary runPipeline(const PipelineOptions& o) {
   Estimator estimator(est_cfg, cams);
   const bool has_gt = ds.hasGroundTruth();
   if (o.init == "groundtruth") {
-    if (!has_gt) throw Error(o.dataset.string(), "--init groundtruth needs mav0/state_groundtruth_estimate0/data.csv");
+    if (!has_gt)
+      throw Error(o.dataset.string(),
+                  "--init groundtruth needs mav0/state_groundtruth_estimate0/data.csv, or --groundtruth FILE");
     estimator.setInitSource(groundTruthInitSource(ds.groundTruth()));
   } else if (o.init == "auto") {
     estimator.setInitSource(makeBuiltinInitSource(cfg, cams));

@@ -100,6 +100,8 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
   const Table timing = readTiming(run / "timing.csv");
 
   std::optional<fs::path> gt_path = groundtruth;
+  if (!gt_path && s.contains("groundtruth"))
+    gt_path = fs::path(s["groundtruth"].get<std::string>());  // run --groundtruth
   if (!gt_path && s.contains("dataset")) {
     const fs::path p = fs::path(s["dataset"].get<std::string>()) / "mav0" / "state_groundtruth_estimate0" / "data.csv";
     if (fs::exists(p)) gt_path = p;

@@ -247,6 +247,11 @@ TEST(Cli, ABagIsADatasetWithItsConfigNamed) {
   EXPECT_EQ(j["frames"], 6) << info.out;  // cam2's PNGs are stamped with cam0's images
   EXPECT_EQ(j["cameras"][1]["images_present"], 6) << info.out;
   EXPECT_TRUE(j["corrupt_images"].empty()) << info.out;  // every image decoded, of its calibrated size
+  // Ground truth from a file named: one that is not there is named.
+  const auto gt = run("run --dataset " + bag + " --config " + (dir / "rig.yaml").string() + " --groundtruth " +
+                      (dir / "absent.csv").string() + " --out " + (dir / "run").string());
+  EXPECT_EQ(gt.status, 1) << gt.out;
+  EXPECT_NE(gt.out.find("absent.csv: file not found"), std::string::npos) << gt.out;
   // A topic changed for one run, and a wrong one named with the bag's topics.
   const auto wrong = run("info --dataset " + bag + " --config " + (dir / "rig.yaml").string() +
                          " --set 'cameras[1].topic=/cam9/image_raw'");

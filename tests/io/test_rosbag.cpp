@@ -388,6 +388,24 @@ TEST(RosBagDataset, TopicsDefaultToEurocsAndAWrongOneListsTheBagsTopics) {
             (cam0Pixel(3, 4, 2) + 1) % 256);
 }
 
+TEST(RosBagDataset, GroundTruthComesFromTheFileNamed) {
+  const fs::path dir = test::tempDir("rosbag_gt");
+  std::string csv = "#timestamp,p_x,p_y,p_z,q_w,q_x,q_y,q_z,v_x,v_y,v_z,bw_x,bw_y,bw_z,ba_x,ba_y,ba_z\n";
+  for (int i = 0; i < 3; ++i)
+    csv += fmt::format("{},{},0,1,1,0,0,0,0.5,0,0,0,0,0,0,0,0\n", kT0 + i * 5000000LL, 0.0025 * i);
+  test::writeFile(dir / "gt.csv", csv);
+  EXPECT_FALSE(EurocDataset::open(fixture("plain.bag"), bagConfig({""})).hasGroundTruth());
+  EurocReaderOptions ro;
+  ro.groundtruth = dir / "gt.csv";
+  const EurocDataset ds = EurocDataset::open(fixture("plain.bag"), bagConfig({""}), ro);
+  ASSERT_EQ(ds.groundTruth().size(), 3u);
+  EXPECT_EQ(ds.groundTruth()[2].t, kT0 + 10000000LL);
+  EXPECT_DOUBLE_EQ(ds.groundTruth()[2].T_world_body.p().x(), 0.005);
+  ro.groundtruth = dir / "absent.csv";
+  EXPECT_NE(errorOf([&] { EurocDataset::open(fixture("plain.bag"), bagConfig({""}), ro); }).find("absent.csv"),
+            std::string::npos);
+}
+
 TEST(RosBagDataset, ImuStampsGoingBackwardsAreNamed) {
   const std::string e = errorOf([] { EurocDataset::open(fixture("imu_backwards.bag"), bagConfig({""})); });
   EXPECT_NE(e.find("imu_backwards.bag, topic /imu0, message recorded at t="), std::string::npos) << e;

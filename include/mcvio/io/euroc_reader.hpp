@@ -21,6 +21,9 @@ struct EurocReaderOptions {
   Duration sync_tolerance = fromMillis(2.0);
   /// Camera indices to read (into config.cameras); empty = all.
   std::vector<int> cameras;
+  /// Ground truth in EuRoC's state_groundtruth_estimate0 CSV to use instead of the folder's
+  /// own (a bag carries none); empty = the folder's, if it has one.
+  std::filesystem::path groundtruth;
 };
 
 class EurocDataset {

@@ -31,6 +31,7 @@ StreamFault parseStreamFault(const std::string& text, const Config& config);
 struct PipelineOptions {
   std::filesystem::path dataset;
   std::filesystem::path config;     ///< empty: the dataset's own (see configForDataset)
+  std::filesystem::path groundtruth;    ///< empty: the dataset's own (EurocReaderOptions::groundtruth)
   std::vector<std::string> config_set;  ///< "key.path=value" over the config (withSettings)
   std::filesystem::path out;        ///< output folder; empty = no files
   std::string frontend;             ///< empty = config's frontend.backend
@@ -45,6 +46,7 @@ struct PipelineOptions {
 
 struct RunSummary {
   std::string dataset;  ///< absolute path
+  std::string groundtruth;  ///< absolute path of the ground truth named by --groundtruth; empty if none
   std::string frontend;
   std::string frontend_profile;  ///< the cpu / cuda trackers' profile (accurate, fast); empty for other backends
   std::vector<std::string> cameras;
