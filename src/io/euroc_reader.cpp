@@ -36,17 +36,19 @@ namespace {
 class ImuStream {
  public:
   ImuStream(std::string source, const ImuConfig* limits) : source_(std::move(source)), limits_(limits) {}
-  // `where` names the sample (a file's line, a bag's message) in errors and warnings.
-  void add(const ImuSample& s, const std::string& where, const std::string& short_where) {
+  // `where()` names the sample (a file's line, a bag's message) in an error, `short_where()`
+  // in the warning of dropped samples; called only then, as a stream has many samples.
+  template <typename Where, typename ShortWhere>
+  void add(const ImuSample& s, const Where& where, const ShortWhere& short_where) {
     if ((!out_.empty() || !dropped_.empty()) && s.t <= prev_)
-      throw Error(where, "IMU timestamp " + formatSeconds(s.t) + " s is not after the previous sample's " +
-                             formatSeconds(prev_) + " s");
+      throw Error(where(), "IMU timestamp " + formatSeconds(s.t) + " s is not after the previous sample's " +
+                               formatSeconds(prev_) + " s");
     prev_ = s.t;
     // A glitch (a bit flip, a bus error) is one sample: dropped, its neighbours interpolate
     // across it; a run of them becomes an IMU gap, which the estimator answers with a reset.
     if (limits_) {
       if (std::string why = limits_->implausible(s.gyro, s.accel); !why.empty()) {
-        dropped_.push_back(short_where + " (" + why + ")");
+        dropped_.push_back(short_where() + " (" + why + ")");
         return;
       }
     }
@@ -83,7 +85,8 @@ std::vector<ImuSample> readEurocImu(const fs::path& csv, const ImuConfig* limits
     s.t = r.integer(0, "timestamp [ns]");
     s.gyro = Vec3(r.number(1, "w_x"), r.number(2, "w_y"), r.number(3, "w_z"));
     s.accel = Vec3(r.number(4, "a_x"), r.number(5, "a_y"), r.number(6, "a_z"));
-    stream.add(s, r.where(), "line " + std::to_string(r.line()));
+    stream.add(
+        s, [&] { return r.where(); }, [&] { return "line " + std::to_string(r.line()); });
   }
   return stream.finish(warning);
 }
@@ -216,7 +219,9 @@ std::string EurocDataset::readBag(std::vector<ImageEntry>& entries) {
   std::stable_sort(samples.begin(), samples.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
   ImuStream imu(imu_source, &config_.imu);
   for (std::size_t k = 0; k < samples.size(); ++k)
-    imu.add(samples[k].second, bag->where(bag->messages()[samples[k].first]), "message " + std::to_string(k));
+    imu.add(
+        samples[k].second, [&] { return bag->where(bag->messages()[samples[k].first]); },
+        [&] { return "message " + std::to_string(k); });
   for (const auto& w : bag->warnings()) warnings_.push_back(w);  // RosBag logged them
   // The connections on `topic`, checked to carry one of `types`; `key` is the config key that
   // names it, `defaulted` whether the topic is that key's default.
