@@ -9,9 +9,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const auto bag = mcvio::RosBag::open(path);
     for (const auto& m : bag->messages()) {
       if (m.size > size * 64 + (1u << 20)) mcvio::fuzz::finding("a message far larger than the bag");
-      std::string type;
-      for (const auto& c : bag->connections())
-        if (c.id == m.connection) type = c.type;
+      const auto* c = bag->findConnection(m.connection);
+      const std::string type = c ? c->type : "";
       mcvio::fuzz::expectOnlyMcvioErrors([&] {
         const auto bytes = bag->read(m);
         if (bytes.size() != m.size) mcvio::fuzz::finding("read() gave another size than the scan found");

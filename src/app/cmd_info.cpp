@@ -35,16 +35,11 @@ int bagTopics(const InfoArgs& a) {
     Timestamp first = 0, last = 0;
   };
   std::map<std::string, Topic> topics;
-  std::map<std::uint32_t, std::string> topic_of;
-  for (const auto& c : bag->connections()) {
-    topics[c.topic].type = c.type;
-    topic_of[c.id] = c.topic;
-  }
+  for (const auto& c : bag->connections()) topics[c.topic].type = c.type;
   for (const auto& m : bag->messages()) {
     // A message whose connection record was lost with a damaged chunk has no topic.
-    const auto it = topic_of.find(m.connection);
-    Topic& t =
-        topics[it != topic_of.end() ? it->second : "(connection " + std::to_string(m.connection) + ", no record)"];
+    const RosBag::Connection* c = bag->findConnection(m.connection);
+    Topic& t = topics[c ? c->topic : "(connection " + std::to_string(m.connection) + ", no record)"];
     if (t.messages++ == 0) t.first = m.record_time;
     t.last = m.record_time;
   }

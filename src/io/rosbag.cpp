@@ -160,9 +160,14 @@ std::shared_ptr<const RosBag> RosBag::open(const fs::path& path, const std::vect
   return bag;
 }
 
-const RosBag::Connection& RosBag::connection(std::uint32_t id) const {
+const RosBag::Connection* RosBag::findConnection(std::uint32_t id) const {
   for (const auto& c : connections_)
-    if (c.id == id) return c;
+    if (c.id == id) return &c;
+  return nullptr;
+}
+
+const RosBag::Connection& RosBag::connection(std::uint32_t id) const {
+  if (const Connection* c = findConnection(id)) return *c;
   throw Error(path_.string(), "no connection " + std::to_string(id));
 }
 
@@ -174,10 +179,9 @@ std::vector<std::uint32_t> RosBag::connectionsOn(const std::string& topic) const
 }
 
 std::string RosBag::where(const Message& m) const {
-  std::string topic = "?";
-  for (const auto& c : connections_)
-    if (c.id == m.connection) topic = c.topic;
-  return fmt::format("{}, topic {}, message recorded at t={} s", path_.string(), topic, formatSeconds(m.record_time));
+  const Connection* c = findConnection(m.connection);
+  return fmt::format("{}, topic {}, message recorded at t={} s", path_.string(), c ? c->topic : "?",
+                     formatSeconds(m.record_time));
 }
 
 void RosBag::scan(const std::vector<std::string>& visit_types, const Visitor& visit) {
@@ -272,7 +276,7 @@ void RosBag::scan(const std::vector<std::string>& visit_types, const Visitor& vi
           p += 8 + hl + dl;
         }
         if (complete && p < c.size) damagedChunk(c, p);
-        visitChunk(index, first_message, nullptr, visit_types, visit, unvisited);
+        visitChunk(first_message, nullptr, visit_types, visit, unvisited);
         if (!complete) {
           pos = data_pos;
           stop("the file ends inside a chunk (a recording cut off?)");
@@ -299,7 +303,7 @@ void RosBag::scan(const std::vector<std::string>& visit_types, const Visitor& vi
         }
         if (const std::uint64_t end = scanRecords(records.data(), records.size(), index); end < c.size)
           damagedChunk(c, end);
-        visitChunk(index, first_message, records.data(), visit_types, visit, unvisited);
+        visitChunk(first_message, records.data(), visit_types, visit, unvisited);
       }
     } else if (*op == kConnection) {
       if (!complete) {
@@ -320,7 +324,7 @@ void RosBag::scan(const std::vector<std::string>& visit_types, const Visitor& vi
       chunks_.push_back(c);
       const auto head = file.bytes(data_pos, std::min<std::uint64_t>(data_len, 12));
       addRecord(f, nullptr, data_len, index, 8 + header_len, head.data());
-      visitChunk(index, first_message, nullptr, visit_types, visit, unvisited);
+      visitChunk(first_message, nullptr, visit_types, visit, unvisited);
     } else if (!complete) {
       stop("the file ends inside a record (a recording cut off?)");
       break;
@@ -335,9 +339,8 @@ void RosBag::scan(const std::vector<std::string>& visit_types, const Visitor& vi
   if (visit) {
     for (const std::size_t i : unvisited) {
       const Message& m = messages_[i];
-      const auto c =
-          std::find_if(connections_.begin(), connections_.end(), [&](const auto& k) { return k.id == m.connection; });
-      if (c == connections_.end()) {
+      const Connection* c = findConnection(m.connection);
+      if (!c) {
         ++lost;
         continue;
       }
@@ -358,26 +361,20 @@ void RosBag::scan(const std::vector<std::string>& visit_types, const Visitor& vi
   for (const auto& w : warnings_) spdlog::warn("{}", w);
 }
 
-void RosBag::visitChunk(std::uint32_t index, std::size_t first, const std::uint8_t* records,
-                        const std::vector<std::string>& types, const Visitor& visit,
-                        std::vector<std::size_t>& unvisited) {
+void RosBag::visitChunk(std::size_t first, const std::uint8_t* records, const std::vector<std::string>& types,
+                        const Visitor& visit, std::vector<std::size_t>& unvisited) {
   if (!visit) return;
   std::vector<std::uint8_t> payload;
   for (std::size_t i = first; i < messages_.size(); ++i) {
     const Message& m = messages_[i];
-    const auto c =
-        std::find_if(connections_.begin(), connections_.end(), [&](const auto& k) { return k.id == m.connection; });
-    if (c == connections_.end()) {
+    const Connection* c = findConnection(m.connection);
+    if (!c) {
       unvisited.push_back(i);
       continue;
     }
     if (std::find(types.begin(), types.end(), c->type) == types.end()) continue;
-    const std::uint8_t* p = records ? records + m.offset : nullptr;
-    if (!p) {
-      payload = cache_->file.bytes(chunks_[index].data_pos + m.offset, m.size);
-      p = payload.data();
-    }
-    visit(*this, *c, m, p);
+    if (!records) payload = read(m);  // a plain chunk's payload is on disk
+    visit(*this, *c, m, records ? records + m.offset : payload.data());
   }
 }
 
@@ -422,8 +419,7 @@ void RosBag::addRecord(const Fields& f, const std::uint8_t* payload, std::uint64
     const auto conn = f.u32Field("conn");
     const auto topic = f.get("topic");
     const Fields d(payload, static_cast<std::uint32_t>(size));
-    if (conn && topic &&
-        std::none_of(connections_.begin(), connections_.end(), [&](const auto& c) { return c.id == *conn; })) {
+    if (conn && topic && !findConnection(*conn)) {
       Connection c;
       c.id = *conn;
       c.topic = std::string(*topic);

@@ -62,6 +62,9 @@ class RosBag {
   /// Every message, in the order recorded.
   const std::vector<Message>& messages() const { return messages_; }
   const std::vector<std::string>& warnings() const { return warnings_; }
+  /// The connection with this id, or null when the scan met no record of it (one lost with a
+  /// damaged chunk).
+  const Connection* findConnection(std::uint32_t id) const;
   /// The connection with this id; throws if there is none.
   const Connection& connection(std::uint32_t id) const;
   /// Ids of the connections on `topic` (a bag may hold several, one per publisher).
@@ -94,10 +97,10 @@ class RosBag {
   std::shared_ptr<Cache> cache_;
 
   void scan(const std::vector<std::string>& visit_types, const Visitor& visit);
-  // The visits of chunk `index`'s messages from `first` on; `records` its decompressed
-  // records, or null for a plain chunk (read from the file).
-  void visitChunk(std::uint32_t index, std::size_t first, const std::uint8_t* records,
-                  const std::vector<std::string>& types, const Visitor& visit, std::vector<std::size_t>& unvisited);
+  // The visits of the messages of the chunk just scanned, from `first` on; `records` its
+  // decompressed records, or null for a plain chunk (read from the file).
+  void visitChunk(std::size_t first, const std::uint8_t* records, const std::vector<std::string>& types,
+                  const Visitor& visit, std::vector<std::size_t>& unvisited);
   std::uint64_t scanRecords(const std::uint8_t* data, std::uint64_t size, std::uint32_t chunk);
   void damagedChunk(const Chunk& c, std::uint64_t at);
   // `payload`: the record's data where the caller has it (a connection's must be given), else
