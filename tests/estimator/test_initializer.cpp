@@ -95,8 +95,9 @@ namespace {
 
 // Runs the initializer frame by frame on synthetic tracks; returns the result and its time.
 // The frames of the first `dark_s` seconds from the start carry no features (a lens cap).
+// The initializer from start_s on, for budget_s of data (after dark_s without features).
 std::optional<std::pair<Initialization, double>> initialise(const test::SyntheticVio& data, std::vector<int> cams,
-                                                            double start_s, double dark_s = 0) {
+                                                            double start_s, double dark_s = 0, double budget_s = 4.0) {
   Initializer init(data.config, cams);
   std::deque<ImuSample> imu;
   std::size_t i = 0;
@@ -115,7 +116,7 @@ std::optional<std::pair<Initialization, double>> initialise(const test::Syntheti
         if (f.t < t0 + fromSeconds(dark_s)) sub.cameras.back().features.clear();
       }
     if (auto r = init.addFrame(f.t, sub, imu)) return std::make_pair(*r, toSeconds(f.t - t0));
-    if (toSeconds(f.t - t0) > 4.0 + dark_s) break;
+    if (toSeconds(f.t - t0) > budget_s + dark_s) break;
   }
   return std::nullopt;
 }
@@ -440,7 +441,7 @@ TEST(Initializer, AnImuShakenBeyondItsDatasheetWaitsForTheLongerWindow) {
   // The same tracks, the IMU's white noise 10 times the configured density (a drone's rotors;
   // the V1_01 flight shows 30-70 times its datasheet's). With the datasheet's noise the window
   // spans min_window_span_s (1 s) and a little more (1.55 s); shaken, the start waits until it
-  // spans min_window_span_vibrating_s (2 s) — the meter sees the samples' noise within their
+  // spans min_window_span_vibrating_s (2.5 s) — the meter sees the samples' noise within their
   // first half second — and is still right. Set to 1 s, the shaken IMU starts as early as
   // before.
   test::SyntheticVioOptions o;
@@ -454,9 +455,9 @@ TEST(Initializer, AnImuShakenBeyondItsDatasheetWaitsForTheLongerWindow) {
   EXPECT_LT(windowSpan(a->first), 1.9);
   const auto b = initialise(shaken, {0, 1}, 1.0);
   ASSERT_TRUE(b);
-  ASSERT_DOUBLE_EQ(shaken.config.initializer.min_window_span_vibrating_s, 2.0);
-  EXPECT_GE(windowSpan(b->first), 2.0);
-  EXPECT_GE(b->second, 2.0);
+  ASSERT_DOUBLE_EQ(shaken.config.initializer.min_window_span_vibrating_s, 2.5);
+  EXPECT_GE(windowSpan(b->first), 2.5);
+  EXPECT_GE(b->second, 2.5);
   EXPECT_NEAR(windowScale(shaken, b->first), 1.0, 0.05);
   EXPECT_LT(gravityErrorDeg(shaken, b->first.state), 1.5);
   shaken.config.initializer.min_window_span_vibrating_s = 1.0;
@@ -525,14 +526,16 @@ TEST(Initializer, AWrongFloorHeightIsOutvotedWhereTheImuSeesTheScale) {
   EXPECT_NEAR(windowScale(data, r->first), 1.0, 0.05) << "start " << start;
 }
 
-TEST(Initializer, OnTheRealV101ImuAStartInFlightWaitsForTwoSecondsAndIsRight) {
+TEST(Initializer, OnTheRealV101ImuAStartInFlightWaitsForTheLongerWindowAndIsRight) {
   // Synthetic tracks (0.5 px, correlated along a track as a tracker's) over the real IMU of
   // EuRoC V1_01, whose rotors shake it 25-60 times beyond its datasheet (the meter reads 0.05-0.12
   // m/s^2/sqrt(Hz) here, the datasheet 0.002); cam0 alone, started
   // every 3 s from 6 to 63 s of the flight. The meter sees the shaking, and every window spans
-  // 2 s: 18 of 20 starts correct (scale within 10 %, gravity within 3 deg), the scale at most
-  // 13.2 % off. With 1 s windows, as before: 17, the worst 22.7 % off. Over seeds 1-6: 18-20
-  // against 15-18 correct (113 against 101 of 120), the worst 8.7-13.9 % against 19.0-22.7 %.
+  // 2.5 s: 19 of 20 starts correct (scale within 10 %, gravity within 3 deg), the scale at most
+  // 10.4 % off. With 1 s windows: 17, the worst 22.7 % off. Over seeds 1-6, 2.5 s / 2 s / 1 s
+  // windows: 113 / 113 / 101 of 120 correct, the worst 9.9-15.8 % / 8.7-13.9 % / 19.0-22.7 %
+  // (3 s: 101, 15.1-18.9 %; docs/benchmarks.md, where the rendered flight through the whole
+  // system chose 2.5 s).
   MCVIO_REQUIRE_SHARED(gt_file, "euroc/V1_01_micro/mav0/state_groundtruth_estimate0/data.csv");
   test::SyntheticVioOptions o;
   o.scenario = "euroc-v101-real-imu";
@@ -542,7 +545,8 @@ TEST(Initializer, OnTheRealV101ImuAStartInFlightWaitsForTwoSecondsAndIsRight) {
   int initialised = 0, correct = 0;
   double worst_scale = 0, shortest_window = 1e9;
   for (double start = 6; start <= 63; start += 3) {
-    const auto r = initialise(data, {0}, start);
+    // 5 s: the start at 9 s needs 4.3 s before its window has the parallax and the span.
+    const auto r = initialise(data, {0}, start, 0, 5.0);
     if (!r || r->first.history.empty()) continue;
     ++initialised;
     const double scale = std::abs(windowScale(data, r->first) - 1);

@@ -84,7 +84,7 @@ struct InitializerOptions {
   double min_window_span_s = 1.0;      ///< time the aligned frames must span: scale comes from accelerations
   /// The same where the IMU's samples show 1.5 times the configured accelerometer noise or
   /// more (ImuNoiseMeter: a drone's rotors), whose integrations need a longer window.
-  double min_window_span_vibrating_s = 2.0;
+  double min_window_span_vibrating_s = 2.5;
   double static_window_s = 1.0;         ///< how long the rig must have been at rest
   double static_max_pixel_motion = 1.0; ///< mean rotation-compensated image motion over that time [px]
 };
