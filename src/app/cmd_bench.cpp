@@ -32,7 +32,7 @@ namespace mcvio::app {
 namespace {
 
 struct BenchArgs {
-  std::string dataset, config, frontend = "cpu,opencv", gyro_bias = "auto";
+  std::string dataset, config, groundtruth, frontend = "cpu,opencv", gyro_bias = "auto";
   std::vector<std::string> set;
   std::vector<int> cameras;
   int max_features = 0, frames = 0, warmup = 5;
@@ -243,11 +243,13 @@ int runBenchFrontend(const BenchArgs& a) {
   if (a.max_features > 0) cfg.frontend.max_features = a.max_features;
   EurocReaderOptions ro;
   ro.cameras = a.cameras;
+  ro.groundtruth = a.groundtruth;
   const EurocDataset ds = EurocDataset::open(a.dataset, cfg, ro);
   BenchArgs args = a;
   if (args.gyro_bias == "auto") args.gyro_bias = ds.hasGroundTruth() ? "groundtruth" : "none";
   if (args.gyro_bias == "groundtruth" && !ds.hasGroundTruth())
-    throw Error("--gyro-bias", "groundtruth needs the dataset's state_groundtruth_estimate0/data.csv, which " + a.dataset + " lacks");
+    throw Error("--gyro-bias", "groundtruth needs the dataset's state_groundtruth_estimate0/data.csv, which " +
+                                   a.dataset + " lacks (or --groundtruth FILE)");
   std::vector<std::string> backends;
   std::stringstream ss(a.frontend);
   for (std::string b; std::getline(ss, b, ',');) backends.push_back(b);
@@ -324,7 +326,7 @@ int runBenchFrontend(const BenchArgs& a) {
 }
 
 struct BackendArgs {
-  std::string dataset, config, frontend = "cpu";
+  std::string dataset, config, groundtruth, frontend = "cpu";
   std::vector<std::string> set;
   int windows = 5;
   double window_s = 30.0;
@@ -335,6 +337,7 @@ int runBenchBackendCmd(const BackendArgs& a) {
   BackendBenchOptions o;
   o.dataset = a.dataset;
   o.config = a.config;
+  o.groundtruth = a.groundtruth;
   o.config_set = a.set;
   o.frontend = a.frontend;
   o.windows = a.windows;
@@ -377,6 +380,9 @@ void addBenchCommand(CLI::App& app, Commands& commands) {
   CLI::App* fe = bench->add_subcommand("frontend", "The front-end alone: time per frame per camera, tracking quality");
   fe->add_option("--dataset", args->dataset, "dataset folder, or a ROS bag (with --config)")->required();
   fe->add_option("--config", args->config, "config (default: DATASET/mcvio.yaml or its sensor.yaml files)");
+  fe->add_option("--groundtruth", args->groundtruth,
+                 "ground truth, EuRoC's state_groundtruth_estimate0 CSV, for --gyro-bias (default: the dataset's; a "
+                 "bag has none)");
   addSetOption(fe, args->set);
   fe->add_option("--frontend", args->frontend, "backend(s), comma-separated: cpu, opencv, cuda, groundtruth (simulated data); cpu:fast / cuda:fast for the fast profile")
       ->capture_default_str();
@@ -394,8 +400,12 @@ void addBenchCommand(CLI::App& app, Commands& commands) {
 
   auto bargs = std::make_shared<BackendArgs>();
   CLI::App* be = bench->add_subcommand("backend", "The back-end experiment: ATE over windows for all cameras, each alone, and true tracks");
-  be->add_option("--dataset", bargs->dataset, "dataset folder with ground truth")->required();
+  be->add_option("--dataset", bargs->dataset,
+                 "dataset folder with ground truth, or a ROS bag with --config and --groundtruth")
+      ->required();
   be->add_option("--config", bargs->config, "config (default: DATASET/mcvio.yaml or its sensor.yaml files)");
+  be->add_option("--groundtruth", bargs->groundtruth,
+                 "ground truth, EuRoC's state_groundtruth_estimate0 CSV (default: the dataset's; a bag has none)");
   addSetOption(be, bargs->set);
   be->add_option("--frontend", bargs->frontend, "front-end for the camera subsets: cpu, opencv, cuda; cpu:fast / cuda:fast for the fast profile")->capture_default_str();
   be->add_option("--windows", bargs->windows, "evenly spaced windows, each from a ground-truth start")->capture_default_str()->check(positive());

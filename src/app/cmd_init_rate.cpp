@@ -14,7 +14,7 @@ namespace mcvio::app {
 namespace {
 
 struct InitRateArgs {
-  std::string dataset, config, cameras = "", frontend = "cpu";
+  std::string dataset, config, groundtruth, cameras = "", frontend = "cpu";
   std::vector<std::string> set;
   int starts = 30;
   double timeout = 4.0, excited_accel = 0.2;
@@ -25,6 +25,7 @@ int runInitRateCmd(const InitRateArgs& a) {
   InitRateOptions o;
   o.dataset = a.dataset;
   o.config = a.config;
+  o.groundtruth = a.groundtruth;
   o.config_set = a.set;
   o.frontend = a.frontend;
   o.starts = a.starts;
@@ -78,6 +79,8 @@ void addInitRateCommand(CLI::App& app, Commands& commands) {
   CLI::App* sub = app.add_subcommand("init-rate", "Initialisation success rate from evenly spaced starts, per camera subset");
   sub->add_option("--dataset", args->dataset, "dataset folder, or a ROS bag (with --config)")->required();
   sub->add_option("--config", args->config, "mcvio config (default: the dataset's)");
+  sub->add_option("--groundtruth", args->groundtruth,
+                  "ground truth, EuRoC's state_groundtruth_estimate0 CSV (default: the dataset's; a bag has none)");
   addSetOption(sub, args->set);
   sub->add_option("--cameras", args->cameras, "subsets, comma-separated: all, or a camera index/name (default: each alone, then all)");
   sub->add_option("--starts", args->starts, "evenly spaced starts")->capture_default_str()->check(positive());

@@ -28,8 +28,12 @@ BackendBenchResult runBackendBench(const BackendBenchOptions& o) {
   if (o.windows < 1) throw Error("--windows", "must be at least 1");
   if (!(o.window_s > 0)) throw Error("--window", "must be positive");
   const Config cfg = configForDataset(o.dataset, o.config, o.config_set);
-  const EurocDataset ds = EurocDataset::open(o.dataset, cfg);
-  if (!ds.hasGroundTruth()) throw Error(o.dataset.string(), "bench backend needs ground truth (mav0/state_groundtruth_estimate0)");
+  EurocReaderOptions ro;
+  ro.groundtruth = o.groundtruth;
+  const EurocDataset ds = EurocDataset::open(o.dataset, cfg, ro);
+  if (!ds.hasGroundTruth())
+    throw Error(o.dataset.string(),
+                "bench backend needs ground truth (mav0/state_groundtruth_estimate0, or --groundtruth FILE)");
   if (ds.frames().empty()) throw Error(o.dataset.string(), "no frames");
   const double length = toSeconds(ds.frames().back().t - ds.frames().front().t);
   if (length < o.window_s)
@@ -56,7 +60,9 @@ BackendBenchResult runBackendBench(const BackendBenchOptions& o) {
   subset(all_name, o.frontend, all);
   if (all.size() > 1)
     for (int c : all) subset(cfg.cameras.at(static_cast<std::size_t>(c)).name, o.frontend, {c});
-  if (o.true_tracks) {
+  if (o.true_tracks && isRosBagPath(o.dataset)) {
+    r.true_tracks_skipped = "a bag carries no range images (the true-track subset needs a simulated folder)";
+  } else if (o.true_tracks) {
     // The groundtruth front-end needs the simulator's map and every camera's range images.
     std::string missing;
     if (!std::filesystem::exists(o.dataset / "map.ply")) missing = (o.dataset / "map.ply").string();
@@ -78,6 +84,7 @@ BackendBenchResult runBackendBench(const BackendBenchOptions& o) {
       p.dataset = o.dataset;
       p.config = o.config;
       p.config_set = o.config_set;
+      p.groundtruth = o.groundtruth;
       p.frontend = s.frontend;
       p.cameras = s.cameras;
       p.init = "groundtruth";

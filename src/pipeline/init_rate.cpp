@@ -66,7 +66,9 @@ double trueMotionAccel(const std::vector<GroundTruthState>& gt, Timestamp t0, Ti
 InitRateResult runInitRate(const InitRateOptions& o) {
   Config cfg = configForDataset(o.dataset, o.config, o.config_set);
   cfg.estimator = offlineOptions(cfg.estimator);  // the same verdicts on any machine, under any load
-  const EurocDataset ds = EurocDataset::open(o.dataset, cfg);
+  EurocReaderOptions ro;
+  ro.groundtruth = o.groundtruth;
+  const EurocDataset ds = EurocDataset::open(o.dataset, cfg, ro);
   const std::vector<int> all = ds.cameras();
   if (o.starts < 1) throw Error("--starts", "must be at least 1");
   if (!(o.timeout_s > 0)) throw Error("--timeout", "must be positive");

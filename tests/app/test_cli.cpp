@@ -252,6 +252,12 @@ TEST(Cli, ABagIsADatasetWithItsConfigNamed) {
                       (dir / "absent.csv").string() + " --out " + (dir / "run").string());
   EXPECT_EQ(gt.status, 1) << gt.out;
   EXPECT_NE(gt.out.find("absent.csv: file not found"), std::string::npos) << gt.out;
+  for (const char* cmd : {"init-rate", "bench backend", "bench frontend"}) {
+    const auto other = run(std::string(cmd) + " --dataset " + bag + " --config " + (dir / "rig.yaml").string() +
+                           " --groundtruth " + (dir / "absent.csv").string());
+    EXPECT_EQ(other.status, 1) << cmd << ": " << other.out;
+    EXPECT_NE(other.out.find("absent.csv: file not found"), std::string::npos) << cmd << ": " << other.out;
+  }
   // A topic changed for one run, and a wrong one named with the bag's topics.
   const auto wrong = run("info --dataset " + bag + " --config " + (dir / "rig.yaml").string() +
                          " --set 'cameras[1].topic=/cam9/image_raw'");

@@ -577,6 +577,55 @@ TEST(InitRate, TheStandingRealRigIsNotExcitedAndStartsStatic) {
   }
 }
 
+TEST(InitRate, AndBenchBackendTakeTheGroundTruthFromAFileNamed) {
+  // A dataset without its own ground truth (as a bag): V1_01's frames and IMU linked into a
+  // folder without state_groundtruth_estimate0. init-rate then judges nothing, bench backend
+  // refuses and says how to give it; with --groundtruth naming the original's CSV, both give
+  // exactly what they give on the original folder.
+  MCVIO_REQUIRE_SHARED(dir, "euroc/V1_01_micro");
+  const auto bare = test::tempDir("gt_named");
+  std::filesystem::create_directories(bare / "mav0");
+  for (const char* sub : {"cam0", "cam1", "imu0"})
+    std::filesystem::create_directory_symlink(std::filesystem::absolute(dir / "mav0" / sub), bare / "mav0" / sub);
+  const auto gt = dir / "mav0" / "state_groundtruth_estimate0" / "data.csv";
+  InitRateOptions o;
+  o.subsets = {{0}};
+  o.starts = 2;
+  o.dataset = dir;
+  const InitRateResult original = runInitRate(o);
+  o.dataset = bare;
+  const InitRateResult without = runInitRate(o);
+  EXPECT_FALSE(without.has_groundtruth);
+  EXPECT_EQ(without.subsets.at(0).runs.at(0).gravity_error_deg, -1.0);
+  o.groundtruth = gt;
+  const InitRateResult named = runInitRate(o);
+  ASSERT_TRUE(named.has_groundtruth);
+  EXPECT_EQ(named.json(), original.json());
+
+  BackendBenchOptions b;
+  b.windows = 1;
+  b.window_s = 4.0;
+  b.dataset = bare;
+  try {
+    runBackendBench(b);
+    ADD_FAILURE() << "bench backend ran without ground truth";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--groundtruth FILE"), std::string::npos) << e.what();
+  }
+  b.groundtruth = gt;
+  const BackendBenchResult with_file = runBackendBench(b);
+  b.dataset = dir;
+  b.groundtruth.clear();
+  const BackendBenchResult own = runBackendBench(b);
+  ASSERT_EQ(with_file.subsets.size(), own.subsets.size());
+  for (std::size_t k = 0; k < own.subsets.size(); ++k) {
+    ASSERT_EQ(with_file.subsets[k].ate_m.size(), 1u);
+    EXPECT_TRUE(std::isfinite(with_file.subsets[k].ate_m[0])) << own.subsets[k].name;
+    EXPECT_EQ(with_file.subsets[k].ate_m[0], own.subsets[k].ate_m[0]) << own.subsets[k].name;
+  }
+  std::filesystem::remove_all(bare);
+}
+
 TEST(Pipeline, BuiltInInitialisationOnTheSimulatedSequence) {
   auto o = options("run_auto_init");
   o.init = "auto";

@@ -20,6 +20,7 @@ namespace mcvio {
 
 struct BackendBenchOptions {
   std::filesystem::path dataset, config;
+  std::filesystem::path groundtruth;    ///< empty: the dataset's own (EurocReaderOptions::groundtruth)
   std::vector<std::string> config_set;  ///< "key.path=value" over the config (withSettings)
   std::string frontend = "cpu";
   int windows = 5;

@@ -19,6 +19,7 @@ namespace mcvio {
 
 struct InitRateOptions {
   std::filesystem::path dataset, config;
+  std::filesystem::path groundtruth;    ///< empty: the dataset's own (EurocReaderOptions::groundtruth)
   std::vector<std::string> config_set;  ///< "key.path=value" over the config (withSettings)
   std::string frontend = "cpu";
   std::vector<std::vector<int>> subsets;  ///< camera index sets; empty = each alone, then all
