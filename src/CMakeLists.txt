@@ -5,7 +5,7 @@ add_library(mcvio_core
   core/geometry.cpp
   core/sensor.cpp
   core/thread_pool.cpp)
-target_include_directories(mcvio_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_include_directories(mcvio_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(mcvio_core PUBLIC Eigen3::Eigen Threads::Threads)
 
 add_library(mcvio_camera camera/camera_model.cpp)
@@ -69,7 +69,7 @@ target_link_libraries(mcvio_eval PUBLIC mcvio_io PRIVATE fmt::fmt)
 add_library(mcvio_report report/svg_plot.cpp report/report.cpp)
 target_link_libraries(mcvio_report PUBLIC mcvio_eval PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
 
-add_library(mcvio_pipeline pipeline/pipeline.cpp pipeline/init_rate.cpp pipeline/backend_bench.cpp)
+add_library(mcvio_pipeline pipeline/pipeline.cpp pipeline/odometry.cpp pipeline/init_rate.cpp pipeline/backend_bench.cpp)
 target_link_libraries(mcvio_pipeline PUBLIC mcvio_estimator mcvio_frontend mcvio_eval
   PRIVATE spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
 

@@ -40,5 +40,15 @@ add_test(NAME e2e_dataset_render
 add_test(NAME e2e_dataset_remove COMMAND ${CMAKE_COMMAND} -E rm -rf ${MCVIO_E2E_DATASET})
 set_tests_properties(e2e_dataset_render PROPERTIES FIXTURES_SETUP e2e_dataset LABELS e2e)
 set_tests_properties(e2e_dataset_remove PROPERTIES FIXTURES_CLEANUP e2e_dataset LABELS e2e)
+# The embedding example on the same sequence: 13 s at 20 Hz, initialised within 3 s, prints
+# more than 200 poses, every line of stdout one (8 fields).
+add_test(NAME example_odometry_live
+  COMMAND sh -c "'$<TARGET_FILE:odometry_live>' '${MCVIO_E2E_DATASET}' > example_odometry_live.tum && n=$(awk 'NF == 8' example_odometry_live.tum | wc -l) && echo \"$n poses\" && test \"$n\" -gt 200 && test \"$n\" -eq $(wc -l < example_odometry_live.tum)")
+set_tests_properties(example_odometry_live PROPERTIES FIXTURES_REQUIRED e2e_dataset LABELS e2e)
+# The same example built by a project of its own against `cmake --install`'s package.
+add_test(NAME install_consumer
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install/check.sh ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/install-check
+          ${MCVIO_E2E_DATASET} ${CMAKE_CXX_COMPILER})
+set_tests_properties(install_consumer PROPERTIES FIXTURES_REQUIRED e2e_dataset LABELS e2e)
 mcvio_add_test(test_pipeline SOURCES pipeline/test_pipeline.cpp LIBS mcvio_pipeline mcvio_report mcvio_sim nlohmann_json::nlohmann_json
   LABEL e2e PROPERTIES FIXTURES_REQUIRED e2e_dataset ENVIRONMENT MCVIO_E2E_DATASET=${MCVIO_E2E_DATASET})

@@ -8,7 +8,7 @@ add_library(mcvio_frontend_core
   anchor_refine.cpp
   cpu_engine.cpp
   vector_width.cpp)
-target_include_directories(mcvio_frontend_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_include_directories(mcvio_frontend_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_compile_features(mcvio_frontend_core PUBLIC cxx_std_17)
 # simd.hpp's 8- and 16-float vector types pass between inline functions inside this library only, never
 # across its interface, so GCC's note that their ABI depends on AVX does not concern us.
@@ -20,7 +20,7 @@ endif()
 if(MCVIO_HAVE_CUDA)
   find_package(CUDAToolkit REQUIRED)
   add_library(mcvio_frontend_cuda cuda/cuda_engine.cu)
-  target_include_directories(mcvio_frontend_cuda PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_include_directories(mcvio_frontend_cuda PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
   target_link_libraries(mcvio_frontend_cuda PRIVATE CUDA::cudart_static)
   set_target_properties(mcvio_frontend_cuda PROPERTIES CUDA_SEPARABLE_COMPILATION OFF POSITION_INDEPENDENT_CODE ON)
   target_compile_options(mcvio_frontend_cuda PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr -lineinfo>)

@@ -20,6 +20,7 @@
 #include "mcvio/io/trajectory_io.hpp"
 #include "mcvio/pipeline/backend_bench.hpp"
 #include "mcvio/pipeline/init_rate.hpp"
+#include "mcvio/pipeline/odometry.hpp"
 #include "mcvio/pipeline/pipeline.hpp"
 #include "mcvio/report/report.hpp"
 #include "mcvio/sim/scenario.hpp"
@@ -624,6 +625,95 @@ TEST(InitRate, AndBenchBackendTakeTheGroundTruthFromAFileNamed) {
     EXPECT_EQ(with_file.subsets[k].ate_m[0], own.subsets[k].ate_m[0]) << own.subsets[k].name;
   }
   std::filesystem::remove_all(bare);
+}
+
+namespace {
+// The simulated sequence through mcvio::Odometry, as a program embedding it would feed it:
+// each frame's images handed over as pixels with the cameras' own stamps. `early` > 0 hands
+// each frame over that many IMU samples before the IMU reaches it (a camera driver ahead of
+// the IMU's).
+struct FedOdometry {
+  Trajectory poses;
+  std::size_t frames = 0, max_pending = 0, imu_states = 0;
+};
+FedOdometry feedOdometry(const EurocDataset& ds, std::size_t early) {
+  const Config& cfg = ds.config();
+  OdometryOptions opt;
+  opt.replay = true;  // no solver time budget: the same estimates under any load (sanitizers)
+  Odometry odo(cfg, opt);
+  FedOdometry out;
+  odo.onFrame([&](const EstimatorFrameResult& r) {
+    ++out.frames;
+    if (r.initialized) out.poses.push_back({r.state.t, r.state.T_world_body});
+  });
+  const auto events = ds.events();
+  std::vector<std::size_t> order(events.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  // Move each frame `early` IMU samples forward in the stream.
+  for (std::size_t i = 0; i < order.size() && early > 0; ++i) {
+    if (!std::holds_alternative<MultiCameraFrame>(events[order[i]])) continue;
+    std::size_t j = i, moved = 0;
+    while (j > 0 && moved < early && std::holds_alternative<ImuSample>(events[order[j - 1]])) {
+      std::swap(order[j - 1], order[j]);
+      --j;
+      ++moved;
+    }
+  }
+  for (std::size_t i : order) {
+    if (const auto* imu = std::get_if<ImuSample>(&events[i])) {
+      out.imu_states += odo.addImu(*imu).has_value();
+    } else {
+      std::vector<OdometryImage> images;
+      for (const auto& im : std::get<MultiCameraFrame>(events[i]).images)
+        if (im)
+          images.push_back({im->camera,
+                            im->t - fromSeconds(cfg.cameras[static_cast<std::size_t>(im->camera)].time_offset_s),
+                            *im->image.get()});
+      odo.addImages(std::move(images));
+      out.max_pending = std::max(out.max_pending, odo.pendingFrames());
+    }
+  }
+  odo.flush();
+  EXPECT_EQ(odo.pendingFrames(), 0u);
+  return out;
+}
+}  // namespace
+
+TEST(Odometry, AProgramFeedingSensorDataLiveGetsTheRunsEstimates) {
+  // The 13 s sequence fed in time order: every frame processed, initialised within 3 s, and
+  // as good as `mcvio run` on it (whose 8 s bound is 5 cm, BuiltInInitialisation...). Fed
+  // with each frame three IMU samples ahead of its time, the frames wait for the IMU and the
+  // estimates are the same to the bit: a frame is processed once the IMU reaches it, however
+  // it arrives.
+  const EurocDataset ds = EurocDataset::open(dataset(), configForDataset(dataset(), std::nullopt));
+  const FedOdometry in_order = feedOdometry(ds, 0);
+  EXPECT_EQ(in_order.frames, ds.frames().size());
+  EXPECT_EQ(in_order.max_pending, 0u);
+  ASSERT_GT(in_order.poses.size(), ds.frames().size() - 60);         // 60 frames: 3 s at 20 Hz
+  EXPECT_GT(in_order.imu_states, 10 * in_order.poses.size() - 200);  // 200 Hz against 20 Hz
+  Trajectory gt;
+  for (const auto& g : ds.groundTruth()) gt.push_back({g.t, g.T_world_body});
+  const auto ate = eval::evaluate(gt, in_order.poses, eval::Alignment::PosYaw, eval::Association::Evo, 0.01, {}).ate;
+  EXPECT_EQ(ate.pairs, in_order.poses.size());
+  EXPECT_LT(ate.trans.rmse, 0.05);
+
+  const FedOdometry ahead = feedOdometry(ds, 3);
+  EXPECT_GE(ahead.max_pending, 1u);
+  ASSERT_EQ(ahead.poses.size(), in_order.poses.size());
+  for (std::size_t k = 0; k < ahead.poses.size(); ++k) {
+    ASSERT_EQ(ahead.poses[k].t, in_order.poses[k].t);
+    ASSERT_EQ(ahead.poses[k].pose.p(), in_order.poses[k].pose.p()) << k;
+  }
+
+  // A camera the config lacks is refused, naming it; nothing is lost.
+  Odometry odo(ds.config());
+  try {
+    odo.addImages({{7, ds.frames().front().t, ImageU8(752, 480)}});
+    ADD_FAILURE() << "camera 7 accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("camera 7 is not in the config (2 cameras)"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(odo.pendingFrames(), 0u);
 }
 
 TEST(Pipeline, BuiltInInitialisationOnTheSimulatedSequence) {

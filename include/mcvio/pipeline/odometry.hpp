@@ -1,0 +1,97 @@
+#pragma once
+// mcvio inside another program (a robot's own driver loop, a ROS 2 node): sensor data pushed
+// as it arrives, estimates handed back on the caller's thread. The same front-end,
+// initializer and estimator as `mcvio run`, without its threads and files: a frame is tracked
+// and estimated in the call that makes it complete, which is the call that brings the IMU up
+// to its time (the gyro's rotation since the last frame predicts the tracks, and the
+// estimator integrates the IMU to the frame). On the 2-core VM of docs/benchmarks.md that is
+// ~1.3 ms of tracking per 752x480 camera and ~4 ms of solve per frame; a caller whose IMU
+// callback must not wait that long runs an Odometry on a thread of its own.
+//
+//   mcvio::Odometry odo(mcvio::loadConfig("rig.yaml"));
+//   odo.onFrame([](const mcvio::EstimatorFrameResult& r) { if (r.initialized) publish(r.state); });
+//   imu driver:    odo.addImu({t, gyro, accel});
+//   camera driver: odo.addImages({{0, t0, image0}, {1, t1, image1}});
+#include <deque>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mcvio/core/image.hpp"
+#include "mcvio/core/sensor.hpp"
+#include "mcvio/estimator/estimator.hpp"
+#include "mcvio/frontend/frontend.hpp"
+#include "mcvio/io/config.hpp"
+
+namespace mcvio {
+
+/// One camera's image as its driver delivers it.
+struct OdometryImage {
+  int camera = 0;   ///< index into config.cameras
+  Timestamp t = 0;  ///< the camera's own stamp; the camera's time_offset_s is added, as the dataset reader does
+  ImageU8 image;    ///< 8-bit grey, the calibrated resolution (another size is skipped with a warning)
+};
+
+struct OdometryOptions {
+  std::vector<int> cameras;  ///< config indices to use; empty = all
+  std::string frontend;      ///< cpu, opencv, cuda, auto; empty = the config's frontend.backend
+  int frontend_threads = 0;  ///< cameras tracked at once (0 = one per camera)
+  /// Replaying a recording: no time budget for a solve (estimator.max_solver_time_s), so the
+  /// estimates do not depend on the machine's load — what `mcvio run` does offline.
+  bool replay = false;
+};
+
+class Odometry {
+ public:
+  explicit Odometry(const Config& config, OdometryOptions options = {});
+  ~Odometry();
+  Odometry(const Odometry&) = delete;
+  Odometry& operator=(const Odometry&) = delete;
+
+  /// Called for every frame processed (initialised or not, a reset's frame included), in
+  /// time order, from inside addImu, addImages, addFrame or flush.
+  void onFrame(std::function<void(const EstimatorFrameResult&)> callback);
+
+  /// An IMU sample; stamps must increase (a sample that does not is dropped with a warning).
+  /// Returns the newest estimate carried forward to this sample (the IMU-rate output), once
+  /// initialised. Frames waiting for the IMU to reach them are processed here.
+  std::optional<ImuRateState> addImu(const ImuSample& sample);
+
+  /// The images of one instant, at most one per camera. Processed at once where the IMU has
+  /// already reached the earliest of them, else as soon as it does (addImu). Throws
+  /// mcvio::Error for a camera index outside the config.
+  void addImages(std::vector<OdometryImage> images);
+  /// The same for a frame already on the IMU clock (what EurocDataset::frames() holds).
+  void addFrame(MultiCameraFrame frame);
+
+  /// Processes the frames still waiting for the IMU (the stream has ended).
+  void flush();
+
+  bool initialized() const;
+  /// Frames received and not yet processed (waiting for the IMU).
+  std::size_t pendingFrames() const { return pending_.size(); }
+  /// The keyframes that left the window since the last call (their final estimates), and the
+  /// landmarks that left with them.
+  std::vector<NavState> takeFinalizedKeyframes();
+  std::vector<MapPoint> takeFinalizedPoints();
+  /// The window as it stands.
+  std::vector<NavState> windowKeyframes() const;
+  std::vector<MapPoint> windowPoints() const;
+
+  const std::string& frontendBackend() const;
+
+ private:
+  void process(const MultiCameraFrame& frame);
+
+  Config config_;
+  std::vector<int> cameras_;
+  std::unique_ptr<Frontend> frontend_;
+  std::unique_ptr<Estimator> estimator_;
+  std::deque<MultiCameraFrame> pending_;
+  std::optional<Timestamp> last_imu_t_;
+  std::function<void(const EstimatorFrameResult&)> on_frame_;
+};
+
+}  // namespace mcvio

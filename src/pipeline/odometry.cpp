@@ -1,0 +1,122 @@
+#include "mcvio/pipeline/odometry.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <limits>
+
+#include "mcvio/core/error.hpp"
+#include "mcvio/estimator/initialization/initializer.hpp"
+
+namespace mcvio {
+
+namespace {
+std::vector<int> allCameras(const Config& config, std::vector<int> cameras) {
+  if (!cameras.empty()) return cameras;
+  for (std::size_t i = 0; i < config.cameras.size(); ++i) cameras.push_back(static_cast<int>(i));
+  return cameras;
+}
+}  // namespace
+
+Odometry::Odometry(const Config& config, OdometryOptions options)
+    : config_(config), cameras_(allCameras(config, std::move(options.cameras))) {
+  for (int c : cameras_)
+    if (c < 0 || static_cast<std::size_t>(c) >= config_.cameras.size())
+      throw Error("OdometryOptions::cameras",
+                  fmt::format("camera {} is not in the config ({} cameras)", c, config_.cameras.size()));
+  frontend_ = std::make_unique<Frontend>(config_, cameras_, options.frontend, options.frontend_threads);
+  Config est = config_;
+  if (options.replay) est.estimator = offlineOptions(est.estimator);
+  estimator_ = std::make_unique<Estimator>(est, cameras_);
+  estimator_->setInitSource(makeBuiltinInitSource(config_, cameras_));
+}
+
+Odometry::~Odometry() = default;
+
+void Odometry::onFrame(std::function<void(const EstimatorFrameResult&)> callback) {
+  on_frame_ = std::move(callback);
+}
+
+std::optional<ImuRateState> Odometry::addImu(const ImuSample& sample) {
+  // The estimator drops (and reports) a sample that does not increase; the front-end, whose
+  // gyro integration assumes increasing stamps, must not see it either.
+  if (last_imu_t_ && sample.t <= *last_imu_t_) return estimator_->addImu(sample);
+  last_imu_t_ = sample.t;
+  frontend_->addImu(sample);
+  std::optional<ImuRateState> out = estimator_->addImu(sample);
+  // As `mcvio run`: a frame is tracked once the IMU reaches it, after that sample.
+  while (!pending_.empty() && pending_.front().t <= sample.t) {
+    const MultiCameraFrame frame = std::move(pending_.front());
+    pending_.pop_front();
+    process(frame);
+  }
+  return out;
+}
+
+void Odometry::addImages(std::vector<OdometryImage> images) {
+  MultiCameraFrame frame;
+  frame.t = std::numeric_limits<Timestamp>::max();
+  for (auto& im : images) {
+    if (im.camera < 0 || static_cast<std::size_t>(im.camera) >= config_.cameras.size())
+      throw Error("Odometry::addImages",
+                  fmt::format("camera {} is not in the config ({} cameras)", im.camera, config_.cameras.size()));
+    const auto& cam = config_.cameras[static_cast<std::size_t>(im.camera)];
+    CameraImage ci;
+    ci.camera = im.camera;
+    ci.t = im.t + fromSeconds(cam.time_offset_s);
+    ci.image =
+        LazyImage::fromImage(std::move(im.image), fmt::format("{} image at t={}", cam.name, formatSeconds(im.t)));
+    frame.t = std::min(frame.t, ci.t);
+    frame.images.emplace_back(std::move(ci));
+  }
+  if (frame.images.empty()) return;
+  addFrame(std::move(frame));
+}
+
+void Odometry::addFrame(MultiCameraFrame frame) {
+  if (frame.count() == 0) return;
+  if (pending_.empty() && last_imu_t_ && *last_imu_t_ >= frame.t) {
+    process(frame);
+    return;
+  }
+  pending_.push_back(std::move(frame));
+}
+
+void Odometry::flush() {
+  while (!pending_.empty()) {
+    const MultiCameraFrame frame = std::move(pending_.front());
+    pending_.pop_front();
+    process(frame);
+  }
+}
+
+void Odometry::process(const MultiCameraFrame& frame) {
+  const FrontendFrame features = frontend_->process(frame);
+  for (const auto& im : frame.images)
+    if (im) im->image.release();
+  const EstimatorFrameResult r = estimator_->addFrame(features);
+  // The next frame's gyro prediction uses the bias just estimated (no lag: one thread).
+  if (const auto bg = estimator_->gyroBias()) frontend_->setGyroBias(*bg);
+  if (on_frame_) on_frame_(r);
+}
+
+bool Odometry::initialized() const {
+  return estimator_->initialized();
+}
+std::vector<NavState> Odometry::takeFinalizedKeyframes() {
+  return estimator_->takeFinalizedKeyframes();
+}
+std::vector<MapPoint> Odometry::takeFinalizedPoints() {
+  return estimator_->takeFinalizedPoints();
+}
+std::vector<NavState> Odometry::windowKeyframes() const {
+  return estimator_->windowKeyframes();
+}
+std::vector<MapPoint> Odometry::windowPoints() const {
+  return estimator_->windowPoints();
+}
+const std::string& Odometry::frontendBackend() const {
+  return frontend_->backend();
+}
+
+}  // namespace mcvio
