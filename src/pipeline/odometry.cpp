@@ -1,6 +1,7 @@
 #include "mcvio/pipeline/odometry.hpp"
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <limits>
@@ -75,6 +76,15 @@ void Odometry::addImages(std::vector<OdometryImage> images) {
 
 void Odometry::addFrame(MultiCameraFrame frame) {
   if (frame.count() == 0) return;
+  // The trackers step from a camera's previous image: an older frame would be tracked
+  // backwards in time, and the estimator would drop it anyway.
+  if (last_frame_t_ && frame.t <= *last_frame_t_) {
+    ++dropped_frames_;
+    spdlog::warn("odometry: frame at t={} is not after the previous one (t={}); dropped ({} so far)",
+                 formatSeconds(frame.t), formatSeconds(*last_frame_t_), dropped_frames_);
+    return;
+  }
+  last_frame_t_ = frame.t;
   if (pending_.empty() && last_imu_t_ && *last_imu_t_ >= frame.t) {
     process(frame);
     return;

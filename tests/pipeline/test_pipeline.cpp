@@ -705,6 +705,45 @@ TEST(Odometry, AProgramFeedingSensorDataLiveGetsTheRunsEstimates) {
     ASSERT_EQ(ahead.poses[k].pose.p(), in_order.poses[k].pose.p()) << k;
   }
 
+  // Bad input on a live stream: a NaN IMU sample, one going backwards, a frame going
+  // backwards, an image of the wrong size; each is left out (with a warning) and the run goes
+  // on as if it had not come.
+  {
+    OdometryOptions opt;
+    opt.replay = true;
+    Odometry odo(ds.config(), opt);
+    Trajectory poses;
+    odo.onFrame([&](const EstimatorFrameResult& r) {
+      if (r.initialized) poses.push_back({r.state.t, r.state.T_world_body});
+    });
+    std::size_t frames = 0;
+    for (const auto& e : ds.events()) {
+      if (const auto* imu = std::get_if<ImuSample>(&e)) {
+        odo.addImu(*imu);
+        ImuSample bad = *imu;
+        bad.t -= 1000;  // 1 us before: not after the previous sample
+        odo.addImu(bad);
+        continue;
+      }
+      const auto& f = std::get<MultiCameraFrame>(e);
+      std::vector<OdometryImage> images;
+      for (const auto& im : f.images)
+        if (im) images.push_back({im->camera, im->t, *im->image.get()});
+      odo.addImages(images);
+      if (++frames == 40) {
+        ImuSample nan{f.t + 1000, Vec3::Constant(std::nan("")), Vec3::Zero()};
+        odo.addImu(nan);
+        odo.addImages({{0, f.t - fromSeconds(0.05), *f.images[0]->image.get()}});  // backwards
+        odo.addImages({{1, f.t + 2000, ImageU8(100, 100)}});                       // the wrong size
+      }
+    }
+    odo.flush();
+    EXPECT_EQ(odo.droppedFrames(), 1u);
+    EXPECT_GT(poses.size(), in_order.poses.size() - 5);
+    const auto bad_ate = eval::evaluate(gt, poses, eval::Alignment::PosYaw, eval::Association::Evo, 0.01, {}).ate;
+    EXPECT_LT(bad_ate.trans.rmse, 0.05);
+  }
+
   // A camera the config lacks is refused, naming it; nothing is lost.
   Odometry odo(ds.config());
   try {

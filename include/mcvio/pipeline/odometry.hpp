@@ -60,8 +60,10 @@ class Odometry {
   std::optional<ImuRateState> addImu(const ImuSample& sample);
 
   /// The images of one instant, at most one per camera. Processed at once where the IMU has
-  /// already reached the earliest of them, else as soon as it does (addImu). Throws
-  /// mcvio::Error for a camera index outside the config.
+  /// already reached the earliest of them, else as soon as it does (addImu). A frame not
+  /// after the previous one is dropped with a warning naming both times; an image not of its
+  /// camera's calibrated size is skipped with one. Throws mcvio::Error for a camera index
+  /// outside the config.
   void addImages(std::vector<OdometryImage> images);
   /// The same for a frame already on the IMU clock (what EurocDataset::frames() holds).
   void addFrame(MultiCameraFrame frame);
@@ -72,6 +74,8 @@ class Odometry {
   bool initialized() const;
   /// Frames received and not yet processed (waiting for the IMU).
   std::size_t pendingFrames() const { return pending_.size(); }
+  /// Frames dropped for a stamp not after the previous frame's.
+  std::size_t droppedFrames() const { return dropped_frames_; }
   /// The keyframes that left the window since the last call (their final estimates), and the
   /// landmarks that left with them.
   std::vector<NavState> takeFinalizedKeyframes();
@@ -90,7 +94,8 @@ class Odometry {
   std::unique_ptr<Frontend> frontend_;
   std::unique_ptr<Estimator> estimator_;
   std::deque<MultiCameraFrame> pending_;
-  std::optional<Timestamp> last_imu_t_;
+  std::optional<Timestamp> last_imu_t_, last_frame_t_;
+  std::size_t dropped_frames_ = 0;
   std::function<void(const EstimatorFrameResult&)> on_frame_;
 };
 
