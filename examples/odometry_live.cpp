@@ -8,9 +8,12 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <exception>
 #include <variant>
+#include <vector>
 
 #include "mcvio/core/error.hpp"
 #include "mcvio/io/calibration_import.hpp"
@@ -42,10 +45,19 @@ int main(int argc, char** argv) {
     });
 
     // Stand-in drivers: the dataset's IMU samples and images in the order of their stamps.
+    // Each call's wall time is kept: the caller's thread pays for the frames it completes.
     const mcvio::EurocDataset ds = mcvio::EurocDataset::open(argv[1], config);
+    std::vector<double> frame_calls_ms, imu_calls_ms;
+    const auto timed = [&](auto&& call) {
+      const std::size_t before = frames;
+      const auto t0 = std::chrono::steady_clock::now();
+      call();
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      (frames > before ? frame_calls_ms : imu_calls_ms).push_back(ms);
+    };
     for (const mcvio::SensorEvent& e : ds.events()) {
       if (const auto* imu = std::get_if<mcvio::ImuSample>(&e)) {
-        odo.addImu(*imu);  // returns the IMU-rate pose, for a controller
+        timed([&] { odo.addImu(*imu); });  // addImu returns the IMU-rate pose, for a controller
         continue;
       }
       std::vector<mcvio::OdometryImage> images;
@@ -55,10 +67,20 @@ int main(int argc, char** argv) {
         const auto& cam = config.cameras[static_cast<std::size_t>(im->camera)];
         images.push_back({im->camera, im->t - mcvio::fromSeconds(cam.time_offset_s), *im->image.get()});
       }
-      odo.addImages(std::move(images));
+      timed([&] { odo.addImages(std::move(images)); });
     }
     odo.flush();
     std::fprintf(stderr, "%zu frames, %zu estimated\n", frames, estimated);
+    const auto quantile = [](std::vector<double> v, double q) {
+      if (v.empty()) return 0.0;
+      std::sort(v.begin(), v.end());
+      return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5)];
+    };
+    std::fprintf(stderr,
+                 "calls that processed a frame: median %.2f ms, p95 %.2f ms (%zu); the others: median %.3f ms, p95 "
+                 "%.3f ms (%zu)\n",
+                 quantile(frame_calls_ms, 0.5), quantile(frame_calls_ms, 0.95), frame_calls_ms.size(),
+                 quantile(imu_calls_ms, 0.5), quantile(imu_calls_ms, 0.95), imu_calls_ms.size());
     return estimated > 0 ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

@@ -4,8 +4,9 @@
 // initializer and estimator as `mcvio run`, without its threads and files: a frame is tracked
 // and estimated in the call that makes it complete, which is the call that brings the IMU up
 // to its time (the gyro's rotation since the last frame predicts the tracks, and the
-// estimator integrates the IMU to the frame). On the 2-core VM of docs/benchmarks.md that is
-// ~1.3 ms of tracking per 752x480 camera and ~4 ms of solve per frame; a caller whose IMU
+// estimator integrates the IMU to the frame). On the 2-core VM of docs/benchmarks.md, with
+// two 752x480 cameras (euroc-like), such a call takes 9.6 ms median and 16 ms p95 (both
+// cameras tracked, the window solved); the others take microseconds. A caller whose IMU
 // callback must not wait that long runs an Odometry on a thread of its own.
 //
 //   mcvio::Odometry odo(mcvio::loadConfig("rig.yaml"));
