@@ -7,7 +7,9 @@
 // estimator integrates the IMU to the frame). On the 2-core VM of docs/benchmarks.md, with
 // two 752x480 cameras (euroc-like), such a call takes 9.6 ms median and 16 ms p95 (both
 // cameras tracked, the window solved); the others take microseconds. A caller whose IMU
-// callback must not wait that long runs an Odometry on a thread of its own.
+// callback must not wait that long runs an Odometry on a thread of its own. One Odometry is
+// not to be called from two threads at once: drivers on threads of their own hand their data
+// to one thread (a queue) or take a lock around the calls.
 //
 //   mcvio::Odometry odo(mcvio::loadConfig("rig.yaml"));
 //   odo.onFrame([](const mcvio::EstimatorFrameResult& r) { if (r.initialized) publish(r.state); });
