@@ -147,20 +147,26 @@ void writeKitti(const fs::path& path, const Trajectory& traj) {
   closeChecked(f, path);
 }
 
+const char* const kEurocStateHeader =
+    "#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],q_RS_y [],q_RS_z [],"
+    "v_RS_R_x [m s^-1],v_RS_R_y [m s^-1],v_RS_R_z [m s^-1],b_w_RS_S_x [rad s^-1],b_w_RS_S_y [rad s^-1],"
+    "b_w_RS_S_z [rad s^-1],b_a_RS_S_x [m s^-2],b_a_RS_S_y [m s^-2],b_a_RS_S_z [m s^-2]";
+
+std::string eurocStateRow(const GroundTruthState& s) {
+  const Quat& q = s.T_world_body.q();
+  const Vec3& p = s.T_world_body.p();
+  char row[512];
+  std::snprintf(row, sizeof row, "%lld,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9e,%.9e,%.9e,%.9e,%.9e,%.9e",
+                static_cast<long long>(s.t), p.x(), p.y(), p.z(), q.w(), q.x(), q.y(), q.z(), s.v_world.x(),
+                s.v_world.y(), s.v_world.z(), s.bias_gyro.x(), s.bias_gyro.y(), s.bias_gyro.z(), s.bias_accel.x(),
+                s.bias_accel.y(), s.bias_accel.z());
+  return row;
+}
+
 void writeEurocGroundTruth(const fs::path& path, const std::vector<GroundTruthState>& states) {
   std::FILE* f = openForWrite(path);
-  std::fprintf(f,
-               "#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],q_RS_y [],q_RS_z [],"
-               "v_RS_R_x [m s^-1],v_RS_R_y [m s^-1],v_RS_R_z [m s^-1],b_w_RS_S_x [rad s^-1],b_w_RS_S_y [rad s^-1],"
-               "b_w_RS_S_z [rad s^-1],b_a_RS_S_x [m s^-2],b_a_RS_S_y [m s^-2],b_a_RS_S_z [m s^-2]\n");
-  for (const auto& s : states) {
-    const Quat& q = s.T_world_body.q();
-    const Vec3& p = s.T_world_body.p();
-    std::fprintf(f, "%lld,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9e,%.9e,%.9e,%.9e,%.9e,%.9e\n",
-                 static_cast<long long>(s.t), p.x(), p.y(), p.z(), q.w(), q.x(), q.y(), q.z(), s.v_world.x(),
-                 s.v_world.y(), s.v_world.z(), s.bias_gyro.x(), s.bias_gyro.y(), s.bias_gyro.z(), s.bias_accel.x(),
-                 s.bias_accel.y(), s.bias_accel.z());
-  }
+  std::fprintf(f, "%s\n", kEurocStateHeader);
+  for (const auto& s : states) std::fprintf(f, "%s\n", eurocStateRow(s).c_str());
   closeChecked(f, path);
 }
 

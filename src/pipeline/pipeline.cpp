@@ -232,10 +232,12 @@ class RunFiles {
     traj_ = std::make_unique<StreamFile>(out / "trajectory.tum");
     traj_imu_ = std::make_unique<StreamFile>(out / "trajectory_imu.tum");
     vio_ = std::make_unique<StreamFile>(out / "vio.csv");
+    states_ = std::make_unique<StreamFile>(out / "states.csv");
     timing_ = std::make_unique<StreamFile>(out / "timing.csv");
     traj_->line("# timestamp[s] tx ty tz qx qy qz qw  (body in the world, every frame)");
     traj_imu_->line("# timestamp[s] tx ty tz qx qy qz qw  (IMU-rate propagation from the newest estimate)");
     vio_->line("#timestamp[ns],p_x,p_y,p_z,q_w,q_x,q_y,q_z,v_x,v_y,v_z");
+    states_->line("{}", kEurocStateHeader);
     std::string head = "t_s,frontend_wall_ms,frontend_cpu_ms";
     for (const auto& n : cameras) head += ",cpu_ms_" + n + ",features_" + n + ",tracked_" + n;
     head += ",backend_wall_ms,backend_cpu_ms,solve_wall_ms,solve_cpu_ms,iterations,keyframe,landmarks,latency_ms";
@@ -257,7 +259,7 @@ class RunFiles {
 
   // Marked in both trajectories, so that mcvio eval aligns each stretch of either on its own.
   void reset(Timestamp t, const std::string& reason) {
-    for (auto* f : {traj_.get(), traj_imu_.get()})
+    for (auto* f : {traj_.get(), traj_imu_.get(), states_.get()})
       if (f)
         f->line("# reset at t={}: {}; the poses below are a new start (mcvio eval aligns them on their own)",
                 formatSeconds(t), reason);
@@ -271,6 +273,7 @@ class RunFiles {
     const Vec3& v = s.v_world;
     vio_->line("{},{:.6f},{:.6f},{:.6f},{:.9f},{:.9f},{:.9f},{:.9f},{:.6f},{:.6f},{:.6f}", s.t, p.x(), p.y(), p.z(), q.w(),
                q.x(), q.y(), q.z(), v.x(), v.y(), v.z());
+    states_->line("{}", eurocStateRow({s.t, s.T_world_body, s.v_world, s.bias_gyro, s.bias_accel}));
   }
 
   // A frame's stage times and feature counts.
@@ -305,7 +308,7 @@ class RunFiles {
 
  private:
   fs::path out_;
-  std::unique_ptr<StreamFile> traj_, traj_imu_, vio_, timing_;
+  std::unique_ptr<StreamFile> traj_, traj_imu_, vio_, states_, timing_;
   bool dead_reckoning_ = false;  // the IMU-rate output's last line was dead reckoning
 };
 

@@ -168,6 +168,51 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
     body += figure(linePlot(ps, {err}), "after posyaw alignment");
   }
 
+  // The IMU's biases as the estimator had them at each frame (states.csv), beside the ground
+  // truth's where it has them: a bias that wanders off the truth is the tilt or the scale of a
+  // weakly excited window (docs/benchmarks.md, session 40).
+  if (fs::exists(run / "states.csv")) {
+    const std::vector<GroundTruthState> states = readEurocGroundTruth(run / "states.csv");
+    std::vector<GroundTruthState> truth;
+    if (gt_path && !states.empty()) {
+      try {
+        for (const auto& g : readEurocGroundTruth(*gt_path))
+          if (g.t >= states.front().t && g.t <= states.back().t) truth.push_back(g);
+      } catch (const Error&) {
+        // A ground truth of poses only (TUM): no biases to draw.
+      }
+    }
+    const bool truth_has_biases = std::any_of(truth.begin(), truth.end(), [](const GroundTruthState& g) {
+      return !g.bias_accel.isZero() || !g.bias_gyro.isZero();
+    });
+    const std::array<const char*, 3> axes{"x", "y", "z"}, colors{"#d62728", "#2ca02c", "#1f77b4"};
+    const auto plot = [&](const char* title, const char* unit, auto member) {
+      std::vector<Series> layers;
+      for (int a = 0; a < 3; ++a) {
+        Series est_axis{std::string(axes[a]), colors[a], {}};
+        for (const auto& st : states) est_axis.points.push_back({toSeconds(st.t) - t0, member(st)[a]});
+        if (truth_has_biases) {
+          Series gt_axis{std::string(axes[a]) + " (ground truth)", colors[a], {}, true};
+          for (const auto& g : truth) gt_axis.points.push_back({toSeconds(g.t) - t0, member(g)[a]});
+          layers.push_back(std::move(gt_axis));
+        }
+        layers.push_back(std::move(est_axis));
+      }
+      PlotSpec ps = plotSpec(title, "time [s]", unit, 560, 260);
+      ps.vertical_lines = marks;
+      ps.vertical_label = "initialised";
+      return linePlot(ps, layers);
+    };
+    if (!states.empty()) {
+      body += "<h2>IMU biases</h2>\n";
+      const std::string caption =
+          truth_has_biases ? "estimate (solid) and ground truth (dashed), body axes" : "estimate, body axes";
+      body +=
+          figure(plot("Accelerometer bias", "m/s^2", [](const GroundTruthState& g) { return g.bias_accel; }), caption);
+      body += figure(plot("Gyroscope bias", "rad/s", [](const GroundTruthState& g) { return g.bias_gyro; }), caption);
+    }
+  }
+
   // The landmarks from above, each through its stretch's alignment (points.ply stamps them with
   // their host frame's time), over the walls of the dataset's map where it has one.
   if (fs::exists(run / "points.ply")) {

@@ -134,7 +134,10 @@ TEST(Pipeline, WritesEveryOutputAndFollowsTheTruth) {
   const std::string html = report::renderHtml(o.out, std::nullopt);
   std::size_t svgs = 0;
   for (std::size_t p = html.find("<svg"); p != std::string::npos; p = html.find("<svg", p + 1)) ++svgs;
-  EXPECT_EQ(svgs, 8u);  // top, side, error, landmarks, three histograms, features
+  EXPECT_EQ(svgs, 10u);  // top, side, error, the two biases, landmarks, three histograms, features
+  // The biases beside the simulator's (states.csv and the ground truth's own columns).
+  EXPECT_NE(html.find("<h2>IMU biases</h2>"), std::string::npos);
+  EXPECT_NE(html.find(">x (ground truth)</text>"), std::string::npos);
   EXPECT_EQ(html.find("<script"), std::string::npos);
   std::string no_ns = html;
   for (std::size_t p; (p = no_ns.find("http://www.w3.org/2000/svg")) != std::string::npos;) no_ns.erase(p, 26);
@@ -766,6 +769,25 @@ TEST(Pipeline, BuiltInInitialisationOnTheSimulatedSequence) {
   ASSERT_TRUE(s.ate_rmse_m.has_value());
   // From its own start the 60 s run measures 2.6 cm (docs/benchmarks.md); 8 s, 5 cm bound.
   EXPECT_LT(*s.ate_rmse_m, 0.05);
+  // states.csv: every estimated frame in the ground truth's own layout (eval reads it as
+  // such), the poses of trajectory.tum, and the biases the estimator had. Against the
+  // simulator's (gyro 0.001-0.003 rad/s, accelerometer 0.01-0.03 m/s^2) over the run's second
+  // half: the 20 s euroc-like run is within 0.0002 rad/s and 0.013 m/s^2 on every axis, so
+  // 0.001 and 0.05 are bounds with room.
+  const auto states = readEurocGroundTruth(o.out / "states.csv");
+  const Trajectory traj = readTrajectory(o.out / "trajectory.tum");
+  ASSERT_EQ(states.size(), traj.size());
+  ASSERT_EQ(states.size(), s.estimated_frames);
+  const EurocDataset ds = EurocDataset::open(o.dataset, configForDataset(o.dataset, std::nullopt));
+  for (std::size_t k = 0; k < states.size(); ++k) {
+    ASSERT_EQ(states[k].t, traj[k].t);
+    ASSERT_LT((states[k].T_world_body.p() - traj[k].pose.p()).norm(), 2e-6);  // TUM's 6 digits
+    if (k < states.size() / 2) continue;
+    const auto truth = groundTruthAt(ds.groundTruth(), states[k].t);
+    ASSERT_TRUE(truth.has_value());
+    EXPECT_LT((states[k].bias_gyro - truth->bias_gyro).cwiseAbs().maxCoeff(), 1e-3) << k;
+    EXPECT_LT((states[k].bias_accel - truth->bias_accel).cwiseAbs().maxCoeff(), 0.05) << k;
+  }
 }
 
 TEST(Pipeline, OfflineRunsAreReproducible) {
@@ -782,7 +804,8 @@ TEST(Pipeline, OfflineRunsAreReproducible) {
   ASSERT_TRUE(sa.ate_rmse_m.has_value() && sb.ate_rmse_m.has_value());
   EXPECT_EQ(sa.estimated_frames, sb.estimated_frames);
   EXPECT_EQ(*sa.ate_rmse_m, *sb.ate_rmse_m);
-  for (const char* file : {"trajectory.tum", "trajectory_imu.tum", "keyframes.tum", "vio.csv", "points.ply"}) {
+  for (const char* file :
+       {"trajectory.tum", "trajectory_imu.tum", "keyframes.tum", "vio.csv", "states.csv", "points.ply"}) {
     SCOPED_TRACE(file);
     const std::string fa = test::readFile(a.out / file), fb = test::readFile(b.out / file);
     EXPECT_GT(fa.size(), 1000u);

@@ -37,5 +37,8 @@ void writeTum(const std::filesystem::path& path, const Trajectory& trajectory);
 void writeKitti(const std::filesystem::path& path, const Trajectory& trajectory);
 /// EuRoC state_groundtruth_estimate0 layout with header (also what VINS' vio.csv holds first).
 void writeEurocGroundTruth(const std::filesystem::path& path, const std::vector<GroundTruthState>& states);
+/// That layout's header line and one row (no newline), for writers that stream it.
+extern const char* const kEurocStateHeader;
+std::string eurocStateRow(const GroundTruthState& s);
 
 }  // namespace mcvio
