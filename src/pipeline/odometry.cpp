@@ -11,25 +11,20 @@
 
 namespace mcvio {
 
-namespace {
-std::vector<int> allCameras(const Config& config, std::vector<int> cameras) {
-  if (!cameras.empty()) return cameras;
-  for (std::size_t i = 0; i < config.cameras.size(); ++i) cameras.push_back(static_cast<int>(i));
-  return cameras;
+void Odometry::checkCamera(int camera, const char* where) const {
+  if (camera < 0 || static_cast<std::size_t>(camera) >= config_.cameras.size())
+    throw Error(where, fmt::format("camera {} is not in the config ({} cameras)", camera, config_.cameras.size()));
 }
-}  // namespace
 
-Odometry::Odometry(const Config& config, OdometryOptions options)
-    : config_(config), cameras_(allCameras(config, std::move(options.cameras))) {
-  for (int c : cameras_)
-    if (c < 0 || static_cast<std::size_t>(c) >= config_.cameras.size())
-      throw Error("OdometryOptions::cameras",
-                  fmt::format("camera {} is not in the config ({} cameras)", c, config_.cameras.size()));
-  frontend_ = std::make_unique<Frontend>(config_, cameras_, options.frontend, options.frontend_threads);
+Odometry::Odometry(const Config& config, OdometryOptions options) : config_(config) {
+  for (int c : options.cameras) checkCamera(c, "OdometryOptions::cameras");
+  // The front-end takes an empty list as every camera; the estimator gets the list it made.
+  frontend_ = std::make_unique<Frontend>(config_, options.cameras, options.frontend, options.frontend_threads);
+  const std::vector<int>& cameras = frontend_->cameras();
   Config est = config_;
   if (options.replay) est.estimator = offlineOptions(est.estimator);
-  estimator_ = std::make_unique<Estimator>(est, cameras_);
-  estimator_->setInitSource(makeBuiltinInitSource(config_, cameras_));
+  estimator_ = std::make_unique<Estimator>(est, cameras);
+  estimator_->setInitSource(makeBuiltinInitSource(config_, cameras));
 }
 
 Odometry::~Odometry() = default;
@@ -46,11 +41,7 @@ std::optional<ImuRateState> Odometry::addImu(const ImuSample& sample) {
   frontend_->addImu(sample);
   std::optional<ImuRateState> out = estimator_->addImu(sample);
   // As `mcvio run`: a frame is tracked once the IMU reaches it, after that sample.
-  while (!pending_.empty() && pending_.front().t <= sample.t) {
-    const MultiCameraFrame frame = std::move(pending_.front());
-    pending_.pop_front();
-    process(frame);
-  }
+  processPending(sample.t);
   return out;
 }
 
@@ -58,9 +49,7 @@ void Odometry::addImages(std::vector<OdometryImage> images) {
   MultiCameraFrame frame;
   frame.t = std::numeric_limits<Timestamp>::max();
   for (auto& im : images) {
-    if (im.camera < 0 || static_cast<std::size_t>(im.camera) >= config_.cameras.size())
-      throw Error("Odometry::addImages",
-                  fmt::format("camera {} is not in the config ({} cameras)", im.camera, config_.cameras.size()));
+    checkCamera(im.camera, "Odometry::addImages");
     const auto& cam = config_.cameras[static_cast<std::size_t>(im.camera)];
     CameraImage ci;
     ci.camera = im.camera;
@@ -93,7 +82,11 @@ void Odometry::addFrame(MultiCameraFrame frame) {
 }
 
 void Odometry::flush() {
-  while (!pending_.empty()) {
+  processPending(std::numeric_limits<Timestamp>::max());
+}
+
+void Odometry::processPending(Timestamp up_to) {
+  while (!pending_.empty() && pending_.front().t <= up_to) {
     const MultiCameraFrame frame = std::move(pending_.front());
     pending_.pop_front();
     process(frame);

@@ -91,9 +91,10 @@ class Odometry {
 
  private:
   void process(const MultiCameraFrame& frame);
+  void processPending(Timestamp up_to);  ///< the waiting frames up to this time, in order
+  void checkCamera(int camera, const char* where) const;
 
   Config config_;
-  std::vector<int> cameras_;
   std::unique_ptr<Frontend> frontend_;
   std::unique_ptr<Estimator> estimator_;
   std::deque<MultiCameraFrame> pending_;
