@@ -380,9 +380,7 @@ void addBenchCommand(CLI::App& app, Commands& commands) {
   CLI::App* fe = bench->add_subcommand("frontend", "The front-end alone: time per frame per camera, tracking quality");
   fe->add_option("--dataset", args->dataset, "dataset folder, or a ROS bag (with --config)")->required();
   fe->add_option("--config", args->config, "config (default: DATASET/mcvio.yaml or its sensor.yaml files)");
-  fe->add_option("--groundtruth", args->groundtruth,
-                 "ground truth, EuRoC's state_groundtruth_estimate0 CSV, for --gyro-bias (default: the dataset's; a "
-                 "bag has none)");
+  addGroundTruthOption(fe, args->groundtruth, ", for --gyro-bias");
   addSetOption(fe, args->set);
   fe->add_option("--frontend", args->frontend, "backend(s), comma-separated: cpu, opencv, cuda, groundtruth (simulated data); cpu:fast / cuda:fast for the fast profile")
       ->capture_default_str();
@@ -404,8 +402,7 @@ void addBenchCommand(CLI::App& app, Commands& commands) {
                  "dataset folder with ground truth, or a ROS bag with --config and --groundtruth")
       ->required();
   be->add_option("--config", bargs->config, "config (default: DATASET/mcvio.yaml or its sensor.yaml files)");
-  be->add_option("--groundtruth", bargs->groundtruth,
-                 "ground truth, EuRoC's state_groundtruth_estimate0 CSV (default: the dataset's; a bag has none)");
+  addGroundTruthOption(be, bargs->groundtruth);
   addSetOption(be, bargs->set);
   be->add_option("--frontend", bargs->frontend, "front-end for the camera subsets: cpu, opencv, cuda; cpu:fast / cuda:fast for the fast profile")->capture_default_str();
   be->add_option("--windows", bargs->windows, "evenly spaced windows, each from a ground-truth start")->capture_default_str()->check(positive());

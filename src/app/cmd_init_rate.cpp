@@ -79,8 +79,7 @@ void addInitRateCommand(CLI::App& app, Commands& commands) {
   CLI::App* sub = app.add_subcommand("init-rate", "Initialisation success rate from evenly spaced starts, per camera subset");
   sub->add_option("--dataset", args->dataset, "dataset folder, or a ROS bag (with --config)")->required();
   sub->add_option("--config", args->config, "mcvio config (default: the dataset's)");
-  sub->add_option("--groundtruth", args->groundtruth,
-                  "ground truth, EuRoC's state_groundtruth_estimate0 CSV (default: the dataset's; a bag has none)");
+  addGroundTruthOption(sub, args->groundtruth);
   addSetOption(sub, args->set);
   sub->add_option("--cameras", args->cameras, "subsets, comma-separated: all, or a camera index/name (default: each alone, then all)");
   sub->add_option("--starts", args->starts, "evenly spaced starts")->capture_default_str()->check(positive());

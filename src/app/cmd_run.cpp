@@ -107,8 +107,7 @@ void addRunCommand(CLI::App& app, Commands& commands) {
       app.add_subcommand("run", "Run the visual-inertial odometry over a dataset (EuRoC/ASL folder or ROS bag)");
   sub->add_option("--dataset", args->dataset, "dataset folder, or a ROS bag (with --config)")->required();
   sub->add_option("--config", args->config, "mcvio config (default: DATASET/mcvio.yaml, else the EuRoC sensor.yaml files)");
-  sub->add_option("--groundtruth", args->groundtruth,
-                  "ground truth, EuRoC's state_groundtruth_estimate0 CSV (default: the dataset's; a bag has none)");
+  addGroundTruthOption(sub, args->groundtruth);
   addSetOption(sub, args->set);
   sub->add_option("--frontend", args->frontend, "cpu, opencv, cuda, auto or groundtruth (default: the config's); cpu:fast / cuda:fast for the fast profile");
   sub->add_option("--cameras", args->cameras, "camera indices, e.g. 0,1 (default: all)")->delimiter(',');

@@ -50,6 +50,14 @@ inline void addSetOption(CLI::App* sub, std::vector<std::string>& set) {
       ->allow_extra_args(false);
 }
 
+// --groundtruth FILE for a subcommand that reads a dataset (EurocReaderOptions::groundtruth);
+// `purpose` says what the subcommand uses it for, where that is not plain.
+inline void addGroundTruthOption(CLI::App* sub, std::string& path, const std::string& purpose = "") {
+  sub->add_option(
+      "--groundtruth", path,
+      "ground truth, EuRoC's state_groundtruth_estimate0 CSV" + purpose + " (default: the dataset's; a bag has none)");
+}
+
 void addInfoCommand(CLI::App& app, Commands& commands);
 void addConfigCommand(CLI::App& app, Commands& commands);
 void addSimulateCommand(CLI::App& app, Commands& commands);
