@@ -106,8 +106,15 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
     const fs::path p = fs::path(s["dataset"].get<std::string>()) / "mav0" / "state_groundtruth_estimate0" / "data.csv";
     if (fs::exists(p)) gt_path = p;
   }
+  // Read once: EuRoC's layout also gives the biases drawn below, TUM's and KITTI's poses only.
   Trajectory gt;
-  if (gt_path) gt = readTrajectory(*gt_path);
+  std::vector<GroundTruthState> gt_states;
+  if (gt_path && detectTrajectoryFormat(*gt_path) == TrajectoryFormat::EurocCsv) {
+    gt_states = readEurocGroundTruth(*gt_path);
+    for (const auto& g : gt_states) gt.push_back({g.t, g.T_world_body});
+  } else if (gt_path) {
+    gt = readTrajectory(*gt_path);
+  }
 
   const double t0 = !timing.rows.empty() ? timing.rows.front()[0] : (!est.empty() ? toSeconds(est.front().t) : 0.0);
   std::vector<double> marks;
@@ -174,14 +181,8 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
   if (fs::exists(run / "states.csv")) {
     const std::vector<GroundTruthState> states = readEurocGroundTruth(run / "states.csv");
     std::vector<GroundTruthState> truth;
-    if (gt_path && !states.empty()) {
-      try {
-        for (const auto& g : readEurocGroundTruth(*gt_path))
-          if (g.t >= states.front().t && g.t <= states.back().t) truth.push_back(g);
-      } catch (const Error&) {
-        // A ground truth of poses only (TUM): no biases to draw.
-      }
-    }
+    for (const auto& g : gt_states)
+      if (!states.empty() && g.t >= states.front().t && g.t <= states.back().t) truth.push_back(g);
     const bool truth_has_biases = std::any_of(truth.begin(), truth.end(), [](const GroundTruthState& g) {
       return !g.bias_accel.isZero() || !g.bias_gyro.isZero();
     });
