@@ -1,5 +1,7 @@
 #include "mcvio/io/trajectory_io.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
@@ -152,15 +154,15 @@ const char* const kEurocStateHeader =
     "v_RS_R_x [m s^-1],v_RS_R_y [m s^-1],v_RS_R_z [m s^-1],b_w_RS_S_x [rad s^-1],b_w_RS_S_y [rad s^-1],"
     "b_w_RS_S_z [rad s^-1],b_a_RS_S_x [m s^-2],b_a_RS_S_y [m s^-2],b_a_RS_S_z [m s^-2]";
 
+// (fmt, not a fixed buffer: a diverged estimate's 1e300 m takes 300 digits at %.9f.)
 std::string eurocStateRow(const GroundTruthState& s) {
   const Quat& q = s.T_world_body.q();
   const Vec3& p = s.T_world_body.p();
-  char row[512];
-  std::snprintf(row, sizeof row, "%lld,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9e,%.9e,%.9e,%.9e,%.9e,%.9e",
-                static_cast<long long>(s.t), p.x(), p.y(), p.z(), q.w(), q.x(), q.y(), q.z(), s.v_world.x(),
-                s.v_world.y(), s.v_world.z(), s.bias_gyro.x(), s.bias_gyro.y(), s.bias_gyro.z(), s.bias_accel.x(),
-                s.bias_accel.y(), s.bias_accel.z());
-  return row;
+  return fmt::format(
+      "{},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:."
+      "9e}",
+      s.t, p.x(), p.y(), p.z(), q.w(), q.x(), q.y(), q.z(), s.v_world.x(), s.v_world.y(), s.v_world.z(),
+      s.bias_gyro.x(), s.bias_gyro.y(), s.bias_gyro.z(), s.bias_accel.x(), s.bias_accel.y(), s.bias_accel.z());
 }
 
 void writeEurocGroundTruth(const fs::path& path, const std::vector<GroundTruthState>& states) {
