@@ -635,6 +635,17 @@ namespace {
 // each frame's images handed over as pixels with the cameras' own stamps. `early` > 0 hands
 // each frame over that many IMU samples before the IMU reaches it (a camera driver ahead of
 // the IMU's).
+// A dataset frame as a camera driver hands it over: pixels and the cameras' own stamps.
+std::vector<OdometryImage> driverImages(const MultiCameraFrame& frame, const Config& cfg) {
+  std::vector<OdometryImage> images;
+  for (const auto& im : frame.images)
+    if (im)
+      images.push_back({im->camera,
+                        im->t - fromSeconds(cfg.cameras[static_cast<std::size_t>(im->camera)].time_offset_s),
+                        *im->image.get()});
+  return images;
+}
+
 struct FedOdometry {
   Trajectory poses;
   std::size_t frames = 0, max_pending = 0, imu_states = 0;
@@ -666,13 +677,7 @@ FedOdometry feedOdometry(const EurocDataset& ds, std::size_t early) {
     if (const auto* imu = std::get_if<ImuSample>(&events[i])) {
       out.imu_states += odo.addImu(*imu).has_value();
     } else {
-      std::vector<OdometryImage> images;
-      for (const auto& im : std::get<MultiCameraFrame>(events[i]).images)
-        if (im)
-          images.push_back({im->camera,
-                            im->t - fromSeconds(cfg.cameras[static_cast<std::size_t>(im->camera)].time_offset_s),
-                            *im->image.get()});
-      odo.addImages(std::move(images));
+      odo.addImages(driverImages(std::get<MultiCameraFrame>(events[i]), cfg));
       out.max_pending = std::max(out.max_pending, odo.pendingFrames());
     }
   }
@@ -729,10 +734,7 @@ TEST(Odometry, AProgramFeedingSensorDataLiveGetsTheRunsEstimates) {
         continue;
       }
       const auto& f = std::get<MultiCameraFrame>(e);
-      std::vector<OdometryImage> images;
-      for (const auto& im : f.images)
-        if (im) images.push_back({im->camera, im->t, *im->image.get()});
-      odo.addImages(images);
+      odo.addImages(driverImages(f, ds.config()));
       if (++frames == 40) {
         ImuSample nan{f.t + 1000, Vec3::Constant(std::nan("")), Vec3::Zero()};
         odo.addImu(nan);
