@@ -7,7 +7,7 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
 set(MCVIO_INSTALLED_LIBS mcvio_core mcvio_camera mcvio_io mcvio_sim mcvio_imu mcvio_frontend_core mcvio_frontend
-    mcvio_estimator mcvio_eval mcvio_report mcvio_pipeline)
+    mcvio_estimator mcvio_loop mcvio_eval mcvio_report mcvio_pipeline)
 if(TARGET mcvio_frontend_cuda)
   list(APPEND MCVIO_INSTALLED_LIBS mcvio_frontend_cuda)
 endif()

@@ -63,14 +63,18 @@ add_library(mcvio_estimator
   estimator/initialization/rig_scale.cpp)
 target_link_libraries(mcvio_estimator PUBLIC mcvio_imu mcvio_frontend Ceres::ceres PRIVATE spdlog::spdlog fmt::fmt)
 
+# Loop closure: place recognition on the keyframes, a 4-DoF pose graph (loop/loop_closer.hpp).
+add_library(mcvio_loop loop/descriptor.cpp loop/absolute_pose.cpp loop/pose_graph.cpp loop/loop_closer.cpp)
+target_link_libraries(mcvio_loop PUBLIC mcvio_core Ceres::ceres)
+
 add_library(mcvio_eval eval/trajectory_eval.cpp eval/cloud_eval.cpp)
 target_link_libraries(mcvio_eval PUBLIC mcvio_io PRIVATE fmt::fmt)
 
 add_library(mcvio_report report/svg_plot.cpp report/report.cpp)
 target_link_libraries(mcvio_report PUBLIC mcvio_eval PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
 
-add_library(mcvio_pipeline pipeline/pipeline.cpp pipeline/odometry.cpp pipeline/init_rate.cpp pipeline/backend_bench.cpp)
-target_link_libraries(mcvio_pipeline PUBLIC mcvio_estimator mcvio_frontend mcvio_eval
+add_library(mcvio_pipeline pipeline/pipeline.cpp pipeline/run_loop.cpp pipeline/odometry.cpp pipeline/init_rate.cpp pipeline/backend_bench.cpp)
+target_link_libraries(mcvio_pipeline PUBLIC mcvio_estimator mcvio_frontend mcvio_eval mcvio_loop
   PRIVATE spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)
 
 add_executable(mcvio

@@ -24,6 +24,7 @@ mcvio_add_test(test_app SOURCES app/test_cli.cpp LIBS mcvio_core nlohmann_json::
 add_dependencies(test_app mcvio)
 mcvio_add_test(test_sim SOURCES sim/test_simulator.cpp LIBS mcvio_sim)
 add_subdirectory(frontend)
+mcvio_add_test(test_loop SOURCES loop/test_loop.cpp LIBS mcvio_loop mcvio_sim)
 mcvio_add_test(test_eval SOURCES eval/test_trajectory_eval.cpp eval/test_cloud_eval.cpp LIBS mcvio_eval)
 mcvio_add_test(test_imu SOURCES imu/test_preintegration.cpp imu/test_noise_meter.cpp LIBS mcvio_imu mcvio_sim)
 mcvio_add_test(test_estimator SOURCES estimator/test_factors.cpp estimator/test_marginalization.cpp

@@ -95,6 +95,14 @@ int runRun(const RunArgs& a) {
                s.cloud->registered, s.cloud->points, RunSummary::kCloudMaxDistM, s.cloud->rmse_m, s.cloud->median_m,
                s.cloud->icp_registered, s.cloud->icp_rmse_m,
                s.cloud->unaligned ? fmt::format(" ({} in no aligned stretch left out)", s.cloud->unaligned) : "");
+  if (s.loop) {
+    fmt::print(
+        "loop closure: {} loops over {} keyframes ({} matched places not confirmed, {} loops dropped by the graph); "
+        "pose graph {:.0f} ms in all",
+        s.loop->closures, s.loop->keyframes, s.loop->rejected, s.loop->dropped, s.loop->solve_ms);
+    if (s.loop->ate_rmse_m) fmt::print("; ATE RMSE {:.4f} m corrected (trajectory_loop.tum)", *s.loop->ate_rmse_m);
+    fmt::print("\n");
+  }
   if (!a.out.empty()) fmt::print("outputs in {}\n", a.out);
   return 0;
 }

@@ -128,6 +128,23 @@ void Config::validate() const {
   check(initializer.static_max_gyro_bias > 0, "initializer.static_max_gyro_bias", "must be positive");
   check(initializer.static_window_s > 0, "initializer.static_window_s", "must be positive");
   check(initializer.static_max_pixel_motion > 0, "initializer.static_max_pixel_motion", "must be positive");
+  auto loopPositive = [&](double x, const char* key) { check(x > 0 && std::isfinite(x), key, "must be positive"); };
+  check(loop.min_gap_s >= 0 && std::isfinite(loop.min_gap_s), "loop.min_gap_s",
+        "must be a time in seconds, not negative");
+  loopPositive(loop.search_radius_m, "loop.search_radius_m");
+  check(loop.search_radius_per_m >= 0 && std::isfinite(loop.search_radius_per_m), "loop.search_radius_per_m",
+        "must not be negative");
+  check(loop.candidates > 0, "loop.candidates", "must be positive");
+  check(loop.max_descriptor_distance > 0 && loop.max_descriptor_distance <= 256, "loop.max_descriptor_distance",
+        "must be a number of bits in 1..256");
+  check(loop.match_ratio > 0 && loop.match_ratio <= 1, "loop.match_ratio", "must be in (0, 1]");
+  check(loop.min_inliers >= 3, "loop.min_inliers", "must be at least 3");
+  loopPositive(loop.inlier_angle_deg, "loop.inlier_angle_deg");
+  check(loop.optimize_every > 0, "loop.optimize_every", "must be positive");
+  loopPositive(loop.odometry_sigma_per_m, "loop.odometry_sigma_per_m");
+  loopPositive(loop.odometry_sigma_yaw_deg_per_m, "loop.odometry_sigma_yaw_deg_per_m");
+  loopPositive(loop.loop_sigma_m, "loop.loop_sigma_m");
+  loopPositive(loop.loop_sigma_yaw_deg, "loop.loop_sigma_yaw_deg");
 }
 
 CameraConfig parseCameraConfig(yaml::Map m, std::size_t index) {
@@ -315,6 +332,25 @@ constexpr auto kFrontendFields = [](auto& o, auto&& v) { frontendFields(o, v); }
 constexpr auto kEstimatorFields = [](auto& o, auto&& v) { estimatorFields(o, v); };
 constexpr auto kInitializerFields = [](auto& o, auto&& v) { initializerFields(o, v); };
 
+template <class O, class V>
+void loopFields(O& l, V&& v) {
+  v("enable", l.enable);
+  v("min_gap_s", l.min_gap_s);
+  v("search_radius_m", l.search_radius_m);
+  v("search_radius_per_m", l.search_radius_per_m);
+  v("candidates", l.candidates);
+  v("max_descriptor_distance", l.max_descriptor_distance);
+  v("match_ratio", l.match_ratio);
+  v("min_inliers", l.min_inliers);
+  v("inlier_angle_deg", l.inlier_angle_deg);
+  v("optimize_every", l.optimize_every);
+  v("odometry_sigma_per_m", l.odometry_sigma_per_m);
+  v("odometry_sigma_yaw_deg_per_m", l.odometry_sigma_yaw_deg_per_m);
+  v("loop_sigma_m", l.loop_sigma_m);
+  v("loop_sigma_yaw_deg", l.loop_sigma_yaw_deg);
+}
+constexpr auto kLoopFields = [](auto& o, auto&& v) { loopFields(o, v); };
+
 }  // namespace
 
 namespace {
@@ -342,6 +378,7 @@ Config parseConfigNode(const YAML::Node& root_node, const std::string& source, b
   parseBlock(root, "frontend", cfg.frontend, kFrontendFields);
   parseBlock(root, "estimator", cfg.estimator, kEstimatorFields);
   parseBlock(root, "initializer", cfg.initializer, kInitializerFields);
+  parseBlock(root, "loop", cfg.loop, kLoopFields);
   root.ignore("mcvio_config_version");
   root.finish();
   if (validate) cfg.validate();
@@ -506,6 +543,7 @@ std::string configToYaml(const Config& cfg, bool all_options) {
   emitBlock(out, "frontend", cfg.frontend, kFrontendFields, all_options, profile_defaults);
   emitBlock(out, "estimator", cfg.estimator, kEstimatorFields, all_options);
   emitBlock(out, "initializer", cfg.initializer, kInitializerFields, all_options);
+  emitBlock(out, "loop", cfg.loop, kLoopFields, all_options);
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
 }

@@ -83,7 +83,10 @@ BackendBenchResult runBackendBench(const BackendBenchOptions& o) {
       PipelineOptions p;
       p.dataset = o.dataset;
       p.config = o.config;
-      p.config_set = o.config_set;
+      // The odometry is what is measured: loop closure off (it does not change the odometry's
+      // estimates, only takes a core), unless the caller's settings turn it on.
+      p.config_set = {"loop.enable=false"};
+      p.config_set.insert(p.config_set.end(), o.config_set.begin(), o.config_set.end());
       p.groundtruth = o.groundtruth;
       p.frontend = s.frontend;
       p.cameras = s.cameras;

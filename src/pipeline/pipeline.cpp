@@ -1,5 +1,7 @@
 #include "mcvio/pipeline/pipeline.hpp"
 
+#include "run_loop.hpp"
+
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
@@ -148,6 +150,15 @@ std::string RunSummary::json() const {
                   {"rmse_m", cloud->rmse_m},
                   {"median_m", cloud->median_m},
                   {"icp", {{"registered", cloud->icp_registered}, {"rmse_m", cloud->icp_rmse_m}}}};
+  if (loop)
+    j["loop"] = {{"keyframes", loop->keyframes},
+                 {"closures", loop->closures},
+                 {"rejected", loop->rejected},
+                 {"dropped", loop->dropped},
+                 {"solve_ms", loop->solve_ms},
+                 {"ate_rmse_m", loop->ate_rmse_m ? nlohmann::json(*loop->ate_rmse_m) : nlohmann::json(nullptr)}};
+  else
+    j["loop"] = nullptr;
   return j.dump(2);
 }
 
@@ -190,6 +201,7 @@ std::string tumLine(const NavState& s) {
 
 struct FrameMsg {
   FrontendFrame features;
+  MultiCameraFrame images;  // kept for loop closure's descriptors (released once used), else empty
   Clock::time_point arrival;
   double frontend_wall_ms = 0, frontend_cpu_ms = 0;
 };
@@ -306,10 +318,49 @@ class RunFiles {
     js.line("{}", summary.json());
   }
 
+  // Loop closure's outputs: every frame's pose carried into the corrected world (with the
+  // odometry's reset lines) and the loops found.
+  void loopClosure(const Trajectory& corrected, const std::vector<Timestamp>& resets,
+                   const std::vector<LoopClosure>& loops) {
+    if (out_.empty()) return;
+    StreamFile traj(out_ / "trajectory_loop.tum");
+    traj.line(
+        "# timestamp[s] tx ty tz qx qy qz qw  (body in the world, every frame, corrected by loop closure's pose "
+        "graph)");
+    std::size_t next_reset = 0;
+    for (const auto& s : corrected) {
+      while (next_reset < resets.size() && resets[next_reset] <= s.t)
+        traj.line("# reset at t={}: the poses below are a new start (mcvio eval aligns them on their own)",
+                  formatSeconds(resets[next_reset++]));
+      NavState n;
+      n.t = s.t;
+      n.T_world_body = s.pose;
+      traj.line("{}", tumLine(n));
+    }
+    StreamFile csv(out_ / "loops.csv");
+    csv.line("t_s,t_match_s,matches,inliers,shift_m,turn_deg");
+    for (const auto& l : loops)
+      csv.line("{},{},{},{},{:.4f},{:.3f}", formatSeconds(l.t), formatSeconds(l.t_match), l.matches, l.inliers,
+               l.shift_m, l.turn_deg);
+  }
+
  private:
   fs::path out_;
   std::unique_ptr<StreamFile> traj_, traj_imu_, vio_, states_, timing_;
   bool dead_reckoning_ = false;  // the IMU-rate output's last line was dead reckoning
+};
+
+// The estimator's final keyframes and landmarks, taken after every frame (loop closure wants
+// them as they come) and kept for the end of the run.
+struct FinalEstimates {
+  std::vector<NavState> keyframes, new_keyframes;
+  std::vector<MapPoint> points, new_points;
+  void take(Estimator& e) {
+    new_points = e.takeFinalizedPoints();
+    new_keyframes = e.takeFinalizedKeyframes();
+    points.insert(points.end(), new_points.begin(), new_points.end());
+    keyframes.insert(keyframes.end(), new_keyframes.begin(), new_keyframes.end());
+  }
 };
 
 // What the summary counts frame by frame: frames, stage times, the estimate and its resets,
@@ -422,11 +473,21 @@ InitSource groundTruthInitSource(const std::vector<GroundTruthState>& gt) {
 // The ATE against the ground truth, each stretch between resets aligned on its own, and
 // where the dataset has its map (the simulator's map.ply) the paper's point-cloud figure.
 void evaluateAgainstTruth(RunSummary& summary, const std::vector<GroundTruthState>& truth, const RunTally& tally,
-                          const std::vector<MapPoint>& points, const fs::path& map_file) {
+                          const std::vector<MapPoint>& points, const fs::path& map_file,
+                          const Trajectory& loop_trajectory) {
   const Trajectory& estimate = tally.estimate();
   if (estimate.size() < 3) return;
   Trajectory gt;
   for (const auto& s : truth) gt.push_back({s.t, s.T_world_body});
+  if (summary.loop && !loop_trajectory.empty()) {
+    try {
+      summary.loop->ate_rmse_m = eval::evaluateStretches(gt, loop_trajectory, tally.resets(), eval::Alignment::PosYaw,
+                                                         eval::Association::Evo, 0.01, {})
+                                     .pooled.ate.trans.rmse;
+    } catch (const Error& e) {
+      spdlog::warn("loop closure's ATE not computed: {}", e.what());
+    }
+  }
   try {
     // Each stretch between resets aligned on its own (evaluateStretches says why).
     const auto ev = eval::evaluateStretches(gt, estimate, tally.resets(), eval::Alignment::PosYaw, eval::Association::Evo, 0.01, {});
@@ -545,6 +606,9 @@ RunSummary runPipeline(const PipelineOptions& o) {
   }
 
   RunFiles files(o.out, summary.cameras);
+  std::unique_ptr<RunLoopClosure> loop;
+  if (cfg.loop.enable) loop = std::make_unique<RunLoopClosure>(cfg, cams);
+  FinalEstimates finalized;
 
   // Source -> front-end -> back-end, bounded queues. In real time at most two frames are in
   // flight; a newer one is dropped (and reported) rather than queued.
@@ -636,9 +700,13 @@ RunSummary runPipeline(const PipelineOptions& o) {
         const double w0 = wallMs();
         FrameMsg msg;
         msg.features = frontend.process(std::get<MultiCameraFrame>(item.event));
-        // The pixels are not needed again: a 60 s two-camera run would otherwise keep 0.9 GB.
-        for (const auto& im : std::get<MultiCameraFrame>(item.event).images)
-          if (im) im->image.release();
+        // The pixels are not needed again (a 60 s two-camera run would otherwise keep 0.9 GB),
+        // but by loop closure, if the back-end makes the frame a keyframe: it releases them.
+        if (loop)
+          msg.images = std::get<MultiCameraFrame>(item.event);
+        else
+          for (const auto& im : std::get<MultiCameraFrame>(item.event).images)
+            if (im) im->image.release();
         msg.frontend_wall_ms = wallMs() - w0;
         for (const auto& cf : msg.features.cameras) msg.frontend_cpu_ms += cf.cpu_ms;
         msg.arrival = item.arrival;
@@ -684,6 +752,14 @@ RunSummary runPipeline(const PipelineOptions& o) {
       FrameMsg& msg = std::get<FrameMsg>(*item);
       const EstimatorFrameResult r = estimator.addFrame(msg.features);
       --in_flight;
+      finalized.take(estimator);
+      if (loop) {
+        if (r.keyframe && r.initialized && r.failure.empty()) loop->keyframeMade(msg.features, msg.images, r.state);
+        for (const auto& im : msg.images.images)
+          if (im) im->image.release();
+        loop->pointsFinalized(finalized.new_points, r.t);
+        loop->keyframesFinalized(finalized.new_keyframes);
+      }
       const double lat = std::chrono::duration<double, std::milli>(Clock::now() - msg.arrival).count();
       {
         const auto bg = estimator.gyroBias();
@@ -725,15 +801,30 @@ RunSummary runPipeline(const PipelineOptions& o) {
   summary.duration_s = toSeconds(t_last - eventTime(stream.front()));
   summary.realtime_factor = summary.wall_s > 0 ? summary.duration_s / summary.wall_s : 0;
   tally.summarizeTimes();
-  std::vector<NavState> keyframes = estimator.takeFinalizedKeyframes();
-  for (const auto& k : estimator.windowKeyframes()) keyframes.push_back(k);
+  finalized.take(estimator);
+  std::vector<NavState> keyframes = finalized.keyframes;
+  const std::vector<NavState> window_keyframes = estimator.windowKeyframes();
+  const std::vector<MapPoint> window_points = estimator.windowPoints();
+  for (const auto& k : window_keyframes) keyframes.push_back(k);
   std::sort(keyframes.begin(), keyframes.end(), [](const NavState& a, const NavState& b) { return a.t < b.t; });
   summary.keyframes = keyframes.size();
-  std::vector<MapPoint> points = estimator.takeFinalizedPoints();
-  for (const auto& p : estimator.windowPoints()) points.push_back(p);
+  std::vector<MapPoint> points = finalized.points;
+  for (const auto& p : window_points) points.push_back(p);
   summary.map_points = points.size();
-  if (has_gt) evaluateAgainstTruth(summary, ds.groundTruth(), tally, points, o.dataset / "map.ply");
+  Trajectory loop_trajectory;
+  if (loop) {
+    loop->pointsFinalized(finalized.new_points, std::numeric_limits<Timestamp>::max());
+    loop->keyframesFinalized(finalized.new_keyframes);
+    loop->keyframesFinalized(window_keyframes, window_points);
+    loop->finish();
+    loop_trajectory = loop->corrected(tally.estimate());
+    const LoopCloser& lc = loop->closer();
+    summary.loop = RunSummary::Loop{loop->keyframes(),         lc.closures().size(), lc.rejected(),
+                                    lc.graph().droppedLoops(), lc.solveMs(),         std::nullopt};
+  }
+  if (has_gt) evaluateAgainstTruth(summary, ds.groundTruth(), tally, points, o.dataset / "map.ply", loop_trajectory);
   files.endOfRun(keyframes, points, summary);
+  if (loop) files.loopClosure(loop_trajectory, tally.resets(), loop->closer().closures());
   if (error) std::rethrow_exception(error);
   return summary;
 }

@@ -361,6 +361,12 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
   row("latency image to pose (median / p95)", cell(s, "latency_ms", "median", " ms") + " / " + cell(s, "latency_ms", "p95", " ms"));
   row("real-time factor", cell(s, "realtime_factor"));
   row("ATE RMSE", cell(s, "ate_rmse_m", nullptr, " m"));
+  if (s.contains("loop") && s["loop"].is_object()) {
+    const auto& l = s["loop"];
+    row("loop closure (loops / keyframes)", fmt::format("{} / {}", l.value("closures", 0), l.value("keyframes", 0)));
+    if (l.contains("ate_rmse_m") && l["ate_rmse_m"].is_number())
+      row("ATE RMSE with loop closure (trajectory_loop.tum)", fmt::format("{:.4f} m", l["ate_rmse_m"].get<double>()));
+  }
   if (s.contains("cloud") && s["cloud"].is_object()) {
     const auto& c = s["cloud"];
     row("landmarks near the map (registered / all, RMSE)",

@@ -340,3 +340,24 @@ TEST(Config, ABadSettingIsNamed) {
   EXPECT_NE(msg.find("test.yaml with --set estimator.min_depth_m=150"), std::string::npos) << msg;
   EXPECT_NE(msg.find("estimator.max_depth_m"), std::string::npos) << msg;
 }
+
+TEST(Config, TheLoopBlockIsReadCheckedAndWrittenBack) {
+  const Config d = parseConfig(kValid, "test.yaml");
+  EXPECT_TRUE(d.loop.enable);
+  EXPECT_EQ(configToYaml(d).find("loop:"), std::string::npos) << "defaults are not written";
+  const Config c = withSettings(d, {"loop.enable=false", "loop.min_inliers=30", "loop.search_radius_m=4"});
+  EXPECT_FALSE(c.loop.enable);
+  EXPECT_EQ(c.loop.min_inliers, 30);
+  const Config back = parseConfig(configToYaml(c), "roundtrip.yaml");
+  EXPECT_FALSE(back.loop.enable);
+  EXPECT_EQ(back.loop.min_inliers, 30);
+  EXPECT_DOUBLE_EQ(back.loop.search_radius_m, 4.0);
+  std::string msg = errorOf(std::string(kValid) + "loop:\n  min_inlier: 30\n");
+  EXPECT_NE(msg.find("loop.min_inlier"), std::string::npos) << msg;
+  msg = errorOf(std::string(kValid) + "loop:\n  min_inliers: 2\n");
+  EXPECT_NE(msg.find("loop.min_inliers"), std::string::npos) << msg;
+  msg = errorOf(std::string(kValid) + "loop:\n  match_ratio: 1.5\n");
+  EXPECT_NE(msg.find("loop.match_ratio"), std::string::npos) << msg;
+  msg = errorOf(std::string(kValid) + "loop:\n  loop_sigma_m: .nan\n");
+  EXPECT_NE(msg.find("loop.loop_sigma_m"), std::string::npos) << msg;
+}

@@ -806,13 +806,59 @@ TEST(Pipeline, OfflineRunsAreReproducible) {
   ASSERT_TRUE(sa.ate_rmse_m.has_value() && sb.ate_rmse_m.has_value());
   EXPECT_EQ(sa.estimated_frames, sb.estimated_frames);
   EXPECT_EQ(*sa.ate_rmse_m, *sb.ate_rmse_m);
-  for (const char* file :
-       {"trajectory.tum", "trajectory_imu.tum", "keyframes.tum", "vio.csv", "states.csv", "points.ply"}) {
+  for (const char* file : {"trajectory.tum", "trajectory_imu.tum", "keyframes.tum", "vio.csv", "states.csv",
+                           "points.ply", "trajectory_loop.tum"}) {
     SCOPED_TRACE(file);
     const std::string fa = test::readFile(a.out / file), fb = test::readFile(b.out / file);
     EXPECT_GT(fa.size(), 1000u);
     EXPECT_TRUE(fa == fb);
   }
+  EXPECT_TRUE(test::readFile(a.out / "loops.csv") == test::readFile(b.out / "loops.csv"));
+}
+
+TEST(Pipeline, LoopClosureRecognisesTheFigureEightsPlacesAndWritesTheCorrectedTrajectory) {
+  // The figure-eight takes 25 s: 28 s of it (rendered here: the shared 13 s sequence never
+  // comes back to where it was facing the same way) give the second lap's first 3 s, whose
+  // keyframes find the first lap's. So little time from a true start has little drift to
+  // correct: the corrected trajectory must be as good as the odometry's, not worse by more
+  // than the loops' own error (a few millimetres).
+  static const fs::path lap = [] {
+    const fs::path d = test::tempDir("pipeline_loop_data") / "euroc-like-28s";
+    sim::Scenario sc = sim::loadScenario("euroc-like");
+    sc.duration_s = 28.0;
+    sc.write_depth = false;
+    sim::simulate(sc, d);
+    return d;
+  }();
+  auto o = options("run_loop");
+  o.dataset = lap;
+  const RunSummary s = runPipeline(o);
+  ASSERT_TRUE(s.loop.has_value());
+  EXPECT_GE(s.loop->closures, 3u);
+  EXPECT_EQ(s.loop->dropped, 0u);
+  EXPECT_GT(s.loop->keyframes, 0.8 * double(s.keyframes)) << "keyframes of the end's window go in too";
+  ASSERT_TRUE(s.ate_rmse_m && s.loop->ate_rmse_m);
+  EXPECT_LT(*s.loop->ate_rmse_m, *s.ate_rmse_m + 0.003);
+  EXPECT_EQ(lines(o.out / "trajectory_loop.tum"), s.estimated_frames);
+  EXPECT_EQ(lines(o.out / "loops.csv") - 1, s.loop->closures);
+  // The file is the trajectory the summary evaluated.
+  const EurocDataset lap_ds = EurocDataset::open(o.dataset, configForDataset(o.dataset, std::nullopt));
+  Trajectory gt;
+  for (const auto& g : lap_ds.groundTruth()) gt.push_back({g.t, g.T_world_body});
+  const auto ev = eval::evaluate(gt, readTrajectory(o.out / "trajectory_loop.tum"), eval::Alignment::PosYaw,
+                                 eval::Association::Evo, 0.01, {});
+  EXPECT_NEAR(ev.ate.trans.rmse, *s.loop->ate_rmse_m, 1e-5);  // the file's printed digits
+  std::ifstream js(o.out / "summary.json");
+  const auto j = nlohmann::json::parse(js);
+  EXPECT_EQ(j["loop"]["closures"], s.loop->closures);
+  // Switched off: no loop closure, no files, the odometry the same to the bit.
+  auto off = options("run_loop_off");
+  off.dataset = lap;
+  off.config_set = {"loop.enable=false"};
+  const RunSummary s_off = runPipeline(off);
+  EXPECT_FALSE(s_off.loop.has_value());
+  EXPECT_FALSE(fs::exists(off.out / "trajectory_loop.tum"));
+  EXPECT_EQ(test::readFile(off.out / "trajectory.tum"), test::readFile(o.out / "trajectory.tum"));
 }
 
 TEST(Pipeline, BackendBenchRunsEverySubsetOnTheSameWindows) {

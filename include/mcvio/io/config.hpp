@@ -11,6 +11,7 @@
 #include "mcvio/core/geometry.hpp"
 #include "mcvio/estimator/options.hpp"
 #include "mcvio/frontend/options.hpp"
+#include "mcvio/loop/options.hpp"
 
 namespace mcvio {
 
@@ -56,6 +57,7 @@ struct Config {
   FrontendOptions frontend;
   EstimatorOptions estimator;
   InitializerOptions initializer;
+  LoopOptions loop;
   std::string source;  ///< where it was read from (for messages)
 
   /// Checks values (counts, signs, ranges); throws mcvio::Error naming the key.

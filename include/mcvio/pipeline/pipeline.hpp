@@ -104,6 +104,15 @@ struct RunSummary {
     double icp_rmse_m = 0;            ///< the same after ICP
   };
   std::optional<Cloud> cloud;
+  /// Loop closure (loop.enable): keyframes in its pose graph, loops closed, matched places the
+  /// geometry refused, loops the solved graph dropped, the solves' time, and the ATE of
+  /// trajectory_loop.tum (posyaw, stretch by stretch as ate_rmse_m).
+  struct Loop {
+    std::size_t keyframes = 0, closures = 0, rejected = 0, dropped = 0;
+    double solve_ms = 0;
+    std::optional<double> ate_rmse_m;
+  };
+  std::optional<Loop> loop;
   std::string json() const;
 };
 
