@@ -125,6 +125,10 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
   Series est_xy{"estimate", "#1f77b4", {}}, est_xz{"estimate", "#1f77b4", {}}, gt_xy{"ground truth", "#555", {}, true},
       gt_xz{"ground truth", "#555", {}, true};
   Series err{"translation error", "#d62728", {}};
+  // Loop closure's corrected trajectory, where the run wrote one, beside the odometry's.
+  const fs::path loop_file = run / "trajectory_loop.tum";
+  const Trajectory est_loop = fs::exists(loop_file) ? readTrajectory(loop_file) : Trajectory{};
+  Series loop_xy{"with loop closure", "#2ca02c", {}}, loop_err{"with loop closure", "#2ca02c", {}};
   std::string ate_text = "no ground truth";
   // Each stretch between the estimator's resets is in its own world frame and gets its own
   // alignment (as in `mcvio eval`); a pose outside every aligned stretch is drawn unaligned.
@@ -147,6 +151,17 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
         const Vec3 p = alignOf(est[ei].t).apply(est[ei].pose.p());
         err.points.push_back({toSeconds(est[ei].t) - t0, (p - gt[gi].pose.p()).norm()});
       }
+      if (est_loop.size() >= 3) {
+        const auto lv =
+            eval::evaluateStretches(gt, est_loop, resets, eval::Alignment::PosYaw, eval::Association::Evo, 0.01, {});
+        ate_text += fmt::format("; with loop closure {:.4f} m", lv.pooled.ate.trans.rmse);
+        for (const auto& [gi, ei] : eval::associate(gt, est_loop, eval::Association::Evo, 0.01)) {
+          const eval::Stretch* st = eval::stretchAt(lv.stretches, est_loop[ei].t);
+          const Vec3 p = (st ? st->result.ate.align : eval::Similarity{}).apply(est_loop[ei].pose.p());
+          loop_err.points.push_back({toSeconds(est_loop[ei].t) - t0, (p - gt[gi].pose.p()).norm()});
+          loop_xy.points.push_back({p.x(), p.y()});
+        }
+      }
     } catch (const Error& e) {
       ate_text = std::string("ATE not computed: ") + e.what();
     }
@@ -166,13 +181,17 @@ std::string renderHtml(const fs::path& run, const std::optional<fs::path>& groun
   body += "<h2>Trajectory</h2><p>" + ate_text + "</p>\n";
   const PlotSpec top = plotSpec("Top view", "x [m]", "y [m]", 560, 420, true);
   const PlotSpec side = plotSpec("Side view", "x [m]", "z [m]", 560, 260, true);
-  body += figure(linePlot(top, gt.empty() ? std::vector<Series>{est_xy} : std::vector<Series>{gt_xy, est_xy}), "x-y plane");
+  std::vector<Series> top_layers = gt.empty() ? std::vector<Series>{est_xy} : std::vector<Series>{gt_xy, est_xy};
+  if (!loop_xy.points.empty()) top_layers.push_back(loop_xy);
+  body += figure(linePlot(top, top_layers), "x-y plane");
   body += figure(linePlot(side, gt.empty() ? std::vector<Series>{est_xz} : std::vector<Series>{gt_xz, est_xz}), "x-z plane");
   if (!err.points.empty()) {
     PlotSpec ps = plotSpec("Translation error over time", "time [s]", "error [m]", 1140, 260);
     ps.vertical_lines = marks;
     ps.vertical_label = "initialised";
-    body += figure(linePlot(ps, {err}), "after posyaw alignment");
+    body +=
+        figure(linePlot(ps, loop_err.points.empty() ? std::vector<Series>{err} : std::vector<Series>{err, loop_err}),
+               "after posyaw alignment");
   }
 
   // The IMU's biases as the estimator had them at each frame (states.csv), beside the ground

@@ -851,6 +851,13 @@ TEST(Pipeline, LoopClosureRecognisesTheFigureEightsPlacesAndWritesTheCorrectedTr
   std::ifstream js(o.out / "summary.json");
   const auto j = nlohmann::json::parse(js);
   EXPECT_EQ(j["loop"]["closures"], s.loop->closures);
+  // The report draws the corrected trajectory beside the odometry's and gives its ATE.
+  const std::string html = report::renderHtml(o.out, std::nullopt);
+  const std::string said = "; with loop closure ";
+  const auto at = html.find(said);
+  ASSERT_NE(at, std::string::npos);
+  EXPECT_NEAR(std::stod(html.substr(at + said.size(), 12)), *s.loop->ate_rmse_m, 1e-4);  // printed to 4 decimals
+  EXPECT_NE(html.find(">with loop closure</text>"), std::string::npos);
   // Switched off: no loop closure, no files, the odometry the same to the bit.
   auto off = options("run_loop_off");
   off.dataset = lap;
