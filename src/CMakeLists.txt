@@ -64,7 +64,7 @@ add_library(mcvio_estimator
 target_link_libraries(mcvio_estimator PUBLIC mcvio_imu mcvio_frontend Ceres::ceres PRIVATE spdlog::spdlog fmt::fmt)
 
 # Loop closure: place recognition on the keyframes, a 4-DoF pose graph (loop/loop_closer.hpp).
-add_library(mcvio_loop loop/descriptor.cpp loop/absolute_pose.cpp loop/pose_graph.cpp loop/loop_closer.cpp)
+add_library(mcvio_loop loop/heading.cpp loop/descriptor.cpp loop/absolute_pose.cpp loop/pose_graph.cpp loop/loop_closer.cpp)
 target_link_libraries(mcvio_loop PUBLIC mcvio_core Ceres::ceres)
 
 add_library(mcvio_eval eval/trajectory_eval.cpp eval/cloud_eval.cpp)

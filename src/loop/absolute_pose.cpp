@@ -1,5 +1,7 @@
 #include "mcvio/loop/absolute_pose.hpp"
 
+#include "mcvio/loop/heading.hpp"
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <array>
@@ -8,16 +10,9 @@
 namespace mcvio {
 namespace {
 
-Mat3 rotZ(double psi) {
-  const double c = std::cos(psi), s = std::sin(psi);
-  Mat3 R;
-  R << c, -s, 0, s, c, 0, 0, 0, 1;
-  return R;
-}
-
 // The body pose as 4 parameters [psi, t] about the attitude.
 Pose poseOf(const Eigen::Vector4d& x, const Mat3& R_att) {
-  return Pose(rotZ(x[0]) * R_att, x.tail<3>());
+  return Pose(rotationAboutZ(x[0]) * R_att, x.tail<3>());
 }
 
 // Rays in the frame turned back by the unknown yaw: the camera's origin o and direction d as
@@ -44,7 +39,7 @@ std::optional<Eigen::Vector4d> linearHypothesis(const std::vector<PointBearing>&
   const double psi = std::atan2(z[1], z[0]);
   Eigen::Vector4d x;
   x[0] = psi;
-  x.tail<3>() = rotZ(psi) * z.tail<3>();
+  x.tail<3>() = rotationAboutZ(psi) * z.tail<3>();
   return x;
 }
 

@@ -10,13 +10,6 @@
 namespace mcvio {
 namespace {
 
-Mat3 rotZ(double psi) {
-  const double c = std::cos(psi), s = std::sin(psi);
-  Mat3 R;
-  R << c, -s, 0, s, c, 0, 0, 0, 1;
-  return R;
-}
-
 // Edge i -> j: the position of j in i's frame (i's odometry rotation, turned by i's heading
 // correction) and the difference of the heading corrections, against what was measured.
 struct EdgeResidual {
@@ -41,13 +34,6 @@ struct EdgeResidual {
 };
 
 }  // namespace
-
-double headingOf(const Mat3& R) {
-  const Vec3 x = R.col(0);
-  if (std::hypot(x.x(), x.y()) > 0.2) return std::atan2(x.y(), x.x());
-  const Vec3 y = R.col(1);
-  return std::atan2(y.y(), y.x()) - M_PI / 2;
-}
 
 struct PoseGraph::Impl {
   PoseGraphOptions o;
@@ -210,7 +196,7 @@ const Pose& PoseGraph::odometry(int i) const {
 
 Pose PoseGraph::pose(int i) const {
   const auto& n = impl_->nodes.at(static_cast<std::size_t>(i));
-  return Pose(rotZ(n.psi) * n.odom.R(), n.p);
+  return Pose(rotationAboutZ(n.psi) * n.odom.R(), n.p);
 }
 
 Pose PoseGraph::correction(int i) const {

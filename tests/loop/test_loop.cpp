@@ -207,11 +207,16 @@ Course squareCourse(int laps) {
   return c;
 }
 
+// The course's odometry as the graph's nodes, a second apart.
+void addCourse(PoseGraph& g, const Course& c) {
+  for (std::size_t i = 0; i < c.odometry.size(); ++i)
+    g.addNode(static_cast<Timestamp>(i + 1) * 1'000'000'000, c.odometry[i]);
+}
+
 TEST(LoopPoseGraph, ALoopEdgeTakesTheDriftOutOfTheCourse) {
   const Course c = squareCourse(1);
   PoseGraph g;
-  for (std::size_t i = 0; i < c.odometry.size(); ++i)
-    g.addNode(static_cast<Timestamp>(i + 1) * 1'000'000'000, c.odometry[i]);
+  addCourse(g, c);
   const int last = g.size() - 1;
   const double drift_before = (g.pose(last).p() - c.truth[static_cast<std::size_t>(last)].p()).norm();
   EXPECT_DOUBLE_EQ(g.optimize(), 0.0) << "no loop, nothing to solve";
@@ -244,8 +249,7 @@ TEST(LoopPoseGraph, ALoopEdgeTakesTheDriftOutOfTheCourse) {
 TEST(LoopPoseGraph, AWrongLoopIsDroppedAndTheRightOneKept) {
   const Course c = squareCourse(1);
   PoseGraph g;
-  for (std::size_t i = 0; i < c.odometry.size(); ++i)
-    g.addNode(static_cast<Timestamp>(i + 1) * 1'000'000'000, c.odometry[i]);
+  addCourse(g, c);
   const int last = g.size() - 1;
   g.addLoop(0, last, c.odometry[0] * (c.truth[0].inverse() * c.truth[static_cast<std::size_t>(last)]));
   // A place recognised wrongly: keyframe 25 put 3 m and 40 degrees from where it was.
@@ -262,8 +266,7 @@ TEST(LoopPoseGraph, AWrongLoopIsDroppedAndTheRightOneKept) {
 TEST(LoopPoseGraph, ALoopThatAgreesWithTheOdometryMovesNothing) {
   const Course c = squareCourse(1);
   PoseGraph g;
-  for (std::size_t i = 0; i < c.odometry.size(); ++i)
-    g.addNode(static_cast<Timestamp>(i + 1) * 1'000'000'000, c.odometry[i]);
+  addCourse(g, c);
   g.addLoop(3, 30, c.odometry[30]);
   g.optimize();
   for (int i = 0; i < g.size(); ++i) {

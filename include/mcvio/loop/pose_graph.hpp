@@ -9,6 +9,7 @@
 
 #include "mcvio/core/geometry.hpp"
 #include "mcvio/core/time.hpp"
+#include "mcvio/loop/heading.hpp"
 
 namespace mcvio {
 
@@ -64,9 +65,5 @@ class PoseGraph {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
-
-/// The turn about world z of a rotation whose roll and pitch are taken away: the angle of
-/// R's x column projected on the horizontal, or of its y column where x is nearly vertical.
-double headingOf(const Mat3& R);
 
 }  // namespace mcvio
