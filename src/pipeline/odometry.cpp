@@ -8,6 +8,7 @@
 
 #include "mcvio/core/error.hpp"
 #include "mcvio/estimator/initialization/initializer.hpp"
+#include "run_loop.hpp"
 
 namespace mcvio {
 
@@ -25,9 +26,17 @@ Odometry::Odometry(const Config& config, OdometryOptions options) : config_(conf
   if (options.replay) est.estimator = offlineOptions(est.estimator);
   estimator_ = std::make_unique<Estimator>(est, cameras);
   estimator_->setInitSource(makeBuiltinInitSource(config_, cameras));
+  if (config_.loop.enable) loop_ = std::make_unique<RunLoopClosure>(config_, cameras);
 }
 
 Odometry::~Odometry() = default;
+
+Pose Odometry::loopCorrection() const {
+  return loop_ ? loop_->live().correction : Pose::identity();
+}
+std::size_t Odometry::loopClosures() const {
+  return loop_ ? loop_->live().closures : 0;
+}
 
 void Odometry::onFrame(std::function<void(const EstimatorFrameResult&)> callback) {
   on_frame_ = std::move(callback);
@@ -83,6 +92,7 @@ void Odometry::addFrame(MultiCameraFrame frame) {
 
 void Odometry::flush() {
   processPending(std::numeric_limits<Timestamp>::max());
+  if (loop_) loop_->drain();
 }
 
 void Odometry::processPending(Timestamp up_to) {
@@ -95,9 +105,18 @@ void Odometry::processPending(Timestamp up_to) {
 
 void Odometry::process(const MultiCameraFrame& frame) {
   const FrontendFrame features = frontend_->process(frame);
+  const EstimatorFrameResult r = estimator_->addFrame(features);
+  std::vector<MapPoint> points = estimator_->takeFinalizedPoints();
+  std::vector<NavState> keyframes = estimator_->takeFinalizedKeyframes();
+  if (loop_) {
+    if (r.keyframe && r.initialized && r.failure.empty()) loop_->keyframeMade(features, frame, r.state);
+    loop_->pointsFinalized(points, r.t);
+    loop_->keyframesFinalized(keyframes);
+  }
   for (const auto& im : frame.images)
     if (im) im->image.release();
-  const EstimatorFrameResult r = estimator_->addFrame(features);
+  finalized_points_.insert(finalized_points_.end(), points.begin(), points.end());
+  finalized_keyframes_.insert(finalized_keyframes_.end(), keyframes.begin(), keyframes.end());
   // The next frame's gyro prediction uses the bias just estimated (no lag: one thread).
   if (const auto bg = estimator_->gyroBias()) frontend_->setGyroBias(*bg);
   if (on_frame_) on_frame_(r);
@@ -107,10 +126,10 @@ bool Odometry::initialized() const {
   return estimator_->initialized();
 }
 std::vector<NavState> Odometry::takeFinalizedKeyframes() {
-  return estimator_->takeFinalizedKeyframes();
+  return std::exchange(finalized_keyframes_, {});
 }
 std::vector<MapPoint> Odometry::takeFinalizedPoints() {
-  return estimator_->takeFinalizedPoints();
+  return std::exchange(finalized_points_, {});
 }
 std::vector<NavState> Odometry::windowKeyframes() const {
   return estimator_->windowKeyframes();

@@ -22,19 +22,30 @@ RunLoopClosure::RunLoopClosure(const Config& cfg, const std::vector<int>& camera
   for (int c : cameras) models_.push_back(cfg.cameras.at(static_cast<std::size_t>(c)).makeModel());
   thread_ = std::thread([this] {
     while (auto kf = queue_.pop()) {
-      if (failed_) continue;
-      try {
-        if (const auto lc = closer_.add(*kf))
-          spdlog::debug("loop: keyframe t={} recognises t={} ({} matches, {} inliers, {:.3f} m, {:.2f} deg)",
-                        formatSeconds(lc->t), formatSeconds(lc->t_match), lc->matches, lc->inliers, lc->shift_m,
-                        lc->turn_deg);
-      } catch (const std::exception& e) {
-        // The odometry goes on; the corrected trajectory is what the graph had until here.
-        spdlog::warn("loop closure stopped at keyframe t={}: {}", formatSeconds(kf->t), e.what());
-        failed_ = true;
+      if (!failed_) take(*kf);
+      {
+        std::lock_guard lock(live_mutex_);
+        ++processed_;
       }
+      live_cv_.notify_all();
     }
   });
+}
+
+void RunLoopClosure::take(const LoopKeyframe& kf) {
+  try {
+    if (const auto lc = closer_.add(kf))
+      spdlog::debug("loop: keyframe t={} recognises t={} ({} matches, {} inliers, {:.3f} m, {:.2f} deg)",
+                    formatSeconds(lc->t), formatSeconds(lc->t_match), lc->matches, lc->inliers, lc->shift_m,
+                    lc->turn_deg);
+    const Pose newest = closer_.graph().correction(closer_.graph().size() - 1);
+    std::lock_guard lock(live_mutex_);
+    live_ = {newest, closer_.closures().size()};
+  } catch (const std::exception& e) {
+    // The odometry goes on; the corrected trajectory is what the graph had until here.
+    spdlog::warn("loop closure stopped at keyframe t={}: {}", formatSeconds(kf.t), e.what());
+    failed_ = true;
+  }
 }
 
 RunLoopClosure::~RunLoopClosure() {
@@ -48,11 +59,14 @@ void RunLoopClosure::keyframeMade(const FrontendFrame& frame, const MultiCameraF
     const auto it = std::find(cameras_.begin(), cameras_.end(), cf.camera);
     if (it == cameras_.end()) continue;
     const auto slot = static_cast<std::size_t>(it - cameras_.begin());
-    const auto cam = static_cast<std::size_t>(cf.camera);
-    if (cam >= images.images.size() || !images.images[cam]) continue;
+    // The frame's image of this camera (a dataset's frames hold a slot per camera, a live
+    // program's its images in any order).
+    const auto im = std::find_if(images.images.begin(), images.images.end(),
+                                 [&](const std::optional<CameraImage>& c) { return c && c->camera == cf.camera; });
+    if (im == images.images.end()) continue;
     ImageU8Ptr image;
     try {
-      image = images.images[cam]->image.get();
+      image = (*im)->image.get();
     } catch (const Error&) {
       continue;  // the front-end reported it
     }
@@ -103,6 +117,7 @@ void RunLoopClosure::keyframesFinalized(const std::vector<NavState>& keyframes,
     }
     // Keyframes made before this one and never finalised were dropped with a reset.
     pending_.erase(pending_.begin(), std::next(it));
+    ++submitted_;
     queue_.push(std::move(kf));
   }
   // A landmark finalised before the oldest waiting keyframe was made is seen by none of them
@@ -125,6 +140,16 @@ void RunLoopClosure::finish() {
     }
   }
   finished_ = true;
+}
+
+void RunLoopClosure::drain() {
+  std::unique_lock lock(live_mutex_);
+  live_cv_.wait(lock, [&] { return processed_ >= submitted_; });
+}
+
+RunLoopClosure::Live RunLoopClosure::live() const {
+  std::lock_guard lock(live_mutex_);
+  return live_;
 }
 
 Trajectory RunLoopClosure::corrected(const Trajectory& odometry) const {

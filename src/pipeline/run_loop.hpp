@@ -5,7 +5,9 @@
 // and solves in keyframe order, so the result is the same however the threads run. Nothing
 // goes back to the estimator.
 #include <atomic>
+#include <condition_variable>
 #include <map>
+#include <mutex>
 #include <optional>
 #include <thread>
 #include <unordered_map>
@@ -36,13 +38,25 @@ class RunLoopClosure {
   void keyframesFinalized(const std::vector<NavState>& keyframes, const std::vector<MapPoint>& window_points = {});
   /// Waits for the thread and solves the graph once more if loops came in since.
   void finish();
+  /// Waits until the thread has taken every keyframe handed over so far (it goes on).
+  void drain();
 
+  /// After finish() only (the thread has stopped).
   const LoopCloser& closer() const { return closer_; }
+  /// While it runs (any thread): the newest keyframe's correction — what maps the odometry's
+  /// newest pose into the corrected world — and the loops closed so far.
+  struct Live {
+    Pose correction;
+    std::size_t closures = 0;
+  };
+  Live live() const;
   std::size_t keyframes() const { return closer_.graph().size(); }
   /// The trajectory carried into the corrected world.
   Trajectory corrected(const Trajectory& odometry) const;
 
  private:
+  void take(const LoopKeyframe& kf);  // on the thread
+
   struct Pending {
     Timestamp t;
     std::vector<std::pair<std::uint64_t, LoopKeyframe::Point>> points;  // feature id, point
@@ -63,6 +77,10 @@ class RunLoopClosure {
   std::thread thread_;
   bool finished_ = false;
   std::atomic<bool> failed_{false};  // the thread met an error: said once, the rest skipped
+  mutable std::mutex live_mutex_;
+  std::condition_variable live_cv_;
+  Live live_;
+  std::size_t submitted_ = 0, processed_ = 0;  // keyframes handed over / taken (processed_ under live_mutex_)
 };
 
 }  // namespace mcvio

@@ -52,6 +52,21 @@ fs::path dataset() {
   return dir;
 }
 
+// 28 s of the figure-eight, whose lap takes 25 s: the second lap's first 3 s come back to
+// where the first began facing the same way (the 13 s sequence never does). Rendered once
+// per binary, for loop closure.
+fs::path lapDataset() {
+  static const fs::path dir = [] {
+    const fs::path d = test::tempDir("pipeline_loop_data") / "euroc-like-28s";
+    sim::Scenario sc = sim::loadScenario("euroc-like");
+    sc.duration_s = 28.0;
+    sc.write_depth = false;
+    sim::simulate(sc, d);
+    return d;
+  }();
+  return dir;
+}
+
 std::size_t lines(const fs::path& p, bool skip_comments = true) {
   std::ifstream in(p);
   std::string l;
@@ -649,6 +664,8 @@ std::vector<OdometryImage> driverImages(const MultiCameraFrame& frame, const Con
 struct FedOdometry {
   Trajectory poses;
   std::size_t frames = 0, max_pending = 0, imu_states = 0;
+  std::size_t loop_closures = 0, keyframes_taken = 0;
+  Pose loop_correction;  // after flush
 };
 FedOdometry feedOdometry(const EurocDataset& ds, std::size_t early) {
   const Config& cfg = ds.config();
@@ -683,6 +700,9 @@ FedOdometry feedOdometry(const EurocDataset& ds, std::size_t early) {
   }
   odo.flush();
   EXPECT_EQ(odo.pendingFrames(), 0u);
+  out.loop_closures = odo.loopClosures();
+  out.loop_correction = odo.loopCorrection();
+  out.keyframes_taken = odo.takeFinalizedKeyframes().size();
   return out;
 }
 }  // namespace
@@ -817,19 +837,10 @@ TEST(Pipeline, OfflineRunsAreReproducible) {
 }
 
 TEST(Pipeline, LoopClosureRecognisesTheFigureEightsPlacesAndWritesTheCorrectedTrajectory) {
-  // The figure-eight takes 25 s: 28 s of it (rendered here: the shared 13 s sequence never
-  // comes back to where it was facing the same way) give the second lap's first 3 s, whose
-  // keyframes find the first lap's. So little time from a true start has little drift to
-  // correct: the corrected trajectory must be as good as the odometry's, not worse by more
-  // than the loops' own error (a few millimetres).
-  static const fs::path lap = [] {
-    const fs::path d = test::tempDir("pipeline_loop_data") / "euroc-like-28s";
-    sim::Scenario sc = sim::loadScenario("euroc-like");
-    sc.duration_s = 28.0;
-    sc.write_depth = false;
-    sim::simulate(sc, d);
-    return d;
-  }();
+  // The second lap's keyframes find the first lap's (lapDataset). So little time from a true
+  // start has little drift to correct: the corrected trajectory must be as good as the
+  // odometry's, not worse by more than the loops' own error (a few millimetres).
+  const fs::path lap = lapDataset();
   auto o = options("run_loop");
   o.dataset = lap;
   const RunSummary s = runPipeline(o);
@@ -866,6 +877,16 @@ TEST(Pipeline, LoopClosureRecognisesTheFigureEightsPlacesAndWritesTheCorrectedTr
   EXPECT_FALSE(s_off.loop.has_value());
   EXPECT_FALSE(fs::exists(off.out / "trajectory_loop.tum"));
   EXPECT_EQ(test::readFile(off.out / "trajectory.tum"), test::readFile(o.out / "trajectory.tum"));
+
+  // A program feeding the same data live (mcvio::Odometry) gets loop closure too: loops
+  // found once flush() has let it catch up, and the newest pose's correction as small as
+  // the odometry's drift over 28 s (a centimetre or two, a fraction of a degree); the
+  // keyframes it took per frame are still there for the program.
+  const FedOdometry live = feedOdometry(lap_ds, 0);
+  EXPECT_GE(live.loop_closures, 3u);
+  EXPECT_LT(live.loop_correction.p().norm(), 0.05);
+  EXPECT_LT(quat::angularDistance(live.loop_correction.q(), Quat::Identity()), 0.5 * M_PI / 180);
+  EXPECT_GT(live.keyframes_taken, 50u);
 }
 
 TEST(Pipeline, BackendBenchRunsEverySubsetOnTheSameWindows) {

@@ -30,6 +30,8 @@
 
 namespace mcvio {
 
+class RunLoopClosure;
+
 /// One camera's image as its driver delivers it.
 struct OdometryImage {
   int camera = 0;   ///< index into config.cameras
@@ -71,7 +73,8 @@ class Odometry {
   /// The same for a frame already on the IMU clock (what EurocDataset::frames() holds).
   void addFrame(MultiCameraFrame frame);
 
-  /// Processes the frames still waiting for the IMU (the stream has ended).
+  /// Processes the frames still waiting for the IMU (the stream has ended), and waits for
+  /// loop closure to take the keyframes handed to it.
   void flush();
 
   bool initialized() const;
@@ -79,6 +82,14 @@ class Odometry {
   std::size_t pendingFrames() const { return pending_.size(); }
   /// Frames dropped for a stamp not after the previous frame's.
   std::size_t droppedFrames() const { return dropped_frames_; }
+  /// Loop closure (config.loop.enable), on a thread of its own as in `mcvio run`: the
+  /// correction that maps the odometry's newest estimate into the loop-corrected world
+  /// (loopCorrection() * state.T_world_body; identity until a loop is found; a turn about
+  /// the vertical and a shift), and the loops closed so far. The estimates themselves stay
+  /// the odometry's.
+  Pose loopCorrection() const;
+  std::size_t loopClosures() const;
+
   /// The keyframes that left the window since the last call (their final estimates), and the
   /// landmarks that left with them.
   std::vector<NavState> takeFinalizedKeyframes();
@@ -97,6 +108,9 @@ class Odometry {
   Config config_;
   std::unique_ptr<Frontend> frontend_;
   std::unique_ptr<Estimator> estimator_;
+  std::unique_ptr<RunLoopClosure> loop_;
+  std::vector<NavState> finalized_keyframes_;  // kept for takeFinalizedKeyframes (loop closure takes them per frame)
+  std::vector<MapPoint> finalized_points_;
   std::deque<MultiCameraFrame> pending_;
   std::optional<Timestamp> last_imu_t_, last_frame_t_;
   std::size_t dropped_frames_ = 0;
