@@ -50,13 +50,14 @@ std::optional<LoopClosure> LoopCloser::add(const LoopKeyframe& kf) {
   if (found) {
     closures_.push_back(*found);
     unsolved_ = true;
-    // The first loop at once (it corrects the search for the next ones), then at most every
-    // optimize_every keyframes.
-    if (closures_.size() == 1 || since_solve_ >= o_.optimize_every) {
-      solve_ms_ += graph_.optimize();
-      since_solve_ = 0;
-      unsolved_ = false;
-    }
+  }
+  // The first loop at once (it corrects the search for the next ones), then at most every
+  // optimize_every keyframes — also after the loops stop coming, so that the live correction
+  // does not wait for the next loop.
+  if (unsolved_ && (closures_.size() == 1 || since_solve_ >= o_.optimize_every)) {
+    solve_ms_ += graph_.optimize();
+    since_solve_ = 0;
+    unsolved_ = false;
   }
   return found;
 }

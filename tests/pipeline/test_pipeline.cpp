@@ -878,6 +878,15 @@ TEST(Pipeline, LoopClosureRecognisesTheFigureEightsPlacesAndWritesTheCorrectedTr
   EXPECT_FALSE(fs::exists(off.out / "trajectory_loop.tum"));
   EXPECT_EQ(test::readFile(off.out / "trajectory.tum"), test::readFile(o.out / "trajectory.tum"));
 
+  // One camera, not the config's first: its images are the frame's only slot (a run of
+  // `--cameras 1` once described nothing, looking them up by config index).
+  auto one = options("run_loop_cam1");
+  one.dataset = lap;
+  one.cameras = {1};
+  const RunSummary s_one = runPipeline(one);
+  ASSERT_TRUE(s_one.loop.has_value());
+  EXPECT_GE(s_one.loop->closures, 3u);
+
   // A program feeding the same data live (mcvio::Odometry) gets loop closure too: loops
   // found once flush() has let it catch up, and the newest pose's correction as small as
   // the odometry's drift over 28 s (a centimetre or two, a fraction of a degree); the

@@ -13,7 +13,7 @@ struct LoopOptions {
   double match_ratio = 0.8;           ///< best distance below this times the second best
   int min_inliers = 25;               ///< points the place's pose must explain
   double inlier_angle_deg = 0.3;      ///< a bearing within this of its point is an inlier
-  int optimize_every = 10;            ///< keyframes between pose-graph solves while loops come in
+  int optimize_every = 10;            ///< keyframes from a pose-graph solve to the next, when loops came in since
   double odometry_sigma_per_m =
       0.02;  ///< pose graph: an odometry edge's position sigma per metre it spans (5 mm at least)
   double odometry_sigma_yaw_deg_per_m = 0.1;  ///< ... its heading's, per metre (0.01 deg at least)
