@@ -101,12 +101,24 @@ Eigen::Vector4d refine(const std::vector<PointBearing>& cs, const std::vector<in
   return x;
 }
 
+// The angle between a bearing and the direction to its point, the point in the camera's frame.
+double angleTo(const Vec3& p_cam, const Vec3& bearing) {
+  const double n = p_cam.norm();
+  if (!(n > 1e-9)) return M_PI;
+  return std::acos(std::clamp(p_cam.dot(bearing) / n, -1.0, 1.0));
+}
+
+// Every hypothesis of RANSAC counts here: the poses are inverted once, not per point.
 int countInliers(const std::vector<PointBearing>& cs, const std::vector<Pose>& T_body_cam, const Pose& T,
                  double max_angle, std::vector<bool>* inlier) {
   int n = 0;
   if (inlier) inlier->assign(cs.size(), false);
+  const Pose T_body_world = T.inverse();
+  std::vector<Pose> T_cam_body(T_body_cam.size());
+  for (std::size_t k = 0; k < T_body_cam.size(); ++k) T_cam_body[k] = T_body_cam[k].inverse();
   for (std::size_t i = 0; i < cs.size(); ++i) {
-    if (bearingErrorRad(cs[i], T, T_body_cam[static_cast<std::size_t>(cs[i].slot)]) < max_angle) {
+    const Vec3 p_cam = T_cam_body[static_cast<std::size_t>(cs[i].slot)] * (T_body_world * cs[i].p_world);
+    if (angleTo(p_cam, cs[i].bearing) < max_angle) {
       ++n;
       if (inlier) (*inlier)[i] = true;
     }
@@ -117,10 +129,7 @@ int countInliers(const std::vector<PointBearing>& cs, const std::vector<Pose>& T
 }  // namespace
 
 double bearingErrorRad(const PointBearing& c, const Pose& T_world_body, const Pose& T_body_cam) {
-  const Vec3 p_cam = T_body_cam.inverse() * (T_world_body.inverse() * c.p_world);
-  const double n = p_cam.norm();
-  if (!(n > 1e-9)) return M_PI;
-  return std::acos(std::clamp(p_cam.dot(c.bearing) / n, -1.0, 1.0));
+  return angleTo(T_body_cam.inverse() * (T_world_body.inverse() * c.p_world), c.bearing);
 }
 
 std::optional<AbsolutePose> solveAbsolutePose4Dof(const std::vector<PointBearing>& cs,

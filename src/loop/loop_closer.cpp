@@ -70,9 +70,9 @@ std::optional<LoopClosure> LoopCloser::tryCandidate(int q, int k) {
   const auto& cp = cand.points;
   std::vector<int> best_q(qp.size(), -1), best_q_dist(qp.size(), 1 << 20), second_q(qp.size(), 1 << 20);
   std::vector<int> best_c(cp.size(), -1), best_c_dist(cp.size(), 1 << 20);
+  // The candidate is in the database, which keeps only points with positions (add()).
   for (std::size_t i = 0; i < qp.size(); ++i)
     for (std::size_t j = 0; j < cp.size(); ++j) {
-      if (!cp[j].has_position) continue;
       const int h = hamming(qp[i].descriptor, cp[j].descriptor);
       if (h < best_q_dist[i]) {
         second_q[i] = best_q_dist[i];

@@ -108,11 +108,7 @@ void Odometry::process(const MultiCameraFrame& frame) {
   const EstimatorFrameResult r = estimator_->addFrame(features);
   std::vector<MapPoint> points = estimator_->takeFinalizedPoints();
   std::vector<NavState> keyframes = estimator_->takeFinalizedKeyframes();
-  if (loop_) {
-    if (r.keyframe && r.initialized && r.failure.empty()) loop_->keyframeMade(features, frame, r.state);
-    loop_->pointsFinalized(points, r.t);
-    loop_->keyframesFinalized(keyframes);
-  }
+  if (loop_) loop_->frameDone(r, features, frame, points, keyframes);
   for (const auto& im : frame.images)
     if (im) im->image.release();
   finalized_points_.insert(finalized_points_.end(), points.begin(), points.end());

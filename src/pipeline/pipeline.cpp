@@ -192,11 +192,14 @@ class StreamFile {
   std::FILE* f_ = nullptr;
 };
 
+std::string tumLine(Timestamp t, const Pose& T_world_body) {
+  const Quat& q = T_world_body.q();
+  const Vec3& p = T_world_body.p();
+  return fmt::format("{} {:.6f} {:.6f} {:.6f} {:.9f} {:.9f} {:.9f} {:.9f}", formatSeconds(t), p.x(), p.y(), p.z(),
+                     q.x(), q.y(), q.z(), q.w());
+}
 std::string tumLine(const NavState& s) {
-  const Quat& q = s.T_world_body.q();
-  const Vec3& p = s.T_world_body.p();
-  return fmt::format("{} {:.6f} {:.6f} {:.6f} {:.9f} {:.9f} {:.9f} {:.9f}", formatSeconds(s.t), p.x(), p.y(), p.z(), q.x(),
-                     q.y(), q.z(), q.w());
+  return tumLine(s.t, s.T_world_body);
 }
 
 struct FrameMsg {
@@ -332,10 +335,7 @@ class RunFiles {
       while (next_reset < resets.size() && resets[next_reset] <= s.t)
         traj.line("# reset at t={}: the poses below are a new start (mcvio eval aligns them on their own)",
                   formatSeconds(resets[next_reset++]));
-      NavState n;
-      n.t = s.t;
-      n.T_world_body = s.pose;
-      traj.line("{}", tumLine(n));
+      traj.line("{}", tumLine(s.t, s.pose));
     }
     StreamFile csv(out_ / "loops.csv");
     csv.line("t_s,t_match_s,matches,inliers,shift_m,turn_deg");
@@ -754,11 +754,9 @@ RunSummary runPipeline(const PipelineOptions& o) {
       --in_flight;
       finalized.take(estimator);
       if (loop) {
-        if (r.keyframe && r.initialized && r.failure.empty()) loop->keyframeMade(msg.features, msg.images, r.state);
+        loop->frameDone(r, msg.features, msg.images, finalized.new_points, finalized.new_keyframes);
         for (const auto& im : msg.images.images)
           if (im) im->image.release();
-        loop->pointsFinalized(finalized.new_points, r.t);
-        loop->keyframesFinalized(finalized.new_keyframes);
       }
       const double lat = std::chrono::duration<double, std::milli>(Clock::now() - msg.arrival).count();
       {
@@ -813,10 +811,7 @@ RunSummary runPipeline(const PipelineOptions& o) {
   summary.map_points = points.size();
   Trajectory loop_trajectory;
   if (loop) {
-    loop->pointsFinalized(finalized.new_points, std::numeric_limits<Timestamp>::max());
-    loop->keyframesFinalized(finalized.new_keyframes);
-    loop->keyframesFinalized(window_keyframes, window_points);
-    loop->finish();
+    loop->finish(finalized.new_points, finalized.new_keyframes, window_keyframes, window_points);
     loop_trajectory = loop->corrected(tally.estimate());
     const LoopCloser& lc = loop->closer();
     summary.loop = RunSummary::Loop{loop->keyframes(),         lc.closures().size(), lc.rejected(),

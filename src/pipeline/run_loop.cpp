@@ -3,22 +3,17 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <limits>
 
 #include "mcvio/core/error.hpp"
+#include "mcvio/estimator/camera_rig.hpp"
 
 namespace mcvio {
-namespace {
-
-std::vector<Pose> extrinsics(const Config& cfg, const std::vector<int>& cameras) {
-  std::vector<Pose> out;
-  for (int c : cameras) out.push_back(cfg.cameras.at(static_cast<std::size_t>(c)).T_body_cam);
-  return out;
-}
-
-}  // namespace
-
 RunLoopClosure::RunLoopClosure(const Config& cfg, const std::vector<int>& cameras)
-    : cameras_(cameras), T_body_cam_(extrinsics(cfg, cameras)), closer_(cfg.loop, T_body_cam_), queue_(1 << 16) {
+    : cameras_(cameras),
+      T_body_cam_(CameraRig::fromConfig(cfg, cameras).T_body_cam),
+      closer_(cfg.loop, T_body_cam_),
+      queue_(1 << 16) {
   for (int c : cameras) models_.push_back(cfg.cameras.at(static_cast<std::size_t>(c)).makeModel());
   thread_ = std::thread([this] {
     while (auto kf = queue_.pop()) {
@@ -128,8 +123,20 @@ void RunLoopClosure::keyframesFinalized(const std::vector<NavState>& keyframes,
   }
 }
 
-void RunLoopClosure::finish() {
+void RunLoopClosure::frameDone(const EstimatorFrameResult& r, const FrontendFrame& features,
+                               const MultiCameraFrame& images, const std::vector<MapPoint>& new_points,
+                               const std::vector<NavState>& new_keyframes) {
+  if (r.keyframe && r.initialized && r.failure.empty()) keyframeMade(features, images, r.state);
+  pointsFinalized(new_points, r.t);
+  keyframesFinalized(new_keyframes);
+}
+
+void RunLoopClosure::finish(const std::vector<MapPoint>& new_points, const std::vector<NavState>& new_keyframes,
+                            const std::vector<NavState>& window_keyframes, const std::vector<MapPoint>& window_points) {
   if (finished_) return;
+  pointsFinalized(new_points, std::numeric_limits<Timestamp>::max());
+  keyframesFinalized(new_keyframes);
+  keyframesFinalized(window_keyframes, window_points);
   queue_.close();
   if (thread_.joinable()) thread_.join();
   if (!failed_) {

@@ -28,16 +28,15 @@ class RunLoopClosure {
   RunLoopClosure(const RunLoopClosure&) = delete;
   RunLoopClosure& operator=(const RunLoopClosure&) = delete;
 
-  /// A frame the estimator just made a keyframe: its features' descriptors, from the frame's
-  /// images (by config camera index) and the estimate's gravity.
-  void keyframeMade(const FrontendFrame& frame, const MultiCameraFrame& images, const NavState& state);
-  /// Landmarks the estimator finalised at frame time `t` (their positions for the keyframes
-  /// that saw them).
-  void pointsFinalized(const std::vector<MapPoint>& points, Timestamp t);
-  /// Keyframes that left the window (or, at the end, are still in it), oldest first.
-  void keyframesFinalized(const std::vector<NavState>& keyframes, const std::vector<MapPoint>& window_points = {});
-  /// Waits for the thread and solves the graph once more if loops came in since.
-  void finish();
+  /// After the estimator took a frame: the frame's features and images (still decoded), its
+  /// result, and the landmarks and keyframes it finalised with it (takeFinalized*).
+  void frameDone(const EstimatorFrameResult& r, const FrontendFrame& features, const MultiCameraFrame& images,
+                 const std::vector<MapPoint>& new_points, const std::vector<NavState>& new_keyframes);
+  /// The stream's end: the last finalised landmarks and keyframes, then the window's (its
+  /// keyframes go in too); waits for the thread and solves the graph once more if loops came
+  /// in since.
+  void finish(const std::vector<MapPoint>& new_points, const std::vector<NavState>& new_keyframes,
+              const std::vector<NavState>& window_keyframes, const std::vector<MapPoint>& window_points);
   /// Waits until the thread has taken every keyframe handed over so far (it goes on).
   void drain();
 
@@ -56,6 +55,14 @@ class RunLoopClosure {
 
  private:
   void take(const LoopKeyframe& kf);  // on the thread
+  /// A frame the estimator just made a keyframe: its features' descriptors, from the frame's
+  /// images and the estimate's gravity.
+  void keyframeMade(const FrontendFrame& frame, const MultiCameraFrame& images, const NavState& state);
+  /// Landmarks the estimator finalised at frame time `t` (their positions for the keyframes
+  /// that saw them).
+  void pointsFinalized(const std::vector<MapPoint>& points, Timestamp t);
+  /// Keyframes that left the window (or, at the end, are still in it), oldest first.
+  void keyframesFinalized(const std::vector<NavState>& keyframes, const std::vector<MapPoint>& window_points = {});
 
   struct Pending {
     Timestamp t;
