@@ -98,8 +98,8 @@ int runRun(const RunArgs& a) {
   if (s.loop) {
     fmt::print(
         "loop closure: {} loops over {} keyframes ({} matched places not confirmed, {} loops dropped by the graph); "
-        "pose graph {:.0f} ms in all",
-        s.loop->closures, s.loop->keyframes, s.loop->rejected, s.loop->dropped, s.loop->solve_ms);
+        "pose graph {:.0f} ms in all, database {:.1f} MB",
+        s.loop->closures, s.loop->keyframes, s.loop->rejected, s.loop->dropped, s.loop->solve_ms, s.loop->database_mb);
     if (s.loop->ate_rmse_m) fmt::print("; ATE RMSE {:.4f} m corrected (trajectory_loop.tum)", *s.loop->ate_rmse_m);
     fmt::print("\n");
   }

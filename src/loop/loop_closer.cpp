@@ -18,9 +18,8 @@ LoopCloser::LoopCloser(const LoopOptions& options, std::vector<Pose> T_body_cam)
 
 std::optional<LoopClosure> LoopCloser::add(const LoopKeyframe& kf) {
   const int q = graph_.addNode(kf.t, kf.T_world_body);
-  travelled_m_.push_back(keyframes_.empty()
-                             ? 0.0
-                             : travelled_m_.back() + (kf.T_world_body.p() - keyframes_.back().T_world_body.p()).norm());
+  travelled_m_.push_back(
+      database_.empty() ? 0.0 : travelled_m_.back() + (kf.T_world_body.p() - database_.back().origin).norm());
 
   // Candidates: old enough, near where the corrected graph puts this keyframe.
   const Vec3 here = graph_.pose(q).p();
@@ -36,15 +35,21 @@ std::optional<LoopClosure> LoopCloser::add(const LoopKeyframe& kf) {
   if (near.size() > static_cast<std::size_t>(o_.candidates)) near.resize(static_cast<std::size_t>(o_.candidates));
 
   // The query matches with all its points; the database keeps those with positions.
-  keyframes_.push_back(kf);
   std::optional<LoopClosure> found;
   for (const auto& [d, k] : near) {
-    if ((found = tryCandidate(q, k))) break;
+    if ((found = tryCandidate(kf, q, k))) break;
   }
-  auto& stored = keyframes_.back().points;
-  stored.erase(
-      std::remove_if(stored.begin(), stored.end(), [](const LoopKeyframe::Point& p) { return !p.has_position; }),
-      stored.end());
+  Stored& stored = database_.emplace_back();
+  stored.t = kf.t;
+  stored.origin = kf.T_world_body.p();
+  for (const auto& p : kf.points)
+    if (p.has_position) {
+      stored.descriptors.push_back(p.descriptor);
+      stored.offsets.push_back((p.p_world - stored.origin).cast<float>());
+    }
+  stored.descriptors.shrink_to_fit();
+  stored.offsets.shrink_to_fit();
+  database_bytes_ += sizeof(Stored) + stored.descriptors.size() * (sizeof(Descriptor) + sizeof(Eigen::Vector3f));
 
   ++since_solve_;
   if (found) {
@@ -62,18 +67,16 @@ std::optional<LoopClosure> LoopCloser::add(const LoopKeyframe& kf) {
   return found;
 }
 
-std::optional<LoopClosure> LoopCloser::tryCandidate(int q, int k) {
-  const LoopKeyframe& query = keyframes_[static_cast<std::size_t>(q)];
-  const LoopKeyframe& cand = keyframes_[static_cast<std::size_t>(k)];
+std::optional<LoopClosure> LoopCloser::tryCandidate(const LoopKeyframe& query, int q, int k) {
+  const Stored& cand = database_[static_cast<std::size_t>(k)];
   // Matches both ways (each the other's best), the best clearly better than the second.
   const auto& qp = query.points;
-  const auto& cp = cand.points;
+  const auto& cp = cand.descriptors;
   std::vector<int> best_q(qp.size(), -1), best_q_dist(qp.size(), 1 << 20), second_q(qp.size(), 1 << 20);
   std::vector<int> best_c(cp.size(), -1), best_c_dist(cp.size(), 1 << 20);
-  // The candidate is in the database, which keeps only points with positions (add()).
   for (std::size_t i = 0; i < qp.size(); ++i)
     for (std::size_t j = 0; j < cp.size(); ++j) {
-      const int h = hamming(qp[i].descriptor, cp[j].descriptor);
+      const int h = hamming(qp[i].descriptor, cp[j]);
       if (h < best_q_dist[i]) {
         second_q[i] = best_q_dist[i];
         best_q_dist[i] = h;
@@ -91,7 +94,7 @@ std::optional<LoopClosure> LoopCloser::tryCandidate(int q, int k) {
     const int j = best_q[i];
     if (j < 0 || best_c[static_cast<std::size_t>(j)] != static_cast<int>(i)) continue;
     if (best_q_dist[i] <= o_.max_descriptor_distance && best_q_dist[i] < o_.match_ratio * second_q[i])
-      corr.push_back({cp[static_cast<std::size_t>(j)].p_world, qp[i].bearing, qp[i].slot});
+      corr.push_back({cand.position(static_cast<std::size_t>(j)), qp[i].bearing, qp[i].slot});
   }
   if (static_cast<int>(corr.size()) < o_.min_inliers) return std::nullopt;
   AbsolutePoseOptions po;

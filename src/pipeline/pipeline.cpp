@@ -156,6 +156,7 @@ std::string RunSummary::json() const {
                  {"rejected", loop->rejected},
                  {"dropped", loop->dropped},
                  {"solve_ms", loop->solve_ms},
+                 {"database_mb", loop->database_mb},
                  {"ate_rmse_m", loop->ate_rmse_m ? nlohmann::json(*loop->ate_rmse_m) : nlohmann::json(nullptr)}};
   else
     j["loop"] = nullptr;
@@ -814,8 +815,10 @@ RunSummary runPipeline(const PipelineOptions& o) {
     loop->finish(finalized.new_points, finalized.new_keyframes, window_keyframes, window_points);
     loop_trajectory = loop->corrected(tally.estimate());
     const LoopCloser& lc = loop->closer();
-    summary.loop = RunSummary::Loop{loop->keyframes(),         lc.closures().size(), lc.rejected(),
-                                    lc.graph().droppedLoops(), lc.solveMs(),         std::nullopt};
+    summary.loop = RunSummary::Loop{loop->keyframes(), lc.closures().size(),
+                                    lc.rejected(),     lc.graph().droppedLoops(),
+                                    lc.solveMs(),      static_cast<double>(lc.databaseBytes()) / 1e6,
+                                    std::nullopt};
   }
   if (has_gt) evaluateAgainstTruth(summary, ds.groundTruth(), tally, points, o.dataset / "map.ply", loop_trajectory);
   files.endOfRun(keyframes, points, summary);

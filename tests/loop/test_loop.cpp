@@ -311,6 +311,7 @@ TEST(LoopCloser, OnTheSecondLapItRecognisesThePlacesAndTheCorrectedCourseIsNearT
   const std::vector<Pose> rig = {Pose(R_right, Vec3(0, -0.05, 0)), Pose(rotZ(M_PI) * R_right, Vec3(0, 0.05, 0))};
   LoopCloser lc(LoopOptions{}, rig);
   std::normal_distribution<double> noise(0, 0.5 / 460);
+  std::size_t placed = 0;  // landmarks with positions handed over
   for (std::size_t k = 0; k < c.truth.size(); ++k) {
     LoopKeyframe kf;
     kf.t = static_cast<Timestamp>(k) * 2'000'000'000;  // 2 s a keyframe: the second lap starts 80 s in
@@ -330,6 +331,7 @@ TEST(LoopCloser, OnTheSecondLapItRecognisesThePlacesAndTheCorrectedCourseIsNearT
         for (int flip = 0; flip < 10; ++flip) pt.descriptor.bits[rng() % 4] ^= std::uint64_t{1} << (rng() % 64);
         pt.has_position = u(rng) < 0.7;
         pt.p_world = drift * l.p;
+        placed += pt.has_position;
         kf.points.push_back(pt);
       }
     }
@@ -337,6 +339,11 @@ TEST(LoopCloser, OnTheSecondLapItRecognisesThePlacesAndTheCorrectedCourseIsNearT
   }
   lc.finish();
   EXPECT_GE(lc.closures().size(), 20u) << "most second-lap keyframes see the place they passed";
+  // The database keeps a descriptor (32 bytes) and a float position (12) per placed landmark,
+  // and a keyframe's time and origin: what an hour's run must hold. The points without
+  // positions and the bearings are not kept.
+  EXPECT_GE(lc.databaseBytes(), 44 * placed);
+  EXPECT_LE(lc.databaseBytes(), 44 * placed + 128 * c.truth.size());
   // The odometry ends 0.47 m and 4 degrees off; corrected, within a few centimetres.
   const std::size_t last = c.truth.size() - 1;
   const double before = (c.odometry[last].p() - c.truth[last].p()).norm();

@@ -862,6 +862,10 @@ TEST(Pipeline, LoopClosureRecognisesTheFigureEightsPlacesAndWritesTheCorrectedTr
   std::ifstream js(o.out / "summary.json");
   const auto j = nlohmann::json::parse(js);
   EXPECT_EQ(j["loop"]["closures"], s.loop->closures);
+  // The database: 44 bytes a landmark (tests/loop), ~100-300 landmarks a two-camera keyframe.
+  EXPECT_EQ(j["loop"]["database_mb"], s.loop->database_mb);
+  EXPECT_GT(s.loop->database_mb, 1e-6 * 44 * 50 * double(s.loop->keyframes));
+  EXPECT_LT(s.loop->database_mb, 1e-6 * 44 * 600 * double(s.loop->keyframes));
   // The report draws the corrected trajectory beside the odometry's and gives its ATE.
   const std::string html = report::renderHtml(o.out, std::nullopt);
   const std::string said = "; with loop closure ";

@@ -55,17 +55,30 @@ class LoopCloser {
   /// Maps the odometry's world at time t into the corrected world: interpolated between the
   /// corrections of the keyframes around t; the last keyframe's after it, none before the first.
   Pose correctionAt(Timestamp t) const;
+  /// The database's size: what its keyframes' landmarks take (descriptors and positions).
+  std::size_t databaseBytes() const { return database_bytes_; }
   /// Matched candidates that the geometry did not confirm.
   std::size_t rejected() const { return rejected_; }
   double solveMs() const { return solve_ms_; }
 
  private:
-  std::optional<LoopClosure> tryCandidate(int query, int candidate);
+  std::optional<LoopClosure> tryCandidate(const LoopKeyframe& query, int q, int candidate);
 
   LoopOptions o_;
   std::vector<Pose> T_body_cam_;
   PoseGraph graph_;
-  std::vector<LoopKeyframe> keyframes_;  // with points that have positions only, for matching
+  // A keyframe as a candidate needs only its landmarks' descriptors and positions: no bearings,
+  // no cameras. The positions are floats about the keyframe's own (micrometres within 10 m),
+  // and the two arrays are kept apart: 44 bytes a landmark instead of a Point's 96.
+  struct Stored {
+    Timestamp t = 0;
+    Vec3 origin = Vec3::Zero();
+    std::vector<Descriptor> descriptors;
+    std::vector<Eigen::Vector3f> offsets;
+    Vec3 position(std::size_t j) const { return origin + offsets[j].cast<double>(); }
+  };
+  std::vector<Stored> database_;
+  std::size_t database_bytes_ = 0;
   std::vector<double> travelled_m_;      // path length at each keyframe
   std::vector<LoopClosure> closures_;
   int since_solve_ = 0;

@@ -105,11 +105,11 @@ struct RunSummary {
   };
   std::optional<Cloud> cloud;
   /// Loop closure (loop.enable): keyframes in its pose graph, loops closed, matched places the
-  /// geometry refused, loops the solved graph dropped, the solves' time, and the ATE of
-  /// trajectory_loop.tum (posyaw, stretch by stretch as ate_rmse_m).
+  /// geometry refused, loops the solved graph dropped, the solves' time, the keyframe database's
+  /// size, and the ATE of trajectory_loop.tum (posyaw, stretch by stretch as ate_rmse_m).
   struct Loop {
     std::size_t keyframes = 0, closures = 0, rejected = 0, dropped = 0;
-    double solve_ms = 0;
+    double solve_ms = 0, database_mb = 0;
     std::optional<double> ate_rmse_m;
   };
   std::optional<Loop> loop;
