@@ -1,16 +1,29 @@
 #pragma once
 // Helpers shared by the test binaries.
+#include <unistd.h>
 #include <algorithm>
+#include <cstddef>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <random>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
 namespace mcvio::test {
+
+/// Built with ASan and UBSan (MCVIO_SANITIZE). Some scenario tests repeat one check over
+/// several seeds; under the sanitizers, which make the estimator ~9 times slower and are there
+/// for memory and undefined behaviour, not for the figures, they run the first of them only
+/// (the release stage runs every one): `sanitizedCount(n, k)` is k there, n otherwise.
+#ifndef MCVIO_TESTS_SANITIZED  // a target not made by mcvio_add_test
+#define MCVIO_TESTS_SANITIZED 0
+#endif
+constexpr bool kSanitized = MCVIO_TESTS_SANITIZED;
+constexpr std::size_t sanitizedCount(std::size_t all, std::size_t under_sanitizers) {
+  return kSanitized ? std::min(all, under_sanitizers) : all;
+}
 
 /// ../shared/data (or $MCVIO_DATA); empty path if absent.
 inline std::filesystem::path sharedData() {

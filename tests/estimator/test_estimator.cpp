@@ -610,7 +610,11 @@ TEST(Estimator, ARigThatStoodTakesOffWithoutAReset) {
   // put behind the camera (removeOutliers): 12 of 33 such in 5 frames, over a quarter, and
   // nothing to do with the state.
   MCVIO_REQUIRE_SHARED(gt_file, "euroc/V1_01_micro/mav0/state_groundtruth_estimate0/data.csv");
-  const std::pair<std::uint64_t, double> runs[] = {{1, 9.0}, {3, 9.0}, {4, 9.0}, {7, 9.0}, {11, 6.0}, {15, 7.0}};
+  const std::vector<std::pair<std::uint64_t, double>> all = {{1, 9.0}, {3, 9.0},  {4, 9.0},
+                                                             {7, 9.0}, {11, 6.0}, {15, 7.0}};
+  // Under the sanitizers two (test_support.hpp): one of the first kind, and the last kind.
+  std::vector<std::pair<std::uint64_t, double>> runs(all.begin(), all.begin() + test::sanitizedCount(all.size(), 1));
+  if (test::kSanitized) runs.push_back(all.back());
   for (const auto& [seed, duration] : runs) {
     SCOPED_TRACE(seed);
     const auto data = test::makeSyntheticVio(standingV101(seed, duration));
@@ -763,7 +767,9 @@ TEST(Estimator, RunsAgainToTheSameBitsWhereverTheHeapPutItsStates) {
   std::vector<RunResult> runs;
   std::vector<std::unique_ptr<char[]>> ballast;
   std::mt19937 rng(11);
-  for (int k = 0; k < 3; ++k) {
+  // Under the sanitizers two runs (test_support.hpp): the heap shuffled once.
+  const int n_runs = static_cast<int>(test::sanitizedCount(3, 2));
+  for (int k = 0; k < n_runs; ++k) {
     if (k > 0) {
       // Blocks of the sizes the estimator allocates (landmarks, frames, Ceres' blocks), every
       // other one freed again.
@@ -783,7 +789,7 @@ TEST(Estimator, RunsAgainToTheSameBitsWhereverTheHeapPutItsStates) {
     v.insert(v.end(), s.bias_gyro.data(), s.bias_gyro.data() + 3);
     return v;
   };
-  for (int k = 1; k < 3; ++k) {
+  for (int k = 1; k < n_runs; ++k) {
     ASSERT_EQ(runs[k].frames.size(), runs[0].frames.size());
     for (std::size_t i = 0; i < runs[0].frames.size(); ++i) {
       const auto &a = runs[0].frames[i], &b = runs[k].frames[i];
@@ -805,7 +811,9 @@ TEST(Estimator, ALongStandNeitherResetsNorSlowsAndTheTakeoffFollows) {
   // as the turnover replaced the first keyframe's tracks, every camera counted as blind and
   // the estimator reset 10.5-10.7 s into the stand (seeds 3-5, and the runs from the truth),
   // the stand's estimate wandering 13-19 cm. Now a keyframe comes every 0.5 s.
-  for (const std::uint64_t seed : {3, 4}) {
+  const std::vector<std::uint64_t> seeds = {3, 4};
+  for (std::size_t k = 0; k < test::sanitizedCount(seeds.size(), 1); ++k) {
+    const std::uint64_t seed = seeds[k];
     SCOPED_TRACE(seed);
     test::SyntheticVioOptions o;
     o.stand_s = 12.0;
