@@ -11,8 +11,7 @@ function(mcvio_add_test name)
   target_compile_definitions(${name} PRIVATE
     MCVIO_DEFAULT_DATA_DIR="${MCVIO_DEFAULT_DATA_DIR}"
     MCVIO_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
-    MCVIO_BINARY="$<TARGET_FILE:mcvio>"
-    MCVIO_TESTS_SANITIZED=$<BOOL:${MCVIO_SANITIZE}>)
+    MCVIO_BINARY="$<TARGET_FILE:mcvio>")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${T_LABEL} ${T_PROPERTIES})
 endfunction()
 

@@ -13,14 +13,22 @@
 
 namespace mcvio::test {
 
-/// Built with ASan and UBSan (MCVIO_SANITIZE). Some scenario tests repeat one check over
-/// several seeds; under the sanitizers, which make the estimator ~9 times slower and are there
-/// for memory and undefined behaviour, not for the figures, they run the first of them only
-/// (the release stage runs every one): `sanitizedCount(n, k)` is k there, n otherwise.
-#ifndef MCVIO_TESTS_SANITIZED  // a target not made by mcvio_add_test
-#define MCVIO_TESTS_SANITIZED 0
+/// Built with AddressSanitizer (MCVIO_SANITIZE, the fuzzers' build), as the compiler itself
+/// says. Some scenario tests repeat one check over several seeds; under the sanitizers, which
+/// make the estimator ~9 times slower and are there for memory and undefined behaviour, not for
+/// the figures, they run the first of them only (the release stage runs every one):
+/// `sanitizedCount(n, k)` is k there, n otherwise.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
 #endif
-constexpr bool kSanitized = MCVIO_TESTS_SANITIZED;
+#else
+constexpr bool kSanitized = false;
+#endif
 constexpr std::size_t sanitizedCount(std::size_t all, std::size_t under_sanitizers) {
   return kSanitized ? std::min(all, under_sanitizers) : all;
 }

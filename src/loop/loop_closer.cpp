@@ -49,7 +49,6 @@ std::optional<LoopClosure> LoopCloser::add(const LoopKeyframe& kf) {
     }
   stored.descriptors.shrink_to_fit();
   stored.offsets.shrink_to_fit();
-  database_bytes_ += sizeof(Stored) + stored.descriptors.size() * (sizeof(Descriptor) + sizeof(Eigen::Vector3f));
 
   ++since_solve_;
   if (found) {
@@ -123,6 +122,13 @@ std::optional<LoopClosure> LoopCloser::tryCandidate(const LoopKeyframe& query, i
   lc.shift_m = shift;
   lc.turn_deg = headingOf(pose->T_world_body.R() * query.T_world_body.R().transpose()) * 180 / M_PI;
   return lc;
+}
+
+std::size_t LoopCloser::databaseBytes() const {
+  std::size_t n = 0;
+  for (const Stored& s : database_)
+    n += sizeof(Stored) + s.descriptors.size() * (sizeof(Descriptor) + sizeof(Eigen::Vector3f));
+  return n;
 }
 
 void LoopCloser::finish() {

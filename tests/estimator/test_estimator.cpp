@@ -610,11 +610,10 @@ TEST(Estimator, ARigThatStoodTakesOffWithoutAReset) {
   // put behind the camera (removeOutliers): 12 of 33 such in 5 frames, over a quarter, and
   // nothing to do with the state.
   MCVIO_REQUIRE_SHARED(gt_file, "euroc/V1_01_micro/mav0/state_groundtruth_estimate0/data.csv");
-  const std::vector<std::pair<std::uint64_t, double>> all = {{1, 9.0}, {3, 9.0},  {4, 9.0},
-                                                             {7, 9.0}, {11, 6.0}, {15, 7.0}};
-  // Under the sanitizers two (test_support.hpp): one of the first kind, and the last kind.
-  std::vector<std::pair<std::uint64_t, double>> runs(all.begin(), all.begin() + test::sanitizedCount(all.size(), 1));
-  if (test::kSanitized) runs.push_back(all.back());
+  using Run = std::pair<std::uint64_t, double>;
+  const std::vector<Run> all = {{1, 9.0}, {3, 9.0}, {4, 9.0}, {7, 9.0}, {11, 6.0}, {15, 7.0}};
+  // Under the sanitizers two (test_support.hpp): one of the 9 s runs, and the last, shorter kind.
+  const std::vector<Run> runs = test::kSanitized ? std::vector<Run>{all.front(), all.back()} : all;
   for (const auto& [seed, duration] : runs) {
     SCOPED_TRACE(seed);
     const auto data = test::makeSyntheticVio(standingV101(seed, duration));

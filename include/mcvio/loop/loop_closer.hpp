@@ -56,7 +56,7 @@ class LoopCloser {
   /// corrections of the keyframes around t; the last keyframe's after it, none before the first.
   Pose correctionAt(Timestamp t) const;
   /// The database's size: what its keyframes' landmarks take (descriptors and positions).
-  std::size_t databaseBytes() const { return database_bytes_; }
+  std::size_t databaseBytes() const;
   /// Matched candidates that the geometry did not confirm.
   std::size_t rejected() const { return rejected_; }
   double solveMs() const { return solve_ms_; }
@@ -78,7 +78,6 @@ class LoopCloser {
     Vec3 position(std::size_t j) const { return origin + offsets[j].cast<double>(); }
   };
   std::vector<Stored> database_;
-  std::size_t database_bytes_ = 0;
   std::vector<double> travelled_m_;      // path length at each keyframe
   std::vector<LoopClosure> closures_;
   int since_solve_ = 0;
